@@ -1,0 +1,2 @@
+//! The `mocap` command-line tool.
+fn main() {}

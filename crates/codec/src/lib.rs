@@ -1,0 +1,1 @@
+//! Facade wiring the mocap codec stages together (not built yet).

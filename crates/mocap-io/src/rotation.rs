@@ -1,0 +1,385 @@
+//! Euler angles <-> unit quaternions for every channel order, and
+//! back-conversion of a quaternion to a joint's own 1, 2 or 3 rotation DOFs.
+//!
+//! Angles here are radians. Quaternions are `glam::DQuat` (f64), Hamilton
+//! convention, acting on column vectors (`q * v`).
+//!
+//! Back-conversion takes an optional *hint*: a nearby set of angles (the
+//! original values, or the previous frame). Among the angle sets that give
+//! the same rotation (the two Tait-Bryan branches, 2*pi wraps, and the
+//! one-parameter family at gimbal lock) the one closest to the hint is
+//! returned, so values -> quaternion -> values reproduces the input.
+
+use glam::{DMat3, DQuat, DVec3, DVec4};
+
+use crate::model::{Axis, Convention};
+
+/// Rotation by `angle` radians about a coordinate axis.
+pub fn axis_quat(axis: Axis, angle: f64) -> DQuat {
+    let (s, c) = (angle * 0.5).sin_cos();
+    match axis {
+        Axis::X => DQuat::from_xyzw(s, 0.0, 0.0, c),
+        Axis::Y => DQuat::from_xyzw(0.0, s, 0.0, c),
+        Axis::Z => DQuat::from_xyzw(0.0, 0.0, s, c),
+    }
+}
+
+/// Composes per-axis rotations listed in file order under a convention.
+///
+/// `Acclaim`: `q = q_n * ... * q_1` (first listed is applied first);
+/// `Bvh`: `q = q_1 * ... * q_n`. Extra angles beyond `axes.len()` are ignored.
+pub fn euler_to_quat(axes: &[Axis], angles: &[f64], convention: Convention) -> DQuat {
+    let mut q = DQuat::IDENTITY;
+    for (a, t) in axes.iter().zip(angles) {
+        let r = axis_quat(*a, *t);
+        q = match convention {
+            Convention::Acclaim => r * q,
+            Convention::Bvh => q * r,
+        };
+    }
+    q
+}
+
+/// The paper's sign-invariant distance between unit quaternions:
+/// `min(|q1 - q2|, |q1 + q2|)` in R^4.
+pub fn distance(q1: DQuat, q2: DQuat) -> f64 {
+    let a = DVec4::from(q1);
+    let b = DVec4::from(q2);
+    (a - b).length().min((a + b).length())
+}
+
+/// Rotation angle between two unit quaternions, in radians (0..=pi).
+pub fn angle_between(q1: DQuat, q2: DQuat) -> f64 {
+    let d = DVec4::from(q1).dot(DVec4::from(q2)).abs().min(1.0);
+    2.0 * d.acos()
+}
+
+/// Returns `x + 2*pi*k` closest to `h`.
+fn wrap_to(x: f64, h: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    x + tau * ((h - x) / tau).round()
+}
+
+fn mat(q: DQuat) -> [[f64; 3]; 3] {
+    // Row-major copy: m[r][c].
+    let m = DMat3::from_quat(q);
+    let c = [m.x_axis, m.y_axis, m.z_axis];
+    let mut out = [[0.0; 3]; 3];
+    for (ci, col) in c.iter().enumerate() {
+        out[0][ci] = col.x;
+        out[1][ci] = col.y;
+        out[2][ci] = col.z;
+    }
+    out
+}
+
+/// Decomposes `q = R_i(a) R_j(b) R_k(c)` (product order, distinct axes).
+fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
+    let (i, j, k) = (ax[0].index(), ax[1].index(), ax[2].index());
+    let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+    let m = mat(q);
+    let a0 = (-s * m[j][k]).atan2(m[k][k]);
+    let cos_b = m[j][k].hypot(m[k][k]);
+    let mut cands: Vec<f64> = vec![a0, a0 + std::f64::consts::PI];
+    if let Some(h) = hint {
+        // Near gimbal lock `a` is ill-conditioned; the hint's value is as
+        // valid as any and keeps the round trip exact.
+        if cos_b < 1e-3 {
+            cands.push(h[0]);
+        }
+    }
+    let mut best: Option<([f64; 3], f64, f64)> = None; // angles, error, hint distance
+    for a in cands {
+        let n = mat(axis_quat(ax[0], -a) * q);
+        let b = (s * n[i][k]).atan2(n[k][k]);
+        let c = (s * n[j][i]).atan2(n[j][j]);
+        let mut v = [a, b, c];
+        let hd = match hint {
+            Some(h) => {
+                for t in 0..3 {
+                    v[t] = wrap_to(v[t], h[t]);
+                }
+                (0..3).map(|t| (v[t] - h[t]).powi(2)).sum::<f64>()
+            }
+            None => {
+                v[0] = wrap_to(v[0], 0.0);
+                v[1].abs()
+            }
+        };
+        let back = axis_quat(ax[0], v[0]) * axis_quat(ax[1], v[1]) * axis_quat(ax[2], v[2]);
+        let err = distance(back, q);
+        let better = match &best {
+            None => true,
+            Some((_, be, bh)) => {
+                // Prefer exact reconstructions; among those, the closest to the hint.
+                let tol = 1e-12;
+                if err <= be.max(0.0) + tol && *be <= err + tol {
+                    hd < *bh
+                } else {
+                    err < *be
+                }
+            }
+        };
+        if better {
+            best = Some((v, err, hd));
+        }
+    }
+    best.map_or([0.0; 3], |b| b.0)
+}
+
+fn remaining_axis(a: Axis, b: Axis) -> Axis {
+    [Axis::X, Axis::Y, Axis::Z]
+        .into_iter()
+        .find(|x| *x != a && *x != b)
+        .unwrap_or(Axis::X)
+}
+
+/// Best fit of `q ~ R_p(x) R_r(y)` (product order) by Gauss-Newton on the
+/// R^4 residual, started from the 3-axis decomposition with the third angle dropped.
+fn fit2(q: DQuat, p: Axis, r: Axis, hint: Option<[f64; 2]>) -> [f64; 2] {
+    let t = remaining_axis(p, r);
+    let h3 = hint.map(|h| [h[0], h[1], 0.0]);
+    let v = decompose3(q, [p, r, t], h3);
+    let (mut x, mut y) = (v[0], v[1]);
+    let target = DVec4::from(q);
+    for _ in 0..8 {
+        let qp = axis_quat(p, x);
+        let qr = axis_quat(r, y);
+        let f = qp * qr;
+        let sign = if DVec4::from(f).dot(target) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let res = DVec4::from(f) * sign - target;
+        if res.length() < 1e-15 {
+            break;
+        }
+        let ep = DQuat::from_vec4(p.unit().extend(0.0));
+        let er = DQuat::from_vec4(r.unit().extend(0.0));
+        let jx = DVec4::from(ep * f) * (0.5 * sign);
+        let jy = DVec4::from(qp * er * qr) * (0.5 * sign);
+        let (a11, a12, a22) = (jx.dot(jx), jx.dot(jy), jy.dot(jy));
+        let (b1, b2) = (-jx.dot(res), -jy.dot(res));
+        let det = a11 * a22 - a12 * a12;
+        if det.abs() < 1e-300 {
+            break;
+        }
+        let dx = (b1 * a22 - b2 * a12) / det;
+        let dy = (a11 * b2 - a12 * b1) / det;
+        x += dx;
+        y += dy;
+        if dx.abs().max(dy.abs()) < 1e-16 {
+            break;
+        }
+    }
+    match hint {
+        Some(h) => [wrap_to(x, h[0]), wrap_to(y, h[1])],
+        None => [x, y],
+    }
+}
+
+/// Converts a rotation back to a joint's own DOFs.
+///
+/// `axes` are the joint's rotation axes in file order under `convention`;
+/// `out` receives one angle (radians) per axis. 1 DOF: the twist about the
+/// axis (the closest rotation about it); 2 DOF: the least-squares best fit in
+/// R^4; 3 DOF: the exact Tait-Bryan angles. `hint` (same length as `axes`)
+/// selects among equivalent solutions. Returns `false` (leaving `out`
+/// untouched) when `axes` repeats an axis, has more than 3 entries, or `out`
+/// is shorter than `axes`.
+pub fn quat_to_euler(
+    q: DQuat,
+    axes: &[Axis],
+    convention: Convention,
+    hint: Option<&[f64]>,
+    out: &mut [f64],
+) -> bool {
+    let n = axes.len();
+    if n > 3 || out.len() < n || hint.is_some_and(|h| h.len() < n) {
+        return false;
+    }
+    for (k, a) in axes.iter().enumerate() {
+        if axes[..k].contains(a) {
+            return false;
+        }
+    }
+    // Work in product order: Acclaim lists axes in reverse product order.
+    let mut prod = [Axis::X; 3];
+    let mut hprod = [0.0; 3];
+    for t in 0..n {
+        let src = match convention {
+            Convention::Acclaim => n - 1 - t,
+            Convention::Bvh => t,
+        };
+        prod[t] = axes[src];
+        if let Some(h) = hint {
+            hprod[t] = h[src];
+        }
+    }
+    let q = q.normalize();
+    let mut res = [0.0; 3];
+    match n {
+        0 => {}
+        1 => {
+            let ax = prod[0].unit();
+            let v = DVec3::new(q.x, q.y, q.z).dot(ax);
+            let th = 2.0 * v.atan2(q.w);
+            res[0] = match hint {
+                Some(_) => wrap_to(th, hprod[0]),
+                None => wrap_to(th, 0.0),
+            };
+        }
+        2 => {
+            let r = fit2(q, prod[0], prod[1], hint.map(|_| [hprod[0], hprod[1]]));
+            res[0] = r[0];
+            res[1] = r[1];
+        }
+        _ => {
+            res = decompose3(q, [prod[0], prod[1], prod[2]], hint.map(|_| hprod));
+        }
+    }
+    for t in 0..n {
+        let dst = match convention {
+            Convention::Acclaim => n - 1 - t,
+            Convention::Bvh => t,
+        };
+        out[dst] = res[t];
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ORDERS: [[Axis; 3]; 6] = [
+        [Axis::X, Axis::Y, Axis::Z],
+        [Axis::X, Axis::Z, Axis::Y],
+        [Axis::Y, Axis::X, Axis::Z],
+        [Axis::Y, Axis::Z, Axis::X],
+        [Axis::Z, Axis::X, Axis::Y],
+        [Axis::Z, Axis::Y, Axis::X],
+    ];
+
+    #[test]
+    fn conventions_are_reverses() {
+        let ang = [0.3, -0.7, 1.1];
+        for o in ORDERS {
+            let a = euler_to_quat(&o, &ang, Convention::Acclaim);
+            let ro = [o[2], o[1], o[0]];
+            let ra = [ang[2], ang[1], ang[0]];
+            let b = euler_to_quat(&ro, &ra, Convention::Bvh);
+            assert!(distance(a, b) < 1e-15);
+        }
+    }
+
+    #[test]
+    fn acclaim_xyz_is_rz_ry_rx() {
+        let q = euler_to_quat(
+            &[Axis::X, Axis::Y, Axis::Z],
+            &[0.1, 0.2, 0.3],
+            Convention::Acclaim,
+        );
+        let m =
+            DMat3::from_rotation_z(0.3) * DMat3::from_rotation_y(0.2) * DMat3::from_rotation_x(0.1);
+        assert!(distance(q, DQuat::from_mat3(&m)) < 1e-15);
+    }
+
+    #[test]
+    fn round_trip_three_dof_including_gimbal() {
+        let vals = [
+            -3.0,
+            -1.5707963267948966,
+            -0.9,
+            0.0,
+            0.4,
+            1.5707963267948966,
+            2.9,
+            3.5,
+            -6.0,
+        ];
+        for conv in [Convention::Acclaim, Convention::Bvh] {
+            for o in ORDERS {
+                for &a in &vals {
+                    for &b in &vals {
+                        for &c in &vals {
+                            let ang = [a, b, c];
+                            let q = euler_to_quat(&o, &ang, conv);
+                            let mut out = [0.0; 3];
+                            assert!(quat_to_euler(q, &o, conv, Some(&ang), &mut out));
+                            for t in 0..3 {
+                                assert!(
+                                    (out[t] - ang[t]).abs().to_degrees() < 1e-9,
+                                    "{o:?} {ang:?} -> {out:?}"
+                                );
+                            }
+                            let mut free = [0.0; 3];
+                            quat_to_euler(q, &o, conv, None, &mut free);
+                            assert!(distance(euler_to_quat(&o, &free, conv), q) < 1e-12);
+                            assert!(free[1].abs() <= std::f64::consts::FRAC_PI_2 + 1e-12);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn one_dof_twist_and_two_dof_fit() {
+        let q = axis_quat(Axis::X, 2.5);
+        let mut out = [0.0];
+        quat_to_euler(q, &[Axis::X], Convention::Acclaim, Some(&[2.4]), &mut out);
+        assert!((out[0] - 2.5).abs() < 1e-14);
+        quat_to_euler(
+            q,
+            &[Axis::X],
+            Convention::Acclaim,
+            Some(&[2.5 - 6.28]),
+            &mut out,
+        );
+        assert!((out[0] - (2.5 - std::f64::consts::TAU)).abs() < 1e-13);
+
+        let axes = [Axis::X, Axis::Z];
+        let ang = [0.7, -1.2];
+        let q = euler_to_quat(&axes, &ang, Convention::Acclaim);
+        let mut o2 = [0.0; 2];
+        quat_to_euler(q, &axes, Convention::Acclaim, None, &mut o2);
+        assert!((o2[0] - 0.7).abs() < 1e-12 && (o2[1] + 1.2).abs() < 1e-12);
+        // A rotation off the 2-DOF manifold: the fit is no worse than the
+        // truncated decomposition and locally optimal.
+        let off = q * axis_quat(Axis::Y, 0.05);
+        quat_to_euler(off, &axes, Convention::Acclaim, None, &mut o2);
+        let d0 = distance(euler_to_quat(&axes, &o2, Convention::Acclaim), off);
+        for (dx, dy) in [(1e-4, 0.0), (-1e-4, 0.0), (0.0, 1e-4), (0.0, -1e-4)] {
+            let p = [o2[0] + dx, o2[1] + dy];
+            assert!(distance(euler_to_quat(&axes, &p, Convention::Acclaim), off) >= d0 - 1e-15);
+        }
+    }
+
+    #[test]
+    fn rejects_bad_axes() {
+        let mut out = [0.0; 3];
+        assert!(!quat_to_euler(
+            DQuat::IDENTITY,
+            &[Axis::X, Axis::X],
+            Convention::Bvh,
+            None,
+            &mut out
+        ));
+        assert!(!quat_to_euler(
+            DQuat::IDENTITY,
+            &[Axis::X; 4],
+            Convention::Bvh,
+            None,
+            &mut out
+        ));
+    }
+
+    #[test]
+    fn distance_is_sign_invariant() {
+        let q = axis_quat(Axis::Y, 0.3);
+        assert!(distance(q, -q) < 1e-15);
+        assert!((distance(q, DQuat::IDENTITY) - distance(-q, DQuat::IDENTITY)).abs() < 1e-15);
+    }
+}

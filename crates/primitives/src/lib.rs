@@ -1,0 +1,1 @@
+//! Per-joint motion-primitive database: clustering and DB format (not built yet).

@@ -1,0 +1,2 @@
+//! Project automation tasks (`cargo xtask ...`).
+fn main() {}
