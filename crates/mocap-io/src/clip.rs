@@ -45,11 +45,18 @@ pub fn format_of(path: &Path) -> Option<Format> {
     }
 }
 
-/// Finds the skeleton of an AMC file: `asf` if given, else the only `.asf`
-/// file in the AMC's directory.
+/// Finds the skeleton of an AMC file: `asf` if given, else in the AMC's
+/// directory `<stem>.asf`, the CMU subject's `<NN>.asf` for `NN_MM.amc`, or
+/// the only `.asf` there.
 pub fn find_asf(amc_path: &Path, asf: Option<&Path>) -> Result<PathBuf> {
     if let Some(a) = asf {
         return Ok(a.to_path_buf());
+    }
+    if let Err(e) = std::fs::metadata(amc_path) {
+        return Err(Error::Io {
+            path: Some(amc_path.to_path_buf()),
+            source: e,
+        });
     }
     let dir = amc_path
         .parent()
@@ -64,6 +71,17 @@ pub fn find_asf(amc_path: &Path, asf: Option<&Path>) -> Result<PathBuf> {
         .filter(|p| format_of(p) == Some(Format::Asf))
         .collect();
     found.sort();
+    // Prefer `<stem>.asf`, then the CMU subject's `<NN>.asf` for `NN_MM.amc`.
+    let stem = amc_path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+    let subject = stem.split('_').next().unwrap_or(stem);
+    for want in [stem, subject] {
+        if let Some(p) = found
+            .iter()
+            .find(|p| p.file_stem().and_then(|s| s.to_str()) == Some(want))
+        {
+            return Ok(p.clone());
+        }
+    }
     match found.len() {
         1 => Ok(found.remove(0)),
         0 => Err(Error::InvalidArgument(format!(

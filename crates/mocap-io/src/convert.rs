@@ -16,7 +16,7 @@
 //! points at its only child or its `End Site`; a joint with several children
 //! becomes a zero-length bone, and each child with a non-zero offset hangs off
 //! an added zero-DOF bone named `<parent>-<child>` that spans the offset
-//! (ASF bones all start at their parent's end). Translation channels on
+//! (ASF bones all start at their parent's end). The root is renamed `root`. Translation channels on
 //! non-root joints have no Acclaim equivalent and are an error.
 
 use glam::{DQuat, DVec3};
@@ -129,8 +129,9 @@ pub fn acclaim_to_bvh(skel: &Skeleton, motion: &Motion) -> Result<(Skeleton, Mot
                     hint.as_ref().map(|h| &h[..]),
                     &mut out,
                 );
-                for a in 0..3 {
-                    m.values[f * nc + o + a] = out[a].to_degrees();
+                let base = f * nc + o;
+                for (dst, v) in m.values[base..base + 3].iter_mut().zip(out) {
+                    *dst = v.to_degrees();
                 }
             }
         }
@@ -148,6 +149,12 @@ pub fn bvh_to_acclaim(skel: &Skeleton, motion: &Motion) -> Result<(Skeleton, Mot
     skel.validate()?;
     motion.check_fits(skel)?;
     for j in skel.joints.iter().skip(1) {
+        if j.name == "root" {
+            return Err(Error::Unsupported {
+                format: Format::Asf,
+                message: "a non-root joint is named `root`".into(),
+            });
+        }
         if j.has_translation() {
             return Err(Error::Unsupported {
                 format: Format::Asf,
@@ -222,7 +229,8 @@ pub fn bvh_to_acclaim(skel: &Skeleton, motion: &Motion) -> Result<(Skeleton, Mot
                     let start = joints[pb].tip.unwrap_or(DVec3::ZERO);
                     joints.push(bone(name, Some(pb), start, src.offset, Vec::new()));
                     let d = joints.len() - 1;
-                    (Some(d), src.offset)
+                    // ASF offsets are exactly the parent's direction * length.
+                    (Some(d), joints[d].tip.unwrap_or(DVec3::ZERO))
                 } else {
                     (Some(pb), joints[pb].tip.unwrap_or(DVec3::ZERO))
                 }
@@ -237,6 +245,8 @@ pub fn bvh_to_acclaim(skel: &Skeleton, motion: &Motion) -> Result<(Skeleton, Mot
             acclaim_channels(src),
         );
         if j == 0 {
+            // The Acclaim root is always called `root`.
+            b.name = "root".into();
             b.offset = src.offset;
         }
         joints.push(b);

@@ -9,6 +9,7 @@
 pub mod amc;
 pub mod asf;
 pub mod bvh;
+pub mod clip;
 pub mod convert;
 pub mod data;
 pub mod error;

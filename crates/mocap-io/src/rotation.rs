@@ -239,12 +239,12 @@ pub fn quat_to_euler(
             res = decompose3(q, [prod[0], prod[1], prod[2]], hint.map(|_| hprod));
         }
     }
-    for t in 0..n {
+    for (t, r) in res.iter().enumerate().take(n) {
         let dst = match convention {
             Convention::Acclaim => n - 1 - t,
             Convention::Bvh => t,
         };
-        out[dst] = res[t];
+        out[dst] = *r;
     }
     true
 }
@@ -290,11 +290,11 @@ mod tests {
     fn round_trip_three_dof_including_gimbal() {
         let vals = [
             -3.0,
-            -1.5707963267948966,
+            -std::f64::consts::FRAC_PI_2,
             -0.9,
             0.0,
             0.4,
-            1.5707963267948966,
+            std::f64::consts::FRAC_PI_2,
             2.9,
             3.5,
             -6.0,
@@ -335,7 +335,7 @@ mod tests {
             q,
             &[Axis::X],
             Convention::Acclaim,
-            Some(&[2.5 - 6.28]),
+            Some(&[2.5 - 6.3]),
             &mut out,
         );
         assert!((out[0] - (2.5 - std::f64::consts::TAU)).abs() < 1e-13);

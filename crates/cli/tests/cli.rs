@@ -1,0 +1,79 @@
+//! End-to-end tests of the `mocap` binary on the bundled fixtures.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
+}
+
+fn mocap(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
+        .args(args)
+        .output()
+        .expect("run mocap");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn inspect_reports_raw_size_with_denominator() {
+    let f = fixtures().join("asf-amc/tiny.amc");
+    let (ok, out, err) = mocap(&["inspect", f.to_str().unwrap(), "--fps", "30"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("frames:    3"), "{out}");
+    assert!(
+        out.contains("raw size:  168 bytes (14 DOF values x 4 bytes x 3 frames)"),
+        "{out}"
+    );
+}
+
+#[test]
+fn convert_amc_to_bvh_and_back() {
+    let dir = std::env::temp_dir().join(format!("mocap-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bvh = dir.join("t.bvh");
+    let amc = dir.join("t.amc");
+    let f = fixtures().join("asf-amc/tiny.amc");
+    let (ok, _, err) = mocap(&[
+        "convert",
+        f.to_str().unwrap(),
+        "--fps",
+        "30",
+        "-o",
+        bvh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = mocap(&[
+        "convert",
+        bvh.to_str().unwrap(),
+        "-o",
+        amc.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(dir.join("t.asf").exists());
+    let (ok, out, err) = mocap(&["inspect", amc.to_str().unwrap(), "--fps", "30"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("frames:    3"), "{out}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn errors_are_one_line_and_nonzero() {
+    let (ok, _, err) = mocap(&["inspect", "/definitely/not/here.bvh"]);
+    assert!(!ok);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: "), "{err}");
+
+    let bad = fixtures().join("bvh/wrong_value_count.bvh");
+    let (ok, _, err) = mocap(&["inspect", bad.to_str().unwrap()]);
+    assert!(!ok);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("wrong_value_count.bvh:"), "{err}");
+
+    let (ok, _, err) = mocap(&["inspect", "x.txt"]);
+    assert!(!ok && err.contains("extension"), "{err}");
+}

@@ -1,0 +1,270 @@
+//! Per-channel transforms of a multi-channel segment (`frames x channels`).
+//!
+//! A motion residual is `n` frames of `c` channels (3 for a translation, 4 for a quaternion).
+//! The wavelet runs along the frame axis of every channel with the same level count.
+//!
+//! Two buffer layouts are supported:
+//!
+//! * **frame-major** (the crate's main layout, the natural order of motion data):
+//!   `data[f * channels + ch]` is channel `ch` of frame `f`. After the forward transform
+//!   `data[i * channels + ch]` is coefficient `i` (in the [layout](crate::wavelet) of
+//!   [`subbands`](crate::subbands)) of channel `ch`, so a "row" of coefficients stays
+//!   interleaved like a frame.
+//! * **channel-major**: `data[ch * frames + f]`; each channel is a contiguous run of
+//!   `frames` values that is transformed in place.
+
+use crate::error::{check_finite, Error, Result};
+use crate::wavelet::{
+    effective_levels, forward_unchecked, inverse_unchecked, scratch_len, Wavelet, Workspace,
+};
+
+/// Number of frames of a `channels`-channel buffer of `len` values.
+fn frames_of(len: usize, channels: usize) -> Result<usize> {
+    if channels == 0 {
+        return Err(Error::InvalidParameter {
+            name: "channels",
+            reason: "must be at least 1",
+        });
+    }
+    if len == 0 {
+        return Err(Error::EmptyInput);
+    }
+    if len % channels != 0 {
+        return Err(Error::LengthMismatch {
+            expected: (len / channels).saturating_add(1).saturating_mul(channels),
+            actual: len,
+        });
+    }
+    Ok(len / channels)
+}
+
+#[derive(Clone, Copy)]
+enum Dir {
+    Forward,
+    Inverse,
+}
+
+fn run(x: &mut [f64], scratch: &mut [f64], wavelet: Wavelet, levels: usize, dir: Dir) {
+    match dir {
+        Dir::Forward => forward_unchecked(x, scratch, wavelet, levels),
+        Dir::Inverse => inverse_unchecked(x, scratch, wavelet, levels),
+    }
+}
+
+fn frame_major(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+    dir: Dir,
+) -> Result<usize> {
+    let frames = frames_of(data.len(), channels)?;
+    check_finite(data)?;
+    let levels = effective_levels(frames, levels);
+    if levels == 0 {
+        return Ok(0);
+    }
+    // Layout in the workspace: one gathered channel, then the lifting scratch.
+    ws.reserve(frames + scratch_len(frames));
+    let (column, scratch) = ws.buf.split_at_mut(frames);
+    for ch in 0..channels {
+        for (c, v) in column
+            .iter_mut()
+            .zip(data.iter().skip(ch).step_by(channels))
+        {
+            *c = *v;
+        }
+        run(column, scratch, wavelet, levels, dir);
+        for (v, c) in data
+            .iter_mut()
+            .skip(ch)
+            .step_by(channels)
+            .zip(column.iter())
+        {
+            *v = *c;
+        }
+    }
+    Ok(levels)
+}
+
+fn channel_major(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+    dir: Dir,
+) -> Result<usize> {
+    let frames = frames_of(data.len(), channels)?;
+    check_finite(data)?;
+    let levels = effective_levels(frames, levels);
+    ws.reserve(scratch_len(frames));
+    for column in data.chunks_exact_mut(frames) {
+        run(column, &mut ws.buf, wavelet, levels, dir);
+    }
+    Ok(levels)
+}
+
+/// Forward transform of every channel of a frame-major buffer (`data[f * channels + ch]`),
+/// in place, with the same level count for all channels.
+///
+/// Returns the applied level count, `min(levels, max_levels(frames))`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] if `channels == 0`, [`Error::EmptyInput`] for an empty buffer,
+/// [`Error::LengthMismatch`] if `data.len()` is not a multiple of `channels`,
+/// [`Error::NonFinite`] for a NaN/infinite value (data untouched).
+pub fn forward_frame_major(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+) -> Result<usize> {
+    frame_major(data, channels, wavelet, levels, ws, Dir::Forward)
+}
+
+/// Inverse of [`forward_frame_major`].
+///
+/// # Errors
+/// As [`forward_frame_major`].
+pub fn inverse_frame_major(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+) -> Result<usize> {
+    frame_major(data, channels, wavelet, levels, ws, Dir::Inverse)
+}
+
+/// Forward transform of every channel of a channel-major buffer (`data[ch * frames + f]`),
+/// in place, with the same level count for all channels.
+///
+/// # Errors
+/// As [`forward_frame_major`].
+pub fn forward_channel_major(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+) -> Result<usize> {
+    channel_major(data, channels, wavelet, levels, ws, Dir::Forward)
+}
+
+/// Inverse of [`forward_channel_major`].
+///
+/// # Errors
+/// As [`forward_frame_major`].
+pub fn inverse_channel_major(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+) -> Result<usize> {
+    channel_major(data, channels, wavelet, levels, ws, Dir::Inverse)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wavelet::forward;
+
+    fn frame_major_signal(frames: usize, channels: usize) -> Vec<f64> {
+        (0..frames * channels)
+            .map(|i| {
+                let f = (i / channels) as f64;
+                let ch = (i % channels) as f64;
+                (f * 0.3 + ch).sin() * (ch + 1.0) + f * 0.01 * ch
+            })
+            .collect()
+    }
+
+    #[test]
+    fn frame_major_equals_per_channel_transform() {
+        let mut ws = Workspace::new();
+        for wavelet in [Wavelet::Cdf97, Wavelet::Cdf53] {
+            for (frames, channels) in [(16, 4), (17, 3), (1, 4), (2, 3), (33, 1)] {
+                let x = frame_major_signal(frames, channels);
+                let mut y = x.clone();
+                let l = forward_frame_major(&mut y, channels, wavelet, 4, &mut ws).unwrap();
+                assert_eq!(l, effective_levels(frames, 4));
+                for ch in 0..channels {
+                    let mut col: Vec<f64> = x.iter().skip(ch).step_by(channels).copied().collect();
+                    forward(&mut col, wavelet, 4).unwrap();
+                    let got: Vec<f64> = y.iter().skip(ch).step_by(channels).copied().collect();
+                    assert_eq!(col, got, "{wavelet:?} {frames}x{channels} ch {ch}");
+                }
+                inverse_frame_major(&mut y, channels, wavelet, 4, &mut ws).unwrap();
+                let err = x
+                    .iter()
+                    .zip(&y)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn channel_major_matches_frame_major() {
+        let mut ws = Workspace::new();
+        let (frames, channels) = (19, 4);
+        let fm = frame_major_signal(frames, channels);
+        let mut cm = vec![0.0; fm.len()];
+        for f in 0..frames {
+            for ch in 0..channels {
+                cm[ch * frames + f] = fm[f * channels + ch];
+            }
+        }
+        let mut a = fm.clone();
+        let mut b = cm.clone();
+        forward_frame_major(&mut a, channels, Wavelet::Cdf97, 3, &mut ws).unwrap();
+        forward_channel_major(&mut b, channels, Wavelet::Cdf97, 3, &mut ws).unwrap();
+        for f in 0..frames {
+            for ch in 0..channels {
+                assert_eq!(a[f * channels + ch], b[ch * frames + f]);
+            }
+        }
+        inverse_channel_major(&mut b, channels, Wavelet::Cdf97, 3, &mut ws).unwrap();
+        let err = cm
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-12);
+    }
+
+    #[test]
+    fn errors() {
+        let mut ws = Workspace::new();
+        let mut d = vec![0.0; 10];
+        assert_eq!(
+            forward_frame_major(&mut d, 4, Wavelet::Cdf97, 2, &mut ws),
+            Err(Error::LengthMismatch {
+                expected: 12,
+                actual: 10
+            })
+        );
+        assert!(matches!(
+            forward_channel_major(&mut d, 0, Wavelet::Cdf97, 2, &mut ws),
+            Err(Error::InvalidParameter {
+                name: "channels",
+                ..
+            })
+        ));
+        let mut e: Vec<f64> = vec![];
+        assert_eq!(
+            inverse_frame_major(&mut e, 3, Wavelet::Cdf53, 2, &mut ws),
+            Err(Error::EmptyInput)
+        );
+        d[7] = f64::NEG_INFINITY;
+        assert_eq!(
+            inverse_channel_major(&mut d, 5, Wavelet::Cdf53, 2, &mut ws),
+            Err(Error::NonFinite { index: 7 })
+        );
+    }
+}
