@@ -138,9 +138,17 @@ fn remaining_axis(a: Axis, b: Axis) -> Axis {
 /// R^4 residual, started from the 3-axis decomposition with the third angle dropped.
 fn fit2(q: DQuat, p: Axis, r: Axis, hint: Option<[f64; 2]>) -> [f64; 2] {
     let t = remaining_axis(p, r);
-    let h3 = hint.map(|h| [h[0], h[1], 0.0]);
-    let v = decompose3(q, [p, r, t], h3);
-    let (mut x, mut y) = (v[0], v[1]);
+    let v = decompose3(q, [p, r, t], None);
+    // Of the two Tait-Bryan branches, start from the one whose dropped third
+    // angle is smallest: the other can be far from any 2-DOF rotation.
+    let pi = std::f64::consts::PI;
+    let alt = [v[0] + pi, pi - v[1], v[2] + pi];
+    let pick = if wrap_to(alt[2], 0.0).abs() < wrap_to(v[2], 0.0).abs() {
+        alt
+    } else {
+        v
+    };
+    let (mut x, mut y) = (pick[0], pick[1]);
     let target = DVec4::from(q);
     for _ in 0..8 {
         let qp = axis_quat(p, x);
@@ -355,6 +363,20 @@ mod tests {
             let p = [o2[0] + dx, o2[1] + dy];
             assert!(distance(euler_to_quat(&axes, &p, Convention::Acclaim), off) >= d0 - 1e-15);
         }
+    }
+
+    #[test]
+    fn two_dof_beyond_ninety_degrees() {
+        // A CMU thumb: rx near -180, rz near 97 (the middle angle of the
+        // embedding order exceeds 90 degrees).
+        let axes = [Axis::X, Axis::Z];
+        let ang = [(-180.554f64).to_radians(), 96.9674f64.to_radians()];
+        let q = euler_to_quat(&axes, &ang, Convention::Acclaim);
+        let mut out = [0.0; 2];
+        quat_to_euler(q, &axes, Convention::Acclaim, None, &mut out);
+        assert!(distance(euler_to_quat(&axes, &out, Convention::Acclaim), q) < 1e-12);
+        quat_to_euler(q, &axes, Convention::Acclaim, Some(&ang), &mut out);
+        assert!((out[0] - ang[0]).abs() < 1e-12 && (out[1] - ang[1]).abs() < 1e-12);
     }
 
     #[test]

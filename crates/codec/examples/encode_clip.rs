@@ -1,0 +1,48 @@
+//! Encodes one clip and prints sizes, ratio and errors:
+//! `cargo run --release -p mocap-codec --example encode_clip -- CLIP.amc [t_L]`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_io::{clip, Limits};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let path = args.get(1).ok_or("usage: encode_clip CLIP [t_L]")?;
+    let t_l: f64 = args.get(2).map_or(Ok(0.01), |s| s.parse())?;
+    let c = clip::load(Path::new(path), None, None, &Limits::default())?;
+    let t0 = Instant::now();
+    let enc = Encoder::new(None, Settings::with_t_l(t_l))?.encode(&c.skeleton, &c.motion)?;
+    let te = t0.elapsed();
+    let t1 = Instant::now();
+    let dec = Decoder::new(None).decode(&enc.bytes, None)?;
+    let td = t1.elapsed();
+    let r = &enc.report;
+    let n = r.frames as f64;
+    println!(
+        "{path}: {} frames, raw {} B, payload {} B ({:.1}:1), total {} B ({:.1}:1), {:.1} bits/frame",
+        r.frames,
+        r.raw_bytes,
+        r.payload_bytes,
+        r.payload_ratio(),
+        r.total_bytes,
+        r.total_ratio(),
+        r.payload_bytes as f64 * 8.0 / n
+    );
+    println!(
+        "  max d lower {:.5} upper {:.5}, translation {:.4} cm; encode {:.1} us/frame, decode {:.2} us/frame",
+        r.max_distance_lower,
+        r.max_distance_upper,
+        r.max_translation_cm,
+        te.as_secs_f64() * 1e6 / n,
+        td.as_secs_f64() * 1e6 / n
+    );
+    let segs: usize = r.joints.iter().map(|j| j.segments).sum();
+    let res: usize = r.joints.iter().map(|j| j.residual_segments).sum();
+    let prim: usize = r.joints.iter().map(|j| j.primitive_segments).sum();
+    let nz: usize = r.joints.iter().map(|j| j.nonzero).sum();
+    println!("  segments {segs}, with residual {res}, primitive {prim}, nonzero coeffs {nz}");
+    assert_eq!(dec.tracks, enc.decoded);
+    Ok(())
+}

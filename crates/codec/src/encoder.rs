@@ -1,0 +1,527 @@
+//! The batch encoder.
+
+use glam::{DQuat, DVec3};
+use mocap_entropy::MixedEncoder;
+use mocap_io::rotation::distance;
+use mocap_io::tracks::Tracks;
+use mocap_io::{Motion, Skeleton};
+use mocap_primitives::Database;
+use mocap_residual::{ResidualConfig, Workspace};
+use mocap_segment::SegmentConfig;
+
+use crate::container::{self, Header};
+use crate::error::{Error, Result};
+use crate::joint::{
+    apply_rotation, decode_coeffs, grid_for, log, predict_rotation, predict_translation,
+    quantize_paper, Dofs, Predictor, LEVELS, PRIMITIVE_FRAMES, WAVELET,
+};
+use crate::settings::{BodyGroup, ResidualMode, Settings};
+use crate::streams::{database_map, register, Streams};
+
+/// Slack kept below every bound so rounding in the output writer cannot
+/// push a checked value over it.
+const MARGIN: f64 = 1e-9;
+
+/// Per-joint figures of an encoding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointReport {
+    /// Joint name.
+    pub name: String,
+    /// Body group.
+    pub group: BodyGroup,
+    /// Threshold applied to its rotation.
+    pub threshold: f64,
+    /// Rotation segments.
+    pub segments: usize,
+    /// Segments that carry a residual.
+    pub residual_segments: usize,
+    /// Segments predicted by a database primitive.
+    pub primitive_segments: usize,
+    /// Residual coefficients sent (incl. zeros).
+    pub coefficients: usize,
+    /// Nonzero residual coefficients.
+    pub nonzero: usize,
+    /// Largest rotation error (quaternion distance) after projection to the DOFs.
+    pub max_distance: f64,
+    /// Largest translation error in centimetres (joints with translation channels).
+    pub max_translation_cm: Option<f64>,
+}
+
+/// Figures of an encoding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// Frames coded.
+    pub frames: usize,
+    /// Raw size: DOF values x 4 bytes x frames.
+    pub raw_bytes: u64,
+    /// Whole container.
+    pub total_bytes: usize,
+    /// Entropy-coded motion payload.
+    pub payload_bytes: usize,
+    /// Embedded skeleton (deflated text plus its lengths), 0 when not embedded.
+    pub skeleton_bytes: usize,
+    /// Per joint.
+    pub joints: Vec<JointReport>,
+    /// Largest lower-body rotation error.
+    pub max_distance_lower: f64,
+    /// Largest upper-body rotation error.
+    pub max_distance_upper: f64,
+    /// Largest translation error (cm).
+    pub max_translation_cm: f64,
+}
+
+impl Report {
+    /// Raw size over the motion payload.
+    pub fn payload_ratio(&self) -> f64 {
+        self.raw_bytes as f64 / self.payload_bytes.max(1) as f64
+    }
+    /// Raw size over the whole container.
+    pub fn total_ratio(&self) -> f64 {
+        self.raw_bytes as f64 / self.total_bytes.max(1) as f64
+    }
+}
+
+/// An encoded clip.
+#[derive(Debug, Clone)]
+pub struct Encoded {
+    /// The container bytes.
+    pub bytes: Vec<u8>,
+    /// What was measured while encoding.
+    pub report: Report,
+    /// The decoded tracks, exactly as the decoder will reproduce them.
+    pub decoded: Tracks,
+}
+
+/// Encodes clips with fixed settings and an optional primitive database.
+#[derive(Debug, Clone)]
+pub struct Encoder<'a> {
+    db: Option<&'a Database>,
+    settings: Settings,
+}
+
+/// Reusable buffers of the per-segment work.
+#[derive(Default)]
+struct Scratch {
+    pred: Vec<DQuat>,
+    best_pred: Vec<DQuat>,
+    norm: Vec<DQuat>,
+    out: Vec<DQuat>,
+    res: Vec<f64>,
+    dec: Vec<f64>,
+    q: Vec<i32>,
+    tpred: Vec<DVec3>,
+    ws: Workspace,
+    rot_scratch: Vec<DQuat>,
+}
+
+impl<'a> Encoder<'a> {
+    /// An encoder. `db` is used when `settings.use_database` is set.
+    pub fn new(db: Option<&'a Database>, settings: Settings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Encoder { db, settings })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Encodes a whole clip.
+    pub fn encode(&self, skel: &Skeleton, motion: &Motion) -> Result<Encoded> {
+        let st = &self.settings;
+        let tracks = Tracks::from_motion(skel, motion)?;
+        let db = if st.use_database { self.db } else { None };
+        let map = database_map(skel, db);
+        let cm = st
+            .cm_per_unit
+            .or_else(|| skel.units.cm_per_unit())
+            .unwrap_or(1.0);
+        let t_pos = st.t_pos_cm / cm;
+        let groups: Vec<BodyGroup> = skel
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| st.body_map.group(i, &j.name))
+            .collect();
+        let mut enc = MixedEncoder::new();
+        let streams = register(&mut enc, st.s_m, db, &map)?;
+        let seg_cfg = SegmentConfig {
+            s_min: st.s_min,
+            s_max: st.s_m,
+            ..SegmentConfig::default()
+        };
+        let mut decoded = Tracks {
+            frames: tracks.frames,
+            fps: tracks.fps,
+            rotations: vec![Vec::new(); skel.joints.len()],
+            translations: vec![Vec::new(); skel.joints.len()],
+        };
+        let mut reports = Vec::with_capacity(skel.joints.len());
+        let mut sc = Scratch::default();
+        for (j, joint) in skel.joints.iter().enumerate() {
+            let threshold = st.threshold(groups[j]);
+            let mut rep = JointReport {
+                name: joint.name.clone(),
+                group: groups[j],
+                threshold,
+                segments: 0,
+                residual_segments: 0,
+                primitive_segments: 0,
+                coefficients: 0,
+                nonzero: 0,
+                max_distance: 0.0,
+                max_translation_cm: None,
+            };
+            let track = &tracks.rotations[j];
+            if !track.is_empty() {
+                let dofs = Dofs::new(joint.rotation_axes(), skel.convention);
+                let segs = mocap_segment::segment(track, &seg_cfg)?;
+                let ctx = RotCtx {
+                    dofs: &dofs,
+                    bound: threshold - MARGIN,
+                    db_joint: map[j].and_then(|k| Some((db?, k))),
+                    residual: st.residual,
+                    cfg: ResidualConfig::new(WAVELET, LEVELS, grid_for(threshold)?),
+                };
+                let out = &mut decoded.rotations[j];
+                out.reserve_exact(track.len());
+                for s in segs {
+                    let (prev, prev2) = last_two(out);
+                    encode_rotation_segment(
+                        &ctx,
+                        &streams,
+                        j,
+                        &track[s.start..s.end],
+                        prev,
+                        prev2,
+                        &mut enc,
+                        &mut sc,
+                        &mut rep,
+                    )?;
+                    out.extend_from_slice(&sc.out);
+                }
+                for (a, b) in track.iter().zip(out.iter()) {
+                    rep.max_distance = rep.max_distance.max(distance(*a, *b));
+                }
+            }
+            let ttrack = &tracks.translations[j];
+            if !ttrack.is_empty() {
+                let out = &mut decoded.translations[j];
+                let cfg = ResidualConfig::new(WAVELET, LEVELS, grid_for(t_pos)?);
+                let mut start = 0;
+                while start < ttrack.len() {
+                    let end = (start + st.s_m).min(ttrack.len());
+                    let (prev, prev2) = last_two_v(out);
+                    encode_translation_segment(
+                        &ttrack[start..end],
+                        prev,
+                        prev2,
+                        t_pos - MARGIN * t_pos,
+                        &cfg,
+                        st.residual,
+                        &streams,
+                        &mut enc,
+                        &mut sc,
+                        out,
+                    )?;
+                    start = end;
+                }
+                let worst = ttrack
+                    .iter()
+                    .zip(out.iter())
+                    .map(|(a, b)| (*a - *b).length())
+                    .fold(0.0, f64::max);
+                rep.max_translation_cm = Some(worst * cm);
+            }
+            reports.push(rep);
+        }
+        let payload = enc.finish()?;
+        let header = Header {
+            t_l: st.t_l,
+            t_u_ratio: st.t_u_ratio,
+            t_pos,
+            s_m: st.s_m,
+            s_min: st.s_min,
+            residual: st.residual,
+            database: db.map_or(0, Database::fingerprint),
+            fps: motion.fps,
+            frame_time: motion.frame_time,
+            frames: tracks.frames,
+            angle: motion.angle,
+            first_frame_number: motion.first_frame_number,
+            skeleton_fingerprint: 0,
+            skeleton_embedded: st.embed_skeleton,
+            skeleton_bytes: 0,
+            amc_header: motion.amc_header.clone(),
+            groups: groups.clone(),
+        };
+        let bytes = container::write(&header, skel, &payload)?;
+        let skeleton_bytes = if st.embed_skeleton {
+            container::read(&bytes, None, &crate::Limits::default())?
+                .header
+                .skeleton_bytes
+        } else {
+            0
+        };
+        let mut report = Report {
+            frames: tracks.frames,
+            raw_bytes: motion.raw_bytes(),
+            total_bytes: bytes.len(),
+            payload_bytes: payload.len(),
+            skeleton_bytes,
+            joints: reports,
+            max_distance_lower: 0.0,
+            max_distance_upper: 0.0,
+            max_translation_cm: 0.0,
+        };
+        for r in &report.joints {
+            match r.group {
+                BodyGroup::Lower => {
+                    report.max_distance_lower = report.max_distance_lower.max(r.max_distance)
+                }
+                BodyGroup::Upper => {
+                    report.max_distance_upper = report.max_distance_upper.max(r.max_distance)
+                }
+            }
+            if let Some(t) = r.max_translation_cm {
+                report.max_translation_cm = report.max_translation_cm.max(t);
+            }
+        }
+        Ok(Encoded {
+            bytes,
+            report,
+            decoded,
+        })
+    }
+}
+
+/// The last two decoded rotations (identity before the start).
+pub(crate) fn last_two(out: &[DQuat]) -> (DQuat, DQuat) {
+    match out {
+        [] => (DQuat::IDENTITY, DQuat::IDENTITY),
+        [a] => (*a, *a),
+        [.., b, a] => (*a, *b),
+    }
+}
+
+/// The last two decoded translations (zero before the start).
+pub(crate) fn last_two_v(out: &[DVec3]) -> (DVec3, DVec3) {
+    match out {
+        [] => (DVec3::ZERO, DVec3::ZERO),
+        [a] => (*a, *a),
+        [.., b, a] => (*a, *b),
+    }
+}
+
+struct RotCtx<'c> {
+    dofs: &'c Dofs,
+    bound: f64,
+    db_joint: Option<(&'c Database, usize)>,
+    residual: ResidualMode,
+    cfg: ResidualConfig,
+}
+
+fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
+    let mut worst = 0.0f64;
+    for (p, q) in pred.iter().zip(orig) {
+        let d = distance(dofs.project(*p), *q);
+        worst = worst.max(d);
+        if worst > bound * 64.0 {
+            break; // far off: no need for the exact figure
+        }
+    }
+    worst
+}
+
+#[allow(clippy::too_many_arguments)]
+fn encode_rotation_segment(
+    ctx: &RotCtx<'_>,
+    streams: &Streams,
+    joint: usize,
+    seg: &[DQuat],
+    prev: DQuat,
+    prev2: DQuat,
+    enc: &mut MixedEncoder,
+    sc: &mut Scratch,
+    rep: &mut JointReport,
+) -> Result<()> {
+    let len = seg.len();
+    enc.push(streams.len, len as u32)?;
+    rep.segments += 1;
+    // Candidate predictors, cheapest first.
+    let mut cands = vec![Predictor::Hold];
+    if prev != prev2 {
+        cands.push(Predictor::Extrapolate);
+    }
+    if let Some((db, k)) = ctx.db_joint {
+        mocap_segment::resample(seg, PRIMITIVE_FRAMES, &mut sc.norm)?;
+        let (id, _) = db.best_match(k, &sc.norm)?;
+        cands.push(Predictor::Primitive(id as u32));
+    }
+    let mut best: Option<(Predictor, f64)> = None;
+    for &c in &cands {
+        let prim = match c {
+            Predictor::Primitive(id) => ctx
+                .db_joint
+                .and_then(|(db, k)| db.primitive(k, id as usize)),
+            _ => None,
+        };
+        predict_rotation(c, prev, prev2, prim, len, &mut sc.pred)?;
+        let err = max_error(&sc.pred, seg, ctx.dofs, ctx.bound);
+        if err <= ctx.bound {
+            enc.push(streams.mode, c.mode(false))?;
+            if let Predictor::Primitive(id) = c {
+                push_prim(enc, streams, joint, id)?;
+                rep.primitive_segments += 1;
+            }
+            sc.out.clear();
+            sc.out.extend(sc.pred.iter().map(|p| ctx.dofs.project(*p)));
+            return Ok(());
+        }
+        // Residual energy decides between predictors when all miss.
+        let energy: f64 = sc
+            .pred
+            .iter()
+            .zip(seg)
+            .map(|(p, q)| log(p.inverse() * *q).length_squared())
+            .sum();
+        if best.is_none_or(|(_, e)| energy < e) {
+            best = Some((c, energy));
+            std::mem::swap(&mut sc.best_pred, &mut sc.pred);
+        }
+    }
+    let (pred_kind, _) = best.ok_or_else(|| Error::BoundNotMet("no predictor".into()))?;
+    enc.push(streams.mode, pred_kind.mode(true))?;
+    if let Predictor::Primitive(id) = pred_kind {
+        push_prim(enc, streams, joint, id)?;
+        rep.primitive_segments += 1;
+    }
+    rep.residual_segments += 1;
+    sc.res.clear();
+    for (p, q) in sc.best_pred.iter().zip(seg) {
+        let r = log(p.inverse() * *q);
+        sc.res.extend_from_slice(&[r.x, r.y, r.z]);
+    }
+    let (index, q) = match ctx.residual {
+        ResidualMode::Bounded => {
+            let pred = &sc.best_pred;
+            let dofs = ctx.dofs;
+            let bound = ctx.bound;
+            let scratch = &mut sc.rot_scratch;
+            let e = mocap_residual::encode_residual(&sc.res, 3, &ctx.cfg, |f, _orig, dec| {
+                let r = DVec3::new(dec[0], dec[1], dec[2]);
+                let _ = &scratch;
+                distance(dofs.project(pred[f] * crate::joint::exp(r)), seg[f]) <= bound
+            })?
+            .ok_or_else(|| {
+                Error::BoundNotMet(format!(
+                    "joint `{}`: rotation bound {bound} unreachable",
+                    rep.name
+                ))
+            })?;
+            (e.grid_index, e.quantized)
+        }
+        ResidualMode::Paper => {
+            let mut c = sc.res.clone();
+            let levels = mocap_residual::effective_levels(len, LEVELS);
+            mocap_residual::forward_frame_major(&mut c, 3, WAVELET, levels, &mut sc.ws)?;
+            let k = quantize_paper(&c, &ctx.cfg.grid, &mut sc.q);
+            (k, sc.q.clone())
+        }
+    };
+    enc.push(streams.step, index)?;
+    enc.push_coeffs(streams.rot, &q)?;
+    rep.coefficients += q.len();
+    rep.nonzero += q.iter().filter(|v| **v != 0).count();
+    let step = ctx.cfg.grid.step(index).unwrap_or(1.0);
+    decode_coeffs(&q, len, step, &mut sc.dec, &mut sc.ws)?;
+    apply_rotation(&sc.best_pred, &sc.dec, ctx.dofs, &mut sc.out);
+    Ok(())
+}
+
+fn push_prim(enc: &mut MixedEncoder, streams: &Streams, joint: usize, id: u32) -> Result<()> {
+    match streams.prim.get(joint).copied().flatten() {
+        Some(m) => Ok(enc.push(m, id)?),
+        None => Err(Error::Mismatch(
+            "primitive predictor on a joint without primitives".into(),
+        )),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn encode_translation_segment(
+    seg: &[DVec3],
+    prev: DVec3,
+    prev2: DVec3,
+    bound: f64,
+    cfg: &ResidualConfig,
+    mode: ResidualMode,
+    streams: &Streams,
+    enc: &mut MixedEncoder,
+    sc: &mut Scratch,
+    out: &mut Vec<DVec3>,
+) -> Result<()> {
+    let len = seg.len();
+    let mut best: Option<(Predictor, f64)> = None;
+    let cands: &[Predictor] = if prev == prev2 {
+        &[Predictor::Hold]
+    } else {
+        &[Predictor::Hold, Predictor::Extrapolate]
+    };
+    for &c in cands {
+        predict_translation(c, prev, prev2, len, &mut sc.tpred);
+        let worst = sc
+            .tpred
+            .iter()
+            .zip(seg)
+            .map(|(p, x)| (*p - *x).length())
+            .fold(0.0, f64::max);
+        if worst <= bound {
+            enc.push(streams.tmode, c.mode(false))?;
+            out.extend_from_slice(&sc.tpred);
+            return Ok(());
+        }
+        let energy: f64 = sc
+            .tpred
+            .iter()
+            .zip(seg)
+            .map(|(p, x)| (*p - *x).length_squared())
+            .sum();
+        if best.is_none_or(|(_, e)| energy < e) {
+            best = Some((c, energy));
+        }
+    }
+    let (c, _) = best.ok_or_else(|| Error::BoundNotMet("no translation predictor".into()))?;
+    predict_translation(c, prev, prev2, len, &mut sc.tpred);
+    enc.push(streams.tmode, c.mode(true))?;
+    sc.res.clear();
+    for (p, x) in sc.tpred.iter().zip(seg) {
+        let r = *x - *p;
+        sc.res.extend_from_slice(&[r.x, r.y, r.z]);
+    }
+    let (index, q) = match mode {
+        ResidualMode::Bounded => {
+            let e = mocap_residual::encode_residual(&sc.res, 3, cfg, |_, orig, dec| {
+                let d = DVec3::new(orig[0] - dec[0], orig[1] - dec[1], orig[2] - dec[2]);
+                d.length() <= bound
+            })?
+            .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
+            (e.grid_index, e.quantized)
+        }
+        ResidualMode::Paper => {
+            let mut c = sc.res.clone();
+            let levels = mocap_residual::effective_levels(len, LEVELS);
+            mocap_residual::forward_frame_major(&mut c, 3, WAVELET, levels, &mut sc.ws)?;
+            let k = quantize_paper(&c, &cfg.grid, &mut sc.q);
+            (k, sc.q.clone())
+        }
+    };
+    enc.push(streams.tstep, index)?;
+    enc.push_coeffs(streams.trans, &q)?;
+    let step = cfg.grid.step(index).unwrap_or(1.0);
+    decode_coeffs(&q, len, step, &mut sc.dec, &mut sc.ws)?;
+    for (i, p) in sc.tpred.iter().enumerate() {
+        out.push(*p + DVec3::new(sc.dec[3 * i], sc.dec[3 * i + 1], sc.dec[3 * i + 2]));
+    }
+    Ok(())
+}

@@ -1,0 +1,239 @@
+//! Per-segment prediction and reconstruction, shared by the encoder and the
+//! decoder so both compute bit-identical results.
+
+use glam::{DQuat, DVec3};
+use mocap_io::rotation::{euler_to_quat, quat_to_euler};
+use mocap_io::{Axis, Convention};
+use mocap_residual::{decode_residual_into, StepGrid, Wavelet, Workspace};
+
+use crate::error::{Error, Result};
+
+/// Wavelet used for residuals (the paper's CDF 9/7).
+pub const WAVELET: Wavelet = Wavelet::Cdf97;
+/// Wavelet levels requested per segment (capped for short segments).
+pub const LEVELS: usize = 4;
+/// Steps in a residual grid (4 per octave: 2^16 range).
+pub const GRID_LEN: u32 = 64;
+/// Smallest grid step relative to the error bound.
+pub const GRID_MIN_REL: f64 = 1.0 / 64.0;
+/// Frames of a normalized primitive.
+pub const PRIMITIVE_FRAMES: usize = 16;
+
+/// Residual mode symbols: predictor and whether a residual follows.
+pub const MODES: u32 = 6;
+/// Translation mode symbols.
+pub const TMODES: u32 = 4;
+
+/// How a segment is predicted before any residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Predictor {
+    /// Every frame equals the last decoded frame.
+    Hold,
+    /// The last decoded frame-to-frame change continued at constant rate.
+    Extrapolate,
+    /// A database primitive, stretched to the segment length.
+    Primitive(u32),
+}
+
+impl Predictor {
+    /// Mode symbol for this predictor with or without a residual.
+    pub fn mode(self, residual: bool) -> u32 {
+        let base = match self {
+            Predictor::Hold => 0,
+            Predictor::Extrapolate => 2,
+            Predictor::Primitive(_) => 4,
+        };
+        base + u32::from(residual)
+    }
+}
+
+/// Rotation vector (axis * angle) of a unit quaternion, shortest arc.
+pub fn log(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-300 {
+        return v * 2.0;
+    }
+    let angle = 2.0 * s.atan2(q.w);
+    v * (angle / s)
+}
+
+/// Unit quaternion of a rotation vector.
+pub fn exp(v: DVec3) -> DQuat {
+    let a = v.length();
+    if a < 1e-300 {
+        return DQuat::IDENTITY;
+    }
+    let (s, c) = (a * 0.5).sin_cos();
+    let k = s / a;
+    DQuat::from_xyzw(v.x * k, v.y * k, v.z * k, c)
+}
+
+/// A joint's rotation DOFs: decoded rotations are projected onto them so the
+/// checked error is the error of what the output file will hold.
+#[derive(Debug, Clone)]
+pub struct Dofs {
+    axes: Vec<Axis>,
+    convention: Convention,
+}
+
+impl Dofs {
+    /// DOFs with these rotation axes (file order) under a convention.
+    pub fn new(axes: Vec<Axis>, convention: Convention) -> Self {
+        Dofs { axes, convention }
+    }
+
+    /// The rotation the joint's own DOFs can hold closest to `q`.
+    pub fn project(&self, q: DQuat) -> DQuat {
+        let q = q.normalize();
+        if self.axes.len() >= 3 {
+            return q;
+        }
+        let mut ang = [0.0; 3];
+        let n = self.axes.len();
+        if !quat_to_euler(q, &self.axes, self.convention, None, &mut ang[..n]) {
+            return q;
+        }
+        euler_to_quat(&self.axes, &ang[..n], self.convention)
+    }
+}
+
+/// The step grid for an error bound.
+pub fn grid_for(bound: f64) -> Result<StepGrid> {
+    Ok(StepGrid::new(bound * GRID_MIN_REL, GRID_LEN)?)
+}
+
+/// Fills `out` with the rotation prediction of a segment of `len` frames.
+pub fn predict_rotation(
+    p: Predictor,
+    prev: DQuat,
+    prev2: DQuat,
+    primitive: Option<&[DQuat]>,
+    len: usize,
+    out: &mut Vec<DQuat>,
+) -> Result<()> {
+    out.clear();
+    match p {
+        Predictor::Hold => out.extend(std::iter::repeat(prev).take(len)),
+        Predictor::Extrapolate => {
+            let w = log(prev2.inverse() * prev);
+            for i in 0..len {
+                out.push((prev * exp(w * (i + 1) as f64)).normalize());
+            }
+        }
+        Predictor::Primitive(_) => {
+            let prim = primitive.ok_or_else(|| {
+                Error::Malformed("primitive predictor without a primitive".into())
+            })?;
+            mocap_segment::resample(prim, len, out)?;
+        }
+    }
+    Ok(())
+}
+
+/// Fills `out` with the translation prediction of a segment.
+pub fn predict_translation(
+    p: Predictor,
+    prev: DVec3,
+    prev2: DVec3,
+    len: usize,
+    out: &mut Vec<DVec3>,
+) {
+    out.clear();
+    match p {
+        Predictor::Extrapolate => {
+            let d = prev - prev2;
+            out.extend((0..len).map(|i| prev + d * (i + 1) as f64));
+        }
+        _ => out.extend(std::iter::repeat(prev).take(len)),
+    }
+}
+
+/// Decodes quantized residual coefficients of `len` frames x 3 channels into
+/// `res` (frame-major).
+pub fn decode_coeffs(
+    q: &[i32],
+    len: usize,
+    step: f64,
+    res: &mut Vec<f64>,
+    ws: &mut Workspace,
+) -> Result<()> {
+    res.clear();
+    res.resize(len * 3, 0.0);
+    let levels = mocap_residual::effective_levels(len, LEVELS);
+    decode_residual_into(q, 3, WAVELET, levels, step, res, ws)?;
+    Ok(())
+}
+
+/// Applies a decoded rotation residual to a prediction and projects to DOFs.
+pub fn apply_rotation(pred: &[DQuat], res: &[f64], dofs: &Dofs, out: &mut Vec<DQuat>) {
+    out.clear();
+    for (i, p) in pred.iter().enumerate() {
+        let r = DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]);
+        out.push(dofs.project(*p * exp(r)));
+    }
+}
+
+/// The paper's coefficient rule on one segment: zero the smallest half (by
+/// magnitude; ties: earlier first), quantize the rest uniformly to 10 bits.
+/// Returns the grid index of the step used.
+pub fn quantize_paper(coeffs: &[f64], grid: &StepGrid, out: &mut Vec<i32>) -> u32 {
+    let max_abs = coeffs.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+    let want = max_abs / 511.0;
+    let mut k = 0;
+    while k + 1 < grid.len() && grid.step(k).unwrap_or(f64::MAX) < want {
+        k += 1;
+    }
+    let step = grid.step(k).unwrap_or(1.0);
+    let mut order: Vec<usize> = (0..coeffs.len()).collect();
+    order.sort_by(|&a, &b| coeffs[a].abs().total_cmp(&coeffs[b].abs()).then(a.cmp(&b)));
+    out.clear();
+    out.extend(
+        coeffs
+            .iter()
+            .map(|c| (c / step).round().clamp(-511.0, 511.0) as i32),
+    );
+    for &i in order.iter().take(coeffs.len() / 2) {
+        out[i] = 0;
+    }
+    k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_exp_inverse() {
+        for v in [
+            DVec3::ZERO,
+            DVec3::new(0.1, -0.2, 0.3),
+            DVec3::new(3.0, 0.0, 0.0),
+        ] {
+            let q = exp(v);
+            assert!((log(q) - v).length() < 1e-12, "{v:?}");
+        }
+        let q = DQuat::from_xyzw(0.0, 0.6, 0.0, -0.8);
+        assert!(mocap_io::rotation::distance(exp(log(q)), q) < 1e-12);
+    }
+
+    #[test]
+    fn projection_onto_one_dof() {
+        let d = Dofs::new(vec![Axis::X], Convention::Acclaim);
+        let q = mocap_io::rotation::axis_quat(Axis::X, 0.5)
+            * mocap_io::rotation::axis_quat(Axis::Y, 0.1);
+        let p = d.project(q);
+        assert!(p.y.abs() < 1e-15 && p.z.abs() < 1e-15);
+    }
+
+    #[test]
+    fn extrapolation_continues_rate() {
+        let a = mocap_io::rotation::axis_quat(Axis::Z, 0.1);
+        let b = mocap_io::rotation::axis_quat(Axis::Z, 0.2);
+        let mut out = Vec::new();
+        predict_rotation(Predictor::Extrapolate, b, a, None, 3, &mut out).unwrap();
+        let want = mocap_io::rotation::axis_quat(Axis::Z, 0.5);
+        assert!(mocap_io::rotation::distance(out[2], want) < 1e-12);
+    }
+}

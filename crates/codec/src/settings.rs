@@ -1,0 +1,232 @@
+//! Encoder settings: the perceptual thresholds, the body-part map and the
+//! stage parameters.
+
+use std::collections::BTreeMap;
+
+use crate::error::{Error, Result};
+
+/// Which perceptual threshold a joint gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BodyGroup {
+    /// Root orientation, hips, thighs, shins, feet, toes: threshold `t_L`.
+    Lower,
+    /// Every other joint: threshold `t_U = t_u_ratio * t_L`.
+    Upper,
+}
+
+/// Maps joint names to body groups: built-in rules for CMU ASF names and the
+/// usual BVH names, plus explicit overrides.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct BodyMap {
+    /// Explicit assignments by exact joint name; they win over the rules.
+    pub overrides: BTreeMap<String, BodyGroup>,
+}
+
+/// Name fragments (lower case, after any `prefix:`) that mark a lower-body joint.
+const LOWER_WORDS: [&str; 14] = [
+    "hip", "pelvis", "femur", "thigh", "upleg", "tibia", "shin", "knee", "leg", "calf", "foot",
+    "ankle", "toe", "heel",
+];
+
+impl BodyMap {
+    /// The group of a joint. The root (index 0) is always lower body: its
+    /// orientation carries the whole figure.
+    pub fn group(&self, joint_index: usize, name: &str) -> BodyGroup {
+        if let Some(g) = self.overrides.get(name) {
+            return *g;
+        }
+        if joint_index == 0 {
+            return BodyGroup::Lower;
+        }
+        default_group(name)
+    }
+}
+
+/// The built-in rule: CMU `lhipjoint`, `lfemur`, `ltibia`, `lfoot`, `ltoes`
+/// and BVH `LeftUpLeg`, `LeftLeg`, `LeftFoot`, `LeftToeBase`, `Hips`, `lThigh`,
+/// `LeftKnee`, ... are lower body; everything else is upper body.
+pub fn default_group(name: &str) -> BodyGroup {
+    let base = name.rsplit(':').next().unwrap_or(name).to_ascii_lowercase();
+    if LOWER_WORDS.iter().any(|w| base.contains(w)) {
+        BodyGroup::Lower
+    } else {
+        BodyGroup::Upper
+    }
+}
+
+/// How residual wavelet coefficients are quantized.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ResidualMode {
+    /// The quantizer step is searched per segment so that the fully decoded
+    /// segment meets its bound (the codec's guarantee).
+    Bounded,
+    /// The paper's fixed rule: zero the smallest 50 % of coefficients, then
+    /// quantize to 10 bits. No error bound; kept to reproduce its tables.
+    Paper,
+}
+
+/// Encoder settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Lower-body threshold `t_L` in quaternion distance (paper: 0.01).
+    pub t_l: f64,
+    /// `t_U / t_L` (paper: 2).
+    pub t_u_ratio: f64,
+    /// Bound on root (and any joint) translation error, in centimetres.
+    pub t_pos_cm: f64,
+    /// Centimetres per skeleton length unit. `None`: from the skeleton's
+    /// units (ASF), else 1 (BVH files do not state a unit).
+    pub cm_per_unit: Option<f64>,
+    /// Longest segment `S_M` in frames (the delay bound).
+    pub s_m: usize,
+    /// Shortest segment a zero-crossing may close.
+    pub s_min: usize,
+    /// Body-part map.
+    pub body_map: BodyMap,
+    /// Residual quantization rule.
+    pub residual: ResidualMode,
+    /// Whether to use the primitive database (when one is given).
+    pub use_database: bool,
+    /// Embed the skeleton in the stream (else only its fingerprint).
+    pub embed_skeleton: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            t_l: 0.01,
+            t_u_ratio: 2.0,
+            t_pos_cm: 0.1,
+            cm_per_unit: None,
+            s_m: 32,
+            s_min: 8,
+            body_map: BodyMap::default(),
+            residual: ResidualMode::Bounded,
+            use_database: true,
+            embed_skeleton: true,
+        }
+    }
+}
+
+impl Settings {
+    /// Default settings with another `t_L`.
+    pub fn with_t_l(t_l: f64) -> Self {
+        Settings {
+            t_l,
+            ..Settings::default()
+        }
+    }
+
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !pos(self.t_l) || self.t_l > 1.0 {
+            return Err(Error::InvalidSettings(format!(
+                "t_l = {} not in (0, 1]",
+                self.t_l
+            )));
+        }
+        if !pos(self.t_u_ratio) || self.t_l * self.t_u_ratio > 2.0 {
+            return Err(Error::InvalidSettings(format!(
+                "t_u_ratio = {} out of range",
+                self.t_u_ratio
+            )));
+        }
+        if !pos(self.t_pos_cm) {
+            return Err(Error::InvalidSettings(format!(
+                "t_pos_cm = {} not positive",
+                self.t_pos_cm
+            )));
+        }
+        if let Some(c) = self.cm_per_unit {
+            if !pos(c) {
+                return Err(Error::InvalidSettings(format!(
+                    "cm_per_unit = {c} not positive"
+                )));
+            }
+        }
+        if !(2..=1024).contains(&self.s_m) {
+            return Err(Error::InvalidSettings(format!(
+                "s_m = {} not in 2..=1024",
+                self.s_m
+            )));
+        }
+        if self.s_min == 0 || 2 * self.s_min > self.s_m + 1 {
+            return Err(Error::InvalidSettings(format!(
+                "s_min = {} must be in 1..=(s_m + 1) / 2",
+                self.s_min
+            )));
+        }
+        Ok(())
+    }
+
+    /// Threshold of a group.
+    pub fn threshold(&self, g: BodyGroup) -> f64 {
+        match g {
+            BodyGroup::Lower => self.t_l,
+            BodyGroup::Upper => self.t_l * self.t_u_ratio,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_groups() {
+        for n in [
+            "lfemur",
+            "rtibia",
+            "lfoot",
+            "rtoes",
+            "lhipjoint",
+            "LeftUpLeg",
+            "RightLeg",
+            "LeftToeBase",
+            "Hips",
+            "lThigh",
+            "rShin",
+            "mixamorig:LeftFoot",
+            "LeftKnee",
+        ] {
+            assert_eq!(default_group(n), BodyGroup::Lower, "{n}");
+        }
+        for n in [
+            "lowerback",
+            "thorax",
+            "head",
+            "lhumerus",
+            "rwrist",
+            "LeftArm",
+            "Spine1",
+            "RightHand",
+            "Neck",
+            "abdomen",
+            "LThumb",
+        ] {
+            assert_eq!(default_group(n), BodyGroup::Upper, "{n}");
+        }
+        let mut m = BodyMap::default();
+        assert_eq!(m.group(0, "whatever"), BodyGroup::Lower);
+        m.overrides.insert("head".into(), BodyGroup::Lower);
+        assert_eq!(m.group(5, "head"), BodyGroup::Lower);
+    }
+
+    #[test]
+    fn validation() {
+        assert!(Settings::default().validate().is_ok());
+        assert!(Settings::with_t_l(0.0).validate().is_err());
+        assert!(Settings::with_t_l(f64::NAN).validate().is_err());
+        let s = Settings {
+            s_m: 1,
+            ..Settings::default()
+        };
+        assert!(s.validate().is_err());
+        let s = Settings {
+            s_m: 16,
+            ..Settings::default()
+        };
+        assert!(s.validate().is_ok());
+    }
+}

@@ -1,0 +1,119 @@
+//! The models and channels of the one mixed entropy stream of a clip, in the
+//! fixed registration order both sides use.
+
+use mocap_entropy::{CategoricalModel, CoeffChannel, MixedEncoder, MixedLayout, ModelId};
+use mocap_io::Skeleton;
+use mocap_primitives::Database;
+
+use crate::error::Result;
+use crate::joint::{GRID_LEN, MODES, TMODES};
+
+/// Something models and channels can be registered with.
+pub trait Registry {
+    /// Registers a model known to both sides.
+    fn external(&mut self, m: CategoricalModel) -> ModelId;
+    /// Registers a model built from the data.
+    fn data(&mut self, alphabet: u32) -> Result<ModelId>;
+    /// Registers a coefficient channel.
+    fn coeffs(&mut self) -> CoeffChannel;
+}
+
+impl Registry for MixedEncoder {
+    fn external(&mut self, m: CategoricalModel) -> ModelId {
+        self.add_external_model(m)
+    }
+    fn data(&mut self, alphabet: u32) -> Result<ModelId> {
+        Ok(self.add_data_model(alphabet)?)
+    }
+    fn coeffs(&mut self) -> CoeffChannel {
+        self.add_coeff_channel()
+    }
+}
+
+impl Registry for MixedLayout {
+    fn external(&mut self, m: CategoricalModel) -> ModelId {
+        self.add_external_model(m)
+    }
+    fn data(&mut self, alphabet: u32) -> Result<ModelId> {
+        Ok(self.add_data_model(alphabet)?)
+    }
+    fn coeffs(&mut self) -> CoeffChannel {
+        self.add_coeff_channel()
+    }
+}
+
+/// Handles of every model and channel.
+#[derive(Debug, Clone)]
+pub struct Streams {
+    /// Segment lengths (1..=s_m).
+    pub len: ModelId,
+    /// Rotation segment modes.
+    pub mode: ModelId,
+    /// Rotation step indices.
+    pub step: ModelId,
+    /// Translation segment modes.
+    pub tmode: ModelId,
+    /// Translation step indices.
+    pub tstep: ModelId,
+    /// Primitive ids per skeleton joint (database frequencies).
+    pub prim: Vec<Option<ModelId>>,
+    /// Rotation residual coefficients.
+    pub rot: CoeffChannel,
+    /// Translation residual coefficients.
+    pub trans: CoeffChannel,
+}
+
+/// For each skeleton joint, the database joint whose primitives it uses:
+/// same name, same rotation DOF count, at least one primitive.
+pub fn database_map(skel: &Skeleton, db: Option<&Database>) -> Vec<Option<usize>> {
+    skel.joints
+        .iter()
+        .map(|j| {
+            let db = db?;
+            let k = db.joint_index(&j.name)?;
+            let jp = db.joint(k)?;
+            (usize::from(jp.spec().dof) == j.rotation_dofs() && jp.primitive_count() > 0)
+                .then_some(k)
+        })
+        .collect()
+}
+
+/// Registers everything in the fixed order.
+pub fn register<R: Registry>(
+    r: &mut R,
+    s_m: usize,
+    db: Option<&Database>,
+    map: &[Option<usize>],
+) -> Result<Streams> {
+    let len = r.data(s_m as u32 + 1)?;
+    let mode = r.data(MODES)?;
+    let step = r.data(GRID_LEN)?;
+    let tmode = r.data(TMODES)?;
+    let tstep = r.data(GRID_LEN)?;
+    let rot = r.coeffs();
+    let trans = r.coeffs();
+    let mut prim = Vec::with_capacity(map.len());
+    for m in map {
+        let id = match (db, m) {
+            (Some(db), Some(k)) => {
+                let usage: Vec<u64> = db
+                    .joint(*k)
+                    .map(|j| j.usage().iter().map(|&u| u64::from(u.max(1))).collect())
+                    .unwrap_or_default();
+                Some(r.external(CategoricalModel::from_frequencies(&usage)?))
+            }
+            _ => None,
+        };
+        prim.push(id);
+    }
+    Ok(Streams {
+        len,
+        mode,
+        step,
+        tmode,
+        tstep,
+        prim,
+        rot,
+        trans,
+    })
+}

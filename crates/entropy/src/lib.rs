@@ -1,0 +1,245 @@
+//! Run-length coding of zero runs and ANS entropy coding with portable fixed-point models.
+//!
+//! The crate codes whole *streams*: an encoder accepts any number of symbols (typically from
+//! many segments) and produces one self-delimiting byte string; the matching decoder hands them
+//! back one at a time or in batches, in push order. Two stream types exist:
+//!
+//! * **Categorical** ([`CategoricalEncoder`] / [`CategoricalDecoder`]): symbols from a small
+//!   alphabet `0..K` (`K <= MAX_ALPHABET`), e.g. primitive ids. The model is either built from
+//!   the data and embedded in the stream, or supplied from outside as a [`CategoricalModel`]
+//!   (then only a 4-byte fingerprint is stored).
+//! * **Coefficients** ([`CoefficientEncoder`] / [`CoefficientDecoder`]): arbitrary `i32`
+//!   values, coded as alternating zero-run lengths and nonzero values; both token models are
+//!   built from the data and embedded.
+//!
+//! All coding uses `constriction`'s ANS stack coder (32-bit words, 64-bit state). Because ANS
+//! is last-in first-out, encoders buffer their input and code it in reverse at `finish`.
+//!
+//! # Determinism
+//!
+//! Models are integer tables summing to `2^PRECISION`, computed from integer frequencies `c_i`
+//! (sum `S`) by a fixed integer procedure that is part of the format:
+//!
+//! 1. if `S == 2^PRECISION` the frequencies are the table; otherwise
+//! 2. `p_i = max(1, floor(c_i 2^PRECISION / S))` for every `c_i > 0` (zero stays zero);
+//! 3. a deficit is handed out one unit each, in order of decreasing remainder
+//!    `c_i 2^PRECISION mod S` (ties: smaller symbol first), to the symbols not raised to 1
+//!    in step 2;
+//! 4. a surplus is removed one unit at a time from the symbol with the currently largest
+//!    `p_i` (ties: smaller symbol first).
+//!
+//! No floating point is involved anywhere, so the same input gives the same bytes on every
+//! platform, and every platform decodes them identically.
+//!
+//! # Example
+//!
+//! ```
+//! use mocap_entropy::{
+//!     CategoricalDecoder, CategoricalEncoder, CoefficientDecoder, CoefficientEncoder, Limits,
+//! };
+//!
+//! # fn main() -> mocap_entropy::Result<()> {
+//! // One categorical stream for all segments' primitive ids.
+//! let mut ids = CategoricalEncoder::new(16)?;
+//! for segment in [[3u32, 3, 7], [3, 1, 3]] {
+//!     ids.extend_from_slice(&segment)?;
+//! }
+//! let id_bytes = ids.finish()?;
+//!
+//! // One coefficient stream for all residuals.
+//! let mut coeffs = CoefficientEncoder::new();
+//! coeffs.extend_from_slice(&[0, 0, 0, 5, -1, 0, i32::MIN, i32::MAX])?;
+//! coeffs.push_zeros(1_000_000)?;
+//! let coeff_bytes = coeffs.finish()?;
+//!
+//! let limits = Limits::default();
+//! let mut dec = CategoricalDecoder::new(&id_bytes, &limits)?;
+//! assert_eq!(dec.next_symbol()?, Some(3));
+//! let mut rest = Vec::new();
+//! dec.decode_n(5, &mut rest)?;
+//! assert_eq!(rest, [3, 7, 3, 1, 3]);
+//! assert_eq!(dec.next_symbol()?, None);
+//! assert_eq!(dec.finish()?, id_bytes.len());
+//!
+//! let mut dec = CoefficientDecoder::new(&coeff_bytes, &limits)?;
+//! let mut values = Vec::new();
+//! dec.decode_n(8, &mut values)?;
+//! assert_eq!(values, [0, 0, 0, 5, -1, 0, i32::MIN, i32::MAX]);
+//! values.clear();
+//! dec.decode_n(1_000_000, &mut values)?;
+//! assert!(values.iter().all(|&v| v == 0));
+//! dec.finish()?;
+//! assert!(coeff_bytes.len() < 64);
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! # Byte layout (format version 1)
+//!
+//! `varint` is unsigned LEB128 (7 bits per byte, low group first, canonical: no redundant
+//! trailing zero groups). `u32le` is 4 bytes little-endian.
+//!
+//! ```text
+//! stream  := version:u8 (= 1)  kind:u8  count:varint  body
+//! body, kind 1 (categorical, embedded model):  alphabet:varint  [table payload]
+//! body, kind 2 (categorical, external model):  fingerprint:u32le  [payload]
+//! body, kind 3 (coefficients):                 [run_table value_table payload]
+//!          ([..] is present only when count > 0)
+//! table   := used:varint  { gap:varint  freq:varint } * used
+//!          (symbols in increasing order; symbol = previous + 1 + gap, the first is gap;
+//!           freq >= 1; used >= 1 except for a value_table of a stream without nonzero
+//!           values; the model is the normalization of these frequencies; encoders
+//!           store raw counts when they sum to at most 2^PRECISION, else the normalized
+//!           table, which normalizes to itself)
+//! payload := words:varint  { word:u32le } * words
+//!          (the words of constriction's `AnsCoder::into_compressed`, bulk first and the
+//!           final state last; a stream is thus self-delimiting)
+//! ```
+//!
+//! An empty stream is 3 bytes (coefficients), 4 bytes (categorical with an alphabet below 128)
+//! or 7 bytes (external model). A model with a single used symbol codes it in zero bits.
+//! [`CategoricalModel::write_to`] uses `alphabet:varint table` with the normalized table.
+//!
+//! The model fingerprint is 32-bit FNV-1a over the alphabet size and then every fixed-point
+//! probability, each as `u32le`.
+//!
+//! **Coefficient tokens.** The values are coded as `run, value, run, value, ..., [run]`:
+//! before every nonzero value the number of zeros preceding it (possibly 0), and at the end
+//! the trailing zeros if there are any. A run of exactly `2^32 - 1` is followed by another run
+//! instead of a value, so longer runs are split. Runs use a 72-token alphabet coding
+//! `u = run`; values use a 140-token alphabet, `0..70` for `x > 0` and `70..140` for `x < 0`,
+//! coding `u = |x| - 1` (so `i32::MIN` is representable). Both use a hybrid integer code:
+//! `u < 16` is token `u`; otherwise with `n = floor(log2 u)` the token is
+//! `16 + 2 (n - 4) + (bit n-1 of u)` and the low `n - 1` bits of `u` follow as raw bits. Each
+//! alphabet has its own order-0 model. Raw bits are coded in the same ANS payload as exact
+//! power-of-two uniform symbols (at most 24 bits per symbol, low chunk first), so they cost
+//! exactly their width and no separate bit buffer is needed.
+//!
+//! # Integrity
+//!
+//! Decoders validate every header field, check sizes against the caller's [`Limits`] before
+//! allocating, and return typed [`Error`]s instead of panicking. The ANS payload itself carries
+//! no checksum: corrupt payload words can decode to wrong symbols without an error (never out
+//! of bounds). [`CategoricalDecoder::finish`] / [`CoefficientDecoder::finish`] verify that the
+//! payload was consumed exactly, which catches many corruptions; end-to-end integrity is the
+//! job of the enclosing container's CRC.
+
+mod bytes;
+mod categorical;
+mod coefficients;
+mod error;
+mod mixed;
+mod model;
+
+pub use categorical::{CategoricalDecoder, CategoricalEncoder, CategoricalModel};
+pub use coefficients::{CoefficientDecoder, CoefficientEncoder};
+pub use error::{Error, Result};
+pub use mixed::{CoeffChannel, MixedDecoder, MixedEncoder, MixedLayout, ModelId};
+
+use bytes::{write_varint, Reader};
+
+/// Version byte written at the start of every stream.
+pub const FORMAT_VERSION: u8 = 1;
+
+/// Fixed-point precision of all categorical models: probabilities are integers summing to
+/// `2^PRECISION`, so the rarest symbol costs at most `PRECISION` bits.
+pub const PRECISION: u32 = 16;
+
+/// Largest categorical alphabet the format supports.
+pub const MAX_ALPHABET: u32 = 1 << 12;
+
+/// Caller-chosen bounds that decoders enforce before allocating anything sized by the input.
+///
+/// Encoders do not consult limits: a decoder's limits must admit the streams it is meant to
+/// read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest symbol count a stream header may declare. Decoding all of a stream into memory
+    /// takes up to this many elements, so pick it to fit the application.
+    pub max_symbols: u64,
+    /// Largest categorical alphabet accepted (further capped by [`MAX_ALPHABET`]).
+    pub max_alphabet: u32,
+    /// Largest ANS payload, in bytes, accepted (payloads are also bounded by the input length).
+    pub max_payload_bytes: u64,
+}
+
+impl Default for Limits {
+    /// `max_symbols = 2^28`, `max_alphabet = MAX_ALPHABET`, `max_payload_bytes = 2^30`.
+    fn default() -> Self {
+        Self {
+            max_symbols: 1 << 28,
+            max_alphabet: MAX_ALPHABET,
+            max_payload_bytes: 1 << 30,
+        }
+    }
+}
+
+/// The kind of a stream, as recorded in its second byte.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+#[repr(u8)]
+pub enum StreamKind {
+    /// Categorical stream with its model embedded (kind byte 1).
+    Categorical = 1,
+    /// Categorical stream coded with an external model (kind byte 2).
+    CategoricalExternal = 2,
+    /// Coefficient stream (kind byte 3).
+    Coefficients = 3,
+    /// Mixed stream of several models and coefficient channels (kind byte 4).
+    Mixed = 4,
+}
+
+impl StreamKind {
+    fn from_byte(byte: u8) -> Option<Self> {
+        match byte {
+            1 => Some(Self::Categorical),
+            2 => Some(Self::CategoricalExternal),
+            3 => Some(Self::Coefficients),
+            4 => Some(Self::Mixed),
+            _ => None,
+        }
+    }
+}
+
+/// Reads the version and kind bytes of the stream at the start of `bytes`.
+///
+/// Lets a container dispatch to the right decoder without parsing the rest.
+pub fn stream_kind(bytes: &[u8]) -> Result<StreamKind> {
+    let mut r = Reader::new(bytes);
+    let version = r.u8("version byte")?;
+    if version != FORMAT_VERSION {
+        return Err(Error::UnsupportedVersion(version));
+    }
+    let kind = r.u8("stream kind")?;
+    StreamKind::from_byte(kind).ok_or(Error::Malformed("unknown stream kind"))
+}
+
+fn write_stream_header(out: &mut Vec<u8>, kind: StreamKind, count: u64) {
+    out.push(FORMAT_VERSION);
+    out.push(kind as u8);
+    write_varint(out, count);
+}
+
+/// Reads version, kind and symbol count, checking the count against `limits`.
+fn read_stream_header(r: &mut Reader<'_>, expected: StreamKind, limits: &Limits) -> Result<u64> {
+    let version = r.u8("version byte")?;
+    if version != FORMAT_VERSION {
+        return Err(Error::UnsupportedVersion(version));
+    }
+    let kind = r.u8("stream kind")?;
+    if kind != expected as u8 {
+        return Err(Error::WrongStreamKind {
+            found: kind,
+            expected: expected as u8,
+        });
+    }
+    let count = r.varint("symbol count")?;
+    if count > limits.max_symbols {
+        return Err(Error::LimitExceeded {
+            what: "symbol count",
+            value: count,
+            limit: limits.max_symbols,
+        });
+    }
+    Ok(count)
+}

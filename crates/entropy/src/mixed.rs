@@ -1,0 +1,1036 @@
+//! Mixed streams: every symbol of a clip (categorical symbols under several models and
+//! coefficient blocks on several channels, interleaved arbitrarily) in one ANS payload, with
+//! one final coder state and bit-packed model headers.
+//!
+//! The byte layout and the header coding are described in the crate docs.
+
+use core::marker::PhantomData;
+use std::sync::Arc;
+
+use crate::bytes::{write_varint, Reader};
+use crate::categorical::check_alphabet;
+use crate::coefficients::{
+    uint_extra_bits, uint_join, uint_split, MAG_TOKENS, RUN_CONTINUES, UINT_TOKENS, VALUE_ALPHABET,
+};
+use crate::model::{
+    coder_exhausted, normalize, pop_raw, push_raw, read_payload, write_payload, Ans, CodingModel,
+};
+use crate::{CategoricalModel, Error, Limits, Result, StreamKind, FORMAT_VERSION, PRECISION};
+
+/// Run token meaning "the rest of the block is zero" (end of block).
+const EOB: u32 = 0;
+/// Run tokens: `EOB`, then `1 + t` for hybrid-code token `t` of the run length.
+const RUN_TOKENS: u32 = UINT_TOKENS + 1;
+/// Ids are `u16`, so a layout holds at most this many models and as many channels.
+const MAX_IDS: usize = 1 << 16;
+/// Width of the mantissa-precision field of a count table.
+const MANTISSA_FIELD_BITS: u32 = 3;
+/// Largest mantissa precision a count table can select.
+const MAX_MANTISSA_BITS: u32 = (1 << MANTISSA_FIELD_BITS) - 1;
+
+/// Identifies a categorical model (external or data) of a mixed stream.
+///
+/// External and data models share one numbering: the `n`-th categorical model registered
+/// (by `add_external_model` or `add_data_model`, counting from 0) has id `ModelId(n)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ModelId(pub u16);
+
+/// Identifies a coefficient channel of a mixed stream: the `n`-th channel registered (counting
+/// from 0) is `CoeffChannel(n)`, independently of how models and channels are interleaved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct CoeffChannel(pub u16);
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Slot {
+    /// Known to both sides; only the layout fingerprint is stored.
+    External(Arc<CategoricalModel>),
+    /// Built from the data over `0..alphabet`; its table is stored in the header.
+    Data(u32),
+}
+
+/// The models and channels of a mixed stream, shared by encoder and decoder.
+///
+/// Build it with the same sequence of `add_*` calls as the encoder (or take the encoder's
+/// [`MixedEncoder::layout`]); the ids returned are those the encoder returns. Externals and data
+/// models are numbered together ([`ModelId`]), channels separately ([`CoeffChannel`]); where
+/// channel registrations fall between model registrations does not matter.
+///
+/// A layout holds at most `2^16` categorical models and `2^16` channels. Registering more
+/// external models or channels (which cannot report an error) marks the layout as overfull:
+/// every later push, `finish` and decoder construction then fails with
+/// [`Error::LimitExceeded`].
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct MixedLayout {
+    models: Vec<Slot>,
+    channels: usize,
+    overfull: bool,
+}
+
+impl MixedLayout {
+    /// An empty layout.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Registers a model known to both sides; the stream stores none of it beyond one layout
+    /// fingerprint.
+    pub fn add_external_model(&mut self, model: CategoricalModel) -> ModelId {
+        self.add_slot(Slot::External(Arc::new(model)))
+            .unwrap_or(ModelId(u16::MAX))
+    }
+
+    /// Registers a model over `0..alphabet_size` (`1..=MAX_ALPHABET`) that the encoder builds
+    /// from the symbols pushed under it.
+    pub fn add_data_model(&mut self, alphabet_size: u32) -> Result<ModelId> {
+        check_alphabet(alphabet_size)?;
+        self.add_slot(Slot::Data(alphabet_size))
+    }
+
+    /// Registers a coefficient channel.
+    pub fn add_coeff_channel(&mut self) -> CoeffChannel {
+        if self.channels >= MAX_IDS {
+            self.overfull = true;
+            return CoeffChannel(u16::MAX);
+        }
+        self.channels += 1;
+        CoeffChannel((self.channels - 1) as u16)
+    }
+
+    fn add_slot(&mut self, slot: Slot) -> Result<ModelId> {
+        if self.models.len() >= MAX_IDS {
+            if matches!(slot, Slot::External(_)) {
+                self.overfull = true;
+            }
+            return Err(too_many_ids());
+        }
+        self.models.push(slot);
+        Ok(ModelId((self.models.len() - 1) as u16))
+    }
+
+    /// Number of categorical models (external and data).
+    pub fn num_models(&self) -> usize {
+        self.models.len()
+    }
+
+    /// Number of coefficient channels.
+    pub fn num_coeff_channels(&self) -> usize {
+        self.channels
+    }
+
+    /// True if at least one external model is registered (then streams carry a fingerprint).
+    pub fn has_external_models(&self) -> bool {
+        self.models.iter().any(|s| matches!(s, Slot::External(_)))
+    }
+
+    /// 32-bit FNV-1a over the categorical models in id order (per model: tag byte 0 and the
+    /// external model's [`fingerprint`](CategoricalModel::fingerprint), or tag byte 1 and the
+    /// data model's alphabet size, as `u32le`), then tag byte 2 and the channel count as
+    /// `u32le`.
+    pub fn fingerprint(&self) -> u32 {
+        let mut h: u32 = 0x811c_9dc5;
+        let mut feed = |bytes: &[u8]| {
+            for &b in bytes {
+                h ^= u32::from(b);
+                h = h.wrapping_mul(0x0100_0193);
+            }
+        };
+        for slot in &self.models {
+            match slot {
+                Slot::External(m) => {
+                    feed(&[0]);
+                    feed(&m.fingerprint().to_le_bytes());
+                }
+                Slot::Data(k) => {
+                    feed(&[1]);
+                    feed(&k.to_le_bytes());
+                }
+            }
+        }
+        feed(&[2]);
+        feed(&(self.channels as u32).to_le_bytes());
+        h
+    }
+
+    fn check(&self) -> Result<()> {
+        if self.overfull {
+            return Err(too_many_ids());
+        }
+        Ok(())
+    }
+
+    fn slot(&self, id: ModelId) -> Result<&Slot> {
+        self.models.get(usize::from(id.0)).ok_or(Error::UnknownId {
+            what: "model",
+            id: id.0,
+        })
+    }
+
+    fn check_channel(&self, ch: CoeffChannel) -> Result<usize> {
+        let i = usize::from(ch.0);
+        if i >= self.channels {
+            return Err(Error::UnknownId {
+                what: "coefficient channel",
+                id: ch.0,
+            });
+        }
+        Ok(i)
+    }
+}
+
+fn too_many_ids() -> Error {
+    Error::LimitExceeded {
+        what: "models or channels in a layout",
+        value: MAX_IDS as u64 + 1,
+        limit: MAX_IDS as u64,
+    }
+}
+
+/// What a buffered item is coded with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Table {
+    Model,
+    Run,
+    Value,
+}
+
+/// One buffered symbol: a categorical symbol or a coefficient token with its raw extra bits.
+#[derive(Debug, Clone, Copy)]
+struct Item {
+    table: Table,
+    bits: u8,
+    id: u16,
+    symbol: u32,
+    extra: u32,
+}
+
+impl Item {
+    fn token(table: Table, id: u16, base: u32, v: u32) -> Self {
+        let (t, bits, extra) = uint_split(v);
+        Self {
+            table,
+            // bits <= 30 for any u32.
+            bits: bits as u8,
+            id,
+            symbol: base + t,
+            extra,
+        }
+    }
+}
+
+/// Token counts of one channel; allocated on first use so that large layouts stay cheap.
+#[derive(Debug, Clone, Default)]
+struct ChannelCounts {
+    run: Vec<u64>,
+    value: Vec<u64>,
+}
+
+/// Encoder for a mixed stream: register models and channels, push symbols and coefficient
+/// blocks in any interleaving, then [`finish`](Self::finish) once.
+///
+/// Everything is buffered and coded in reverse at the end (ANS is last-in first-out), so the
+/// decoder returns items in push order.
+#[derive(Debug, Clone)]
+pub struct MixedEncoder {
+    layout: MixedLayout,
+    /// Symbol counts per data model (empty for external models and until first use).
+    counts: Vec<Vec<u64>>,
+    channels: Vec<ChannelCounts>,
+    items: Vec<Item>,
+    total: u64,
+}
+
+impl Default for MixedEncoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MixedEncoder {
+    /// An encoder with an empty layout.
+    pub fn new() -> Self {
+        Self::with_layout(MixedLayout::new())
+    }
+
+    /// An encoder for a prepared layout (more models and channels may still be added).
+    pub fn with_layout(layout: MixedLayout) -> Self {
+        let counts = vec![Vec::new(); layout.models.len()];
+        let channels = vec![ChannelCounts::default(); layout.channels];
+        Self {
+            layout,
+            counts,
+            channels,
+            items: Vec::new(),
+            total: 0,
+        }
+    }
+
+    /// The layout registered so far; a decoder needs an equal one.
+    pub fn layout(&self) -> &MixedLayout {
+        &self.layout
+    }
+
+    /// Registers a model known to both sides (see [`MixedLayout::add_external_model`]).
+    pub fn add_external_model(&mut self, model: CategoricalModel) -> ModelId {
+        let id = self.layout.add_external_model(model);
+        self.counts.resize_with(self.layout.models.len(), Vec::new);
+        id
+    }
+
+    /// Registers a model built from the data (see [`MixedLayout::add_data_model`]).
+    pub fn add_data_model(&mut self, alphabet_size: u32) -> Result<ModelId> {
+        let id = self.layout.add_data_model(alphabet_size)?;
+        self.counts.resize_with(self.layout.models.len(), Vec::new);
+        Ok(id)
+    }
+
+    /// Registers a coefficient channel (see [`MixedLayout::add_coeff_channel`]).
+    pub fn add_coeff_channel(&mut self) -> CoeffChannel {
+        let id = self.layout.add_coeff_channel();
+        self.channels
+            .resize_with(self.layout.channels, ChannelCounts::default);
+        id
+    }
+
+    /// Number of symbols plus coefficient values pushed so far.
+    pub fn len(&self) -> u64 {
+        self.total
+    }
+
+    /// True if nothing was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    fn grow(&mut self, n: u64) -> Result<()> {
+        self.total = self.total.checked_add(n).ok_or(Error::LimitExceeded {
+            what: "symbol count",
+            value: u64::MAX,
+            limit: u64::MAX,
+        })?;
+        Ok(())
+    }
+
+    /// Appends one symbol coded with `model`.
+    ///
+    /// Fails with [`Error::UnknownId`] for an unregistered model, [`Error::SymbolOutOfRange`]
+    /// outside the model's alphabet and [`Error::SymbolNotInModel`] for a zero-probability
+    /// symbol of an external model; nothing is pushed then.
+    pub fn push(&mut self, model: ModelId, symbol: u32) -> Result<()> {
+        self.layout.check()?;
+        let (alphabet_size, data) = match self.layout.slot(model)? {
+            Slot::External(m) => (m.alphabet_size(), false),
+            &Slot::Data(k) => (k, true),
+        };
+        if symbol >= alphabet_size {
+            return Err(Error::SymbolOutOfRange {
+                symbol,
+                alphabet_size,
+            });
+        }
+        if let Slot::External(m) = self.layout.slot(model)? {
+            if !m.coding().contains(symbol) {
+                return Err(Error::SymbolNotInModel(symbol));
+            }
+        }
+        self.grow(1)?;
+        if let (true, Some(counts)) = (data, self.counts.get_mut(usize::from(model.0))) {
+            if counts.is_empty() {
+                counts.resize(alphabet_size as usize, 0);
+            }
+            if let Some(c) = counts.get_mut(symbol as usize) {
+                *c += 1;
+            }
+        }
+        self.items.push(Item {
+            table: Table::Model,
+            bits: 0,
+            id: model.0,
+            symbol,
+            extra: 0,
+        });
+        Ok(())
+    }
+
+    /// Appends one block of coefficients on channel `ch`; the decoder must ask for the same
+    /// number of values ([`MixedDecoder::next_coeffs`]). An empty block codes nothing.
+    ///
+    /// Within a block, each nonzero value is preceded by the length of the zero run before it;
+    /// zeros after the last nonzero value cost a single end-of-block token.
+    pub fn push_coeffs(&mut self, ch: CoeffChannel, values: &[i32]) -> Result<()> {
+        self.layout.check()?;
+        let index = self.layout.check_channel(ch)?;
+        self.grow(values.len() as u64)?;
+        let Some(counts) = self.channels.get_mut(index) else {
+            return Err(Error::UnknownId {
+                what: "coefficient channel",
+                id: ch.0,
+            });
+        };
+        let mut emit = |item: Item| {
+            let (table, size) = if item.table == Table::Run {
+                (&mut counts.run, RUN_TOKENS)
+            } else {
+                (&mut counts.value, VALUE_ALPHABET)
+            };
+            if table.is_empty() {
+                table.resize(size as usize, 0);
+            }
+            if let Some(c) = table.get_mut(item.symbol as usize) {
+                *c += 1;
+            }
+            self.items.push(item);
+        };
+        let mut run: u64 = 0;
+        for &v in values {
+            if v == 0 {
+                run += 1;
+                continue;
+            }
+            while run >= u64::from(RUN_CONTINUES) {
+                emit(Item::token(Table::Run, ch.0, 1, RUN_CONTINUES));
+                run -= u64::from(RUN_CONTINUES);
+            }
+            // run < RUN_CONTINUES here.
+            emit(Item::token(Table::Run, ch.0, 1, run as u32));
+            let base = if v > 0 { 0 } else { MAG_TOKENS };
+            emit(Item::token(Table::Value, ch.0, base, v.unsigned_abs() - 1));
+            run = 0;
+        }
+        if run > 0 {
+            emit(Item {
+                table: Table::Run,
+                bits: 0,
+                id: ch.0,
+                symbol: EOB,
+                extra: 0,
+            });
+        }
+        Ok(())
+    }
+
+    /// Encodes the stream and returns its bytes.
+    pub fn finish(self) -> Result<Vec<u8>> {
+        let mut out = Vec::new();
+        self.finish_into(&mut out)?;
+        Ok(out)
+    }
+
+    /// Encodes the stream and appends its bytes to `out`.
+    pub fn finish_into(self, out: &mut Vec<u8>) -> Result<()> {
+        self.layout.check()?;
+        out.push(FORMAT_VERSION);
+        out.push(StreamKind::Mixed as u8);
+        if self.total == 0 {
+            // No payload words: nothing to decode, so no header is needed either.
+            write_varint(out, 0);
+            return Ok(());
+        }
+        let mut header = Fields::default();
+        header.put_eg0(self.total);
+        if self.layout.has_external_models() {
+            header.put(u64::from(self.layout.fingerprint()), 32);
+        }
+        let mut data_models: Vec<Option<CodingModel>> = Vec::with_capacity(self.counts.len());
+        for (slot, counts) in self.layout.models.iter().zip(&self.counts) {
+            data_models.push(match slot {
+                Slot::External(_) => None,
+                Slot::Data(_) => write_table(&mut header, counts)?,
+            });
+        }
+        let mut channel_models = Vec::with_capacity(self.channels.len());
+        for counts in &self.channels {
+            let run = write_table(&mut header, &counts.run)?;
+            let value = if run.is_some() {
+                write_table(&mut header, &counts.value)?
+            } else {
+                None
+            };
+            channel_models.push((run, value));
+        }
+
+        let mut coder = Ans::new();
+        // Reverse order, and within an item the extra bits before the token, so that the
+        // decoder pops token, then extra bits, in push order.
+        for item in self.items.iter().rev() {
+            push_raw(&mut coder, item.extra, u32::from(item.bits))?;
+            let i = usize::from(item.id);
+            let model = match item.table {
+                Table::Model => match self.layout.models.get(i) {
+                    Some(Slot::External(m)) => Some(m.coding()),
+                    _ => data_models.get(i).and_then(Option::as_ref),
+                },
+                Table::Run => channel_models.get(i).and_then(|(r, _)| r.as_ref()),
+                Table::Value => channel_models.get(i).and_then(|(_, v)| v.as_ref()),
+            };
+            model
+                .ok_or(Error::Coder("pushed item without a model"))?
+                .encode(&mut coder, item.symbol)?;
+        }
+        // The header goes on top of the stack so the decoder reads it first.
+        for &(value, bits) in header.fields.iter().rev() {
+            push_raw(&mut coder, value, bits)?;
+        }
+        write_payload(out, coder)
+    }
+}
+
+/// Header fields in read order, each at most 32 bits wide, and their total width.
+#[derive(Debug, Default)]
+struct Fields {
+    fields: Vec<(u32, u32)>,
+    bits: u64,
+}
+
+impl Fields {
+    /// A `bits`-wide field (`bits <= 64`), low 32 bits first.
+    fn put(&mut self, value: u64, bits: u32) {
+        if bits == 0 {
+            return;
+        }
+        let lo = bits.min(32);
+        self.fields.push((value as u32 & low_mask(lo), lo));
+        if bits > 32 {
+            self.fields
+                .push(((value >> 32) as u32 & low_mask(bits - 32), bits - 32));
+        }
+        self.bits += u64::from(bits);
+    }
+
+    /// Exp-Golomb code of order 0: with `w = v + 1` of bit length `n + 1`, `n` zero bits, a
+    /// one bit, then the low `n` bits of `w`. Prefix bits are single fields because the
+    /// decoder reads them one at a time.
+    fn put_eg0(&mut self, v: u64) {
+        let w = u128::from(v) + 1;
+        let n = 127 - w.leading_zeros();
+        for _ in 0..n {
+            self.put(0, 1);
+        }
+        self.put(1, 1);
+        self.put((w & ((1u128 << n) - 1)) as u64, n);
+    }
+}
+
+fn low_mask(bits: u32) -> u32 {
+    if bits >= 32 {
+        u32::MAX
+    } else {
+        (1u32 << bits) - 1
+    }
+}
+
+/// Pops header fields in the order [`Fields`] wrote them.
+struct FieldReader<'c> {
+    coder: &'c mut Ans,
+}
+
+impl FieldReader<'_> {
+    fn get(&mut self, bits: u32) -> Result<u64> {
+        let lo_bits = bits.min(32);
+        let lo = u64::from(pop_raw(self.coder, lo_bits)?);
+        if bits <= 32 {
+            return Ok(lo);
+        }
+        let hi = u64::from(pop_raw(self.coder, bits - 32)?);
+        Ok(lo | (hi << 32))
+    }
+
+    fn get_eg0(&mut self) -> Result<u64> {
+        let mut n = 0u32;
+        while self.get(1)? == 0 {
+            n += 1;
+            if n > 64 {
+                return Err(Error::Malformed("header integer too long"));
+            }
+        }
+        let w = (1u128 << n) | u128::from(self.get(n)?);
+        u64::try_from(w - 1).map_err(|_| Error::Malformed("header integer too large"))
+    }
+}
+
+fn bit_length(c: u64) -> u32 {
+    64 - c.leading_zeros()
+}
+
+fn zigzag(d: i64) -> u64 {
+    ((d << 1) ^ (d >> 63)) as u64
+}
+
+fn unzigzag(z: u64) -> i64 {
+    (z >> 1) as i64 ^ -((z & 1) as i64)
+}
+
+/// Rounds `c >= 1` to the nearest value with at most `mb + 1` significant bits (half up;
+/// truncated instead where rounding up would leave `u64`).
+fn quantize(c: u64, mb: u32) -> u64 {
+    let b = bit_length(c);
+    if b <= mb + 1 {
+        return c;
+    }
+    let s0 = b - 1 - mb;
+    let mut s = s0;
+    let mut m = (u128::from(c) + (1u128 << (s - 1))) >> s;
+    if m >> (mb + 1) != 0 {
+        m >>= 1;
+        s += 1;
+    }
+    u64::try_from(m << s).unwrap_or((c >> s0) << s0)
+}
+
+/// `log2(p) * 2^LOG_FRAC` rounded down, for `p >= 1`, by integer squaring (portable).
+const LOG_FRAC: u32 = 16;
+
+fn log2_fixed(p: u32) -> u64 {
+    let ip = 31 - p.max(1).leading_zeros();
+    // Mantissa in [1, 2) as Q1.31.
+    let mut x = u64::from(p.max(1)) << (31 - ip);
+    let mut frac = 0u64;
+    for _ in 0..LOG_FRAC {
+        x = (x * x) >> 31;
+        frac <<= 1;
+        if x >= 1 << 32 {
+            x >>= 1;
+            frac |= 1;
+        }
+    }
+    (u64::from(ip) << LOG_FRAC) | frac
+}
+
+/// Writes the counts of one table and returns the model the symbols are coded with
+/// (`None` for an unused table). Tries every mantissa precision and keeps the one with the
+/// smallest estimated header plus payload size.
+fn write_table(header: &mut Fields, counts: &[u64]) -> Result<Option<CodingModel>> {
+    let used: Vec<(usize, u64)> = counts
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, c)| c > 0)
+        .collect();
+    match used.as_slice() {
+        [] => {
+            header.put_eg0(0);
+            return Ok(None);
+        }
+        &[(symbol, _)] => {
+            header.put_eg0(1);
+            header.put_eg0(symbol as u64);
+            let mut one = vec![0u64; counts.len()];
+            if let Some(c) = one.get_mut(symbol) {
+                *c = 1;
+            }
+            return Ok(Some(CodingModel::from_counts(&one)?));
+        }
+        _ => {}
+    }
+    let mut best: Option<(u128, Fields, Vec<u64>)> = None;
+    for mb in 0..=MAX_MANTISSA_BITS {
+        let mut fields = Fields::default();
+        let mut quantized = vec![0u64; counts.len()];
+        fields.put_eg0(used.len() as u64);
+        fields.put(u64::from(mb), MANTISSA_FIELD_BITS);
+        let mut next = 0usize;
+        let mut prev_b = None;
+        for &(symbol, c) in &used {
+            let q = quantize(c, mb);
+            fields.put_eg0((symbol - next) as u64);
+            let b = bit_length(q);
+            match prev_b {
+                None => fields.put_eg0(u64::from(b - 1)),
+                Some(p) => fields.put_eg0(zigzag(i64::from(b) - i64::from(p))),
+            }
+            let mbits = mb.min(b - 1);
+            fields.put((q >> (b - 1 - mbits)) & ((1u64 << mbits) - 1), mbits);
+            if let Some(slot) = quantized.get_mut(symbol) {
+                *slot = q;
+            }
+            next = symbol + 1;
+            prev_b = Some(b);
+        }
+        let probs = normalize(&quantized)?;
+        let mut cost = u128::from(fields.bits) << LOG_FRAC;
+        for &(symbol, c) in &used {
+            let p = probs.get(symbol).copied().unwrap_or(1);
+            let bits = (u64::from(PRECISION) << LOG_FRAC) - log2_fixed(p);
+            cost += u128::from(c) * u128::from(bits);
+        }
+        if best.as_ref().map_or(true, |(b, _, _)| cost < *b) {
+            best = Some((cost, fields, quantized));
+        }
+    }
+    let (_, fields, quantized) = best.ok_or(Error::Coder("no table candidate"))?;
+    header.fields.extend_from_slice(&fields.fields);
+    header.bits += fields.bits;
+    Ok(Some(CodingModel::from_counts(&quantized)?))
+}
+
+/// Reads a table written by [`write_table`] for an alphabet of `alphabet` symbols.
+fn read_table(r: &mut FieldReader<'_>, alphabet: usize) -> Result<Option<CodingModel>> {
+    let used = r.get_eg0()?;
+    if used == 0 {
+        return Ok(None);
+    }
+    if used > alphabet as u64 {
+        return Err(Error::Malformed(
+            "model lists more symbols than the alphabet",
+        ));
+    }
+    let mut counts = vec![0u64; alphabet];
+    let symbol_at = |next: u64, gap: u64| {
+        next.checked_add(gap)
+            .and_then(|s| usize::try_from(s).ok())
+            .filter(|&s| s < alphabet)
+            .ok_or(Error::Malformed("model symbol out of range"))
+    };
+    if used == 1 {
+        let symbol = symbol_at(0, r.get_eg0()?)?;
+        if let Some(c) = counts.get_mut(symbol) {
+            *c = 1;
+        }
+        return CodingModel::from_counts(&counts).map(Some);
+    }
+    let mb = r.get(MANTISSA_FIELD_BITS)? as u32;
+    let mut next = 0u64;
+    let mut prev_b: Option<u32> = None;
+    for _ in 0..used {
+        let symbol = symbol_at(next, r.get_eg0()?)?;
+        let z = r.get_eg0()?;
+        let b = match prev_b {
+            None => z.checked_add(1),
+            Some(p) => u64::try_from(i64::from(p) + unzigzag(z)).ok(),
+        }
+        .filter(|b| (1..=64).contains(b))
+        .ok_or(Error::Malformed("model count out of range"))? as u32;
+        let mbits = mb.min(b - 1);
+        let mantissa = r.get(mbits)?;
+        let q = (1u64 << (b - 1)) | (mantissa << (b - 1 - mbits));
+        if let Some(c) = counts.get_mut(symbol) {
+            *c = q;
+        }
+        next = symbol as u64 + 1;
+        prev_b = Some(b);
+    }
+    CodingModel::from_counts(&counts).map(Some)
+}
+
+#[derive(Debug, Clone)]
+enum DecodeSlot {
+    External(Arc<CategoricalModel>),
+    Data(Option<CodingModel>),
+}
+
+#[derive(Debug, Clone)]
+struct ChannelModels {
+    run: Option<CodingModel>,
+    value: Option<CodingModel>,
+}
+
+/// Decoder for a mixed stream: call [`next`](Self::next) and
+/// [`next_coeffs`](Self::next_coeffs) in exactly the encoder's push order.
+#[derive(Debug, Clone)]
+pub struct MixedDecoder<'a> {
+    models: Vec<DecodeSlot>,
+    channels: Vec<ChannelModels>,
+    coder: Ans,
+    remaining: u64,
+    total: u64,
+    encoded_len: usize,
+    input: PhantomData<&'a [u8]>,
+}
+
+impl<'a> MixedDecoder<'a> {
+    /// Opens the mixed stream at the start of `bytes` (which may continue past it).
+    ///
+    /// `layout` must equal the encoder's: same external models, data-model alphabets and
+    /// channel count, with models in the same id order. When the layout has external models,
+    /// a mismatch gives [`Error::ModelMismatch`] (fingerprints of the whole layout, see
+    /// [`MixedLayout::fingerprint`]); an empty stream stores no fingerprint.
+    pub fn new(bytes: &'a [u8], layout: &MixedLayout, limits: &Limits) -> Result<Self> {
+        layout.check()?;
+        let mut r = Reader::new(bytes);
+        let version = r.u8("version byte")?;
+        if version != FORMAT_VERSION {
+            return Err(Error::UnsupportedVersion(version));
+        }
+        let kind = r.u8("stream kind")?;
+        if kind != StreamKind::Mixed as u8 {
+            return Err(Error::WrongStreamKind {
+                found: kind,
+                expected: StreamKind::Mixed as u8,
+            });
+        }
+        let mut coder = read_payload(&mut r, limits)?;
+        let encoded_len = r.position();
+        let limit = u64::from(limits.max_alphabet);
+        for slot in &layout.models {
+            if let &Slot::Data(k) = slot {
+                if u64::from(k) > limit {
+                    return Err(Error::LimitExceeded {
+                        what: "alphabet size",
+                        value: u64::from(k),
+                        limit,
+                    });
+                }
+            }
+        }
+        let empty = coder_exhausted(&coder);
+        let mut total = 0;
+        if !empty {
+            let mut fr = FieldReader { coder: &mut coder };
+            total = fr.get_eg0()?;
+            if total == 0 {
+                return Err(Error::Malformed("empty stream with a payload"));
+            }
+            if total > limits.max_symbols {
+                return Err(Error::LimitExceeded {
+                    what: "symbol count",
+                    value: total,
+                    limit: limits.max_symbols,
+                });
+            }
+            if layout.has_external_models() {
+                let found = fr.get(32)? as u32;
+                let expected = layout.fingerprint();
+                if found != expected {
+                    return Err(Error::ModelMismatch { found, expected });
+                }
+            }
+        }
+        let mut models = Vec::with_capacity(layout.models.len());
+        for slot in &layout.models {
+            models.push(match slot {
+                Slot::External(m) => DecodeSlot::External(Arc::clone(m)),
+                &Slot::Data(k) if !empty => DecodeSlot::Data(read_table(
+                    &mut FieldReader { coder: &mut coder },
+                    k as usize,
+                )?),
+                Slot::Data(_) => DecodeSlot::Data(None),
+            });
+        }
+        let mut channels = Vec::with_capacity(layout.channels);
+        for _ in 0..layout.channels {
+            let mut fr = FieldReader { coder: &mut coder };
+            let run = if empty {
+                None
+            } else {
+                read_table(&mut fr, RUN_TOKENS as usize)?
+            };
+            let value = if run.is_some() {
+                read_table(&mut fr, VALUE_ALPHABET as usize)?
+            } else {
+                None
+            };
+            channels.push(ChannelModels { run, value });
+        }
+        Ok(Self {
+            models,
+            channels,
+            coder,
+            remaining: total,
+            total,
+            encoded_len,
+            input: PhantomData,
+        })
+    }
+
+    /// Number of symbols plus coefficient values in the stream.
+    pub fn len(&self) -> u64 {
+        self.total
+    }
+
+    /// True if the stream holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    /// Number of symbols plus coefficient values not yet decoded.
+    pub fn remaining(&self) -> u64 {
+        self.remaining
+    }
+
+    /// Number of bytes the stream occupies at the start of the input.
+    pub fn encoded_len(&self) -> usize {
+        self.encoded_len
+    }
+
+    fn check_available(&self, n: u64) -> Result<()> {
+        if n > self.remaining {
+            return Err(Error::EndOfStream {
+                requested: n,
+                remaining: self.remaining,
+            });
+        }
+        Ok(())
+    }
+
+    /// Decodes the next symbol, which the encoder pushed under `model`.
+    ///
+    /// Fails with [`Error::EndOfStream`] once everything was read and [`Error::UnknownId`] for
+    /// an id outside the layout.
+    pub fn next(&mut self, model: ModelId) -> Result<u32> {
+        let slot = self
+            .models
+            .get(usize::from(model.0))
+            .ok_or(Error::UnknownId {
+                what: "model",
+                id: model.0,
+            })?;
+        self.check_available(1)?;
+        let coding = match slot {
+            DecodeSlot::External(m) => m.coding(),
+            DecodeSlot::Data(Some(m)) => m,
+            DecodeSlot::Data(None) => {
+                return Err(Error::Malformed("model has no symbols in this stream"))
+            }
+        };
+        let symbol = coding.decode(&mut self.coder)?;
+        self.remaining -= 1;
+        Ok(symbol)
+    }
+
+    /// Decodes a block of `n` coefficients pushed on `ch` and appends them to `out`.
+    ///
+    /// Fails with [`Error::EndOfStream`] (decoding nothing) if fewer than `n` symbols remain
+    /// in the stream, which also bounds `n` by [`Limits::max_symbols`]. On a decoding error
+    /// `out` may hold part of the block.
+    pub fn next_coeffs(&mut self, ch: CoeffChannel, n: usize, out: &mut Vec<i32>) -> Result<()> {
+        let models = self
+            .channels
+            .get(usize::from(ch.0))
+            .ok_or(Error::UnknownId {
+                what: "coefficient channel",
+                id: ch.0,
+            })?;
+        let n64 = n as u64;
+        self.check_available(n64)?;
+        if n == 0 {
+            return Ok(());
+        }
+        let run_model = models
+            .run
+            .as_ref()
+            .ok_or(Error::Malformed("channel has no symbols in this stream"))?;
+        out.reserve(n);
+        let mut left = n64;
+        while left > 0 {
+            let token = run_model.decode(&mut self.coder)?;
+            if token == EOB {
+                push_zeros(out, left);
+                break;
+            }
+            let t = token - 1;
+            let extra = pop_raw(&mut self.coder, uint_extra_bits(t))?;
+            let run = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
+            let run64 = u64::from(run);
+            // A run is always followed by at least one more value of the block.
+            if run64 >= left {
+                return Err(Error::Malformed("zero run longer than the block"));
+            }
+            push_zeros(out, run64);
+            left -= run64;
+            if run == RUN_CONTINUES {
+                continue;
+            }
+            let value_model = models
+                .value
+                .as_ref()
+                .ok_or(Error::Malformed("channel has no value model"))?;
+            let token = value_model.decode(&mut self.coder)?;
+            let (t, negative) = if token < MAG_TOKENS {
+                (token, false)
+            } else {
+                (token - MAG_TOKENS, true)
+            };
+            let extra = pop_raw(&mut self.coder, uint_extra_bits(t))?;
+            let v = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
+            let magnitude = i64::from(v) + 1;
+            let value = i32::try_from(if negative { -magnitude } else { magnitude })
+                .map_err(|_| Error::Malformed("value outside i32"))?;
+            out.push(value);
+            left -= 1;
+        }
+        self.remaining -= n64;
+        Ok(())
+    }
+
+    /// Checks that everything was read and the payload was consumed exactly (which catches
+    /// many, not all, corruptions); returns [`encoded_len`](Self::encoded_len).
+    pub fn finish(self) -> Result<usize> {
+        if self.remaining > 0 {
+            return Err(Error::Incomplete {
+                remaining: self.remaining,
+            });
+        }
+        if !coder_exhausted(&self.coder) {
+            return Err(Error::Malformed("entropy payload has data left over"));
+        }
+        Ok(self.encoded_len)
+    }
+}
+
+/// Appends `n` zeros; `n` never exceeds the block length the caller asked for.
+fn push_zeros(out: &mut Vec<i32>, n: u64) {
+    let n = usize::try_from(n).unwrap_or(usize::MAX);
+    out.resize(out.len().saturating_add(n), 0);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log2_fixed_is_accurate() {
+        for p in [1u32, 2, 3, 5, 100, 4095, 32768, 65535, 65536] {
+            let exact = f64::from(p).log2() * f64::from(1u32 << LOG_FRAC);
+            let got = log2_fixed(p) as f64;
+            assert!((exact - got).abs() < 4.0, "p={p}: {got} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn quantize_keeps_significant_bits() {
+        assert_eq!(quantize(1, 0), 1);
+        assert_eq!(quantize(3, 0), 4);
+        assert_eq!(quantize(5, 1), 6);
+        assert_eq!(quantize(7, 7), 7);
+        assert_eq!(quantize(1000, 2), 1024);
+        assert_eq!(quantize(900, 2), 896);
+        assert_eq!(quantize(u64::MAX, 0), 1 << 63);
+        for mb in 0..=MAX_MANTISSA_BITS {
+            for c in (1..5000u64).chain([u64::MAX, u64::MAX - 1, 1 << 63]) {
+                let q = quantize(c, mb);
+                let b = bit_length(q);
+                assert!(q >= 1);
+                let mbits = mb.min(b - 1);
+                assert_eq!(q & ((1u64 << (b - 1 - mbits)) - 1), 0, "c={c} mb={mb}");
+                // Within half a unit of the last kept bit (or truncated at the top).
+                let unit = 1u128 << (bit_length(c) - 1 - mb.min(bit_length(c) - 1));
+                assert!(u128::from(q.abs_diff(c)) <= unit, "c={c} mb={mb} q={q}");
+            }
+        }
+    }
+
+    #[test]
+    fn header_integers_round_trip() {
+        let values = [0u64, 1, 2, 3, 7, 8, 1000, u64::from(u32::MAX), u64::MAX - 1, u64::MAX];
+        let mut f = Fields::default();
+        for &v in &values {
+            f.put_eg0(v);
+            f.put(v, 64);
+            f.put(v & 0x1f, 5);
+        }
+        let mut coder = Ans::new();
+        for &(v, b) in f.fields.iter().rev() {
+            push_raw(&mut coder, v, b).unwrap();
+        }
+        let mut dec = Ans::from_compressed(coder.into_compressed().unwrap()).unwrap();
+        let mut r = FieldReader { coder: &mut dec };
+        for &v in &values {
+            assert_eq!(r.get_eg0().unwrap(), v);
+            assert_eq!(r.get(64).unwrap(), v);
+            assert_eq!(r.get(5).unwrap(), v & 0x1f);
+        }
+        assert!(coder_exhausted(&dec));
+        for d in [0i64, 1, -1, 63, -64, i64::MAX, i64::MIN] {
+            assert_eq!(unzigzag(zigzag(d)), d);
+        }
+    }
+}
