@@ -12,11 +12,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = args.get(1).ok_or("usage: encode_clip CLIP [t_L]")?;
     let t_l: f64 = args.get(2).map_or(Ok(0.01), |s| s.parse())?;
     let c = clip::load(Path::new(path), None, None, &Limits::default())?;
+    let mut settings = Settings::with_t_l(t_l);
+    if let Ok(v) = std::env::var("S_MIN") {
+        settings.s_min = v.parse()?;
+    }
+    if let Ok(v) = std::env::var("S_M") {
+        settings.s_m = v.parse()?;
+    }
+    let db = match std::env::var("DB") {
+        Ok(p) => Some(mocap_primitives::Database::from_bytes(
+            &std::fs::read(p)?,
+            &mocap_primitives::Limits::default(),
+        )?),
+        Err(_) => None,
+    };
     let t0 = Instant::now();
-    let enc = Encoder::new(None, Settings::with_t_l(t_l))?.encode(&c.skeleton, &c.motion)?;
+    let enc = Encoder::new(db.as_ref(), settings)?.encode(&c.skeleton, &c.motion)?;
     let te = t0.elapsed();
     let t1 = Instant::now();
-    let dec = Decoder::new(None).decode(&enc.bytes, None)?;
+    let dec = Decoder::new(db.as_ref()).decode(&enc.bytes, None)?;
     let td = t1.elapsed();
     let r = &enc.report;
     let n = r.frames as f64;
@@ -43,6 +57,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let prim: usize = r.joints.iter().map(|j| j.primitive_segments).sum();
     let nz: usize = r.joints.iter().map(|j| j.nonzero).sum();
     println!("  segments {segs}, with residual {res}, primitive {prim}, nonzero coeffs {nz}");
+    let mut kinds = [0.0f64; 7];
+    for j in &r.joints {
+        for (k, b) in kinds.iter_mut().zip(j.estimated_bits) {
+            *k += b;
+        }
+    }
+    let total: f64 = kinds.iter().sum();
+    for (k, b) in mocap_codec::tally::Kind::ALL.iter().zip(kinds) {
+        print!("  {}: {:.1}%", k.label(), 100.0 * b / total);
+    }
+    println!("  (estimated {:.0} B)", total / 8.0);
+    if std::env::var("JOINTS").is_ok() {
+        for j in &r.joints {
+            let b: f64 = j.estimated_bits.iter().sum();
+            println!(
+                "    {:10} {:?} segs {:4} res {:4} nz {:5} bits/frame {:5.2} maxd {:.4}",
+                j.name,
+                j.group,
+                j.segments,
+                j.residual_segments,
+                j.nonzero,
+                b / n,
+                j.max_distance
+            );
+        }
+    }
     assert_eq!(dec.tracks, enc.decoded);
     Ok(())
 }

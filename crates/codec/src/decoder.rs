@@ -79,7 +79,7 @@ impl<'a> Decoder<'a> {
             }
         };
         let n = h.frames;
-        let values = n.checked_mul(skel.channel_count()).unwrap_or(usize::MAX);
+        let values = n.saturating_mul(skel.channel_count());
         if values > self.limits.max_values {
             return Err(Error::LimitExceeded {
                 what: "frames x channels",

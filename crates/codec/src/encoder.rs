@@ -1,7 +1,7 @@
 //! The batch encoder.
 
 use glam::{DQuat, DVec3};
-use mocap_entropy::MixedEncoder;
+use mocap_entropy::{CoeffChannel, MixedEncoder, ModelId};
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
@@ -17,10 +17,15 @@ use crate::joint::{
 };
 use crate::settings::{BodyGroup, ResidualMode, Settings};
 use crate::streams::{database_map, register, Streams};
+use crate::tally::{Kind, Tally};
 
 /// Slack kept below every bound so rounding in the output writer cannot
 /// push a checked value over it.
 const MARGIN: f64 = 1e-9;
+
+/// Factor on a primitive's residual energy when choosing the predictor of a
+/// segment that needs a residual (tuned on the CMU clips).
+const PRIMITIVE_PENALTY: f64 = 4.0;
 
 /// Per-joint figures of an encoding.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +50,8 @@ pub struct JointReport {
     pub max_distance: f64,
     /// Largest translation error in centimetres (joints with translation channels).
     pub max_translation_cm: Option<f64>,
+    /// Estimated bits by kind, in [`Kind::ALL`] order (see [`crate::tally`]).
+    pub estimated_bits: [f64; 7],
 }
 
 /// Figures of an encoding.
@@ -99,6 +106,25 @@ pub struct Encoder<'a> {
     settings: Settings,
 }
 
+/// The entropy encoder plus the tally of what went into it.
+struct Sink {
+    enc: MixedEncoder,
+    tally: Tally,
+    joint: usize,
+}
+
+impl Sink {
+    fn push(&mut self, kind: Kind, model: ModelId, symbol: u32) -> Result<()> {
+        self.tally
+            .symbol(self.joint, kind, u32::from(model.0), symbol);
+        Ok(self.enc.push(model, symbol)?)
+    }
+    fn coeffs(&mut self, kind: Kind, ch: CoeffChannel, values: &[i32]) -> Result<()> {
+        self.tally.coeffs(self.joint, kind, u32::from(ch.0), values);
+        Ok(self.enc.push_coeffs(ch, values)?)
+    }
+}
+
 /// Reusable buffers of the per-segment work.
 #[derive(Default)]
 struct Scratch {
@@ -145,6 +171,11 @@ impl<'a> Encoder<'a> {
             .collect();
         let mut enc = MixedEncoder::new();
         let streams = register(&mut enc, st.s_m, db, &map)?;
+        let mut enc = Sink {
+            enc,
+            tally: Tally::default(),
+            joint: 0,
+        };
         let seg_cfg = SegmentConfig {
             s_min: st.s_min,
             s_max: st.s_m,
@@ -159,6 +190,7 @@ impl<'a> Encoder<'a> {
         let mut reports = Vec::with_capacity(skel.joints.len());
         let mut sc = Scratch::default();
         for (j, joint) in skel.joints.iter().enumerate() {
+            enc.joint = j;
             let threshold = st.threshold(groups[j]);
             let mut rep = JointReport {
                 name: joint.name.clone(),
@@ -171,6 +203,7 @@ impl<'a> Encoder<'a> {
                 nonzero: 0,
                 max_distance: 0.0,
                 max_translation_cm: None,
+                estimated_bits: [0.0; 7],
             };
             let track = &tracks.rotations[j];
             if !track.is_empty() {
@@ -181,7 +214,10 @@ impl<'a> Encoder<'a> {
                     bound: threshold - MARGIN,
                     db_joint: map[j].and_then(|k| Some((db?, k))),
                     residual: st.residual,
-                    cfg: ResidualConfig::new(WAVELET, LEVELS, grid_for(threshold)?),
+                    cfg: ResidualConfig {
+                        zero_ratios: vec![0.5, 1.0, 1.5, 2.0, 3.0],
+                        ..ResidualConfig::new(WAVELET, LEVELS, grid_for(threshold)?)
+                    },
                 };
                 let out = &mut decoded.rotations[j];
                 out.reserve_exact(track.len());
@@ -235,7 +271,11 @@ impl<'a> Encoder<'a> {
             }
             reports.push(rep);
         }
-        let payload = enc.finish()?;
+        let est = enc.tally.bits(skel.joints.len());
+        for (r, b) in reports.iter_mut().zip(&est) {
+            r.estimated_bits = *b;
+        }
+        let payload = enc.enc.finish()?;
         let header = Header {
             t_l: st.t_l,
             t_u_ratio: st.t_u_ratio,
@@ -341,12 +381,12 @@ fn encode_rotation_segment(
     seg: &[DQuat],
     prev: DQuat,
     prev2: DQuat,
-    enc: &mut MixedEncoder,
+    enc: &mut Sink,
     sc: &mut Scratch,
     rep: &mut JointReport,
 ) -> Result<()> {
     let len = seg.len();
-    enc.push(streams.len, len as u32)?;
+    enc.push(Kind::Length, streams.len, len as u32)?;
     rep.segments += 1;
     // Candidate predictors, cheapest first.
     let mut cands = vec![Predictor::Hold];
@@ -369,7 +409,7 @@ fn encode_rotation_segment(
         predict_rotation(c, prev, prev2, prim, len, &mut sc.pred)?;
         let err = max_error(&sc.pred, seg, ctx.dofs, ctx.bound);
         if err <= ctx.bound {
-            enc.push(streams.mode, c.mode(false))?;
+            enc.push(Kind::Mode, streams.mode, c.mode(false))?;
             if let Predictor::Primitive(id) = c {
                 push_prim(enc, streams, joint, id)?;
                 rep.primitive_segments += 1;
@@ -378,20 +418,24 @@ fn encode_rotation_segment(
             sc.out.extend(sc.pred.iter().map(|p| ctx.dofs.project(*p)));
             return Ok(());
         }
-        // Residual energy decides between predictors when all miss.
-        let energy: f64 = sc
+        // Residual energy decides between predictors when all miss; a
+        // primitive must beat the others clearly to pay for its id.
+        let mut energy: f64 = sc
             .pred
             .iter()
             .zip(seg)
             .map(|(p, q)| log(p.inverse() * *q).length_squared())
             .sum();
-        if best.is_none_or(|(_, e)| energy < e) {
+        if matches!(c, Predictor::Primitive(_)) {
+            energy *= PRIMITIVE_PENALTY;
+        }
+        if best.map_or(true, |(_, e)| energy < e) {
             best = Some((c, energy));
             std::mem::swap(&mut sc.best_pred, &mut sc.pred);
         }
     }
     let (pred_kind, _) = best.ok_or_else(|| Error::BoundNotMet("no predictor".into()))?;
-    enc.push(streams.mode, pred_kind.mode(true))?;
+    enc.push(Kind::Mode, streams.mode, pred_kind.mode(true))?;
     if let Predictor::Primitive(id) = pred_kind {
         push_prim(enc, streams, joint, id)?;
         rep.primitive_segments += 1;
@@ -429,8 +473,8 @@ fn encode_rotation_segment(
             (k, sc.q.clone())
         }
     };
-    enc.push(streams.step, index)?;
-    enc.push_coeffs(streams.rot, &q)?;
+    enc.push(Kind::Step, streams.step, index)?;
+    enc.coeffs(Kind::RotationCoeffs, streams.rot, &q)?;
     rep.coefficients += q.len();
     rep.nonzero += q.iter().filter(|v| **v != 0).count();
     let step = ctx.cfg.grid.step(index).unwrap_or(1.0);
@@ -439,9 +483,9 @@ fn encode_rotation_segment(
     Ok(())
 }
 
-fn push_prim(enc: &mut MixedEncoder, streams: &Streams, joint: usize, id: u32) -> Result<()> {
+fn push_prim(enc: &mut Sink, streams: &Streams, joint: usize, id: u32) -> Result<()> {
     match streams.prim.get(joint).copied().flatten() {
-        Some(m) => Ok(enc.push(m, id)?),
+        Some(m) => enc.push(Kind::Primitive, m, id),
         None => Err(Error::Mismatch(
             "primitive predictor on a joint without primitives".into(),
         )),
@@ -457,7 +501,7 @@ fn encode_translation_segment(
     cfg: &ResidualConfig,
     mode: ResidualMode,
     streams: &Streams,
-    enc: &mut MixedEncoder,
+    enc: &mut Sink,
     sc: &mut Scratch,
     out: &mut Vec<DVec3>,
 ) -> Result<()> {
@@ -477,7 +521,7 @@ fn encode_translation_segment(
             .map(|(p, x)| (*p - *x).length())
             .fold(0.0, f64::max);
         if worst <= bound {
-            enc.push(streams.tmode, c.mode(false))?;
+            enc.push(Kind::TranslationSide, streams.tmode, c.mode(false))?;
             out.extend_from_slice(&sc.tpred);
             return Ok(());
         }
@@ -487,13 +531,13 @@ fn encode_translation_segment(
             .zip(seg)
             .map(|(p, x)| (*p - *x).length_squared())
             .sum();
-        if best.is_none_or(|(_, e)| energy < e) {
+        if best.map_or(true, |(_, e)| energy < e) {
             best = Some((c, energy));
         }
     }
     let (c, _) = best.ok_or_else(|| Error::BoundNotMet("no translation predictor".into()))?;
     predict_translation(c, prev, prev2, len, &mut sc.tpred);
-    enc.push(streams.tmode, c.mode(true))?;
+    enc.push(Kind::TranslationSide, streams.tmode, c.mode(true))?;
     sc.res.clear();
     for (p, x) in sc.tpred.iter().zip(seg) {
         let r = *x - *p;
@@ -516,8 +560,8 @@ fn encode_translation_segment(
             (k, sc.q.clone())
         }
     };
-    enc.push(streams.tstep, index)?;
-    enc.push_coeffs(streams.trans, &q)?;
+    enc.push(Kind::TranslationSide, streams.tstep, index)?;
+    enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q)?;
     let step = cfg.grid.step(index).unwrap_or(1.0);
     decode_coeffs(&q, len, step, &mut sc.dec, &mut sc.ws)?;
     for (i, p) in sc.tpred.iter().enumerate() {

@@ -119,7 +119,7 @@ pub fn predict_rotation(
         Predictor::Extrapolate => {
             let w = log(prev2.inverse() * prev);
             for i in 0..len {
-                out.push((prev * exp(w * (i + 1) as f64)).normalize());
+                out.push((prev * exp(w * (0.5 * (i + 1) as f64))).normalize());
             }
         }
         Predictor::Primitive(_) => {

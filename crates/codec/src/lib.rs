@@ -45,6 +45,7 @@ pub mod error;
 pub mod joint;
 pub mod settings;
 pub mod streams;
+pub mod tally;
 pub mod train;
 
 pub use decoder::{Decoded, Decoder};
@@ -87,4 +88,16 @@ impl Default for Limits {
             max_segment: 1024,
         }
     }
+}
+
+/// The default primitive database, trained by `cargo xtask train-default-db`
+/// from the CMU clips 61_04, 02_02 and 05_20 with the default settings.
+pub const DEFAULT_DATABASE_BYTES: &[u8] = include_bytes!("../assets/default.mcdb");
+
+/// Parses the embedded default database.
+pub fn default_database() -> Result<primitives::Database> {
+    Ok(primitives::Database::from_bytes(
+        DEFAULT_DATABASE_BYTES,
+        &primitives::Limits::default(),
+    )?)
 }
