@@ -240,6 +240,9 @@ mod tests {
             s_m: 16,
             ..Settings::default()
         };
-        assert!(s.validate().is_ok());
+        assert!(s.validate().is_err(), "s_min 16 does not fit s_m 16");
+        for s_m in [16, 32, 64] {
+            assert!(Settings::default().with_s_m(s_m).validate().is_ok(), "{s_m}");
+        }
     }
 }
