@@ -2,7 +2,7 @@
 //!
 //! The crate codes whole *streams*: an encoder accepts any number of symbols (typically from
 //! many segments) and produces one self-delimiting byte string; the matching decoder hands them
-//! back one at a time or in batches, in push order. Two stream types exist:
+//! back one at a time or in batches, in push order. Three stream types exist:
 //!
 //! * **Categorical** ([`CategoricalEncoder`] / [`CategoricalDecoder`]): symbols from a small
 //!   alphabet `0..K` (`K <= MAX_ALPHABET`), e.g. primitive ids. The model is either built from
@@ -11,6 +11,11 @@
 //! * **Coefficients** ([`CoefficientEncoder`] / [`CoefficientDecoder`]): arbitrary `i32`
 //!   values, coded as alternating zero-run lengths and nonzero values; both token models are
 //!   built from the data and embedded.
+//! * **Mixed** ([`MixedEncoder`] / [`MixedDecoder`]): everything of a clip in one stream —
+//!   symbols under any number of categorical models (external ones, or data models built from
+//!   the pushed symbols) and coefficient blocks on any number of channels, interleaved freely.
+//!   One ANS payload, one final coder state, and bit-packed model tables make it much smaller
+//!   than the equivalent set of separate streams when there is little data per model.
 //!
 //! All coding uses `constriction`'s ANS stack coder (32-bit words, 64-bit state). Because ANS
 //! is last-in first-out, encoders buffer their input and code it in reverse at `finish`.
@@ -74,13 +79,50 @@
 //! # }
 //! ```
 //!
+//! A mixed stream; the decoder calls `next` / `next_coeffs` in the encoder's push order, with
+//! a [`MixedLayout`] built by the same sequence of `add_*` calls:
+//!
+//! ```
+//! use mocap_entropy::{CategoricalModel, Limits, MixedDecoder, MixedEncoder, MixedLayout};
+//!
+//! # fn main() -> mocap_entropy::Result<()> {
+//! let trained = CategoricalModel::from_frequencies(&[10, 3, 0, 1])?;
+//! let mut enc = MixedEncoder::new();
+//! let lengths = enc.add_data_model(64)?;
+//! let ids = enc.add_external_model(trained.clone());
+//! let residual = enc.add_coeff_channel();
+//! for (len, id) in [(30, 0), (42, 3)] {
+//!     enc.push(lengths, len)?;
+//!     enc.push(ids, id)?;
+//!     enc.push_coeffs(residual, &[4, 0, -1, 0, 0, 0])?;
+//! }
+//! let bytes = enc.finish()?;
+//!
+//! let mut layout = MixedLayout::new();
+//! let lengths = layout.add_data_model(64)?;
+//! let ids = layout.add_external_model(trained);
+//! let residual = layout.add_coeff_channel();
+//! let mut dec = MixedDecoder::new(&bytes, &layout, &Limits::default())?;
+//! for (len, id) in [(30, 0), (42, 3)] {
+//!     assert_eq!(dec.next(lengths)?, len);
+//!     assert_eq!(dec.next(ids)?, id);
+//!     let mut block = Vec::new();
+//!     dec.next_coeffs(residual, 6, &mut block)?;
+//!     assert_eq!(block, [4, 0, -1, 0, 0, 0]);
+//! }
+//! assert_eq!(dec.finish()?, bytes.len());
+//! # Ok(())
+//! # }
+//! ```
+//!
 //! # Byte layout (format version 1)
 //!
 //! `varint` is unsigned LEB128 (7 bits per byte, low group first, canonical: no redundant
 //! trailing zero groups). `u32le` is 4 bytes little-endian.
 //!
 //! ```text
-//! stream  := version:u8 (= 1)  kind:u8  count:varint  body
+//! stream  := version:u8 (= 1)  kind:u8  count:varint  body      (kinds 1-3; see below
+//!                                                                 for kind 4)
 //! body, kind 1 (categorical, embedded model):  alphabet:varint  [table payload]
 //! body, kind 2 (categorical, external model):  fingerprint:u32le  [payload]
 //! body, kind 3 (coefficients):                 [run_table value_table payload]
@@ -115,12 +157,56 @@
 //! power-of-two uniform symbols (at most 24 bits per symbol, low chunk first), so they cost
 //! exactly their width and no separate bit buffer is needed.
 //!
+//! ## Mixed streams (kind 4)
+//!
+//! ```text
+//! stream := version:u8 (= 1)  kind:u8 (= 4)  payload
+//! ```
+//!
+//! A stream into which nothing was pushed has a payload of zero words (3 bytes in all) and no
+//! header. Otherwise everything else lives inside the ANS payload, in decoding order:
+//!
+//! ```text
+//! content := header  item*                   (items in push order)
+//! header  := eg(total)  [fingerprint:32]  table*  channel*
+//!            total: categorical symbols plus coefficient values, >= 1;
+//!            fingerprint: MixedLayout::fingerprint, present iff the layout has an
+//!            external model; one table per data model in ModelId order (external
+//!            models have none); channels in CoeffChannel order
+//! channel := table(run tokens, K = 73)  [table(value tokens, K = 140)]
+//!            (the value table is present iff the run table is non-empty)
+//! table   := eg(0)                                   model unused
+//!          | eg(1)  eg(symbol)                       one symbol: coded in zero bits
+//!          | eg(used)  mb:3  { eg(gap)  eg(len)  mantissa }*used       (used >= 2)
+//! ```
+//!
+//! Header fields are raw bits coded in the payload like the coefficient extra bits (each
+//! field one raw symbol of its width, fields over 32 bits low half first), so they cost
+//! exactly their width and need no byte alignment. `eg(v)` is Exp-Golomb of order 0: with
+//! `v + 1` of bit length `n + 1`, `n` single zero bits, a one bit, then the low `n` bits of
+//! `v + 1` as one field. In a table, `gap` places the symbols as in the byte tables above;
+//! each symbol has a count `q` with bit length `b`: `len` is `b - 1` for the first symbol and
+//! `zigzag(b - previous b)` after that (`zigzag(d) = 2d` for `d >= 0`, `-2d - 1` otherwise),
+//! and `mantissa` holds the `m = min(mb, b - 1)` bits of `q` below its leading one, so
+//! `q = 2^(b-1) + mantissa * 2^(b-1-m)`. The model is the normalization of these counts. The
+//! encoder rounds the true counts to `mb + 1` significant bits, choosing `mb` per table to
+//! minimize header plus payload size (estimated in integer arithmetic); decoders just read
+//! `mb`.
+//!
+//! A coefficient block of `n` values (`n` known to the decoder) is coded as, for every
+//! nonzero value, a run token for the zeros before it followed by a value token, and, if the
+//! block ends in zeros, the end-of-block run token `0`. Run token `1 + t` is hybrid token `t`
+//! of the run length (with its extra bits); a run of `2^32 - 1` is followed by another run
+//! instead of a value. Value tokens are those of coefficient streams. An empty block codes
+//! nothing, and runs never cross blocks.
+//!
 //! # Integrity
 //!
 //! Decoders validate every header field, check sizes against the caller's [`Limits`] before
 //! allocating, and return typed [`Error`]s instead of panicking. The ANS payload itself carries
 //! no checksum: corrupt payload words can decode to wrong symbols without an error (never out
-//! of bounds). [`CategoricalDecoder::finish`] / [`CoefficientDecoder::finish`] verify that the
+//! of bounds). [`CategoricalDecoder::finish`] / [`CoefficientDecoder::finish`] /
+//! [`MixedDecoder::finish`] verify that the
 //! payload was consumed exactly, which catches many corruptions; end-to-end integrity is the
 //! job of the enclosing container's CRC.
 

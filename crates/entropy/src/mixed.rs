@@ -1010,7 +1010,18 @@ mod tests {
 
     #[test]
     fn header_integers_round_trip() {
-        let values = [0u64, 1, 2, 3, 7, 8, 1000, u64::from(u32::MAX), u64::MAX - 1, u64::MAX];
+        let values = [
+            0u64,
+            1,
+            2,
+            3,
+            7,
+            8,
+            1000,
+            u64::from(u32::MAX),
+            u64::MAX - 1,
+            u64::MAX,
+        ];
         let mut f = Fields::default();
         for &v in &values {
             f.put_eg0(v);

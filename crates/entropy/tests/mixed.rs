@@ -96,7 +96,13 @@ fn gen_case(seed: u64, n_ops: usize) -> (Vec<Reg>, Vec<Op>) {
     for _ in 0..rng.below(4) {
         let k = 1 + rng.below(20) as usize;
         let mut freqs: Vec<u64> = (0..k)
-            .map(|_| if rng.below(3) == 0 { 0 } else { rng.below(1000) })
+            .map(|_| {
+                if rng.below(3) == 0 {
+                    0
+                } else {
+                    rng.below(1000)
+                }
+            })
             .collect();
         let first = rng.below(k as u64) as usize;
         freqs[first] = freqs[first].max(1);
@@ -115,10 +121,7 @@ fn gen_case(seed: u64, n_ops: usize) -> (Vec<Reg>, Vec<Op>) {
         regs.swap(i, j);
     }
     let (_, models, channels) = register(&regs);
-    let model_regs: Vec<&Reg> = regs
-        .iter()
-        .filter(|r| !matches!(r, Reg::Channel))
-        .collect();
+    let model_regs: Vec<&Reg> = regs.iter().filter(|r| !matches!(r, Reg::Channel)).collect();
     // Some models and channels stay unused.
     let live_models = rng.below(models.len() as u64 + 1) as usize;
     let live_channels = rng.below(channels.len() as u64 + 1) as usize;
@@ -229,6 +232,11 @@ proptest! {
         bytes.extend_from_slice(&body);
         drain_hostile(&bytes, calls);
         drain_hostile(&body, calls);
+        // The same bytes as payload words of a well-formed envelope.
+        let words = body.len() / 4;
+        let mut framed = vec![1u8, 4, words as u8 & 0x7f];
+        framed.extend_from_slice(&body[..4 * (words & 0x7f)]);
+        drain_hostile(&framed, calls);
     }
 
     #[test]
@@ -281,11 +289,17 @@ fn hostile_layout() -> (MixedLayout, Vec<ModelId>, Vec<CoeffChannel>) {
     ])
 }
 
-fn drain_hostile(bytes: &[u8], calls: u64) {
-    let (layout, models, channels) = hostile_layout();
-    let (plain, _, _) = register(&[Reg::Data(3), Reg::Channel]);
-    for layout in [&layout, &plain] {
-        let Ok(mut dec) = MixedDecoder::new(bytes, layout, &small_limits()) else {
+/// Opens `bytes` under two layouts (one with an external model, one without, which gets past
+/// the fingerprint) and drains them with a random call pattern; returns how many items were
+/// decoded before the first error.
+fn drain_hostile(bytes: &[u8], calls: u64) -> usize {
+    let mut decoded = 0;
+    for layout in [
+        hostile_layout(),
+        register(&[Reg::Data(3), Reg::Channel, Reg::Data(1)]),
+    ] {
+        let (layout, models, channels) = layout;
+        let Ok(mut dec) = MixedDecoder::new(bytes, &layout, &small_limits()) else {
             continue;
         };
         assert!(dec.encoded_len() <= bytes.len());
@@ -300,14 +314,42 @@ fn drain_hostile(bytes: &[u8], calls: u64) {
                 let ch = channels[rng.below(channels.len() as u64) as usize];
                 let n = [0, 1, 17, 5000, usize::MAX][rng.below(5) as usize];
                 out.clear();
-                dec.next_coeffs(ch, n, &mut out)
+                let r = dec.next_coeffs(ch, n, &mut out);
+                if r.is_ok() {
+                    assert_eq!(out.len(), n);
+                }
+                r
             };
             if r.is_err() {
                 break;
             }
+            decoded += 1;
         }
         let _ = dec.finish();
     }
+    decoded
+}
+
+/// Well-formed envelopes around random payload words reach the header and symbol decoding.
+#[test]
+fn random_payloads_are_decoded_or_rejected() {
+    let mut rng = XorShift(77);
+    let mut deep = 0;
+    for _ in 0..2000 {
+        let words = 1 + rng.below(12) as usize;
+        let mut bytes = vec![1u8, 4, words as u8];
+        for _ in 0..words {
+            bytes.extend_from_slice(&(rng.next() as u32).to_le_bytes());
+        }
+        if drain_hostile(&bytes, rng.next()) > 0 {
+            deep += 1;
+        }
+    }
+    println!("random payloads decoded at least one item: {deep} of 2000");
+    assert!(
+        deep > 20,
+        "hostile inputs never got past the header ({deep})"
+    );
 }
 
 #[test]
@@ -399,11 +441,7 @@ fn golden_bytes() {
     enc.push(data, 9).unwrap();
     let bytes = enc.finish().unwrap();
     // The format is fixed: the same input must give these bytes on every platform.
-    assert_eq!(
-        bytes,
-        GOLDEN,
-        "got {bytes:02x?}"
-    );
+    assert_eq!(bytes, GOLDEN, "got {bytes:02x?}");
 }
 
 const GOLDEN: &[u8] = &[
@@ -418,10 +456,7 @@ fn typed_errors() {
     let ext = enc.add_external_model(ext_model.clone());
     let data = enc.add_data_model(4).unwrap();
     let ch = enc.add_coeff_channel();
-    assert!(matches!(
-        enc.add_data_model(0),
-        Err(Error::InvalidModel(_))
-    ));
+    assert!(matches!(enc.add_data_model(0), Err(Error::InvalidModel(_))));
     assert!(matches!(
         enc.add_data_model(5000),
         Err(Error::LimitExceeded { .. })
@@ -429,11 +464,17 @@ fn typed_errors() {
     assert_eq!(enc.push(ext, 1), Err(Error::SymbolNotInModel(1)));
     assert!(matches!(
         enc.push(ext, 3),
-        Err(Error::SymbolOutOfRange { symbol: 3, alphabet_size: 3 })
+        Err(Error::SymbolOutOfRange {
+            symbol: 3,
+            alphabet_size: 3
+        })
     ));
     assert!(matches!(
         enc.push(data, 4),
-        Err(Error::SymbolOutOfRange { symbol: 4, alphabet_size: 4 })
+        Err(Error::SymbolOutOfRange {
+            symbol: 4,
+            alphabet_size: 4
+        })
     ));
     assert!(matches!(
         enc.push(ModelId(2), 0),
@@ -481,7 +522,10 @@ fn typed_errors() {
     };
     assert!(matches!(
         MixedDecoder::new(&bytes, &layout, &tight),
-        Err(Error::LimitExceeded { what: "symbol count", .. })
+        Err(Error::LimitExceeded {
+            what: "symbol count",
+            ..
+        })
     ));
     let tight = Limits {
         max_alphabet: 3,
@@ -489,13 +533,19 @@ fn typed_errors() {
     };
     assert!(matches!(
         MixedDecoder::new(&bytes, &layout, &tight),
-        Err(Error::LimitExceeded { what: "alphabet size", .. })
+        Err(Error::LimitExceeded {
+            what: "alphabet size",
+            ..
+        })
     ));
     let mut other = bytes.clone();
     other[1] = 3;
     assert!(matches!(
         MixedDecoder::new(&other, &layout, &Limits::default()),
-        Err(Error::WrongStreamKind { found: 3, expected: 4 })
+        Err(Error::WrongStreamKind {
+            found: 3,
+            expected: 4
+        })
     ));
     other[0] = 2;
     assert!(matches!(
@@ -504,7 +554,10 @@ fn typed_errors() {
     ));
 
     let mut dec = MixedDecoder::new(&bytes, &reordered, &Limits::default()).unwrap();
-    assert!(matches!(dec.next(ModelId(9)), Err(Error::UnknownId { id: 9, .. })));
+    assert!(matches!(
+        dec.next(ModelId(9)),
+        Err(Error::UnknownId { id: 9, .. })
+    ));
     let mut out = Vec::new();
     assert!(matches!(
         dec.next_coeffs(CoeffChannel(1), 1, &mut out),
@@ -512,7 +565,10 @@ fn typed_errors() {
     ));
     assert!(matches!(
         dec.next_coeffs(ch, 6, &mut out),
-        Err(Error::EndOfStream { requested: 6, remaining: 5 })
+        Err(Error::EndOfStream {
+            requested: 6,
+            remaining: 5
+        })
     ));
     assert!(matches!(
         dec.next_coeffs(ch, usize::MAX, &mut out),
@@ -521,7 +577,6 @@ fn typed_errors() {
     assert!(out.is_empty());
     assert_eq!(dec.next(ext).unwrap(), 2);
     assert_eq!(dec.next(data).unwrap(), 3);
-    let before = dec.clone();
     assert!(matches!(
         dec.clone().finish(),
         Err(Error::Incomplete { remaining: 3 })
@@ -539,7 +594,6 @@ fn typed_errors() {
     let bytes = enc.finish().unwrap();
     let mut dec = MixedDecoder::new(&bytes, &layout, &Limits::default()).unwrap();
     assert!(matches!(dec.next(unused), Err(Error::Malformed(_))));
-    drop(before);
 }
 
 #[test]
@@ -602,7 +656,8 @@ fn coefficient_edge_cases_round_trip() {
     let a = enc.add_coeff_channel();
     let b = enc.add_coeff_channel();
     for (i, block) in blocks.iter().enumerate() {
-        enc.push_coeffs(if i % 2 == 0 { a } else { b }, block).unwrap();
+        enc.push_coeffs(if i % 2 == 0 { a } else { b }, block)
+            .unwrap();
     }
     let layout = enc.layout().clone();
     let bytes = enc.finish().unwrap();
@@ -645,7 +700,13 @@ fn data_models_code_close_to_entropy() {
         }
         let size = enc.finish().unwrap().len() as f64;
         let ideal = entropy_bits(&symbols) / 8.0;
-        println!("{n} symbols: {size} bytes, order-0 entropy {ideal:.1} bytes");
+        let mut single = CategoricalEncoder::new(24).unwrap();
+        single.extend_from_slice(&symbols).unwrap();
+        let single = single.finish().unwrap().len();
+        println!(
+            "{n} symbols: mixed {size} bytes, categorical stream {single} bytes, \
+             order-0 entropy {ideal:.1} bytes"
+        );
         assert!(size <= ideal * 1.004 + 20.0, "{size} vs {ideal}");
     }
 }
@@ -729,7 +790,10 @@ fn mixed_stream_beats_separate_streams() {
     assert_eq!(decode(&mixed, &layout, &ops).unwrap(), ops);
 
     let mut separate = 0;
-    for e in [sep_lengths, sep_modes, sep_steps].into_iter().chain(sep_ext) {
+    for e in [sep_lengths, sep_modes, sep_steps]
+        .into_iter()
+        .chain(sep_ext)
+    {
         separate += e.finish().unwrap().len();
     }
     separate += sep_main.finish().unwrap().len() + sep_fine.finish().unwrap().len();
