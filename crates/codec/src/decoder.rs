@@ -11,7 +11,7 @@ use crate::container::{self, Header};
 use crate::encoder::{last_two, last_two_v};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, decode_coeffs, grid_for, predict_rotation, predict_translation, Dofs, Predictor,
+    apply_rotation, band_weights, decode_coeffs, grid_for, predict_rotation, predict_translation, Dofs, Predictor,
 };
 use crate::settings::BodyGroup;
 use crate::streams::{database_map, register};
@@ -102,6 +102,7 @@ impl<'a> Decoder<'a> {
             translations: vec![Vec::new(); skel.joints.len()],
         };
         let mut ws = Workspace::new();
+        let mut weights = Vec::new();
         let (mut pred, mut res, mut q, mut out, mut tpred) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (j, joint) in skel.joints.iter().enumerate() {
@@ -154,7 +155,8 @@ impl<'a> Decoder<'a> {
                             .ok_or_else(|| Error::Malformed(format!("step index {k}")))?;
                         q.clear();
                         dec.next_coeffs(streams.rot, 3 * len, &mut q)?;
-                        decode_coeffs(&q, len, step, &mut res, &mut ws)?;
+                        band_weights(len, &mut weights);
+                        decode_coeffs(&q, len, step, &weights, &mut res, &mut ws)?;
                         apply_rotation(&pred, &res, &dofs, &mut out);
                         track.extend_from_slice(&out);
                     } else {
@@ -183,7 +185,8 @@ impl<'a> Decoder<'a> {
                             .ok_or_else(|| Error::Malformed(format!("step index {k}")))?;
                         q.clear();
                         dec.next_coeffs(streams.trans, 3 * len, &mut q)?;
-                        decode_coeffs(&q, len, step, &mut res, &mut ws)?;
+                        band_weights(len, &mut weights);
+                        decode_coeffs(&q, len, step, &weights, &mut res, &mut ws)?;
                         for (i, p) in tpred.iter().enumerate() {
                             track.push(*p + DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]));
                         }

@@ -6,14 +6,14 @@ use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
-use mocap_residual::{ResidualConfig, Workspace};
+use mocap_residual::{StepGrid, Workspace};
 use mocap_segment::SegmentConfig;
 
 use crate::container::{self, Header};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, decode_coeffs, grid_for, log, predict_rotation, predict_translation,
-    quantize_paper, Dofs, Predictor, LEVELS, PRIMITIVE_FRAMES, WAVELET,
+    apply_rotation, band_weights, code_residual, cost_estimate, decode_coeffs, grid_for, log, predict_rotation,
+    predict_translation, Dofs, Predictor, PRIMITIVE_FRAMES,
 };
 use crate::settings::{BodyGroup, ResidualMode, Settings};
 use crate::streams::{database_map, register, Streams};
@@ -23,9 +23,8 @@ use crate::tally::{Kind, Tally};
 /// push a checked value over it.
 const MARGIN: f64 = 1e-9;
 
-/// Factor on a primitive's residual energy when choosing the predictor of a
-/// segment that needs a residual (tuned on the CMU clips).
-const PRIMITIVE_PENALTY: f64 = 4.0;
+/// Estimated cost of a primitive id, added when comparing predictors.
+const PRIMITIVE_BITS: f64 = 4.0;
 
 /// Per-joint figures of an encoding.
 #[derive(Debug, Clone, PartialEq)]
@@ -134,10 +133,9 @@ struct Scratch {
     out: Vec<DQuat>,
     res: Vec<f64>,
     dec: Vec<f64>,
-    q: Vec<i32>,
+    weights: Vec<f64>,
     tpred: Vec<DVec3>,
     ws: Workspace,
-    rot_scratch: Vec<DQuat>,
 }
 
 impl<'a> Encoder<'a> {
@@ -214,10 +212,7 @@ impl<'a> Encoder<'a> {
                     bound: threshold - MARGIN,
                     db_joint: map[j].and_then(|k| Some((db?, k))),
                     residual: st.residual,
-                    cfg: ResidualConfig {
-                        zero_ratios: vec![0.5, 1.0, 1.5, 2.0, 3.0],
-                        ..ResidualConfig::new(WAVELET, LEVELS, grid_for(threshold)?)
-                    },
+                    grid: grid_for(threshold)?,
                 };
                 let out = &mut decoded.rotations[j];
                 out.reserve_exact(track.len());
@@ -243,7 +238,7 @@ impl<'a> Encoder<'a> {
             let ttrack = &tracks.translations[j];
             if !ttrack.is_empty() {
                 let out = &mut decoded.translations[j];
-                let cfg = ResidualConfig::new(WAVELET, LEVELS, grid_for(t_pos)?);
+                let grid = grid_for(t_pos)?;
                 let mut start = 0;
                 while start < ttrack.len() {
                     let end = (start + st.s_m).min(ttrack.len());
@@ -253,7 +248,7 @@ impl<'a> Encoder<'a> {
                         prev,
                         prev2,
                         t_pos - MARGIN * t_pos,
-                        &cfg,
+                        &grid,
                         st.residual,
                         &streams,
                         &mut enc,
@@ -358,7 +353,7 @@ struct RotCtx<'c> {
     bound: f64,
     db_joint: Option<(&'c Database, usize)>,
     residual: ResidualMode,
-    cfg: ResidualConfig,
+    grid: StepGrid,
 }
 
 fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
@@ -398,7 +393,7 @@ fn encode_rotation_segment(
         let (id, _) = db.best_match(k, &sc.norm)?;
         cands.push(Predictor::Primitive(id as u32));
     }
-    let mut best: Option<(Predictor, f64)> = None;
+    let mut tried: Vec<(Predictor, Vec<DQuat>)> = Vec::with_capacity(cands.len());
     for &c in &cands {
         let prim = match c {
             Predictor::Primitive(id) => ctx
@@ -418,67 +413,50 @@ fn encode_rotation_segment(
             sc.out.extend(sc.pred.iter().map(|p| ctx.dofs.project(*p)));
             return Ok(());
         }
-        // Residual energy decides between predictors when all miss; a
-        // primitive must beat the others clearly to pay for its id.
-        let mut energy: f64 = sc
-            .pred
-            .iter()
-            .zip(seg)
-            .map(|(p, q)| log(p.inverse() * *q).length_squared())
-            .sum();
-        if matches!(c, Predictor::Primitive(_)) {
-            energy *= PRIMITIVE_PENALTY;
+        tried.push((c, sc.pred.clone()));
+    }
+    // Every predictor misses: code the residual of each and keep the cheapest.
+    let mut best: Option<(f64, Predictor, u32, Vec<i32>, usize)> = None;
+    for (ti, (c, pred)) in tried.iter().enumerate() {
+        sc.res.clear();
+        for (p, q) in pred.iter().zip(seg) {
+            let r = log(p.inverse() * *q);
+            sc.res.extend_from_slice(&[r.x, r.y, r.z]);
         }
-        if best.map_or(true, |(_, e)| energy < e) {
-            best = Some((c, energy));
-            std::mem::swap(&mut sc.best_pred, &mut sc.pred);
+        let dofs = ctx.dofs;
+        let bound = ctx.bound;
+        let coded = code_residual(&sc.res, len, &ctx.grid, ctx.residual == ResidualMode::Paper, &mut sc.ws, |dec| {
+            pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
+                let r = DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]);
+                distance(dofs.project(*p * crate::joint::exp(r)), *q) <= bound
+            })
+        })?;
+        if let Some((k, q)) = coded {
+            let side = if matches!(c, Predictor::Primitive(_)) { PRIMITIVE_BITS } else { 0.0 };
+            let cost = cost_estimate(&q) + side;
+            if best.as_ref().map_or(true, |b| cost < b.0) {
+                best = Some((cost, *c, k, q, ti));
+            }
         }
     }
-    let (pred_kind, _) = best.ok_or_else(|| Error::BoundNotMet("no predictor".into()))?;
+    let (_, pred_kind, index, q, ti) = best.ok_or_else(|| {
+        Error::BoundNotMet(format!("joint `{}`: rotation bound {} unreachable", rep.name, ctx.bound))
+    })?;
+    sc.best_pred.clear();
+    sc.best_pred.extend_from_slice(&tried[ti].1);
     enc.push(Kind::Mode, streams.mode, pred_kind.mode(true))?;
     if let Predictor::Primitive(id) = pred_kind {
         push_prim(enc, streams, joint, id)?;
         rep.primitive_segments += 1;
     }
     rep.residual_segments += 1;
-    sc.res.clear();
-    for (p, q) in sc.best_pred.iter().zip(seg) {
-        let r = log(p.inverse() * *q);
-        sc.res.extend_from_slice(&[r.x, r.y, r.z]);
-    }
-    let (index, q) = match ctx.residual {
-        ResidualMode::Bounded => {
-            let pred = &sc.best_pred;
-            let dofs = ctx.dofs;
-            let bound = ctx.bound;
-            let scratch = &mut sc.rot_scratch;
-            let e = mocap_residual::encode_residual(&sc.res, 3, &ctx.cfg, |f, _orig, dec| {
-                let r = DVec3::new(dec[0], dec[1], dec[2]);
-                let _ = &scratch;
-                distance(dofs.project(pred[f] * crate::joint::exp(r)), seg[f]) <= bound
-            })?
-            .ok_or_else(|| {
-                Error::BoundNotMet(format!(
-                    "joint `{}`: rotation bound {bound} unreachable",
-                    rep.name
-                ))
-            })?;
-            (e.grid_index, e.quantized)
-        }
-        ResidualMode::Paper => {
-            let mut c = sc.res.clone();
-            let levels = mocap_residual::effective_levels(len, LEVELS);
-            mocap_residual::forward_frame_major(&mut c, 3, WAVELET, levels, &mut sc.ws)?;
-            let k = quantize_paper(&c, &ctx.cfg.grid, &mut sc.q);
-            (k, sc.q.clone())
-        }
-    };
     enc.push(Kind::Step, streams.step, index)?;
     enc.coeffs(Kind::RotationCoeffs, streams.rot, &q)?;
     rep.coefficients += q.len();
     rep.nonzero += q.iter().filter(|v| **v != 0).count();
-    let step = ctx.cfg.grid.step(index).unwrap_or(1.0);
-    decode_coeffs(&q, len, step, &mut sc.dec, &mut sc.ws)?;
+    let step = ctx.grid.step(index).unwrap_or(1.0);
+    band_weights(len, &mut sc.weights);
+    decode_coeffs(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
     apply_rotation(&sc.best_pred, &sc.dec, ctx.dofs, &mut sc.out);
     Ok(())
 }
@@ -498,7 +476,7 @@ fn encode_translation_segment(
     prev: DVec3,
     prev2: DVec3,
     bound: f64,
-    cfg: &ResidualConfig,
+    grid: &StepGrid,
     mode: ResidualMode,
     streams: &Streams,
     enc: &mut Sink,
@@ -543,27 +521,17 @@ fn encode_translation_segment(
         let r = *x - *p;
         sc.res.extend_from_slice(&[r.x, r.y, r.z]);
     }
-    let (index, q) = match mode {
-        ResidualMode::Bounded => {
-            let e = mocap_residual::encode_residual(&sc.res, 3, cfg, |_, orig, dec| {
-                let d = DVec3::new(orig[0] - dec[0], orig[1] - dec[1], orig[2] - dec[2]);
-                d.length() <= bound
-            })?
-            .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
-            (e.grid_index, e.quantized)
-        }
-        ResidualMode::Paper => {
-            let mut c = sc.res.clone();
-            let levels = mocap_residual::effective_levels(len, LEVELS);
-            mocap_residual::forward_frame_major(&mut c, 3, WAVELET, levels, &mut sc.ws)?;
-            let k = quantize_paper(&c, &cfg.grid, &mut sc.q);
-            (k, sc.q.clone())
-        }
-    };
+    let (index, q) = code_residual(&sc.res, len, grid, mode == ResidualMode::Paper, &mut sc.ws, |dec| {
+        seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
+            (*p + DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]) - *x).length() <= bound
+        })
+    })?
+    .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
     enc.push(Kind::TranslationSide, streams.tstep, index)?;
     enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q)?;
-    let step = cfg.grid.step(index).unwrap_or(1.0);
-    decode_coeffs(&q, len, step, &mut sc.dec, &mut sc.ws)?;
+    let step = grid.step(index).unwrap_or(1.0);
+    band_weights(len, &mut sc.weights);
+    decode_coeffs(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
     for (i, p) in sc.tpred.iter().enumerate() {
         out.push(*p + DVec3::new(sc.dec[3 * i], sc.dec[3 * i + 1], sc.dec[3 * i + 2]));
     }

@@ -4,7 +4,7 @@
 use glam::{DQuat, DVec3};
 use mocap_io::rotation::{euler_to_quat, quat_to_euler};
 use mocap_io::{Axis, Convention};
-use mocap_residual::{decode_residual_into, StepGrid, Wavelet, Workspace};
+use mocap_residual::{StepGrid, Wavelet, Workspace};
 
 use crate::error::{Error, Result};
 
@@ -151,20 +151,118 @@ pub fn predict_translation(
     }
 }
 
+/// Quantizer step multiplier per subband: index 0 the approximation, `k` the
+/// detail band of level `k` (1 = finest). Finer detail bands tolerate a
+/// coarser step under a per-frame error bound.
+pub const BAND_WEIGHTS: [f64; LEVELS + 1] = [1.0, 3.0, 2.0, 1.5, 1.0];
+
+/// Step multiplier of every coefficient of a `len`-frame, 3-channel segment
+/// (frame-major layout of the wavelet coefficients).
+pub fn band_weights(len: usize, out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(len * 3, 1.0);
+    for b in mocap_residual::subbands(len, LEVELS) {
+        let w = match b.kind {
+            mocap_residual::BandKind::Approx => BAND_WEIGHTS[0],
+            _ => BAND_WEIGHTS[b.level.min(LEVELS)],
+        };
+        for f in b.range {
+            for c in 0..3 {
+                if let Some(o) = out.get_mut(f * 3 + c) {
+                    *o = w;
+                }
+            }
+        }
+    }
+}
+
 /// Decodes quantized residual coefficients of `len` frames x 3 channels into
-/// `res` (frame-major).
+/// `res` (frame-major). `weights` comes from [`band_weights`].
 pub fn decode_coeffs(
     q: &[i32],
     len: usize,
     step: f64,
+    weights: &[f64],
     res: &mut Vec<f64>,
     ws: &mut Workspace,
 ) -> Result<()> {
+    if q.len() != len * 3 || weights.len() != len * 3 {
+        return Err(Error::Malformed("coefficient count".into()));
+    }
     res.clear();
-    res.resize(len * 3, 0.0);
+    res.extend(q.iter().zip(weights).map(|(v, w)| f64::from(*v) * step * w));
     let levels = mocap_residual::effective_levels(len, LEVELS);
-    decode_residual_into(q, 3, WAVELET, levels, step, res, ws)?;
+    mocap_residual::inverse_frame_major(res, 3, WAVELET, levels, ws)?;
     Ok(())
+}
+
+/// Quantizes with a dead zone: `|c| < ratio * s` gives 0, else `round(c / s)`,
+/// with `s = step * weight`.
+pub fn quantize_weighted(coeffs: &[f64], weights: &[f64], step: f64, ratio: f64, out: &mut Vec<i32>) {
+    out.clear();
+    out.extend(coeffs.iter().zip(weights).map(|(c, w)| {
+        let s = step * w;
+        if c.abs() < ratio * s {
+            0
+        } else {
+            (c / s).round().clamp(-1e9, 1e9) as i32
+        }
+    }));
+}
+
+/// Rough bit cost of quantized coefficients, to compare candidates.
+pub fn cost_estimate(q: &[i32]) -> f64 {
+    q.iter()
+        .map(|&v| if v == 0 { 0.4 } else { 2.0 + 2.0 * f64::from(v.unsigned_abs() + 1).log2() })
+        .sum()
+}
+
+/// Dead-zone ratios tried by the step search.
+pub const ZERO_RATIOS: [f64; 3] = [0.5, 1.0, 1.5];
+
+/// Finds, for each dead-zone ratio, the largest grid step the caller's
+/// check accepts (bisection, assuming finer steps never fail when a coarser
+/// one passes), and returns the cheapest by [`cost_estimate`]: grid index and
+/// quantized values. `check` receives candidate quantized values.
+pub fn search_step(
+    coeffs: &[f64],
+    weights: &[f64],
+    grid: &StepGrid,
+    mut check: impl FnMut(&[i32], f64) -> bool,
+) -> Option<(u32, Vec<i32>)> {
+    let mut q = Vec::with_capacity(coeffs.len());
+    let mut best: Option<(f64, u32, Vec<i32>)> = None;
+    for ratio in ZERO_RATIOS {
+        let mut test = |k: u32, q: &mut Vec<i32>| -> bool {
+            let step = grid.step(k).unwrap_or(f64::MAX);
+            quantize_weighted(coeffs, weights, step, ratio, q);
+            check(q, step)
+        };
+        if !test(0, &mut q) {
+            continue;
+        }
+        let (mut lo, mut hi) = (0u32, grid.len());
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if test(mid, &mut q) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // Verify the final choice (the check may be non-monotone).
+        while lo > 0 && !test(lo, &mut q) {
+            lo -= 1;
+        }
+        if lo == 0 && !test(0, &mut q) {
+            continue;
+        }
+        let c = cost_estimate(&q);
+        if best.as_ref().map_or(true, |(bc, _, _)| c < *bc) {
+            best = Some((c, lo, q.clone()));
+        }
+    }
+    best.map(|(_, k, q)| (k, q))
 }
 
 /// Applies a decoded rotation residual to a prediction and projects to DOFs.
@@ -177,10 +275,14 @@ pub fn apply_rotation(pred: &[DQuat], res: &[f64], dofs: &Dofs, out: &mut Vec<DQ
 }
 
 /// The paper's coefficient rule on one segment: zero the smallest half (by
-/// magnitude; ties: earlier first), quantize the rest uniformly to 10 bits.
+/// magnitude; ties: earlier first), quantize the rest uniformly to 10 bits
+/// (the step is the smallest grid step with `max |c| / step <= 511`).
 /// Returns the grid index of the step used.
-pub fn quantize_paper(coeffs: &[f64], grid: &StepGrid, out: &mut Vec<i32>) -> u32 {
-    let max_abs = coeffs.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+pub fn quantize_paper(coeffs: &[f64], weights: &[f64], grid: &StepGrid, out: &mut Vec<i32>) -> u32 {
+    let max_abs = coeffs
+        .iter()
+        .zip(weights)
+        .fold(0.0f64, |a, (c, w)| a.max(c.abs() / w));
     let want = max_abs / 511.0;
     let mut k = 0;
     while k + 1 < grid.len() && grid.step(k).unwrap_or(f64::MAX) < want {
@@ -189,16 +291,43 @@ pub fn quantize_paper(coeffs: &[f64], grid: &StepGrid, out: &mut Vec<i32>) -> u3
     let step = grid.step(k).unwrap_or(1.0);
     let mut order: Vec<usize> = (0..coeffs.len()).collect();
     order.sort_by(|&a, &b| coeffs[a].abs().total_cmp(&coeffs[b].abs()).then(a.cmp(&b)));
-    out.clear();
-    out.extend(
-        coeffs
-            .iter()
-            .map(|c| (c / step).round().clamp(-511.0, 511.0) as i32),
-    );
+    quantize_weighted(coeffs, weights, step, 0.0, out);
+    for v in out.iter_mut() {
+        *v = (*v).clamp(-511, 511);
+    }
     for &i in order.iter().take(coeffs.len() / 2) {
         out[i] = 0;
     }
     k
+}
+
+/// Codes one residual segment (`len` frames x 3, frame-major): wavelet
+/// transform, then either the bounded step search (`check(decoded)` must
+/// accept the fully decoded residual) or the paper's rule. Returns the step
+/// index and quantized coefficients, or `None` when no step passes.
+pub fn code_residual(
+    res: &[f64],
+    len: usize,
+    grid: &StepGrid,
+    paper: bool,
+    ws: &mut Workspace,
+    mut check: impl FnMut(&[f64]) -> bool,
+) -> Result<Option<(u32, Vec<i32>)>> {
+    let mut c = res.to_vec();
+    let levels = mocap_residual::effective_levels(len, LEVELS);
+    mocap_residual::forward_frame_major(&mut c, 3, WAVELET, levels, ws)?;
+    let mut w = Vec::new();
+    band_weights(len, &mut w);
+    if paper {
+        let mut q = Vec::new();
+        let k = quantize_paper(&c, &w, grid, &mut q);
+        return Ok(Some((k, q)));
+    }
+    let mut dec = Vec::with_capacity(res.len());
+    let mut ws2 = Workspace::new();
+    Ok(search_step(&c, &w, grid, |q, step| {
+        decode_coeffs(q, len, step / 1.0, &w, &mut dec, &mut ws2).is_ok() && check(&dec)
+    }))
 }
 
 #[cfg(test)]
