@@ -136,11 +136,16 @@ impl<'a> Decoder<'a> {
                                     joint.name
                                 ))
                             })?;
-                            Predictor::Primitive(dec.next(m)?)
+                            let id = dec.next(m)?;
+                            if mode / 2 == 2 {
+                                Predictor::Primitive(id)
+                            } else {
+                                Predictor::Anchored(id)
+                            }
                         }
                     };
                     let prim = match (kind, db, map[j]) {
-                        (Predictor::Primitive(id), Some(db), Some(k)) => Some(
+                        (Predictor::Primitive(id) | Predictor::Anchored(id), Some(db), Some(k)) => Some(
                             db.primitive(k, id as usize)
                                 .ok_or_else(|| Error::Malformed(format!("primitive id {id}")))?,
                         ),

@@ -392,11 +392,12 @@ fn encode_rotation_segment(
         mocap_segment::resample(seg, PRIMITIVE_FRAMES, &mut sc.norm)?;
         let (id, _) = db.best_match(k, &sc.norm)?;
         cands.push(Predictor::Primitive(id as u32));
+        cands.push(Predictor::Anchored(id as u32));
     }
     let mut tried: Vec<(Predictor, Vec<DQuat>)> = Vec::with_capacity(cands.len());
     for &c in &cands {
         let prim = match c {
-            Predictor::Primitive(id) => ctx
+            Predictor::Primitive(id) | Predictor::Anchored(id) => ctx
                 .db_joint
                 .and_then(|(db, k)| db.primitive(k, id as usize)),
             _ => None,
@@ -405,7 +406,7 @@ fn encode_rotation_segment(
         let err = max_error(&sc.pred, seg, ctx.dofs, ctx.bound);
         if err <= ctx.bound {
             enc.push(Kind::Mode, streams.mode, c.mode(false))?;
-            if let Predictor::Primitive(id) = c {
+            if let Predictor::Primitive(id) | Predictor::Anchored(id) = c {
                 push_prim(enc, streams, joint, id)?;
                 rep.primitive_segments += 1;
             }
@@ -432,7 +433,11 @@ fn encode_rotation_segment(
             })
         })?;
         if let Some((k, q)) = coded {
-            let side = if matches!(c, Predictor::Primitive(_)) { PRIMITIVE_BITS } else { 0.0 };
+            let side = if matches!(c, Predictor::Primitive(_) | Predictor::Anchored(_)) {
+                PRIMITIVE_BITS
+            } else {
+                0.0
+            };
             let cost = cost_estimate(&q) + side;
             if best.as_ref().map_or(true, |b| cost < b.0) {
                 best = Some((cost, *c, k, q, ti));
@@ -445,7 +450,7 @@ fn encode_rotation_segment(
     sc.best_pred.clear();
     sc.best_pred.extend_from_slice(&tried[ti].1);
     enc.push(Kind::Mode, streams.mode, pred_kind.mode(true))?;
-    if let Predictor::Primitive(id) = pred_kind {
+    if let Predictor::Primitive(id) | Predictor::Anchored(id) = pred_kind {
         push_prim(enc, streams, joint, id)?;
         rep.primitive_segments += 1;
     }

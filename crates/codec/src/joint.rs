@@ -20,7 +20,7 @@ pub const GRID_MIN_REL: f64 = 1.0 / 64.0;
 pub const PRIMITIVE_FRAMES: usize = 16;
 
 /// Residual mode symbols: predictor and whether a residual follows.
-pub const MODES: u32 = 6;
+pub const MODES: u32 = 8;
 /// Translation mode symbols.
 pub const TMODES: u32 = 4;
 
@@ -34,6 +34,9 @@ pub enum Predictor {
     Extrapolate,
     /// A database primitive, stretched to the segment length.
     Primitive(u32),
+    /// A database primitive's motion relative to its first frame, applied
+    /// from the last decoded frame (continuity instead of absolute pose).
+    Anchored(u32),
 }
 
 impl Predictor {
@@ -43,6 +46,7 @@ impl Predictor {
             Predictor::Hold => 0,
             Predictor::Extrapolate => 2,
             Predictor::Primitive(_) => 4,
+            Predictor::Anchored(_) => 6,
         };
         base + u32::from(residual)
     }
@@ -123,11 +127,17 @@ pub fn predict_rotation(
                 out.push((prev * exp(w * (0.5 * (i + 1) as f64))).normalize());
             }
         }
-        Predictor::Primitive(_) => {
+        Predictor::Primitive(_) | Predictor::Anchored(_) => {
             let prim = primitive.ok_or_else(|| {
                 Error::Malformed("primitive predictor without a primitive".into())
             })?;
             mocap_segment::resample(prim, len, out)?;
+            if let (Predictor::Anchored(_), Some(&first)) = (p, prim.first()) {
+                let base = prev * first.inverse();
+                for q in out.iter_mut() {
+                    *q = (base * *q).normalize();
+                }
+            }
         }
     }
     Ok(())
