@@ -3,7 +3,8 @@
 //! Layout (little-endian; `varint` = unsigned LEB128):
 //!
 //! ```text
-//! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule)
+//! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
+//!   bit2 zero-crossing segmentation with transmitted lengths)
 //! t_l f64 | t_u_ratio f64 | t_pos (skeleton units) f64 | s_m varint | s_min varint
 //! database fingerprint u64 (0: no database used)
 //! fps f64 | frame_time f64 | frames varint | angle unit u8 | first AMC frame number varint
@@ -24,7 +25,7 @@ use mocap_io::{AngleUnit, Convention, Skeleton};
 
 use crate::bytes::{ByteReader, ByteWriter};
 use crate::error::{Error, Result};
-use crate::settings::{BodyGroup, ResidualMode};
+use crate::settings::{BodyGroup, ResidualMode, Segmentation};
 use crate::Limits;
 
 /// Container magic bytes.
@@ -47,6 +48,8 @@ pub struct Header {
     pub s_min: usize,
     /// Residual rule.
     pub residual: ResidualMode,
+    /// Segmentation rule.
+    pub segmentation: Segmentation,
     /// Database fingerprint, 0 when none was used.
     pub database: u64,
     /// Frames per second.
@@ -103,6 +106,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<Vec<u8>>
     }
     if h.residual == ResidualMode::Paper {
         flags |= 2;
+    }
+    if h.segmentation == Segmentation::ZeroCrossing {
+        flags |= 4;
     }
     w.u8(flags);
     w.f64(h.t_l);
@@ -196,7 +202,7 @@ pub fn read<'a>(
         return Err(Error::Checksum { stored, computed });
     }
     let flags = r.u8("flags")?;
-    if flags & !3 != 0 {
+    if flags & !7 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
     let t_l = r.f64("t_l")?;
@@ -294,6 +300,11 @@ pub fn read<'a>(
             t_pos,
             s_m,
             s_min,
+            segmentation: if flags & 4 != 0 {
+                Segmentation::ZeroCrossing
+            } else {
+                Segmentation::Fixed
+            },
             residual: if flags & 2 != 0 {
                 ResidualMode::Paper
             } else {

@@ -11,9 +11,10 @@ use crate::container::{self, Header};
 use crate::encoder::{last_two, last_two_v};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, band_weights, decode_coeffs, grid_for, predict_rotation, predict_translation, Dofs, Predictor,
+    apply_rotation, band_weights, decode_coeffs, grid_for, predict_rotation, predict_translation,
+    Dofs, Predictor,
 };
-use crate::settings::BodyGroup;
+use crate::settings::{BodyGroup, Segmentation};
 use crate::streams::{database_map, register};
 use crate::Limits;
 
@@ -117,7 +118,10 @@ impl<'a> Decoder<'a> {
                 let track = &mut tracks.rotations[j];
                 track.reserve_exact(n);
                 while track.len() < n {
-                    let len = dec.next(streams.len)? as usize;
+                    let len = match h.segmentation {
+                        Segmentation::ZeroCrossing => dec.next(streams.len)? as usize,
+                        Segmentation::Fixed => h.s_m.min(n - track.len()),
+                    };
                     if len == 0 || len > n - track.len() {
                         return Err(Error::Malformed(format!(
                             "segment of {len} frames at frame {} of joint `{}`",
@@ -145,10 +149,13 @@ impl<'a> Decoder<'a> {
                         }
                     };
                     let prim = match (kind, db, map[j]) {
-                        (Predictor::Primitive(id) | Predictor::Anchored(id), Some(db), Some(k)) => Some(
-                            db.primitive(k, id as usize)
-                                .ok_or_else(|| Error::Malformed(format!("primitive id {id}")))?,
-                        ),
+                        (Predictor::Primitive(id) | Predictor::Anchored(id), Some(db), Some(k)) => {
+                            Some(
+                                db.primitive(k, id as usize).ok_or_else(|| {
+                                    Error::Malformed(format!("primitive id {id}"))
+                                })?,
+                            )
+                        }
                         _ => None,
                     };
                     let (prev, prev2) = last_two(track);

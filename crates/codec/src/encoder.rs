@@ -12,10 +12,10 @@ use mocap_segment::SegmentConfig;
 use crate::container::{self, Header};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, band_weights, code_residual, cost_estimate, decode_coeffs, grid_for, log, predict_rotation,
-    predict_translation, Dofs, Predictor, PRIMITIVE_FRAMES,
+    apply_rotation, band_weights, code_residual, cost_estimate, decode_coeffs, grid_for, log,
+    predict_rotation, predict_translation, Dofs, Predictor, PRIMITIVE_FRAMES,
 };
-use crate::settings::{BodyGroup, ResidualMode, Settings};
+use crate::settings::{BodyGroup, ResidualMode, Segmentation, Settings};
 use crate::streams::{database_map, register, Streams};
 use crate::tally::{Kind, Tally};
 
@@ -206,9 +206,13 @@ impl<'a> Encoder<'a> {
             let track = &tracks.rotations[j];
             if !track.is_empty() {
                 let dofs = Dofs::new(joint.rotation_axes(), skel.convention);
-                let segs = mocap_segment::segment(track, &seg_cfg)?;
+                let segs: Vec<mocap_segment::Segment> = match st.segmentation {
+                    Segmentation::Fixed => mocap_segment::fixed(track.len(), st.s_m)?.collect(),
+                    Segmentation::ZeroCrossing => mocap_segment::segment(track, &seg_cfg)?,
+                };
                 let ctx = RotCtx {
                     dofs: &dofs,
+                    send_lengths: st.segmentation == Segmentation::ZeroCrossing,
                     bound: threshold - MARGIN,
                     db_joint: map[j].and_then(|k| Some((db?, k))),
                     residual: st.residual,
@@ -278,6 +282,7 @@ impl<'a> Encoder<'a> {
             s_m: st.s_m,
             s_min: st.s_min,
             residual: st.residual,
+            segmentation: st.segmentation,
             database: db.map_or(0, Database::fingerprint),
             fps: motion.fps,
             frame_time: motion.frame_time,
@@ -350,6 +355,7 @@ pub(crate) fn last_two_v(out: &[DVec3]) -> (DVec3, DVec3) {
 
 struct RotCtx<'c> {
     dofs: &'c Dofs,
+    send_lengths: bool,
     bound: f64,
     db_joint: Option<(&'c Database, usize)>,
     residual: ResidualMode,
@@ -381,7 +387,9 @@ fn encode_rotation_segment(
     rep: &mut JointReport,
 ) -> Result<()> {
     let len = seg.len();
-    enc.push(Kind::Length, streams.len, len as u32)?;
+    if ctx.send_lengths {
+        enc.push(Kind::Length, streams.len, len as u32)?;
+    }
     rep.segments += 1;
     // Candidate predictors, cheapest first.
     let mut cands = vec![Predictor::Hold];
@@ -426,12 +434,19 @@ fn encode_rotation_segment(
         }
         let dofs = ctx.dofs;
         let bound = ctx.bound;
-        let coded = code_residual(&sc.res, len, &ctx.grid, ctx.residual == ResidualMode::Paper, &mut sc.ws, |dec| {
-            pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
-                let r = DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]);
-                distance(dofs.project(*p * crate::joint::exp(r)), *q) <= bound
-            })
-        })?;
+        let coded = code_residual(
+            &sc.res,
+            len,
+            &ctx.grid,
+            ctx.residual == ResidualMode::Paper,
+            &mut sc.ws,
+            |dec| {
+                pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
+                    let r = DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]);
+                    distance(dofs.project(*p * crate::joint::exp(r)), *q) <= bound
+                })
+            },
+        )?;
         if let Some((k, q)) = coded {
             let side = if matches!(c, Predictor::Primitive(_) | Predictor::Anchored(_)) {
                 PRIMITIVE_BITS
@@ -445,7 +460,10 @@ fn encode_rotation_segment(
         }
     }
     let (_, pred_kind, index, q, ti) = best.ok_or_else(|| {
-        Error::BoundNotMet(format!("joint `{}`: rotation bound {} unreachable", rep.name, ctx.bound))
+        Error::BoundNotMet(format!(
+            "joint `{}`: rotation bound {} unreachable",
+            rep.name, ctx.bound
+        ))
     })?;
     sc.best_pred.clear();
     sc.best_pred.extend_from_slice(&tried[ti].1);
@@ -526,11 +544,18 @@ fn encode_translation_segment(
         let r = *x - *p;
         sc.res.extend_from_slice(&[r.x, r.y, r.z]);
     }
-    let (index, q) = code_residual(&sc.res, len, grid, mode == ResidualMode::Paper, &mut sc.ws, |dec| {
-        seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
-            (*p + DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]) - *x).length() <= bound
-        })
-    })?
+    let (index, q) = code_residual(
+        &sc.res,
+        len,
+        grid,
+        mode == ResidualMode::Paper,
+        &mut sc.ws,
+        |dec| {
+            seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
+                (*p + DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]) - *x).length() <= bound
+            })
+        },
+    )?
     .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
     enc.push(Kind::TranslationSide, streams.tstep, index)?;
     enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q)?;

@@ -208,7 +208,13 @@ pub fn decode_coeffs(
 
 /// Quantizes with a dead zone: `|c| < ratio * s` gives 0, else `round(c / s)`,
 /// with `s = step * weight`.
-pub fn quantize_weighted(coeffs: &[f64], weights: &[f64], step: f64, ratio: f64, out: &mut Vec<i32>) {
+pub fn quantize_weighted(
+    coeffs: &[f64],
+    weights: &[f64],
+    step: f64,
+    ratio: f64,
+    out: &mut Vec<i32>,
+) {
     out.clear();
     out.extend(coeffs.iter().zip(weights).map(|(c, w)| {
         let s = step * w;
@@ -223,7 +229,13 @@ pub fn quantize_weighted(coeffs: &[f64], weights: &[f64], step: f64, ratio: f64,
 /// Rough bit cost of quantized coefficients, to compare candidates.
 pub fn cost_estimate(q: &[i32]) -> f64 {
     q.iter()
-        .map(|&v| if v == 0 { 0.4 } else { 2.0 + 2.0 * f64::from(v.unsigned_abs() + 1).log2() })
+        .map(|&v| {
+            if v == 0 {
+                0.4
+            } else {
+                2.0 + 2.0 * f64::from(v.unsigned_abs() + 1).log2()
+            }
+        })
         .sum()
 }
 

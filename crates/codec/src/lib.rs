@@ -2,8 +2,9 @@
 //! facade that wires the stages together.
 //!
 //! The method follows Firouzmanesh, Cheng and Basu: each joint's rotation
-//! track is cut at zero-crossings of its angular acceleration
-//! ([`segment`]); each segment is predicted — by holding or extrapolating the
+//! track is cut into segments of at most `S_M` frames (fixed runs by default;
+//! the paper's zero-crossings of angular acceleration, [`segment`], as an
+//! option); each segment is predicted — by holding or extrapolating the
 //! last decoded frame, or by the closest primitive of a per-joint database
 //! ([`primitives`]) — and where the prediction misses the joint's threshold
 //! the residual is coded with a CDF 9/7 lifting wavelet whose quantizer is
@@ -51,7 +52,7 @@ pub mod train;
 pub use decoder::{Decoded, Decoder};
 pub use encoder::{Encoded, Encoder, JointReport, Report};
 pub use error::{Error, Result};
-pub use settings::{BodyGroup, BodyMap, ResidualMode, Settings};
+pub use settings::{BodyGroup, BodyMap, ResidualMode, Segmentation, Settings};
 pub use train::{train_database, TrainingClip};
 
 pub use mocap_entropy as entropy;

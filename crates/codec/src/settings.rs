@@ -65,6 +65,19 @@ pub enum ResidualMode {
     Paper,
 }
 
+/// How rotation tracks are cut into segments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Segmentation {
+    /// Runs of exactly `S_M` frames (the last may be shorter). Lengths are
+    /// implied, and there is no look-ahead. Measured on the eight CMU clips
+    /// with the default database at `t_L = 0.01`: 6 % smaller than
+    /// zero-crossing segmentation, mostly the length symbols it saves.
+    Fixed,
+    /// The paper's rule: cuts at zero-crossings of the angular
+    /// acceleration, segments of `s_min..=S_M` frames, lengths transmitted.
+    ZeroCrossing,
+}
+
 /// Encoder settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -84,6 +97,9 @@ pub struct Settings {
     /// 16 gives 7 % more compression than 8); it also sets the segmenter's
     /// look-ahead (`s_min - 1` frames).
     pub s_min: usize,
+    /// Segmentation rule for rotation tracks (translations always use
+    /// runs of `S_M` frames).
+    pub segmentation: Segmentation,
     /// Body-part map.
     pub body_map: BodyMap,
     /// Residual quantization rule.
@@ -103,6 +119,7 @@ impl Default for Settings {
             cm_per_unit: None,
             s_m: 32,
             s_min: 16,
+            segmentation: Segmentation::Fixed,
             body_map: BodyMap::default(),
             residual: ResidualMode::Bounded,
             use_database: true,
@@ -242,7 +259,10 @@ mod tests {
         };
         assert!(s.validate().is_err(), "s_min 16 does not fit s_m 16");
         for s_m in [16, 32, 64] {
-            assert!(Settings::default().with_s_m(s_m).validate().is_ok(), "{s_m}");
+            assert!(
+                Settings::default().with_s_m(s_m).validate().is_ok(),
+                "{s_m}"
+            );
         }
     }
 }
