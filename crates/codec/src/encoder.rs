@@ -13,7 +13,7 @@ use crate::container::{self, Header};
 use crate::error::{Error, Result};
 use crate::joint::{
     apply_rotation, band_weights, code_residual, cost_estimate, decode_coeffs, grid_for, log,
-    predict_rotation, predict_translation, Dofs, Predictor, PRIMITIVE_FRAMES,
+    predict_rotation, predict_translation, refine_residual, Dofs, Predictor, PRIMITIVE_FRAMES,
 };
 use crate::settings::{BodyGroup, ResidualMode, Segmentation, Settings};
 use crate::streams::{database_map, register, Streams};
@@ -473,6 +473,19 @@ fn encode_rotation_segment(
         rep.primitive_segments += 1;
     }
     rep.residual_segments += 1;
+    let mut q = q;
+    if ctx.residual == ResidualMode::Bounded {
+        let pred = &sc.best_pred;
+        let dofs = ctx.dofs;
+        let bound = ctx.bound;
+        let step = ctx.grid.step(index).unwrap_or(1.0);
+        refine_residual(&mut q, len, step, |dec| {
+            pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
+                let r = DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]);
+                distance(dofs.project(*p * crate::joint::exp(r)), *q) <= bound
+            })
+        })?;
+    }
     enc.push(Kind::Step, streams.step, index)?;
     enc.coeffs(Kind::RotationCoeffs, streams.rot, &q)?;
     rep.coefficients += q.len();
@@ -557,6 +570,15 @@ fn encode_translation_segment(
         },
     )?
     .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
+    let mut q = q;
+    if mode == ResidualMode::Bounded {
+        let step = grid.step(index).unwrap_or(1.0);
+        refine_residual(&mut q, len, step, |dec| {
+            seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
+                (*p + DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]) - *x).length() <= bound
+            })
+        })?;
+    }
     enc.push(Kind::TranslationSide, streams.tstep, index)?;
     enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q)?;
     let step = grid.step(index).unwrap_or(1.0);

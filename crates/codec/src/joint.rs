@@ -348,8 +348,40 @@ pub fn code_residual(
     let mut dec = Vec::with_capacity(res.len());
     let mut ws2 = Workspace::new();
     Ok(search_step(&c, &w, grid, |q, step| {
-        decode_coeffs(q, len, step / 1.0, &w, &mut dec, &mut ws2).is_ok() && check(&dec)
+        decode_coeffs(q, len, step, &w, &mut dec, &mut ws2).is_ok() && check(&dec)
     }))
+}
+
+/// Spends the slack the bound leaves after the step search: tries to zero
+/// each nonzero coefficient (smallest magnitude first), then to move each
+/// remaining one a unit towards zero, keeping every change the fully
+/// decoded segment still passes `check` with. Deterministic.
+pub fn refine_residual(
+    q: &mut [i32],
+    len: usize,
+    step: f64,
+    mut check: impl FnMut(&[f64]) -> bool,
+) -> Result<()> {
+    let mut w = Vec::new();
+    band_weights(len, &mut w);
+    let mut dec = Vec::with_capacity(q.len());
+    let mut ws = Workspace::new();
+    let mut order: Vec<usize> = (0..q.len()).filter(|&i| q[i] != 0).collect();
+    order.sort_by_key(|&i| (q[i].unsigned_abs(), i));
+    for pass in 0..3 {
+        for &i in &order {
+            let old = q[i];
+            if old == 0 {
+                continue;
+            }
+            q[i] = if pass == 0 { 0 } else { old - old.signum() };
+            decode_coeffs(q, len, step, &w, &mut dec, &mut ws)?;
+            if !check(&dec) {
+                q[i] = old;
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
