@@ -1,12 +1,20 @@
-//! The `mocap` command-line tool: inspect, convert (and, as the codec
-//! stages land, encode/decode) motion-capture clips.
+//! The `mocap` command-line tool: inspect and convert motion-capture clips,
+//! train primitive databases, encode and decode `.mcz` streams, and compare
+//! a decoded clip with its original.
 
-use std::path::{Path, PathBuf};
+mod common;
+mod compare;
+mod decode;
+mod encode;
+mod inspect;
+mod train;
+
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Context, Result};
-use clap::{Parser, Subcommand};
-use mocap_io::{clip, Limits};
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use mocap_io::clip;
 
 #[derive(Parser)]
 #[command(
@@ -19,18 +27,37 @@ struct Cli {
     cmd: Cmd,
 }
 
+/// Where the primitive database comes from.
+#[derive(Args, Clone, Debug, Default)]
+pub(crate) struct DbArgs {
+    /// Primitive database file (`.mcdb`, from `mocap train`); default: the
+    /// built-in database.
+    #[arg(long, value_name = "DB", conflicts_with = "no_db")]
+    pub db: Option<PathBuf>,
+    /// Use no primitive database.
+    #[arg(long)]
+    pub no_db: bool,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
-    /// Print format, joints, DOFs, frames, frame rate, duration and raw size of a clip.
+    /// Print what a clip or an `.mcz` stream holds.
+    ///
+    /// For `.bvh`/`.amc`: format, joints, DOFs, frames, frame rate, duration
+    /// and raw size. For `.mcz` (recognised by extension or content): the
+    /// container header, sizes, bits per frame, and whether the payload decodes.
     Inspect {
-        /// A `.bvh` or `.amc` file.
+        /// A `.bvh`, `.amc` or `.mcz` file.
         file: PathBuf,
-        /// Skeleton of an AMC file (default: the only .asf in its folder).
+        /// Skeleton of an AMC file (default: found next to it), or of an
+        /// `.mcz` stream that does not embed its own (`.asf` or `.bvh`).
         #[arg(long)]
         asf: Option<PathBuf>,
         /// Frame rate of an AMC file (default 120; 60 for CMU subjects 60, 61, 79, 88).
         #[arg(long)]
         fps: Option<f64>,
+        #[command(flatten)]
+        db: DbArgs,
     },
     /// Convert between AMC and BVH (or rewrite in the same format).
     Convert {
@@ -49,62 +76,20 @@ enum Cmd {
         #[arg(long)]
         skeleton_out: Option<PathBuf>,
     },
-}
-
-fn check_fps(fps: Option<f64>) -> Result<()> {
-    if let Some(f) = fps {
-        if !(f.is_finite() && f > 0.0) {
-            bail!("--fps must be a positive number, got {f}");
-        }
-    }
-    Ok(())
-}
-
-fn load(file: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<clip::Clip> {
-    check_fps(fps)?;
-    let c = clip::load(file, asf, fps, &Limits::default())
-        .with_context(|| format!("cannot load {}", file.display()))?;
-    for w in &c.warnings {
-        eprintln!("warning: {}: {w}", file.display());
-    }
-    Ok(c)
-}
-
-fn inspect(file: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<()> {
-    let c = load(file, asf, fps)?;
-    let s = &c.skeleton;
-    let m = &c.motion;
-    let rot: usize = s.joints.iter().map(|j| j.rotation_dofs()).sum();
-    let dofs = s.channel_count();
-    println!("file:      {}", file.display());
-    println!("format:    {}", c.format);
-    println!(
-        "joints:    {} ({} with rotation DOFs)",
-        s.joints.len(),
-        s.joints.iter().filter(|j| j.rotation_dofs() > 0).count()
-    );
-    println!(
-        "DOFs:      {dofs} ({rot} rotational, {} translational)",
-        dofs - rot
-    );
-    println!("frames:    {}", m.frame_count());
-    println!("fps:       {}", m.fps);
-    println!("duration:  {:.3} s", m.duration());
-    println!(
-        "raw size:  {} bytes ({dofs} DOF values x 4 bytes x {} frames)",
-        m.raw_bytes(),
-        m.frame_count()
-    );
-    match s.units.cm_per_unit() {
-        Some(cm) => println!("units:     1 length unit = {cm:.4} cm"),
-        None => println!("units:     length unit not stated by the file"),
-    }
-    Ok(())
+    /// Train a primitive database from clips (one skeleton family).
+    Train(train::TrainArgs),
+    /// Encode a clip into an `.mcz` stream.
+    Encode(encode::EncodeArgs),
+    /// Decode an `.mcz` stream to `.amc` (with `.asf`) or `.bvh`.
+    Decode(decode::DecodeArgs),
+    /// Compare a decoded clip with its original: rotation error per joint and
+    /// joint position error.
+    Compare(compare::CompareArgs),
 }
 
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
-        Cmd::Inspect { file, asf, fps } => inspect(&file, asf.as_deref(), fps),
+        Cmd::Inspect { file, asf, fps, db } => inspect::run(&file, asf.as_deref(), fps, &db),
         Cmd::Convert {
             input,
             output,
@@ -112,7 +97,7 @@ fn run(cli: Cli) -> Result<()> {
             fps,
             skeleton_out,
         } => {
-            let c = load(&input, asf.as_deref(), fps)?;
+            let c = common::load(&input, asf.as_deref(), fps)?;
             let written = clip::save(&output, &c.skeleton, &c.motion, skeleton_out.as_deref())
                 .with_context(|| format!("cannot write {}", output.display()))?;
             for p in written {
@@ -120,6 +105,10 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Cmd::Train(a) => train::run(&a),
+        Cmd::Encode(a) => encode::run(&a),
+        Cmd::Decode(a) => decode::run(&a),
+        Cmd::Compare(a) => compare::run(&a),
     }
 }
 
@@ -137,11 +126,47 @@ fn one_line(e: &anyhow::Error) -> String {
         }
         out.push_str(&c);
     }
-    out
+    // A multi-line cause must not break the one-line contract.
+    out.replace(['\n', '\r'], " ")
+}
+
+/// A command-line usage error on one line: clap's message up to its usage
+/// block, with the indented continuation lines joined on.
+fn usage_line(e: &clap::Error) -> String {
+    let text = e.to_string();
+    let mut parts = Vec::new();
+    for line in text.lines() {
+        let l = line.trim();
+        if l.is_empty() || l.starts_with("Usage:") || l.starts_with("For more information") {
+            break;
+        }
+        parts.push(l.strip_prefix("error:").unwrap_or(l).trim().to_string());
+    }
+    let msg = parts.join(" ");
+    if msg.is_empty() {
+        "invalid command line (try --help)".to_string()
+    } else {
+        format!("{msg} (try --help)")
+    }
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                e.exit();
+            }
+            eprintln!("error: {}", usage_line(&e));
+            return ExitCode::from(2);
+        }
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

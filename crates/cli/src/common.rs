@@ -1,0 +1,202 @@
+//! Helpers shared by the commands: loading clips, skeletons and databases,
+//! the progress counter and number formatting.
+
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use mocap_codec::primitives::{self, Database};
+use mocap_io::{asf, bvh, clip, Format, Limits, Skeleton};
+
+use crate::DbArgs;
+
+/// Rejects a non-positive or non-finite `--fps`.
+pub(crate) fn check_fps(fps: Option<f64>) -> Result<()> {
+    if let Some(f) = fps {
+        if !(f.is_finite() && f > 0.0) {
+            bail!("--fps must be a positive number, got {f}");
+        }
+    }
+    Ok(())
+}
+
+/// Loads a `.bvh` or `.amc` clip, printing parser warnings to stderr.
+pub(crate) fn load(file: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<clip::Clip> {
+    check_fps(fps)?;
+    let c = clip::load(file, asf, fps, &Limits::default())
+        .with_context(|| format!("cannot load {}", file.display()))?;
+    for w in &c.warnings {
+        eprintln!("warning: {}: {w}", file.display());
+    }
+    Ok(c)
+}
+
+/// Loads a skeleton from an `.asf`, or the hierarchy of a `.bvh`.
+pub(crate) fn load_skeleton(path: &Path) -> Result<Skeleton> {
+    let s = match clip::format_of(path) {
+        Some(Format::Asf) => asf::read(path, &Limits::default()),
+        Some(Format::Bvh) => bvh::read(path, &Limits::default()).map(|b| b.skeleton),
+        _ => bail!(
+            "{}: a skeleton must be an .asf or .bvh file",
+            path.display()
+        ),
+    };
+    s.with_context(|| format!("cannot load skeleton {}", path.display()))
+}
+
+/// Reads a primitive database file.
+pub(crate) fn read_database(path: &Path) -> Result<Database> {
+    let bytes =
+        std::fs::read(path).with_context(|| format!("cannot read database {}", path.display()))?;
+    Database::from_bytes(&bytes, &primitives::Limits::default())
+        .with_context(|| format!("cannot load database {}", path.display()))
+}
+
+/// The built-in database.
+pub(crate) fn builtin_database() -> Result<Database> {
+    mocap_codec::default_database().context("cannot load the built-in database")
+}
+
+/// A database with a description of where it came from.
+pub(crate) struct ChosenDb {
+    /// The database, if any.
+    pub db: Option<Database>,
+    /// `built-in`, the file name, or `none`.
+    pub origin: String,
+    /// Whether it was named explicitly with `--db`.
+    pub explicit: bool,
+}
+
+/// The database the options select: `--db FILE`, none for `--no-db`, else
+/// the built-in one.
+pub(crate) fn choose_database(a: &DbArgs) -> Result<ChosenDb> {
+    Ok(match (&a.db, a.no_db) {
+        (_, true) => ChosenDb {
+            db: None,
+            origin: "none".into(),
+            explicit: false,
+        },
+        (Some(p), false) => ChosenDb {
+            db: Some(read_database(p)?),
+            origin: p.display().to_string(),
+            explicit: true,
+        },
+        (None, false) => ChosenDb {
+            db: Some(builtin_database()?),
+            origin: "built-in".into(),
+            explicit: false,
+        },
+    })
+}
+
+/// Where a centimetre scale came from.
+pub(crate) fn cm_per_unit(over: Option<f64>, skel: &Skeleton) -> Result<(f64, &'static str)> {
+    if let Some(c) = over {
+        if !(c.is_finite() && c > 0.0) {
+            bail!("--cm-per-unit must be a positive number, got {c}");
+        }
+        return Ok((c, "--cm-per-unit"));
+    }
+    Ok(match skel.units.cm_per_unit() {
+        Some(c) => (c, "the ASF units"),
+        None => (1.0, "default 1 for BVH"),
+    })
+}
+
+/// A number with at most four decimals, trailing zeros dropped.
+pub(crate) fn num(x: f64) -> String {
+    let s = format!("{x:.4}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `raw / x` as `21.1:1`.
+pub(crate) fn ratio(raw: u64, x: usize) -> String {
+    if x == 0 {
+        return "-".into();
+    }
+    format!("{:.1}:1", raw as f64 / x as f64)
+}
+
+/// Bits per frame of `bytes` over `frames`.
+pub(crate) fn bits_per_frame(bytes: usize, frames: usize) -> f64 {
+    if frames == 0 {
+        0.0
+    } else {
+        bytes as f64 * 8.0 / frames as f64
+    }
+}
+
+/// `part / whole` in percent, `-` for an empty whole.
+pub(crate) fn percent(part: f64, whole: f64) -> String {
+    if whole > 0.0 {
+        format!("{:.1}%", 100.0 * part / whole)
+    } else {
+        "-".into()
+    }
+}
+
+/// A one-line counter on stderr, shown only when stderr is a terminal so
+/// logs and pipes stay clean.
+pub(crate) struct Progress {
+    what: &'static str,
+    total: usize,
+    done: usize,
+    on: bool,
+}
+
+impl Progress {
+    /// A counter over `total` items.
+    pub(crate) fn new(what: &'static str, total: usize) -> Self {
+        Progress {
+            what,
+            total,
+            done: 0,
+            on: std::io::stderr().is_terminal(),
+        }
+    }
+
+    /// Shows that work on `item` starts.
+    pub(crate) fn start(&mut self, item: &str) {
+        if self.on {
+            let mut e = std::io::stderr().lock();
+            let _ = write!(
+                e,
+                "\r\x1b[2K{} {}/{}: {item}",
+                self.what,
+                self.done + 1,
+                self.total
+            );
+            let _ = e.flush();
+        }
+        self.done += 1;
+    }
+
+    /// Shows a message in place of the counter.
+    pub(crate) fn message(&self, msg: &str) {
+        if self.on {
+            let mut e = std::io::stderr().lock();
+            let _ = write!(e, "\r\x1b[2K{msg}");
+            let _ = e.flush();
+        }
+    }
+
+    /// Clears the line.
+    pub(crate) fn finish(&self) {
+        if self.on {
+            let mut e = std::io::stderr().lock();
+            let _ = write!(e, "\r\x1b[2K");
+            let _ = e.flush();
+        }
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        // An error path must not leave a half-drawn counter before `error: ...`.
+        self.finish();
+    }
+}
