@@ -32,6 +32,10 @@ use crate::Limits;
 pub const MAGIC: [u8; 4] = *b"MOCZ";
 /// Container format version.
 pub const VERSION: u8 = 1;
+/// Most AMC header lines a container carries.
+pub const MAX_HEADER_LINES: usize = 4096;
+/// Longest AMC header line a container carries.
+pub const MAX_HEADER_LINE_BYTES: usize = 1 << 16;
 
 /// Everything in the container before the payload.
 #[derive(Debug, Clone, PartialEq)]
@@ -267,10 +271,10 @@ pub fn read<'a>(
         (s.clone(), fp)
     };
     let skeleton_bytes = if embedded { r.pos() - skel_start } else { 0 };
-    let lines = r.bounded("AMC header lines", 4096)? as usize;
+    let lines = r.bounded("AMC header lines", MAX_HEADER_LINES as u64)? as usize;
     let mut amc_header = Vec::with_capacity(lines.min(64));
     for _ in 0..lines {
-        let b = r.bytes("AMC header line", 1 << 16)?;
+        let b = r.bytes("AMC header line", MAX_HEADER_LINE_BYTES as u64)?;
         let s = std::str::from_utf8(b)
             .map_err(|_| Error::Malformed("AMC header line is not UTF-8".into()))?;
         amc_header.push(s.to_string());

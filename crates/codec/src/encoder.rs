@@ -23,6 +23,9 @@ use crate::tally::{Kind, Tally};
 /// push a checked value over it.
 const MARGIN: f64 = 1e-9;
 
+/// Predictors whose residual is fully coded to compare their cost.
+const CODED_CANDIDATES: usize = 4;
+
 /// Estimated cost of a primitive id, added when comparing predictors.
 const PRIMITIVE_BITS: f64 = 4.0;
 
@@ -153,6 +156,7 @@ impl<'a> Encoder<'a> {
     /// Encodes a whole clip.
     pub fn encode(&self, skel: &Skeleton, motion: &Motion) -> Result<Encoded> {
         let st = &self.settings;
+        check_motion_header(motion)?;
         let tracks = Tracks::from_motion(skel, motion)?;
         let db = if st.use_database { self.db } else { None };
         let map = database_map(skel, db);
@@ -335,6 +339,29 @@ impl<'a> Encoder<'a> {
     }
 }
 
+/// Rejects motion metadata the container cannot carry (the decoder's limits).
+fn check_motion_header(m: &Motion) -> Result<()> {
+    let pos = |x: f64| x.is_finite() && x > 0.0;
+    if !pos(m.fps) || !pos(m.frame_time) {
+        return Err(Error::Mismatch(format!(
+            "frame rate {} / frame time {} must be positive and finite",
+            m.fps, m.frame_time
+        )));
+    }
+    if m.amc_header.len() > crate::container::MAX_HEADER_LINES
+        || m.amc_header
+            .iter()
+            .any(|l| l.len() > crate::container::MAX_HEADER_LINE_BYTES)
+    {
+        return Err(Error::Mismatch(format!(
+            "AMC header exceeds {} lines of {} bytes",
+            crate::container::MAX_HEADER_LINES,
+            crate::container::MAX_HEADER_LINE_BYTES
+        )));
+    }
+    Ok(())
+}
+
 /// The last two decoded rotations (identity before the start).
 pub(crate) fn last_two(out: &[DQuat]) -> (DQuat, DQuat) {
     match out {
@@ -424,9 +451,31 @@ fn encode_rotation_segment(
         }
         tried.push((c, sc.pred.clone()));
     }
-    // Every predictor misses: code the residual of each and keep the cheapest.
+    // Every predictor misses: code the residual of the most promising ones
+    // (lowest residual energy) and keep the cheapest.
+    let mut by_energy: Vec<(f64, usize)> = tried
+        .iter()
+        .enumerate()
+        .map(|(i, (_, pred))| {
+            let e: f64 = pred
+                .iter()
+                .zip(seg)
+                .map(|(p, q)| log(p.inverse() * *q).length_squared())
+                .sum();
+            (e, i)
+        })
+        .collect();
+    by_energy.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let keep: Vec<usize> = by_energy
+        .iter()
+        .take(CODED_CANDIDATES)
+        .map(|x| x.1)
+        .collect();
     let mut best: Option<(f64, Predictor, u32, Vec<i32>, usize)> = None;
     for (ti, (c, pred)) in tried.iter().enumerate() {
+        if !keep.contains(&ti) {
+            continue;
+        }
         sc.res.clear();
         for (p, q) in pred.iter().zip(seg) {
             let r = log(p.inverse() * *q);

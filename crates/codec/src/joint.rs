@@ -2,7 +2,6 @@
 //! decoder so both compute bit-identical results.
 
 use glam::{DQuat, DVec3};
-use mocap_io::rotation::{euler_to_quat, quat_to_euler};
 use mocap_io::{Axis, Convention};
 use mocap_residual::{StepGrid, Wavelet, Workspace};
 
@@ -91,16 +90,7 @@ impl Dofs {
 
     /// The rotation the joint's own DOFs can hold closest to `q`.
     pub fn project(&self, q: DQuat) -> DQuat {
-        let q = q.normalize();
-        if self.axes.len() >= 3 {
-            return q;
-        }
-        let mut ang = [0.0; 3];
-        let n = self.axes.len();
-        if !quat_to_euler(q, &self.axes, self.convention, None, &mut ang[..n]) {
-            return q;
-        }
-        euler_to_quat(&self.axes, &ang[..n], self.convention)
+        mocap_io::rotation::project_to_axes(q, &self.axes, self.convention)
     }
 }
 

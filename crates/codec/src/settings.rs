@@ -150,9 +150,9 @@ impl Settings {
     /// Checks ranges.
     pub fn validate(&self) -> Result<()> {
         let pos = |x: f64| x.is_finite() && x > 0.0;
-        if !pos(self.t_l) || self.t_l > 1.0 {
+        if !pos(self.t_l) || !(1e-6..=1.0).contains(&self.t_l) {
             return Err(Error::InvalidSettings(format!(
-                "t_l = {} not in (0, 1]",
+                "t_l = {} not in [1e-6, 1]",
                 self.t_l
             )));
         }

@@ -127,63 +127,96 @@ fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
     best.map_or([0.0; 3], |b| b.0)
 }
 
-fn remaining_axis(a: Axis, b: Axis) -> Axis {
-    [Axis::X, Axis::Y, Axis::Z]
-        .into_iter()
-        .find(|x| *x != a && *x != b)
-        .unwrap_or(Axis::X)
+/// Best fit `(u, v)` of `q ~ R_p(x) R_r(y)` (product order, `p != r`) with
+/// `u = (cos x/2, sin x/2)`, `v = (cos y/2, sin y/2)`.
+///
+/// `R_p(x) R_r(y) = cx cy + sx cy e_p + cx sy e_r + sx sy e_t` with
+/// `e_t = e_p x e_r`, so its components form the rank-1 matrix
+/// `[[w, b], [a, c]] = u v^T` (`a, b, c` the components along `e_p, e_r, e_t`).
+/// The closest such rotation to `q` in R^4 is given by the top singular
+/// vectors of `q`'s matrix: closed form, no iteration and no trigonometry.
+fn fit2_uv(q: DQuat, p: Axis, r: Axis) -> ([f64; 2], [f64; 2]) {
+    let ep = p.unit();
+    let er = r.unit();
+    let et = ep.cross(er);
+    let vq = DVec3::new(q.x, q.y, q.z);
+    let (w, a, b, c) = (q.w, vq.dot(ep), vq.dot(er), vq.dot(et));
+    // A = [[w, b], [a, c]]; S = A^T A.
+    let s00 = w * w + a * a;
+    let s01 = w * b + a * c;
+    let s11 = b * b + c * c;
+    let half = 0.5 * (s00 - s11);
+    let lam = 0.5 * (s00 + s11) + (half * half + s01 * s01).sqrt();
+    // Eigenvector of S for lam, from the better-conditioned row.
+    let (v0, v1) = if s00 >= s11 {
+        (lam - s11, s01)
+    } else {
+        (s01, lam - s00)
+    };
+    let n = (v0 * v0 + v1 * v1).sqrt();
+    let v = if n > 1e-300 {
+        [v0 / n, v1 / n]
+    } else {
+        [1.0, 0.0]
+    };
+    let u0 = w * v[0] + b * v[1];
+    let u1 = a * v[0] + c * v[1];
+    let m = (u0 * u0 + u1 * u1).sqrt();
+    let u = if m > 1e-300 {
+        [u0 / m, u1 / m]
+    } else {
+        [1.0, 0.0]
+    };
+    (u, v)
 }
 
-/// Best fit of `q ~ R_p(x) R_r(y)` (product order) by Gauss-Newton on the
-/// R^4 residual, started from the 3-axis decomposition with the third angle dropped.
-fn fit2(q: DQuat, p: Axis, r: Axis, hint: Option<[f64; 2]>) -> [f64; 2] {
-    let t = remaining_axis(p, r);
-    let v = decompose3(q, [p, r, t], None);
-    // Of the two Tait-Bryan branches, start from the one whose dropped third
-    // angle is smallest: the other can be far from any 2-DOF rotation.
-    let pi = std::f64::consts::PI;
-    let alt = [v[0] + pi, pi - v[1], v[2] + pi];
-    let pick = if wrap_to(alt[2], 0.0).abs() < wrap_to(v[2], 0.0).abs() {
-        alt
-    } else {
-        v
-    };
-    let (mut x, mut y) = (pick[0], pick[1]);
-    let target = DVec4::from(q);
-    for _ in 0..8 {
-        let qp = axis_quat(p, x);
-        let qr = axis_quat(r, y);
-        let f = qp * qr;
-        let sign = if DVec4::from(f).dot(target) < 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
-        let res = DVec4::from(f) * sign - target;
-        if res.length() < 1e-15 {
-            break;
+/// The rotation closest to `q` (in the R^4 distance, up to sign) that a
+/// joint with these rotation axes (file order, under `convention`) can hold:
+/// `q` itself for 3 axes, the twist about the axis for 1, the best fit for 2,
+/// identity for none. No trigonometry: cheap enough for inner loops.
+/// (Components are at most 1 in magnitude, so plain square roots cannot overflow.)
+pub fn project_to_axes(q: DQuat, axes: &[Axis], convention: Convention) -> DQuat {
+    let q = q.normalize();
+    match axes {
+        [] => DQuat::IDENTITY,
+        [a] => {
+            let e = a.unit();
+            let t = DVec3::new(q.x, q.y, q.z).dot(e);
+            let n = (t * t + q.w * q.w).sqrt();
+            if n < 1e-300 {
+                return DQuat::IDENTITY;
+            }
+            let v = e * (t / n);
+            DQuat::from_xyzw(v.x, v.y, v.z, q.w / n)
         }
-        let ep = DQuat::from_vec4(p.unit().extend(0.0));
-        let er = DQuat::from_vec4(r.unit().extend(0.0));
-        let jx = DVec4::from(ep * f) * (0.5 * sign);
-        let jy = DVec4::from(qp * er * qr) * (0.5 * sign);
-        let (a11, a12, a22) = (jx.dot(jx), jx.dot(jy), jy.dot(jy));
-        let (b1, b2) = (-jx.dot(res), -jy.dot(res));
-        let det = a11 * a22 - a12 * a12;
-        if det.abs() < 1e-300 {
-            break;
+        [a0, a1] => {
+            let (p, r) = match convention {
+                Convention::Acclaim => (*a1, *a0),
+                Convention::Bvh => (*a0, *a1),
+            };
+            if p == r {
+                return q;
+            }
+            let (u, v) = fit2_uv(q, p, r);
+            let ep = p.unit();
+            let er = r.unit();
+            let et = ep.cross(er);
+            let vec = ep * (u[1] * v[0]) + er * (u[0] * v[1]) + et * (u[1] * v[1]);
+            DQuat::from_xyzw(vec.x, vec.y, vec.z, u[0] * v[0]).normalize()
         }
-        let dx = (b1 * a22 - b2 * a12) / det;
-        let dy = (a11 * b2 - a12 * b1) / det;
-        x += dx;
-        y += dy;
-        if dx.abs().max(dy.abs()) < 1e-16 {
-            break;
-        }
+        _ => q,
     }
+}
+
+/// Best fit of `q ~ R_p(x) R_r(y)` (product order) as angles.
+fn fit2(q: DQuat, p: Axis, r: Axis, hint: Option<[f64; 2]>) -> [f64; 2] {
+    let (u, v) = fit2_uv(q, p, r);
+    let x = 2.0 * u[1].atan2(u[0]);
+    let y = 2.0 * v[1].atan2(v[0]);
     match hint {
+        // Each angle is free up to 2*pi for the rotation it makes.
         Some(h) => [wrap_to(x, h[0]), wrap_to(y, h[1])],
-        None => [x, y],
+        None => [wrap_to(x, 0.0), wrap_to(y, 0.0)],
     }
 }
 
@@ -377,6 +410,47 @@ mod tests {
         assert!(distance(euler_to_quat(&axes, &out, Convention::Acclaim), q) < 1e-12);
         quat_to_euler(q, &axes, Convention::Acclaim, Some(&ang), &mut out);
         assert!((out[0] - ang[0]).abs() < 1e-12 && (out[1] - ang[1]).abs() < 1e-12);
+    }
+
+    #[test]
+    fn projection_is_nearest_on_the_dof_manifold() {
+        let axes2 = [[Axis::X, Axis::Z], [Axis::Y, Axis::X], [Axis::Z, Axis::Y]];
+        let mut seed = 0x1234_5678_u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 6.0 - 3.0
+        };
+        for conv in [Convention::Acclaim, Convention::Bvh] {
+            for axes in axes2 {
+                for _ in 0..200 {
+                    let on = euler_to_quat(&axes, &[rnd(), rnd()], conv);
+                    assert!(distance(project_to_axes(on, &axes, conv), on) < 1e-12);
+                    let off =
+                        (on * axis_quat(Axis::Y, 0.1 * rnd()) * axis_quat(Axis::X, 0.1 * rnd()))
+                            .normalize();
+                    let p = project_to_axes(off, &axes, conv);
+                    let dp = distance(p, off);
+                    // No sampled point of the manifold is closer.
+                    for _ in 0..50 {
+                        let other = euler_to_quat(&axes, &[rnd(), rnd()], conv);
+                        assert!(distance(other, off) >= dp - 1e-12);
+                    }
+                    // And the angle back-conversion reproduces the projection.
+                    let mut out = [0.0; 2];
+                    quat_to_euler(off, &axes, conv, None, &mut out);
+                    assert!(distance(euler_to_quat(&axes, &out, conv), p) < 1e-12);
+                }
+            }
+            for a in [Axis::X, Axis::Y, Axis::Z] {
+                let q = (axis_quat(a, 1.0) * axis_quat(Axis::Y, 0.2)).normalize();
+                let p = project_to_axes(q, &[a], conv);
+                let mut out = [0.0];
+                quat_to_euler(q, &[a], conv, None, &mut out);
+                assert!(distance(axis_quat(a, out[0]), p) < 1e-12);
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,260 @@
+//! Encode and decode per frame on a real clip, and the encoder's stages one by
+//! one: `cargo bench -p mocap-codec --bench codec`.
+//!
+//! The clip is CMU 61_04 (salsa, 1871 frames, the paper's Table 1 clip) from
+//! the shared data (`MOCAP_DATA`, else `../shared/mocap`); without it the
+//! bundled 3-frame fixture is used so the benchmarks still run. Every
+//! benchmark counts frames, so divan's throughput column is frames per
+//! second (per-frame time = 1 / throughput).
+//!
+//! The stage benchmarks rebuild each stage's input from the public stage
+//! crates the way the encoder drives them, and stop short of the encoder's
+//! candidate choice:
+//! - `segmentation`: `mocap_segment::segment` of every joint's rotation track;
+//! - `matching`: SLERP normalisation to 16 frames plus `Database::best_match`
+//!   for every segment of every joint the database covers;
+//! - `residual_search`: the bounded step search (`encode_residual` with the
+//!   decoded-rotation check) of every segment's residual against the
+//!   hold prediction (the previous frame), the usual case of a segment that
+//!   needs a residual;
+//! - `entropy`: the mixed ANS stream of those segments (lengths, modes,
+//!   steps, coefficients), registered as the codec registers it.
+
+use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
+
+use divan::counter::ItemsCount;
+use divan::{black_box, Bencher};
+use glam::{DQuat, DVec3};
+use mocap_codec::joint::{exp, grid_for, log, Dofs, Predictor, LEVELS, PRIMITIVE_FRAMES, WAVELET};
+use mocap_codec::streams::{database_map, register};
+use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_entropy::MixedEncoder;
+use mocap_io::rotation::distance;
+use mocap_io::tracks::Tracks;
+use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
+use mocap_primitives::Database;
+use mocap_residual::ResidualConfig;
+use mocap_segment::{Segment, SegmentConfig};
+
+fn main() {
+    eprintln!("benchmark clip: {}", FIXTURE.name);
+    divan::main();
+}
+
+/// One segment's residual-stage output, fed to the entropy benchmark.
+struct Coded {
+    len: u32,
+    step: u32,
+    q: Vec<i32>,
+}
+
+struct Fixture {
+    name: String,
+    skel: Skeleton,
+    motion: Motion,
+    tracks: Tracks,
+    db: Database,
+    settings: Settings,
+    segments: Vec<Vec<Segment>>,
+    coded: Vec<Coded>,
+    bytes: Vec<u8>,
+}
+
+impl Fixture {
+    fn frames(&self) -> ItemsCount {
+        ItemsCount::new(self.motion.frame_count())
+    }
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn load() -> (String, Skeleton, Motion) {
+    if let Ok(mocap_io::data::DataDir::Found(d)) = mocap_io::data::locate(&workspace()) {
+        let p = d.join("cmu/asf-amc/61/61_04.amc");
+        if let Ok(c) = clip::load(&p, None, Some(60.0), &Limits::default()) {
+            return (
+                "CMU 61_04 (1871 frames, 60 fps)".into(),
+                c.skeleton,
+                c.motion,
+            );
+        }
+    }
+    let dir = workspace().join("fixtures/asf-amc");
+    let skel = asf::read(&dir.join("tiny.asf"), &Limits::default()).expect("fixture skeleton");
+    let motion =
+        amc::read(&dir.join("tiny.amc"), &skel, 30.0, &Limits::default()).expect("fixture motion");
+    (
+        "fixture tiny.amc (no shared data found)".into(),
+        skel,
+        motion,
+    )
+}
+
+/// The residual stage on every segment: Hold prediction, bounded search.
+fn residuals(
+    skel: &Skeleton,
+    tracks: &Tracks,
+    segments: &[Vec<Segment>],
+    settings: &Settings,
+) -> Vec<Coded> {
+    let mut out = Vec::new();
+    let mut res = Vec::new();
+    for (j, joint) in skel.joints.iter().enumerate() {
+        let track = &tracks.rotations[j];
+        if track.is_empty() {
+            continue;
+        }
+        let bound = settings.threshold(settings.body_map.group(j, &joint.name)) - 1e-9;
+        let dofs = Dofs::new(joint.rotation_axes(), skel.convention);
+        let cfg = ResidualConfig {
+            zero_ratios: vec![0.5, 1.0, 1.5, 2.0, 3.0],
+            ..ResidualConfig::new(WAVELET, LEVELS, grid_for(bound).expect("grid"))
+        };
+        for s in &segments[j] {
+            let prev = if s.start == 0 {
+                DQuat::IDENTITY
+            } else {
+                track[s.start - 1]
+            };
+            let seg = &track[s.range()];
+            res.clear();
+            for q in seg {
+                let r = log(prev.inverse() * *q);
+                res.extend_from_slice(&[r.x, r.y, r.z]);
+            }
+            let e = mocap_residual::encode_residual(&res, 3, &cfg, |f, _, dec| {
+                let r = DVec3::new(dec[0], dec[1], dec[2]);
+                distance(dofs.project(prev * exp(r)), seg[f]) <= bound
+            })
+            .expect("residual");
+            if let Some(e) = e {
+                out.push(Coded {
+                    len: seg.len() as u32,
+                    step: e.grid_index,
+                    q: e.quantized,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn segment_all(tracks: &Tracks, settings: &Settings) -> Vec<Vec<Segment>> {
+    let cfg = SegmentConfig {
+        s_min: settings.s_min,
+        s_max: settings.s_m,
+        ..SegmentConfig::default()
+    };
+    tracks
+        .rotations
+        .iter()
+        .map(|t| {
+            if t.is_empty() {
+                Vec::new()
+            } else {
+                mocap_segment::segment(t, &cfg).expect("segment")
+            }
+        })
+        .collect()
+}
+
+static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
+    let (name, skel, motion) = load();
+    let tracks = Tracks::from_motion(&skel, &motion).expect("tracks");
+    let db = mocap_codec::default_database().expect("default database");
+    let settings = Settings::default();
+    let segments = segment_all(&tracks, &settings);
+    let coded = residuals(&skel, &tracks, &segments, &settings);
+    let bytes = Encoder::new(Some(&db), settings.clone())
+        .expect("encoder")
+        .encode(&skel, &motion)
+        .expect("encode")
+        .bytes;
+    Fixture {
+        name,
+        skel,
+        motion,
+        tracks,
+        db,
+        settings,
+        segments,
+        coded,
+        bytes,
+    }
+});
+
+/// The whole encoder at t_L = 0.01 with the default database.
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn encode(b: Bencher) {
+    let f = &*FIXTURE;
+    let enc = Encoder::new(Some(&f.db), f.settings.clone()).expect("encoder");
+    b.counter(f.frames())
+        .bench(|| black_box(enc.encode(&f.skel, &f.motion).expect("encode")));
+}
+
+/// The whole decoder: container to tracks and channel values.
+#[divan::bench(sample_count = 20)]
+fn decode(b: Bencher) {
+    let f = &*FIXTURE;
+    let dec = Decoder::new(Some(&f.db));
+    b.counter(f.frames())
+        .bench(|| black_box(dec.decode(&f.bytes, None).expect("decode")));
+}
+
+/// Stage: segmentation of every joint's rotation track.
+#[divan::bench(sample_count = 20)]
+fn segmentation(b: Bencher) {
+    let f = &*FIXTURE;
+    b.counter(f.frames())
+        .bench(|| black_box(segment_all(&f.tracks, &f.settings)));
+}
+
+/// Stage: normalisation and nearest-primitive search of every segment.
+#[divan::bench(sample_count = 20)]
+fn matching(b: Bencher) {
+    let f = &*FIXTURE;
+    let map = database_map(&f.skel, Some(&f.db));
+    b.counter(f.frames()).bench(|| {
+        let mut norm = Vec::with_capacity(PRIMITIVE_FRAMES);
+        let mut sum = 0usize;
+        for (j, segs) in f.segments.iter().enumerate() {
+            let Some(k) = map[j] else { continue };
+            let track = &f.tracks.rotations[j];
+            for s in segs {
+                mocap_segment::resample(&track[s.range()], PRIMITIVE_FRAMES, &mut norm)
+                    .expect("resample");
+                sum += f.db.best_match(k, &norm).expect("match").0;
+            }
+        }
+        black_box(sum)
+    });
+}
+
+/// Stage: the bounded residual step search of every segment.
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn residual_search(b: Bencher) {
+    let f = &*FIXTURE;
+    b.counter(f.frames())
+        .bench(|| black_box(residuals(&f.skel, &f.tracks, &f.segments, &f.settings)));
+}
+
+/// Stage: the entropy coder over the residual stage's symbols.
+#[divan::bench(sample_count = 20)]
+fn entropy(b: Bencher) {
+    let f = &*FIXTURE;
+    let map = database_map(&f.skel, Some(&f.db));
+    b.counter(f.frames()).bench(|| {
+        let mut enc = MixedEncoder::new();
+        let st = register(&mut enc, f.settings.s_m, Some(&f.db), &map).expect("register");
+        for c in &f.coded {
+            enc.push(st.len, c.len).expect("length");
+            enc.push(st.mode, Predictor::Hold.mode(true)).expect("mode");
+            enc.push(st.step, c.step).expect("step");
+            enc.push_coeffs(st.rot, &c.q).expect("coefficients");
+        }
+        black_box(enc.finish().expect("finish"))
+    });
+}

@@ -1,0 +1,232 @@
+//! Helpers shared by the codec's integration tests: locating fixtures and
+//! the shared data, loading clips, scratch directories, and the guarantee
+//! check on a decoded clip.
+
+#![allow(dead_code)] // each test file uses a different subset
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use mocap_codec::primitives::Database;
+use mocap_codec::{BodyGroup, Settings};
+use mocap_io::rotation::distance;
+use mocap_io::tracks::Tracks;
+use mocap_io::{amc, asf, bvh, clip, Limits, Motion, Skeleton};
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The shared data directory, or `None` (the test then returns early).
+pub fn data() -> Option<PathBuf> {
+    mocap_io::data::for_tests(&workspace())
+}
+
+/// The embedded default database, parsed once.
+pub fn db() -> &'static Database {
+    static DB: OnceLock<Database> = OnceLock::new();
+    DB.get_or_init(|| mocap_codec::default_database().expect("embedded database parses"))
+}
+
+/// A loaded clip with where it came from.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// Short name for messages.
+    pub name: String,
+    /// The skeleton.
+    pub skeleton: Skeleton,
+    /// The motion.
+    pub motion: Motion,
+    /// Whether it came from ASF/AMC (else BVH).
+    pub amc: bool,
+}
+
+/// The bundled ASF/AMC fixture (3 frames at 30 fps).
+pub fn tiny_amc() -> Loaded {
+    let dir = workspace().join("fixtures/asf-amc");
+    let skeleton = asf::read(&dir.join("tiny.asf"), &Limits::default()).expect("tiny.asf");
+    let motion =
+        amc::read(&dir.join("tiny.amc"), &skeleton, 30.0, &Limits::default()).expect("tiny.amc");
+    Loaded {
+        name: "tiny.amc".into(),
+        skeleton,
+        motion,
+        amc: true,
+    }
+}
+
+/// The bundled BVH fixture (3 frames).
+pub fn tiny_bvh() -> Loaded {
+    let b = bvh::read(
+        workspace().join("fixtures/bvh/tiny.bvh"),
+        &Limits::default(),
+    )
+    .expect("tiny.bvh");
+    Loaded {
+        name: "tiny.bvh".into(),
+        skeleton: b.skeleton,
+        motion: b.motion,
+        amc: false,
+    }
+}
+
+/// A shared AMC clip `cmu/asf-amc/<subject>/<name>.amc` with its subject's
+/// ASF at the CMU frame rate.
+pub fn shared_amc(data: &Path, subject: &str, name: &str) -> Loaded {
+    let dir = data.join("cmu/asf-amc").join(subject);
+    load_amc_file(
+        &dir.join(format!("{name}.amc")),
+        &dir.join(format!("{subject}.asf")),
+    )
+}
+
+/// An AMC file with the given ASF at [`clip::default_amc_fps`].
+pub fn load_amc_file(amc_path: &Path, asf_path: &Path) -> Loaded {
+    let fps = clip::default_amc_fps(amc_path);
+    let c = clip::load(amc_path, Some(asf_path), Some(fps), &Limits::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", amc_path.display()));
+    Loaded {
+        name: amc_path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("?")
+            .to_string(),
+        skeleton: c.skeleton,
+        motion: c.motion,
+        amc: true,
+    }
+}
+
+/// A shared BVH file by its path under the data directory.
+pub fn shared_bvh(data: &Path, rel: &str) -> Loaded {
+    let path = data.join(rel);
+    let c = clip::load(&path, None, None, &Limits::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    Loaded {
+        name: rel.to_string(),
+        skeleton: c.skeleton,
+        motion: c.motion,
+        amc: false,
+    }
+}
+
+/// Every shared AMC clip `cmu/asf-amc/*/*.amc` with its subject ASF, sorted.
+pub fn all_shared_amc(data: &Path) -> Vec<(PathBuf, PathBuf)> {
+    let mut out = Vec::new();
+    let Ok(subjects) = std::fs::read_dir(data.join("cmu/asf-amc")) else {
+        return out;
+    };
+    let mut subjects: Vec<PathBuf> = subjects.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    subjects.sort();
+    for dir in subjects {
+        let Some(subject) = dir.file_name().and_then(|s| s.to_str()).map(str::to_string) else {
+            continue;
+        };
+        let asf_path = dir.join(format!("{subject}.asf"));
+        let Ok(files) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        let mut amcs: Vec<PathBuf> = files
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("amc"))
+            .collect();
+        amcs.sort();
+        for a in amcs {
+            out.push((a, asf_path.clone()));
+        }
+    }
+    out
+}
+
+/// A fresh, empty scratch directory under the target's test tmpdir.
+pub fn scratch_dir(tag: &str) -> PathBuf {
+    let safe: String = tag
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("codec-{}-{safe}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+/// Worst errors of a decoded clip against the original.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Worst {
+    /// Largest lower-body quaternion distance.
+    pub lower: f64,
+    /// Largest upper-body quaternion distance.
+    pub upper: f64,
+    /// Largest translation error in centimetres.
+    pub translation_cm: f64,
+}
+
+/// Centimetres per skeleton unit as the encoder assumes them.
+pub fn cm_per_unit(settings: &Settings, skel: &Skeleton) -> f64 {
+    settings
+        .cm_per_unit
+        .or_else(|| skel.units.cm_per_unit())
+        .unwrap_or(1.0)
+}
+
+/// Checks the codec's guarantee of `got` (motion on the same skeleton)
+/// against `orig` on every joint and frame, panicking with the first
+/// violation; returns the worst errors.
+pub fn check_guarantee(
+    what: &str,
+    skel: &Skeleton,
+    orig: &Motion,
+    got: &Motion,
+    settings: &Settings,
+) -> Worst {
+    assert_eq!(
+        got.frame_count(),
+        orig.frame_count(),
+        "{what}: frame count changed"
+    );
+    let a = Tracks::from_motion(skel, orig).expect("original tracks");
+    let b = Tracks::from_motion(skel, got).expect("decoded tracks");
+    let cm = cm_per_unit(settings, skel);
+    let mut w = Worst::default();
+    for (j, joint) in skel.joints.iter().enumerate() {
+        let group = settings.body_map.group(j, &joint.name);
+        let t = settings.threshold(group);
+        assert_eq!(
+            a.rotations[j].len(),
+            b.rotations[j].len(),
+            "{what}: {}",
+            joint.name
+        );
+        for (f, (qa, qb)) in a.rotations[j].iter().zip(&b.rotations[j]).enumerate() {
+            let d = distance(*qa, *qb);
+            assert!(
+                d <= t,
+                "{what}: joint `{}` ({group:?}) frame {f}: distance {d:e} > t_j {t:e}",
+                joint.name
+            );
+            match group {
+                BodyGroup::Lower => w.lower = w.lower.max(d),
+                BodyGroup::Upper => w.upper = w.upper.max(d),
+            }
+        }
+        assert_eq!(
+            a.translations[j].len(),
+            b.translations[j].len(),
+            "{what}: {}",
+            joint.name
+        );
+        for (f, (pa, pb)) in a.translations[j].iter().zip(&b.translations[j]).enumerate() {
+            let e = (*pa - *pb).length() * cm;
+            assert!(
+                e <= settings.t_pos_cm,
+                "{what}: joint `{}` frame {f}: translation error {e:e} cm > {} cm",
+                joint.name,
+                settings.t_pos_cm
+            );
+            w.translation_cm = w.translation_cm.max(e);
+        }
+    }
+    w
+}
