@@ -8,6 +8,7 @@ mod decode;
 mod encode;
 mod inspect;
 mod train;
+mod viewer_cmds;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -85,6 +86,16 @@ enum Cmd {
     /// Compare a decoded clip with its original: rotation error per joint and
     /// joint position error.
     Compare(compare::CompareArgs),
+    /// Write a self-contained HTML page that plays one clip, or two side by
+    /// side with per-joint error colours and an error plot.
+    View(viewer_cmds::ViewCmd),
+    /// Write a per-joint error-over-time figure (SVG).
+    Plot(viewer_cmds::PlotCmd),
+    /// The paper's 2AFC perceptual study: prepare a study page, analyze results.
+    #[command(subcommand)]
+    Study(viewer_cmds::StudyCmd),
+    /// Estimated share of viewers who notice the distortion at a t_L.
+    Jnd(viewer_cmds::JndCmd),
 }
 
 fn run(cli: Cli) -> Result<()> {
@@ -109,6 +120,10 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Encode(a) => encode::run(&a),
         Cmd::Decode(a) => decode::run(&a),
         Cmd::Compare(a) => compare::run(&a),
+        Cmd::View(c) => viewer_cmds::run_view(&c),
+        Cmd::Plot(c) => viewer_cmds::run_plot(&c),
+        Cmd::Study(c) => viewer_cmds::run_study(&c),
+        Cmd::Jnd(c) => viewer_cmds::run_jnd(&c),
     }
 }
 

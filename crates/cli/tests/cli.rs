@@ -77,3 +77,37 @@ fn errors_are_one_line_and_nonzero() {
     let (ok, _, err) = mocap(&["inspect", "x.txt"]);
     assert!(!ok && err.contains("extension"), "{err}");
 }
+
+#[test]
+fn view_plot_and_jnd_commands() {
+    let dir = std::env::temp_dir().join(format!("mocap-cli-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bvh = fixtures().join("bvh/tiny.bvh");
+    let page = dir.join("v.html");
+    let (ok, out, err) = mocap(&[
+        "view",
+        bvh.to_str().unwrap(),
+        "--encode",
+        "0.01",
+        "-o",
+        page.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<canvas") && !html.contains("http://") && !html.contains("https://"));
+    let svg = dir.join("p.svg");
+    let (ok, _, err) = mocap(&[
+        "plot",
+        bvh.to_str().unwrap(),
+        bvh.to_str().unwrap(),
+        "-o",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    let (ok, out, err) = mocap(&["jnd", "--tl", "0.012"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("% of viewers"), "{out}");
+    std::fs::remove_dir_all(&dir).ok();
+}
