@@ -4,94 +4,138 @@
 //!   database from the paper's training clips (61_04, 02_02, and 05_20 in place
 //!   of 94_01, which exists here only as BVH of another skeleton) and writes
 //!   it (default `crates/codec/assets/default.mcdb`).
+//! - `ratio-table [--data DIR] [--runs N] [--threads N] [--manifest PATH]`:
+//!   reproduces the paper's Tables 1 and 2 and the delay figures for the
+//!   clips of `xtask/clips.toml`, with baselines and ablations; prints the
+//!   markdown, writes it into `docs/results.md` and the plots into
+//!   `docs/plots/`. `--runs 0` skips timing (and then runs clips on
+//!   `--threads` threads, default 2).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use mocap_codec::{train_database, Settings, TrainingClip};
-use mocap_io::{amc, asf, clip, Limits};
-use mocap_primitives::TrainConfig;
+use xtask::manifest::Manifest;
+use xtask::{data_dir, plots, ratio, report, train, workspace_root};
 
-/// The clips the default database is trained from (subject, clip).
-pub const TRAINING_CLIPS: [(&str, &str); 3] = [("61", "61_04"), ("02", "02_02"), ("05", "05_20")];
+const USAGE: &str = "usage: cargo xtask train-default-db [--data DIR] [-o PATH]\n       \
+                     cargo xtask ratio-table [--data DIR] [--runs N] [--threads N] [--manifest PATH]";
 
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+struct Args(Vec<String>);
+
+impl Args {
+    fn value(&self, name: &str) -> Result<Option<&str>> {
+        match self.0.iter().position(|a| a == name) {
+            None => Ok(None),
+            Some(i) => match self.0.get(i + 1) {
+                Some(v) => Ok(Some(v.as_str())),
+                None => bail!("{name} needs a value\n{USAGE}"),
+            },
+        }
+    }
+    fn path(&self, name: &str) -> Result<Option<PathBuf>> {
+        Ok(self.value(name)?.map(PathBuf::from))
+    }
+    fn number(&self, name: &str, default: usize) -> Result<usize> {
+        match self.value(name)? {
+            None => Ok(default),
+            Some(v) => v
+                .parse()
+                .with_context(|| format!("{name} {v}: not a number")),
+        }
+    }
+    fn check(&self, known: &[&str]) -> Result<()> {
+        let mut it = self.0.iter();
+        while let Some(a) = it.next() {
+            if !known.contains(&a.as_str()) {
+                bail!("unknown argument `{a}`\n{USAGE}");
+            }
+            it.next();
+        }
+        Ok(())
+    }
 }
 
-fn data_dir(arg: Option<PathBuf>) -> Result<PathBuf> {
-    if let Some(d) = arg {
-        return Ok(d);
+fn train_default_db(args: &Args) -> Result<()> {
+    args.check(&["--data", "-o"])?;
+    let data = data_dir(args.path("--data")?)?;
+    let out = args
+        .path("-o")?
+        .unwrap_or_else(|| workspace_root().join("crates/codec/assets/default.mcdb"));
+    let db = train::train_default_db(&data)?;
+    let bytes = db.to_bytes();
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir)?;
     }
-    match mocap_io::data::locate(&workspace_root()).map_err(anyhow::Error::msg)? {
-        mocap_io::data::DataDir::Found(p) => Ok(p),
-        mocap_io::data::DataDir::Absent(why) => bail!("no motion data: {why}; pass --data DIR"),
-    }
+    std::fs::write(&out, &bytes)?;
+    let prims: usize = db.joints().iter().map(|j| j.primitive_count()).sum();
+    println!(
+        "wrote {} ({} bytes, {} joints, {} primitives, fingerprint {:016x})",
+        out.display(),
+        bytes.len(),
+        db.joint_count(),
+        prims,
+        db.fingerprint()
+    );
+    Ok(())
 }
 
-/// Trains the default database from the shared clips.
-pub fn train_default_db(data: &Path) -> Result<mocap_primitives::Database> {
-    let mut loaded = Vec::new();
-    for (subject, name) in TRAINING_CLIPS {
-        let dir = data.join("cmu/asf-amc").join(subject);
-        let s = asf::read(&dir.join(format!("{subject}.asf")), &Limits::default())?;
-        let amc_path = dir.join(format!("{name}.amc"));
-        let m = amc::read(
-            &amc_path,
-            &s,
-            clip::default_amc_fps(&amc_path),
-            &Limits::default(),
-        )
-        .with_context(|| format!("reading {}", amc_path.display()))?;
-        loaded.push((name, s, m));
-    }
-    let clips: Vec<TrainingClip<'_>> = loaded
-        .iter()
-        .map(|(n, s, m)| TrainingClip {
-            name: n,
-            skeleton: s,
-            motion: m,
-        })
-        .collect();
-    let config = TrainConfig {
-        seed: 0x6d6f_6361_7064_6231,
-        ..TrainConfig::default()
+fn ratio_table(args: &Args) -> Result<()> {
+    args.check(&["--data", "--runs", "--threads", "--manifest"])?;
+    let runs = args.number("--runs", 5)?;
+    let threads = args.number("--threads", 2)?;
+    let data = data_dir(args.path("--data")?)?;
+    let manifest_path = args
+        .path("--manifest")?
+        .unwrap_or_else(xtask::manifest::default_path);
+    let manifest = Manifest::load(&manifest_path)?;
+    let root = workspace_root();
+    let opts = ratio::Options {
+        data: data.clone(),
+        manifest,
+        runs,
+        threads,
+        scratch: root.join("target/ratio-table"),
     };
-    Ok(train_database(&clips, &Settings::default(), &config)?)
+    eprintln!(
+        "ratio-table: data {}, {} timed runs per median",
+        data.display(),
+        opts.runs
+    );
+    let table = ratio::run(&opts)?;
+    let docs = root.join("docs");
+    let plot_files = plots::write(&table, &docs.join("plots"))?;
+    let links: Vec<(String, String)> = plot_files
+        .into_iter()
+        .map(|(title, f)| (title, format!("plots/{f}")))
+        .collect();
+    let md = report::markdown(&table, &links);
+    println!("{md}");
+    let results = docs.join("results.md");
+    let old = std::fs::read_to_string(&results).ok();
+    std::fs::write(&results, report::splice(old.as_deref(), &md))
+        .with_context(|| format!("writing {}", results.display()))?;
+    eprintln!(
+        "wrote {} and {} ({:.0} s)",
+        results.display(),
+        docs.join("plots").display(),
+        table.elapsed.as_secs_f64()
+    );
+    if !table.db.matches_training() {
+        eprintln!(
+            "warning: the embedded database differs from one trained from the manifest's \
+             training clips; run `cargo xtask train-default-db`"
+        );
+    }
+    Ok(())
 }
 
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);
     let task = args.next().unwrap_or_default();
-    let rest: Vec<String> = args.collect();
-    let opt = |name: &str| -> Option<PathBuf> {
-        rest.iter()
-            .position(|a| a == name)
-            .and_then(|i| rest.get(i + 1))
-            .map(PathBuf::from)
-    };
+    let rest = Args(args.collect());
     match task.as_str() {
-        "train-default-db" => {
-            let data = data_dir(opt("--data"))?;
-            let out = opt("-o")
-                .unwrap_or_else(|| workspace_root().join("crates/codec/assets/default.mcdb"));
-            let db = train_default_db(&data)?;
-            let bytes = db.to_bytes();
-            if let Some(dir) = out.parent() {
-                std::fs::create_dir_all(dir)?;
-            }
-            std::fs::write(&out, &bytes)?;
-            let prims: usize = db.joints().iter().map(|j| j.primitive_count()).sum();
-            println!(
-                "wrote {} ({} bytes, {} joints, {} primitives, fingerprint {:016x})",
-                out.display(),
-                bytes.len(),
-                db.joint_count(),
-                prims,
-                db.fingerprint()
-            );
-            Ok(())
-        }
-        _ => bail!("usage: cargo xtask train-default-db [--data DIR] [-o PATH]"),
+        "train-default-db" => train_default_db(&rest),
+        "ratio-table" => ratio_table(&rest),
+        _ => bail!("{USAGE}"),
     }
 }

@@ -10,15 +10,18 @@
 //! The stage benchmarks rebuild each stage's input from the public stage
 //! crates the way the encoder drives them, and stop short of the encoder's
 //! candidate choice:
-//! - `segmentation`: `mocap_segment::segment` of every joint's rotation track;
+//! - `segmentation`: the zero-crossing segmenter (`mocap_segment::segment`)
+//!   on every joint's rotation track;
 //! - `matching`: SLERP normalisation to 16 frames plus `Database::best_match`
-//!   for every segment of every joint the database covers;
-//! - `residual_search`: the bounded step search (`encode_residual` with the
-//!   decoded-rotation check) of every segment's residual against the
-//!   hold prediction (the previous frame), the usual case of a segment that
-//!   needs a residual;
+//!   for every segment (as the settings cut them) of every joint the
+//!   database covers;
+//! - `residual_search`: the encoder's bounded step search and refinement
+//!   (`joint::code_residual`, `joint::refine_residual`, with the
+//!   decoded-rotation check) of every segment's residual against the hold
+//!   prediction (the previous frame); the encoder runs it for several
+//!   candidate predictors per segment;
 //! - `entropy`: the mixed ANS stream of those segments (lengths, modes,
-//!   steps, coefficients), registered as the codec registers it.
+//!   steps, coefficients).
 
 use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
@@ -26,15 +29,18 @@ use std::sync::LazyLock;
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use glam::{DQuat, DVec3};
-use mocap_codec::joint::{exp, grid_for, log, Dofs, Predictor, LEVELS, PRIMITIVE_FRAMES, WAVELET};
-use mocap_codec::streams::{database_map, register};
-use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_codec::joint::{
+    code_residual, exp, grid_for, log, refine_residual, Dofs, Predictor, GRID_LEN, MODES,
+    PRIMITIVE_FRAMES,
+};
+use mocap_codec::streams::database_map;
+use mocap_codec::{Decoder, Encoder, Segmentation, Settings};
 use mocap_entropy::MixedEncoder;
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
 use mocap_primitives::Database;
-use mocap_residual::ResidualConfig;
+use mocap_residual::Workspace;
 use mocap_segment::{Segment, SegmentConfig};
 
 fn main() {
@@ -44,6 +50,7 @@ fn main() {
 
 /// One segment's residual-stage output, fed to the entropy benchmark.
 struct Coded {
+    joint: usize,
     len: u32,
     step: u32,
     q: Vec<i32>,
@@ -93,7 +100,9 @@ fn load() -> (String, Skeleton, Motion) {
     )
 }
 
-/// The residual stage on every segment: Hold prediction, bounded search.
+/// The residual stage on every segment: hold prediction, then the encoder's
+/// bounded step search and refinement (`joint::code_residual`,
+/// `joint::refine_residual`) with the decoded-rotation check.
 fn residuals(
     skel: &Skeleton,
     tracks: &Tracks,
@@ -102,17 +111,16 @@ fn residuals(
 ) -> Vec<Coded> {
     let mut out = Vec::new();
     let mut res = Vec::new();
+    let mut ws = Workspace::new();
     for (j, joint) in skel.joints.iter().enumerate() {
         let track = &tracks.rotations[j];
         if track.is_empty() {
             continue;
         }
-        let bound = settings.threshold(settings.body_map.group(j, &joint.name)) - 1e-9;
+        let threshold = settings.threshold(settings.body_map.group(j, &joint.name));
+        let bound = threshold - 1e-9;
+        let grid = grid_for(threshold).expect("grid");
         let dofs = Dofs::new(joint.rotation_axes(), skel.convention);
-        let cfg = ResidualConfig {
-            zero_ratios: vec![0.5, 1.0, 1.5, 2.0, 3.0],
-            ..ResidualConfig::new(WAVELET, LEVELS, grid_for(bound).expect("grid"))
-        };
         for s in &segments[j] {
             let prev = if s.start == 0 {
                 DQuat::IDENTITY
@@ -125,16 +133,22 @@ fn residuals(
                 let r = log(prev.inverse() * *q);
                 res.extend_from_slice(&[r.x, r.y, r.z]);
             }
-            let e = mocap_residual::encode_residual(&res, 3, &cfg, |f, _, dec| {
-                let r = DVec3::new(dec[0], dec[1], dec[2]);
-                distance(dofs.project(prev * exp(r)), seg[f]) <= bound
-            })
-            .expect("residual");
-            if let Some(e) = e {
+            let check = |dec: &[f64]| {
+                seg.iter().zip(dec.chunks_exact(3)).all(|(q, r)| {
+                    let r = DVec3::new(r[0], r[1], r[2]);
+                    distance(dofs.project(prev * exp(r)), *q) <= bound
+                })
+            };
+            let coded =
+                code_residual(&res, seg.len(), &grid, false, &mut ws, check).expect("residual");
+            if let Some((step, mut q)) = coded {
+                let s = grid.step(step).expect("step");
+                refine_residual(&mut q, seg.len(), s, check).expect("refine");
                 out.push(Coded {
+                    joint: j,
                     len: seg.len() as u32,
-                    step: e.grid_index,
-                    q: e.quantized,
+                    step,
+                    q,
                 });
             }
         }
@@ -142,23 +156,28 @@ fn residuals(
     out
 }
 
+/// Every joint's segments as the encoder cuts them (`settings.segmentation`).
 fn segment_all(tracks: &Tracks, settings: &Settings) -> Vec<Vec<Segment>> {
-    let cfg = SegmentConfig {
-        s_min: settings.s_min,
-        s_max: settings.s_m,
-        ..SegmentConfig::default()
-    };
     tracks
         .rotations
         .iter()
-        .map(|t| {
-            if t.is_empty() {
-                Vec::new()
-            } else {
-                mocap_segment::segment(t, &cfg).expect("segment")
+        .map(|t| match settings.segmentation {
+            Segmentation::Fixed => mocap_segment::fixed(t.len(), settings.s_m)
+                .expect("runs")
+                .collect(),
+            Segmentation::ZeroCrossing => {
+                mocap_segment::segment(t, &zero_crossing(settings)).expect("segment")
             }
         })
         .collect()
+}
+
+fn zero_crossing(settings: &Settings) -> SegmentConfig {
+    SegmentConfig {
+        s_min: settings.s_min,
+        s_max: settings.s_m,
+        ..SegmentConfig::default()
+    }
 }
 
 static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
@@ -204,12 +223,17 @@ fn decode(b: Bencher) {
         .bench(|| black_box(dec.decode(&f.bytes, None).expect("decode")));
 }
 
-/// Stage: segmentation of every joint's rotation track.
+/// Stage: the paper's zero-crossing segmenter on every joint's rotation
+/// track (the default fixed runs cost next to nothing).
 #[divan::bench(sample_count = 20)]
 fn segmentation(b: Bencher) {
     let f = &*FIXTURE;
-    b.counter(f.frames())
-        .bench(|| black_box(segment_all(&f.tracks, &f.settings)));
+    let cfg = zero_crossing(&f.settings);
+    b.counter(f.frames()).bench(|| {
+        for t in f.tracks.rotations.iter().filter(|t| !t.is_empty()) {
+            black_box(mocap_segment::segment(t, &cfg).expect("segment"));
+        }
+    });
 }
 
 /// Stage: normalisation and nearest-primitive search of every segment.
@@ -241,20 +265,60 @@ fn residual_search(b: Bencher) {
         .bench(|| black_box(residuals(&f.skel, &f.tracks, &f.segments, &f.settings)));
 }
 
-/// Stage: the entropy coder over the residual stage's symbols.
+/// Stage: the entropy coder over the residual stage's symbols: one data
+/// model for lengths, a mode and a step model per joint, one coefficient
+/// channel, as the codec lays out its stream.
 #[divan::bench(sample_count = 20)]
 fn entropy(b: Bencher) {
     let f = &*FIXTURE;
-    let map = database_map(&f.skel, Some(&f.db));
+    let joints = f.skel.joints.len();
     b.counter(f.frames()).bench(|| {
         let mut enc = MixedEncoder::new();
-        let st = register(&mut enc, f.settings.s_m, Some(&f.db), &map).expect("register");
+        let len = enc
+            .add_data_model(f.settings.s_m as u32 + 1)
+            .expect("model");
+        let mut mode = Vec::with_capacity(joints);
+        let mut step = Vec::with_capacity(joints);
+        for _ in 0..joints {
+            mode.push(enc.add_data_model(MODES).expect("model"));
+            step.push(enc.add_data_model(GRID_LEN).expect("model"));
+        }
+        let rot = enc.add_coeff_channel();
         for c in &f.coded {
-            enc.push(st.len, c.len).expect("length");
-            enc.push(st.mode, Predictor::Hold.mode(true)).expect("mode");
-            enc.push(st.step, c.step).expect("step");
-            enc.push_coeffs(st.rot, &c.q).expect("coefficients");
+            enc.push(len, c.len).expect("length");
+            enc.push(mode[c.joint], Predictor::Hold.mode(true))
+                .expect("mode");
+            enc.push(step[c.joint], c.step).expect("step");
+            enc.push_coeffs(rot, &c.q).expect("coefficients");
         }
         black_box(enc.finish().expect("finish"))
+    });
+}
+
+/// Part of `decode`: decoded tracks back to every joint's Euler channels
+/// (what `decode` spends beyond the quaternion tracks).
+#[divan::bench(sample_count = 20)]
+fn tracks_to_channels(b: Bencher) {
+    let f = &*FIXTURE;
+    b.counter(f.frames()).bench(|| {
+        black_box(
+            f.tracks
+                .to_motion(&f.skel, f.motion.angle, None)
+                .expect("to_motion"),
+        )
+    });
+}
+
+/// After decoding: the world pose (global quaternions and joint positions)
+/// of every frame from the quaternion tracks, as a renderer needs it.
+#[divan::bench(sample_count = 20)]
+fn pose_from_tracks(b: Bencher) {
+    let f = &*FIXTURE;
+    b.counter(f.frames()).bench(|| {
+        let mut pose = mocap_io::fk::Pose::default();
+        for i in 0..f.tracks.frames {
+            mocap_io::fk::pose_from_tracks(&f.skel, &f.tracks, i, &mut pose).expect("pose");
+        }
+        black_box(pose)
     });
 }

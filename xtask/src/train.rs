@@ -1,0 +1,55 @@
+//! Training the default primitive database (`cargo xtask train-default-db`).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use mocap_codec::{train_database, Settings, TrainingClip};
+use mocap_io::{amc, asf, clip, Limits};
+use mocap_primitives::{Database, TrainConfig};
+
+/// The clips the default database is trained from (subject, clip): the
+/// paper's 61_04 and 02_02, and 05_20 in place of 94_01, which exists here
+/// only as BVH of another skeleton.
+pub const TRAINING_CLIPS: [(&str, &str); 3] = [("61", "61_04"), ("02", "02_02"), ("05", "05_20")];
+
+/// Seed of the k-means++ initialisation (fixed: the database is committed).
+pub const SEED: u64 = 0x6d6f_6361_7064_6231;
+
+/// Trains the default database from the shared clips.
+pub fn train_default_db(data: &Path) -> Result<Database> {
+    train_from(data, &TRAINING_CLIPS)
+}
+
+/// Trains a database from CMU clips `(subject, clip)` under
+/// `data/cmu/asf-amc/<subject>/`, with the default settings and [`SEED`].
+pub fn train_from(data: &Path, clips: &[(&str, &str)]) -> Result<Database> {
+    let mut loaded = Vec::new();
+    for (subject, name) in clips {
+        let dir = data.join("cmu/asf-amc").join(subject);
+        let asf_path = dir.join(format!("{subject}.asf"));
+        let s = asf::read(&asf_path, &Limits::default())
+            .with_context(|| format!("reading {}", asf_path.display()))?;
+        let amc_path = dir.join(format!("{name}.amc"));
+        let m = amc::read(
+            &amc_path,
+            &s,
+            clip::default_amc_fps(&amc_path),
+            &Limits::default(),
+        )
+        .with_context(|| format!("reading {}", amc_path.display()))?;
+        loaded.push((*name, s, m));
+    }
+    let clips: Vec<TrainingClip<'_>> = loaded
+        .iter()
+        .map(|(n, s, m)| TrainingClip {
+            name: n,
+            skeleton: s,
+            motion: m,
+        })
+        .collect();
+    let config = TrainConfig {
+        seed: SEED,
+        ..TrainConfig::default()
+    };
+    Ok(train_database(&clips, &Settings::default(), &config)?)
+}
