@@ -480,8 +480,8 @@ fn db_note(t: &RatioTable) -> String {
 pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     let mut s = String::new();
     s.push_str(
-        "Columns: raw B is the denominator of every CR: DOF values x 4 B (56 values per CMU \
-         frame). CR payload = raw / entropy-coded motion payload; CR total = raw / whole file \
+        "Columns: raw B is the denominator of every CR: DOF values x 4 B (62 values per CMU \
+         frame: the root's 6 and 56 bone DOFs). CR payload = raw / entropy-coded motion payload; CR total = raw / whole file \
          (container header and the deflated embedded skeleton included). bits/frame is of the \
          payload. max d is the paper's quaternion distance min(|q1 - q2|, |q1 + q2|) on lower / \
          upper body joints (bounds t_L and 2 t_L); max angle is the largest joint rotation \
