@@ -67,10 +67,26 @@ pub enum Error {
     /// A model id or coefficient channel that the mixed-stream layout does not define.
     #[error("{what} {id} is not defined in the layout")]
     UnknownId {
-        /// `"model"` or `"coefficient channel"`.
+        /// `"model"`, `"coefficient channel"` or `"context channel"`.
         what: &'static str,
         /// The offending id.
         id: u16,
+    },
+    /// A coefficient block and its classes differ in length.
+    #[error("a block of {values} values was given {classes} classes")]
+    LengthMismatch {
+        /// Number of values.
+        values: u64,
+        /// Number of classes.
+        classes: u64,
+    },
+    /// A position's class is not below the context channel's class count.
+    #[error("class {class} is outside the channel's classes 0..{classes}")]
+    ClassOutOfRange {
+        /// The offending class.
+        class: u8,
+        /// The channel's class count.
+        classes: u8,
     },
     /// `finish` was called on a decoder before all symbols were read.
     #[error("{remaining} symbols were not decoded")]

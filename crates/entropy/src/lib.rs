@@ -16,6 +16,10 @@
 //!   the pushed symbols) and coefficient blocks on any number of channels, interleaved freely.
 //!   One ANS payload, one final coder state, and bit-packed model tables make it much smaller
 //!   than the equivalent set of separate streams when there is little data per model.
+//!   Coefficient blocks go either to run/value channels ([`CoeffChannel`]: zero runs and
+//!   values as tokens) or to context channels ([`CtxChannel`]: a significance flag per
+//!   position, modeled by the caller's class of the position and by already coded
+//!   neighbours, which suits wavelet coefficients with their subband structure).
 //!
 //! All coding uses `constriction`'s ANS stack coder (32-bit words, 64-bit state). Because ANS
 //! is last-in first-out, encoders buffer their input and code it in reverse at `finish`.
@@ -115,6 +119,37 @@
 //! # }
 //! ```
 //!
+//! Wavelet coefficients on a context channel: every position comes with a class (here the
+//! subband of a 4-frame, 3-channel block: approximation, then two detail levels), and the
+//! decoder passes the same classes:
+//!
+//! ```
+//! use mocap_entropy::{Limits, MixedDecoder, MixedEncoder, MixedLayout};
+//!
+//! # fn main() -> mocap_entropy::Result<()> {
+//! let classes = [0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 2, 2];
+//! let blocks = [[9, -3, 1, 0, 2, 0, 0, 0, 0, 1, 0, 0], [7, -2, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0]];
+//! let mut enc = MixedEncoder::new();
+//! // Three interleaved signals per frame: stride 3.
+//! let residual = enc.add_ctx_channel_strided(3, 3)?;
+//! for block in &blocks {
+//!     enc.push_coeffs_ctx(residual, block, &classes)?;
+//! }
+//! let bytes = enc.finish()?;
+//!
+//! let mut layout = MixedLayout::new();
+//! let residual = layout.add_ctx_channel_strided(3, 3)?;
+//! let mut dec = MixedDecoder::new(&bytes, &layout, &Limits::default())?;
+//! for block in &blocks {
+//!     let mut out = Vec::new();
+//!     dec.next_coeffs_ctx(residual, &classes, &mut out)?;
+//!     assert_eq!(out, block);
+//! }
+//! dec.finish()?;
+//! # Ok(())
+//! # }
+//! ```
+//!
 //! # Byte layout (format version 1)
 //!
 //! `varint` is unsigned LEB128 (7 bits per byte, low group first, canonical: no redundant
@@ -168,13 +203,20 @@
 //!
 //! ```text
 //! content := header  item*                   (items in push order)
-//! header  := eg(total)  [fingerprint:32]  table*  channel*
+//! header  := eg(total)  [fingerprint:32]  table*  channel*  ctx_channel*
 //!            total: categorical symbols plus coefficient values, >= 1;
 //!            fingerprint: MixedLayout::fingerprint, present iff the layout has an
 //!            external model; one table per data model in ModelId order (external
-//!            models have none); channels in CoeffChannel order
+//!            models have none); channels in CoeffChannel order; context channels
+//!            in CtxChannel order
 //! channel := table(run tokens, K = 73)  [table(value tokens, K = 140)]
 //!            (the value table is present iff the run table is non-empty)
+//! ctx_channel := used:1  [ bin^(8 * classes)  bin^16  table(magnitude tokens, K = 70)
+//!                          bin^9 ]      (significance, greater-than flags, magnitude, sign;
+//!                                        present iff used = 1)
+//! bin     := 0                                       model unused
+//!          | 1 0 s:1                                 only symbol s: coded in zero bits
+//!          | 1 1 m:1 eg(16 - b) mb:3 mantissa        both symbols
 //! table   := eg(0)                                   model unused
 //!          | eg(1)  eg(symbol)                       one symbol: coded in zero bits
 //!          | eg(used)  mb:3  { eg(gap)  eg(len)  mantissa }*used       (used >= 2)
@@ -193,12 +235,54 @@
 //! minimize header plus payload size (estimated in integer arithmetic); decoders just read
 //! `mb`.
 //!
+//! A two-symbol table (`bin`) stores only the fixed-point probability `p` of its less
+//! frequent symbol `m` (ties: `m = 1`), `1 <= p <= 2^15`: `b` is the bit length of `p` and
+//! `mantissa` its `min(mb, b - 1)` bits below the leading one (lower bits zero); the other
+//! symbol has `2^16 - p`. The encoder rounds the exact probability to `mb + 1` significant
+//! bits, choosing `mb` by estimated size like above.
+//!
 //! A coefficient block of `n` values (`n` known to the decoder) is coded as, for every
 //! nonzero value, a run token for the zeros before it followed by a value token, and, if the
 //! block ends in zeros, the end-of-block run token `0`. Run token `1 + t` is hybrid token `t`
 //! of the run length (with its extra bits); a run of `2^32 - 1` is followed by another run
 //! instead of a value. Value tokens are those of coefficient streams. An empty block codes
 //! nothing, and runs never cross blocks.
+//!
+//! ## Context channels
+//!
+//! A context channel has `classes` (`1..=16`) and a `stride` (`1..=16`, the number of
+//! interleaved signals; 1 for [`MixedEncoder::add_ctx_channel`]). A block of `n` values comes
+//! with `n` classes, known to the decoder. Its *runs* are the maximal stretches of equal
+//! class. In a run at `a..e`, position `i` has offset `o = i - a`, signal `o % stride` and
+//! step `o / stride`; its neighbours, all earlier in the block, are
+//!
+//! * the earlier signals of its step, positions `i - o % stride .. i`;
+//! * `prev`, the same signal one step back, `i - stride`, if `o >= stride`;
+//! * `parent`, if a run `p..a` precedes: the same signal at step
+//!   `floor(step * ceil((a - p) / stride) / ceil((e - a) / stride))` of that run, if that
+//!   position is below `a` (for a dyadic wavelet layout this is the coefficient at the same
+//!   time in the next coarser band); `parent_prev` and `parent_next` are the positions one
+//!   stride before and after it, if they lie in `p..a`.
+//!
+//! `nz(x)` is 1 if neighbour `x` exists and is nonzero, `s(x)` is 0 if it does not exist or
+//! is zero, 1 if positive, 2 if negative. Each position is coded as
+//!
+//! 1. its significance flag (`value != 0`) in context `(class * 2 + run_end) * 4 +
+//!    min(3, score)`, with `run_end` 1 if `i + stride >= e` and the neighbourhood score
+//!    `n_step + 2 nz(prev) + 2 nz(parent) + nz(parent_prev) + nz(parent_next)`, where
+//!    `n_step` counts the nonzero earlier signals of the step;
+//! 2. for a nonzero value with magnitude `m`: the flag `m > 1`, and if it is 1 the flag
+//!    `m > 2`, both in magnitude context `has_parent * 4 + bucket(|prev| + |parent| +
+//!    floor(step_sum / 2))` (flag `k` uses `bin` number `8 k + context`), where
+//!    `has_parent` is 1 if `parent` exists, `step_sum` is the sum of the magnitudes of the
+//!    earlier signals of the step and `bucket` is 0 below 2, 1 below 6, 2 below 16 and 3
+//!    otherwise;
+//! 3. if both flags are 1: the magnitude token, hybrid token of `m - 3` with its extra bits
+//!    (as the value tokens above, positive half only);
+//! 4. the sign (1 for negative) in context `3 s(prev) + s(parent)`.
+//!
+//! Every context has its own two-symbol model (built from the data, stored as `bin`); the
+//! magnitude tokens share one table per channel. An empty block codes nothing.
 //!
 //! # Integrity
 //!
@@ -213,6 +297,7 @@
 mod bytes;
 mod categorical;
 mod coefficients;
+mod context;
 mod error;
 mod mixed;
 mod model;
@@ -220,7 +305,7 @@ mod model;
 pub use categorical::{CategoricalDecoder, CategoricalEncoder, CategoricalModel};
 pub use coefficients::{CoefficientDecoder, CoefficientEncoder};
 pub use error::{Error, Result};
-pub use mixed::{CoeffChannel, MixedDecoder, MixedEncoder, MixedLayout, ModelId};
+pub use mixed::{CoeffChannel, CtxChannel, MixedDecoder, MixedEncoder, MixedLayout, ModelId};
 
 use bytes::{write_varint, Reader};
 

@@ -12,6 +12,9 @@ use crate::categorical::check_alphabet;
 use crate::coefficients::{
     uint_extra_bits, uint_join, uint_split, MAG_TOKENS, RUN_CONTINUES, UINT_TOKENS, VALUE_ALPHABET,
 };
+use crate::context::{
+    contexts, Walker, GT_FLAGS, MAG_CONTEXTS, MAX_CLASSES, MAX_STRIDE, SIGN_CONTEXTS, SIG_PER_CLASS,
+};
 use crate::model::{
     coder_exhausted, normalize, pop_raw, push_raw, read_payload, write_payload, Ans, CodingModel,
 };
@@ -40,6 +43,24 @@ pub struct ModelId(pub u16);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct CoeffChannel(pub u16);
 
+/// Identifies a context-coded coefficient channel of a mixed stream: the `n`-th one registered
+/// (counting from 0, numbered separately from models and run/value channels) is
+/// `CtxChannel(n)`.
+///
+/// Such a channel codes every position of a block with a significance flag whose model
+/// depends on the caller's class of the position and on already coded neighbours, then the
+/// magnitude and sign of nonzero values (see the crate docs, "Context channels").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct CtxChannel(pub u16);
+
+/// Shape of a context channel: how many classes positions fall into and how many signals
+/// are interleaved in a block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct CtxSpec {
+    classes: u8,
+    stride: u8,
+}
+
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Slot {
     /// Known to both sides; only the layout fingerprint is stored.
@@ -63,6 +84,7 @@ enum Slot {
 pub struct MixedLayout {
     models: Vec<Slot>,
     channels: usize,
+    ctx: Vec<CtxSpec>,
     overfull: bool,
 }
 
@@ -96,6 +118,44 @@ impl MixedLayout {
         CoeffChannel((self.channels - 1) as u16)
     }
 
+    /// Registers a context-coded coefficient channel whose positions fall into `classes`
+    /// classes (`1..=16`), e.g. the subband of a wavelet coefficient. Positions are one
+    /// signal: the neighbours of position `i` are `i - 1`, `i - 2`, ... within its class run.
+    /// Use [`add_ctx_channel_strided`](Self::add_ctx_channel_strided) for interleaved signals.
+    ///
+    /// Fails with [`Error::InvalidModel`] for 0 or more than 16 classes and with
+    /// [`Error::LimitExceeded`] beyond `2^16` context channels.
+    pub fn add_ctx_channel(&mut self, classes: u8) -> Result<CtxChannel> {
+        self.add_ctx_channel_strided(classes, 1)
+    }
+
+    /// Registers a context-coded coefficient channel for blocks of `stride` (`1..=16`)
+    /// interleaved signals: position `i` belongs to signal `i % stride` of its class run's
+    /// step `i / stride` (offsets counted from the run start), e.g. `stride = 3` for
+    /// frame-major blocks of three channels. Contexts then use the same signal's previous step,
+    /// the earlier signals of the same step, and the same signal in the previous class run,
+    /// so a class should stay the same for all signals of a step (e.g. per frame).
+    ///
+    /// Fails like [`add_ctx_channel`](Self::add_ctx_channel), and with
+    /// [`Error::InvalidModel`] for a stride of 0 or above 16.
+    pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
+        if classes == 0 || classes > MAX_CLASSES {
+            return Err(Error::InvalidModel(
+                "a context channel needs 1 to 16 classes",
+            ));
+        }
+        if stride == 0 || stride > MAX_STRIDE {
+            return Err(Error::InvalidModel(
+                "a context channel needs a stride of 1 to 16",
+            ));
+        }
+        if self.ctx.len() >= MAX_IDS {
+            return Err(too_many_ids());
+        }
+        self.ctx.push(CtxSpec { classes, stride });
+        Ok(CtxChannel((self.ctx.len() - 1) as u16))
+    }
+
     fn add_slot(&mut self, slot: Slot) -> Result<ModelId> {
         if self.models.len() >= MAX_IDS {
             if matches!(slot, Slot::External(_)) {
@@ -117,6 +177,11 @@ impl MixedLayout {
         self.channels
     }
 
+    /// Number of context-coded coefficient channels.
+    pub fn num_ctx_channels(&self) -> usize {
+        self.ctx.len()
+    }
+
     /// True if at least one external model is registered (then streams carry a fingerprint).
     pub fn has_external_models(&self) -> bool {
         self.models.iter().any(|s| matches!(s, Slot::External(_)))
@@ -125,7 +190,8 @@ impl MixedLayout {
     /// 32-bit FNV-1a over the categorical models in id order (per model: tag byte 0 and the
     /// external model's [`fingerprint`](CategoricalModel::fingerprint), or tag byte 1 and the
     /// data model's alphabet size, as `u32le`), then tag byte 2 and the channel count as
-    /// `u32le`.
+    /// `u32le`, then, only if context channels exist, tag byte 3 and per context channel its
+    /// class count and stride bytes.
     pub fn fingerprint(&self) -> u32 {
         let mut h: u32 = 0x811c_9dc5;
         let mut feed = |bytes: &[u8]| {
@@ -148,6 +214,12 @@ impl MixedLayout {
         }
         feed(&[2]);
         feed(&(self.channels as u32).to_le_bytes());
+        if !self.ctx.is_empty() {
+            feed(&[3]);
+            for spec in &self.ctx {
+                feed(&[spec.classes, spec.stride]);
+            }
+        }
         h
     }
 
@@ -163,6 +235,16 @@ impl MixedLayout {
             what: "model",
             id: id.0,
         })
+    }
+
+    fn ctx_spec(&self, ch: CtxChannel) -> Result<CtxSpec> {
+        self.ctx
+            .get(usize::from(ch.0))
+            .copied()
+            .ok_or(Error::UnknownId {
+                what: "context channel",
+                id: ch.0,
+            })
     }
 
     fn check_channel(&self, ch: CoeffChannel) -> Result<usize> {
@@ -191,9 +273,20 @@ enum Table {
     Model,
     Run,
     Value,
+    /// Significance flag of a context channel, in the given context.
+    Sig(u8),
+    /// "Magnitude above `k + 1`" flag of a context channel, in context `k * MAG_CONTEXTS + c`.
+    Gt(u8),
+    /// Magnitude token of a context channel (one model per channel).
+    Mag,
+    /// Sign of a context channel value, in the given context.
+    Sign(u8),
+    /// A whole block of a context channel, kept as values and classes until `finish`.
+    CtxBlock,
 }
 
-/// One buffered symbol: a categorical symbol or a coefficient token with its raw extra bits.
+/// One buffered symbol: a categorical symbol or a coefficient token with its raw extra bits,
+/// or a placeholder for a whole context-channel block.
 #[derive(Debug, Clone, Copy)]
 struct Item {
     table: Table,
@@ -224,6 +317,65 @@ struct ChannelCounts {
     value: Vec<u64>,
 }
 
+/// Symbol counts of one context channel, flattened per context; allocated on first use.
+#[derive(Debug, Clone, Default)]
+struct CtxCounts {
+    /// `2` counts per significance context.
+    sig: Vec<u64>,
+    /// `2` counts per greater-than flag context.
+    gt: Vec<u64>,
+    /// `MAG_TOKENS` counts of the magnitude model.
+    mag: Vec<u64>,
+    /// `2` counts per sign context.
+    sign: Vec<u64>,
+}
+
+impl CtxCounts {
+    fn count(&mut self, spec: CtxSpec, table: Table, symbol: u32) {
+        let (counts, contexts, alphabet, ctx) = match table {
+            Table::Sig(c) => (
+                &mut self.sig,
+                usize::from(spec.classes) * SIG_PER_CLASS,
+                2,
+                c,
+            ),
+            Table::Gt(c) => (&mut self.gt, GT_FLAGS * MAG_CONTEXTS, 2, c),
+            Table::Mag => (&mut self.mag, 1, MAG_TOKENS as usize, 0),
+            Table::Sign(c) => (&mut self.sign, SIGN_CONTEXTS, 2, c),
+            _ => return,
+        };
+        if counts.is_empty() {
+            counts.resize(contexts * alphabet, 0);
+        }
+        let i = usize::from(ctx) * alphabet + symbol as usize;
+        if let Some(c) = counts.get_mut(i) {
+            *c += 1;
+        }
+    }
+}
+
+/// The models of one context channel, per context (`None`: the context never occurred).
+#[derive(Debug, Clone, Default)]
+struct CtxModels {
+    sig: Vec<Option<CodingModel>>,
+    gt: Vec<Option<CodingModel>>,
+    mag: Option<CodingModel>,
+    sign: Vec<Option<CodingModel>>,
+}
+
+impl CtxModels {
+    fn get(&self, table: Table) -> Option<&CodingModel> {
+        let (models, c) = match table {
+            Table::Sig(c) => (&self.sig, c),
+            Table::Gt(c) => (&self.gt, c),
+            Table::Mag => return self.mag.as_ref(),
+            Table::Sign(c) => (&self.sign, c),
+            _ => return None,
+        };
+        models.get(usize::from(c)).and_then(Option::as_ref)
+    }
+}
+
 /// Encoder for a mixed stream: register models and channels, push symbols and coefficient
 /// blocks in any interleaving, then [`finish`](Self::finish) once.
 ///
@@ -235,7 +387,14 @@ pub struct MixedEncoder {
     /// Symbol counts per data model (empty for external models and until first use).
     counts: Vec<Vec<u64>>,
     channels: Vec<ChannelCounts>,
+    ctx: Vec<CtxCounts>,
     items: Vec<Item>,
+    /// Values and classes of the context-channel blocks, concatenated in push order, and
+    /// each block's length; a block's symbols are derived again at `finish`, which takes
+    /// far less memory than buffering one item per position.
+    ctx_values: Vec<i32>,
+    ctx_classes: Vec<u8>,
+    ctx_lens: Vec<usize>,
     total: u64,
 }
 
@@ -255,11 +414,16 @@ impl MixedEncoder {
     pub fn with_layout(layout: MixedLayout) -> Self {
         let counts = vec![Vec::new(); layout.models.len()];
         let channels = vec![ChannelCounts::default(); layout.channels];
+        let ctx = vec![CtxCounts::default(); layout.ctx.len()];
         Self {
             layout,
             counts,
             channels,
+            ctx,
             items: Vec::new(),
+            ctx_values: Vec::new(),
+            ctx_classes: Vec::new(),
+            ctx_lens: Vec::new(),
             total: 0,
         }
     }
@@ -289,6 +453,20 @@ impl MixedEncoder {
         self.channels
             .resize_with(self.layout.channels, ChannelCounts::default);
         id
+    }
+
+    /// Registers a context-coded coefficient channel (see [`MixedLayout::add_ctx_channel`]).
+    pub fn add_ctx_channel(&mut self, classes: u8) -> Result<CtxChannel> {
+        self.add_ctx_channel_strided(classes, 1)
+    }
+
+    /// Registers a context-coded coefficient channel of interleaved signals (see
+    /// [`MixedLayout::add_ctx_channel_strided`]).
+    pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
+        let id = self.layout.add_ctx_channel_strided(classes, stride)?;
+        self.ctx
+            .resize_with(self.layout.ctx.len(), CtxCounts::default);
+        Ok(id)
     }
 
     /// Number of symbols plus coefficient values pushed so far.
@@ -408,6 +586,55 @@ impl MixedEncoder {
         Ok(())
     }
 
+    /// Appends one block of coefficients on context channel `ch`, with the class of every
+    /// position (`classes.len() == values.len()`, each below the channel's class count); the
+    /// decoder must pass the same classes ([`MixedDecoder::next_coeffs_ctx`]). An empty block
+    /// codes nothing.
+    ///
+    /// Every position costs a significance flag modeled in its context (class, last step of
+    /// its class run, nonzero neighbours); a nonzero value adds one or two "magnitude above
+    /// 1 / 2" flags, for magnitudes above 2 a magnitude token with raw extra bits, and a sign,
+    /// the flags and the sign modeled in contexts of their neighbours.
+    ///
+    /// Fails with [`Error::UnknownId`], [`Error::LengthMismatch`] or
+    /// [`Error::ClassOutOfRange`] without pushing anything.
+    pub fn push_coeffs_ctx(
+        &mut self,
+        ch: CtxChannel,
+        values: &[i32],
+        classes: &[u8],
+    ) -> Result<()> {
+        self.layout.check()?;
+        let spec = self.layout.ctx_spec(ch)?;
+        check_classes(spec, values.len(), classes)?;
+        let unknown = Error::UnknownId {
+            what: "context channel",
+            id: ch.0,
+        };
+        if usize::from(ch.0) >= self.ctx.len() {
+            return Err(unknown);
+        }
+        self.grow(values.len() as u64)?;
+        if values.is_empty() {
+            return Ok(());
+        }
+        let counts = self.ctx.get_mut(usize::from(ch.0)).ok_or(unknown)?;
+        ctx_symbols(values, classes, spec.stride, |table, symbol, _, _| {
+            counts.count(spec, table, symbol);
+        });
+        self.ctx_values.extend_from_slice(values);
+        self.ctx_classes.extend_from_slice(classes);
+        self.ctx_lens.push(values.len());
+        self.items.push(Item {
+            table: Table::CtxBlock,
+            bits: 0,
+            id: ch.0,
+            symbol: 0,
+            extra: 0,
+        });
+        Ok(())
+    }
+
     /// Encodes the stream and returns its bytes.
     pub fn finish(self) -> Result<Vec<u8>> {
         let mut out = Vec::new();
@@ -447,11 +674,55 @@ impl MixedEncoder {
             };
             channel_models.push((run, value));
         }
+        let mut ctx_models = Vec::with_capacity(self.ctx.len());
+        for (spec, counts) in self.layout.ctx.iter().zip(&self.ctx) {
+            ctx_models.push(write_ctx_tables(&mut header, *spec, counts)?);
+        }
 
         let mut coder = Ans::new();
+        // Context blocks are met last to first; `ctx_end` is the end of the current one.
+        let mut ctx_end = self.ctx_values.len();
+        let mut ctx_lens = self.ctx_lens.iter().rev();
+        let mut block = Vec::new();
         // Reverse order, and within an item the extra bits before the token, so that the
         // decoder pops token, then extra bits, in push order.
         for item in self.items.iter().rev() {
+            if item.table == Table::CtxBlock {
+                let i = usize::from(item.id);
+                let (spec, models) = self
+                    .layout
+                    .ctx
+                    .get(i)
+                    .zip(ctx_models.get(i))
+                    .ok_or(Error::Coder("context block without a channel"))?;
+                let len = ctx_lens
+                    .next()
+                    .copied()
+                    .ok_or(Error::Coder("context block without values"))?;
+                let start = ctx_end
+                    .checked_sub(len)
+                    .ok_or(Error::Coder("context block without values"))?;
+                let values = self.ctx_values.get(start..ctx_end).unwrap_or(&[]);
+                let classes = self.ctx_classes.get(start..ctx_end).unwrap_or(&[]);
+                ctx_end = start;
+                block.clear();
+                ctx_symbols(
+                    values,
+                    classes,
+                    spec.stride,
+                    |table, symbol, bits, extra| {
+                        block.push((table, symbol, bits, extra));
+                    },
+                );
+                for &(table, symbol, bits, extra) in block.iter().rev() {
+                    push_raw(&mut coder, extra, bits)?;
+                    models
+                        .get(table)
+                        .ok_or(Error::Coder("context symbol without a model"))?
+                        .encode(&mut coder, symbol)?;
+                }
+                continue;
+            }
             push_raw(&mut coder, item.extra, u32::from(item.bits))?;
             let i = usize::from(item.id);
             let model = match item.table {
@@ -461,6 +732,9 @@ impl MixedEncoder {
                 },
                 Table::Run => channel_models.get(i).and_then(|(r, _)| r.as_ref()),
                 Table::Value => channel_models.get(i).and_then(|(_, v)| v.as_ref()),
+                Table::Sig(_) | Table::Gt(_) | Table::Mag | Table::Sign(_) | Table::CtxBlock => {
+                    None
+                }
             };
             model
                 .ok_or(Error::Coder("pushed item without a model"))?
@@ -472,6 +746,113 @@ impl MixedEncoder {
         }
         write_payload(out, coder)
     }
+}
+
+/// Checks a block's classes against its context channel.
+fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Result<()> {
+    if classes.len() != values {
+        return Err(Error::LengthMismatch {
+            values: values as u64,
+            classes: classes.len() as u64,
+        });
+    }
+    if let Some(&class) = classes.iter().find(|&&c| c >= spec.classes) {
+        return Err(Error::ClassOutOfRange {
+            class,
+            classes: spec.classes,
+        });
+    }
+    Ok(())
+}
+
+/// Calls `emit(table, symbol, extra_bits, extra)` for every symbol of a context-channel block
+/// in decoding order: per position its significance flag, then for a nonzero value the
+/// greater-than flags (stopping at the first 0), the magnitude token with its extra bits if
+/// both flags are 1, and the sign.
+fn ctx_symbols(
+    values: &[i32],
+    classes: &[u8],
+    stride: u8,
+    mut emit: impl FnMut(Table, u32, u32, u32),
+) {
+    let mut walker = Walker::new(classes, stride);
+    for (i, &v) in values.iter().enumerate() {
+        let g = walker.at(i);
+        let c = contexts(values.get(..i).unwrap_or(&[]), &g);
+        // Context indices are below 128 and 9 (see `context`).
+        emit(Table::Sig(c.sig as u8), u32::from(v != 0), 0, 0);
+        if v == 0 {
+            continue;
+        }
+        let a = v.unsigned_abs();
+        let mut above = true;
+        for k in 0..GT_FLAGS {
+            above = a > k as u32 + 1;
+            emit(gt_table(k, c.mag), u32::from(above), 0, 0);
+            if !above {
+                break;
+            }
+        }
+        if above {
+            let (t, bits, extra) = uint_split(a - 1 - GT_FLAGS as u32);
+            emit(Table::Mag, t, bits, extra);
+        }
+        emit(Table::Sign(c.sign as u8), u32::from(v < 0), 0, 0);
+    }
+}
+
+/// The table of greater-than flag `k` in magnitude context `mag`.
+fn gt_table(k: usize, mag: usize) -> Table {
+    // Below GT_FLAGS * MAG_CONTEXTS = 16.
+    Table::Gt((k * MAG_CONTEXTS + mag) as u8)
+}
+
+/// Writes the tables of one context channel: a used bit, then (if used) the significance
+/// tables, the greater-than flag tables, the magnitude table and the sign tables, each group
+/// in context order.
+fn write_ctx_tables(header: &mut Fields, spec: CtxSpec, counts: &CtxCounts) -> Result<CtxModels> {
+    let mut models = CtxModels::default();
+    if counts.sig.is_empty() {
+        header.put(0, 1);
+        return Ok(models);
+    }
+    header.put(1, 1);
+    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    for (out, counts, contexts) in [
+        (&mut models.sig, &counts.sig, sig_contexts),
+        (&mut models.gt, &counts.gt, GT_FLAGS * MAG_CONTEXTS),
+    ] {
+        for c in 0..contexts {
+            let table = counts.get(2 * c..2 * c + 2).unwrap_or(&[]);
+            out.push(write_binary_table(header, table)?);
+        }
+    }
+    models.mag = write_table(header, &counts.mag)?;
+    for c in 0..SIGN_CONTEXTS {
+        let table = counts.sign.get(2 * c..2 * c + 2).unwrap_or(&[]);
+        models.sign.push(write_binary_table(header, table)?);
+    }
+    Ok(models)
+}
+
+/// Reads the tables written by [`write_ctx_tables`].
+fn read_ctx_tables(r: &mut FieldReader<'_>, spec: CtxSpec) -> Result<CtxModels> {
+    let mut models = CtxModels::default();
+    if r.get(1)? == 0 {
+        return Ok(models);
+    }
+    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    for _ in 0..sig_contexts {
+        models.sig.push(read_binary_table(r)?);
+    }
+    for _ in 0..GT_FLAGS * MAG_CONTEXTS {
+        models.gt.push(read_binary_table(r)?);
+    }
+    models.mag = read_table(r, MAG_TOKENS as usize)?;
+    for _ in 0..SIGN_CONTEXTS {
+        models.sign.push(read_binary_table(r)?);
+    }
+    Ok(models)
 }
 
 /// Header fields in read order, each at most 32 bits wide, and their total width.
@@ -662,6 +1043,97 @@ fn write_table(header: &mut Fields, counts: &[u64]) -> Result<Option<CodingModel
     Ok(Some(CodingModel::from_counts(&quantized)?))
 }
 
+/// Writes a two-symbol table in the compact binary form and returns its model (`None` for an
+/// unused table): `0` unused; `10 s:1` only symbol `s`; `11 m:1 eg(16 - b) mb:3 mantissa`
+/// both, where `m` is the less frequent symbol (ties: 1) and its fixed-point probability
+/// `p <= 2^15` has bit length `b` and `min(mb, b - 1)` stored bits below the leading one
+/// (the rest zero). The other symbol gets `2^16 - p`. The encoder rounds the exact
+/// probability to `mb + 1` significant bits, choosing `mb` by estimated size.
+fn write_binary_table(header: &mut Fields, counts: &[u64]) -> Result<Option<CodingModel>> {
+    let n0 = counts.first().copied().unwrap_or(0);
+    let n1 = counts.get(1).copied().unwrap_or(0);
+    if n0 == 0 && n1 == 0 {
+        header.put(0, 1);
+        return Ok(None);
+    }
+    if n0 == 0 || n1 == 0 {
+        header.put(1, 1);
+        header.put(0, 1);
+        header.put(u64::from(n0 == 0), 1);
+        let single = if n0 == 0 { [0, 1] } else { [1, 0] };
+        return CodingModel::from_counts(&single).map(Some);
+    }
+    let minority = u32::from(n1 <= n0);
+    let (n_min, n_maj) = if minority == 1 { (n1, n0) } else { (n0, n1) };
+    let total = u128::from(n_min) + u128::from(n_maj);
+    // Nearest fixed-point probability, within 1..=2^15 because n_min <= n_maj.
+    let exact = ((u128::from(n_min) << PRECISION) + total / 2) / total;
+    let exact = u64::try_from(exact)
+        .unwrap_or(1)
+        .clamp(1, 1 << (PRECISION - 1));
+    let mut best: Option<(u128, u32, u64)> = None;
+    for mb in 0..=MAX_MANTISSA_BITS {
+        let p = quantize(exact, mb).min(1 << (PRECISION - 1));
+        let b = bit_length(p);
+        let mut fields = Fields::default();
+        fields.put_eg0(u64::from(PRECISION - b));
+        let header_bits = 2 + 1 + fields.bits + u64::from(MANTISSA_FIELD_BITS + mb.min(b - 1));
+        // p <= 2^15, so both probabilities are in 1..2^16.
+        let cost_min = (u64::from(PRECISION) << LOG_FRAC) - log2_fixed(p as u32);
+        let cost_maj =
+            (u64::from(PRECISION) << LOG_FRAC) - log2_fixed((1u32 << PRECISION) - p as u32);
+        let cost = (u128::from(header_bits) << LOG_FRAC)
+            + u128::from(n_min) * u128::from(cost_min)
+            + u128::from(n_maj) * u128::from(cost_maj);
+        if best.map_or(true, |(c, _, _)| cost < c) {
+            best = Some((cost, mb, p));
+        }
+    }
+    let (_, mb, p) = best.ok_or(Error::Coder("no table candidate"))?;
+    let b = bit_length(p);
+    header.put(1, 1);
+    header.put(1, 1);
+    header.put(u64::from(minority), 1);
+    header.put_eg0(u64::from(PRECISION - b));
+    header.put(u64::from(mb), MANTISSA_FIELD_BITS);
+    let mbits = mb.min(b - 1);
+    header.put((p >> (b - 1 - mbits)) & ((1u64 << mbits) - 1), mbits);
+    binary_model(minority, p)
+}
+
+/// The model of a two-symbol table whose `minority` symbol has probability `p / 2^16`.
+fn binary_model(minority: u32, p: u64) -> Result<Option<CodingModel>> {
+    let rest = (1u64 << PRECISION) - p;
+    let probs = if minority == 1 { [rest, p] } else { [p, rest] };
+    CodingModel::from_counts(&probs).map(Some)
+}
+
+/// Reads a table written by [`write_binary_table`].
+fn read_binary_table(r: &mut FieldReader<'_>) -> Result<Option<CodingModel>> {
+    if r.get(1)? == 0 {
+        return Ok(None);
+    }
+    if r.get(1)? == 0 {
+        let single = if r.get(1)? == 1 { [0, 1] } else { [1, 0] };
+        return CodingModel::from_counts(&single).map(Some);
+    }
+    let minority = r.get(1)? as u32;
+    let e = r.get_eg0()?;
+    if e > u64::from(PRECISION - 1) {
+        return Err(Error::Malformed("binary model probability out of range"));
+    }
+    // b in 1..=16.
+    let b = PRECISION - e as u32;
+    let mb = r.get(MANTISSA_FIELD_BITS)? as u32;
+    let mbits = mb.min(b - 1);
+    let mantissa = r.get(mbits)?;
+    let p = (1u64 << (b - 1)) | (mantissa << (b - 1 - mbits));
+    if p > 1 << (PRECISION - 1) {
+        return Err(Error::Malformed("binary model probability out of range"));
+    }
+    binary_model(minority, p)
+}
+
 /// Reads a table written by [`write_table`] for an alphabet of `alphabet` symbols.
 fn read_table(r: &mut FieldReader<'_>, alphabet: usize) -> Result<Option<CodingModel>> {
     let used = r.get_eg0()?;
@@ -729,6 +1201,7 @@ struct ChannelModels {
 pub struct MixedDecoder<'a> {
     models: Vec<DecodeSlot>,
     channels: Vec<ChannelModels>,
+    ctx: Vec<(CtxSpec, CtxModels)>,
     coder: Ans,
     remaining: u64,
     total: u64,
@@ -820,9 +1293,19 @@ impl<'a> MixedDecoder<'a> {
             };
             channels.push(ChannelModels { run, value });
         }
+        let mut ctx = Vec::with_capacity(layout.ctx.len());
+        for &spec in &layout.ctx {
+            let models = if empty {
+                CtxModels::default()
+            } else {
+                read_ctx_tables(&mut FieldReader { coder: &mut coder }, spec)?
+            };
+            ctx.push((spec, models));
+        }
         Ok(Self {
             models,
             channels,
+            ctx,
             coder,
             remaining: total,
             total,
@@ -951,6 +1434,74 @@ impl<'a> MixedDecoder<'a> {
         Ok(())
     }
 
+    /// Decodes a block pushed on context channel `ch` with the given classes (those the
+    /// encoder was given) and appends its `classes.len()` values to `out`.
+    ///
+    /// Fails with [`Error::ClassOutOfRange`] or [`Error::EndOfStream`] (decoding nothing) for
+    /// a class outside the channel or a block longer than what remains. On a decoding error
+    /// `out` may hold part of the block.
+    pub fn next_coeffs_ctx(
+        &mut self,
+        ch: CtxChannel,
+        classes: &[u8],
+        out: &mut Vec<i32>,
+    ) -> Result<()> {
+        let (spec, models) = self.ctx.get(usize::from(ch.0)).ok_or(Error::UnknownId {
+            what: "context channel",
+            id: ch.0,
+        })?;
+        let n = classes.len();
+        let n64 = n as u64;
+        self.check_available(n64)?;
+        check_classes(*spec, n, classes)?;
+        if n == 0 {
+            return Ok(());
+        }
+        let model = |table: Table| {
+            models
+                .get(table)
+                .ok_or(Error::Malformed("context has no model in this stream"))
+        };
+        out.reserve(n);
+        let start = out.len();
+        let mut walker = Walker::new(classes, spec.stride);
+        for i in 0..n {
+            let g = walker.at(i);
+            let c = contexts(out.get(start..).unwrap_or(&[]), &g);
+            // Context indices are below 128 and 9 (see `context`).
+            let sig = model(Table::Sig(c.sig as u8))?.decode(&mut self.coder)?;
+            if sig == 0 {
+                out.push(0);
+                continue;
+            }
+            // `v` is the magnitude minus one.
+            let mut v = 0u32;
+            let mut above = true;
+            for k in 0..GT_FLAGS {
+                above = model(gt_table(k, c.mag))?.decode(&mut self.coder)? == 1;
+                if !above {
+                    break;
+                }
+                v = k as u32 + 1;
+            }
+            if above {
+                let t = model(Table::Mag)?.decode(&mut self.coder)?;
+                let extra = pop_raw(&mut self.coder, uint_extra_bits(t))?;
+                let u = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
+                v = u
+                    .checked_add(GT_FLAGS as u32)
+                    .ok_or(Error::Malformed("value outside i32"))?;
+            }
+            let negative = model(Table::Sign(c.sign as u8))?.decode(&mut self.coder)? == 1;
+            let magnitude = i64::from(v) + 1;
+            let value = i32::try_from(if negative { -magnitude } else { magnitude })
+                .map_err(|_| Error::Malformed("value outside i32"))?;
+            out.push(value);
+        }
+        self.remaining -= n64;
+        Ok(())
+    }
+
     /// Checks that everything was read and the payload was consumed exactly (which catches
     /// many, not all, corruptions); returns [`encoded_len`](Self::encoded_len).
     pub fn finish(self) -> Result<usize> {
@@ -1006,6 +1557,64 @@ mod tests {
                 assert!(u128::from(q.abs_diff(c)) <= unit, "c={c} mb={mb} q={q}");
             }
         }
+    }
+
+    #[test]
+    fn binary_tables_round_trip() {
+        let cases: &[[u64; 2]] = &[
+            [0, 0],
+            [5, 0],
+            [0, 1],
+            [1, 1],
+            [1, 1_000_000],
+            [1_000_000, 1],
+            [3, 7],
+            [65_536, 65_535],
+            [u64::MAX, 1],
+            [u64::MAX / 2, u64::MAX / 2],
+            [12_345, 678],
+        ];
+        let mut f = Fields::default();
+        let mut written = Vec::new();
+        for counts in cases {
+            written.push(write_binary_table(&mut f, counts).unwrap());
+        }
+        let mut coder = Ans::new();
+        for &(v, b) in f.fields.iter().rev() {
+            push_raw(&mut coder, v, b).unwrap();
+        }
+        let mut dec = Ans::from_compressed(coder.into_compressed().unwrap()).unwrap();
+        let mut r = FieldReader { coder: &mut dec };
+        for (counts, model) in cases.iter().zip(&written) {
+            let read = read_binary_table(&mut r).unwrap();
+            assert_eq!(
+                read.as_ref().map(|m| m.probs().to_vec()),
+                model.as_ref().map(|m| m.probs().to_vec()),
+                "{counts:?}"
+            );
+            match (counts, model) {
+                ([0, 0], None) => {}
+                (_, Some(m)) => {
+                    let p = m.probs();
+                    assert_eq!(p.iter().sum::<u32>(), 1 << PRECISION);
+                    assert_eq!((p[0] > 0, p[1] > 0), (counts[0] > 0, counts[1] > 0));
+                    // The rounded probability stays close to the exact one, as far as
+                    // 16-bit fixed point can represent it.
+                    if counts[0] > 0 && counts[1] > 0 {
+                        let unit = 1.0 / f64::from(1u32 << PRECISION);
+                        let exact = (counts[1] as f64 / (counts[0] as f64 + counts[1] as f64))
+                            .clamp(unit, 1.0 - unit);
+                        let got = f64::from(p[1]) / f64::from(1u32 << PRECISION);
+                        assert!(
+                            (got / exact).log2().abs() < 0.5,
+                            "{counts:?}: {got} vs {exact}"
+                        );
+                    }
+                }
+                _ => panic!("{counts:?}: unexpected table"),
+            }
+        }
+        assert!(coder_exhausted(&dec));
     }
 
     #[test]
