@@ -11,8 +11,8 @@ use crate::container::{self, Header};
 use crate::encoder::{last_two, last_two_v};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, band_weights, decode_coeffs, grid_for, predict_rotation, predict_translation,
-    Dofs, Predictor,
+    apply_rotation, band_weights, coeff_classes, decode_coeffs, grid_for, predict_rotation,
+    predict_translation, Dofs, Predictor,
 };
 use crate::settings::{BodyGroup, Segmentation};
 use crate::streams::{database_map, register};
@@ -104,6 +104,7 @@ impl<'a> Decoder<'a> {
         };
         let mut ws = Workspace::new();
         let mut weights = Vec::new();
+        let mut classes = Vec::new();
         let (mut pred, mut res, mut q, mut out, mut tpred) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (j, joint) in skel.joints.iter().enumerate() {
@@ -166,7 +167,8 @@ impl<'a> Decoder<'a> {
                             .step(k)
                             .ok_or_else(|| Error::Malformed(format!("step index {k}")))?;
                         q.clear();
-                        dec.next_coeffs(streams.rot, 3 * len, &mut q)?;
+                        coeff_classes(len, &mut classes);
+                        dec.next_coeffs_ctx(streams.rot, &classes, &mut q)?;
                         band_weights(len, &mut weights);
                         decode_coeffs(&q, len, step, &weights, &mut res, &mut ws)?;
                         apply_rotation(&pred, &res, &dofs, &mut out);
@@ -196,7 +198,8 @@ impl<'a> Decoder<'a> {
                             .step(k)
                             .ok_or_else(|| Error::Malformed(format!("step index {k}")))?;
                         q.clear();
-                        dec.next_coeffs(streams.trans, 3 * len, &mut q)?;
+                        coeff_classes(len, &mut classes);
+                        dec.next_coeffs_ctx(streams.trans, &classes, &mut q)?;
                         band_weights(len, &mut weights);
                         decode_coeffs(&q, len, step, &weights, &mut res, &mut ws)?;
                         for (i, p) in tpred.iter().enumerate() {

@@ -1,7 +1,7 @@
 //! The batch encoder.
 
 use glam::{DQuat, DVec3};
-use mocap_entropy::{CoeffChannel, MixedEncoder, ModelId};
+use mocap_entropy::{CtxChannel, MixedEncoder, ModelId};
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
@@ -12,8 +12,9 @@ use mocap_segment::SegmentConfig;
 use crate::container::{self, Header};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, band_weights, code_residual, cost_estimate, decode_coeffs, grid_for, log,
-    predict_rotation, predict_translation, refine_residual, Dofs, Predictor, PRIMITIVE_FRAMES,
+    apply_rotation, band_weights, code_residual, coeff_classes, cost_estimate, decode_coeffs,
+    grid_for, log, predict_rotation, predict_translation, refine_residual, Dofs, Predictor,
+    PRIMITIVE_FRAMES,
 };
 use crate::settings::{BodyGroup, ResidualMode, Segmentation, Settings};
 use crate::streams::{database_map, register, Streams};
@@ -121,9 +122,9 @@ impl Sink {
             .symbol(self.joint, kind, u32::from(model.0), symbol);
         Ok(self.enc.push(model, symbol)?)
     }
-    fn coeffs(&mut self, kind: Kind, ch: CoeffChannel, values: &[i32]) -> Result<()> {
+    fn coeffs(&mut self, kind: Kind, ch: CtxChannel, values: &[i32], classes: &[u8]) -> Result<()> {
         self.tally.coeffs(self.joint, kind, u32::from(ch.0), values);
-        Ok(self.enc.push_coeffs(ch, values)?)
+        Ok(self.enc.push_coeffs_ctx(ch, values, classes)?)
     }
 }
 
@@ -137,6 +138,7 @@ struct Scratch {
     res: Vec<f64>,
     dec: Vec<f64>,
     weights: Vec<f64>,
+    classes: Vec<u8>,
     tpred: Vec<DVec3>,
     ws: Workspace,
 }
@@ -536,7 +538,8 @@ fn encode_rotation_segment(
         })?;
     }
     enc.push(Kind::Step, streams.step, index)?;
-    enc.coeffs(Kind::RotationCoeffs, streams.rot, &q)?;
+    coeff_classes(len, &mut sc.classes);
+    enc.coeffs(Kind::RotationCoeffs, streams.rot, &q, &sc.classes)?;
     rep.coefficients += q.len();
     rep.nonzero += q.iter().filter(|v| **v != 0).count();
     let step = ctx.grid.step(index).unwrap_or(1.0);
@@ -629,7 +632,8 @@ fn encode_translation_segment(
         })?;
     }
     enc.push(Kind::TranslationSide, streams.tstep, index)?;
-    enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q)?;
+    coeff_classes(len, &mut sc.classes);
+    enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q, &sc.classes)?;
     let step = grid.step(index).unwrap_or(1.0);
     band_weights(len, &mut sc.weights);
     decode_coeffs(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;

@@ -18,6 +18,9 @@ pub const GRID_MIN_REL: f64 = 1.0 / 64.0;
 /// Frames of a normalized primitive.
 pub const PRIMITIVE_FRAMES: usize = 16;
 
+/// Coefficient context classes: the approximation band and each detail level.
+pub const CLASSES: u8 = LEVELS as u8 + 1;
+
 /// Residual mode symbols: predictor and whether a residual follows.
 pub const MODES: u32 = 8;
 /// Translation mode symbols.
@@ -372,6 +375,27 @@ pub fn refine_residual(
         }
     }
     Ok(())
+}
+
+/// Context class of every coefficient of a `len`-frame, 3-channel segment
+/// (frame-major): 0 for the approximation band, then the detail bands from
+/// coarse to fine (`CLASSES - level`), equal for the 3 channels of a frame.
+pub fn coeff_classes(len: usize, out: &mut Vec<u8>) {
+    out.clear();
+    out.resize(len * 3, 0);
+    for b in mocap_residual::subbands(len, LEVELS) {
+        let class = match b.kind {
+            mocap_residual::BandKind::Approx => 0,
+            _ => CLASSES.saturating_sub(b.level.min(LEVELS) as u8),
+        };
+        for f in b.range {
+            for c in 0..3 {
+                if let Some(o) = out.get_mut(f * 3 + c) {
+                    *o = class;
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

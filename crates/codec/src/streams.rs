@@ -1,12 +1,12 @@
 //! The models and channels of the one mixed entropy stream of a clip, in the
 //! fixed registration order both sides use.
 
-use mocap_entropy::{CategoricalModel, CoeffChannel, MixedEncoder, MixedLayout, ModelId};
+use mocap_entropy::{CategoricalModel, CtxChannel, MixedEncoder, MixedLayout, ModelId};
 use mocap_io::Skeleton;
 use mocap_primitives::Database;
 
 use crate::error::Result;
-use crate::joint::{GRID_LEN, MODES, TMODES};
+use crate::joint::{CLASSES, GRID_LEN, MODES, TMODES};
 
 /// Something models and channels can be registered with.
 pub trait Registry {
@@ -14,8 +14,8 @@ pub trait Registry {
     fn external(&mut self, m: CategoricalModel) -> ModelId;
     /// Registers a model built from the data.
     fn data(&mut self, alphabet: u32) -> Result<ModelId>;
-    /// Registers a coefficient channel.
-    fn coeffs(&mut self) -> CoeffChannel;
+    /// Registers a context-coded coefficient channel.
+    fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel>;
 }
 
 impl Registry for MixedEncoder {
@@ -25,8 +25,8 @@ impl Registry for MixedEncoder {
     fn data(&mut self, alphabet: u32) -> Result<ModelId> {
         Ok(self.add_data_model(alphabet)?)
     }
-    fn coeffs(&mut self) -> CoeffChannel {
-        self.add_coeff_channel()
+    fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
+        Ok(self.add_ctx_channel_strided(classes, stride)?)
     }
 }
 
@@ -37,8 +37,8 @@ impl Registry for MixedLayout {
     fn data(&mut self, alphabet: u32) -> Result<ModelId> {
         Ok(self.add_data_model(alphabet)?)
     }
-    fn coeffs(&mut self) -> CoeffChannel {
-        self.add_coeff_channel()
+    fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
+        Ok(self.add_ctx_channel_strided(classes, stride)?)
     }
 }
 
@@ -57,10 +57,11 @@ pub struct Streams {
     pub tstep: ModelId,
     /// Primitive ids per skeleton joint (database frequencies).
     pub prim: Vec<Option<ModelId>>,
-    /// Rotation residual coefficients.
-    pub rot: CoeffChannel,
-    /// Translation residual coefficients.
-    pub trans: CoeffChannel,
+    /// Rotation residual coefficients, context-coded by subband (see
+    /// [`crate::joint::coeff_classes`]).
+    pub rot: CtxChannel,
+    /// Translation residual coefficients, likewise.
+    pub trans: CtxChannel,
 }
 
 /// For each skeleton joint, the database joint whose primitives it uses:
@@ -90,8 +91,8 @@ pub fn register<R: Registry>(
     let step = r.data(GRID_LEN)?;
     let tmode = r.data(TMODES)?;
     let tstep = r.data(GRID_LEN)?;
-    let rot = r.coeffs();
-    let trans = r.coeffs();
+    let rot = r.ctx(CLASSES, 3)?;
+    let trans = r.ctx(CLASSES, 3)?;
     let mut prim = Vec::with_capacity(map.len());
     for m in map {
         let id = match (db, m) {
