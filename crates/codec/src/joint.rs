@@ -232,8 +232,9 @@ pub fn cost_estimate(q: &[i32]) -> f64 {
         .sum()
 }
 
-/// Dead-zone ratios tried by the step search.
-pub const ZERO_RATIOS: [f64; 3] = [0.5, 1.0, 1.5];
+/// Dead-zone ratios tried by the step search (0.5 is plain rounding; small
+/// dead zones measured best with the context-coded coefficients).
+pub const ZERO_RATIOS: [f64; 3] = [0.5, 0.6, 0.7];
 
 /// Finds, for each dead-zone ratio, the largest grid step the caller's
 /// check accepts (bisection, assuming finer steps never fail when a coarser
