@@ -12,7 +12,7 @@ pub fn default_path() -> PathBuf {
     crate::workspace_root().join("xtask/clips.toml")
 }
 
-/// What the paper used a clip for.
+/// What the paper used a clip for (or `Extra`: a shared clip the paper does not use).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
@@ -22,6 +22,8 @@ pub enum Role {
     Evaluated,
     /// Compressed in the `S_M` delay experiment of section 3.
     Delay,
+    /// Not in the paper; another shared CMU clip, compressed in Tables 1 and 2.
+    Extra,
 }
 
 impl Role {
@@ -31,6 +33,7 @@ impl Role {
             Role::Training => "training",
             Role::Evaluated => "evaluated",
             Role::Delay => "delay",
+            Role::Extra => "extra (not in the paper)",
         }
     }
 }
