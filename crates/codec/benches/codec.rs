@@ -139,11 +139,15 @@ fn residuals(
                     distance(dofs.project(prev * exp(r)), *q) <= bound
                 })
             };
-            let coded =
-                code_residual(&res, seg.len(), &grid, false, &mut ws, check).expect("residual");
+            let coded = code_residual(&res, seg.len(), &grid, false, None, &mut ws, check)
+                .expect("residual");
             if let Some((step, mut q)) = coded {
                 let s = grid.step(step).expect("step");
-                refine_residual(&mut q, seg.len(), s, check).expect("refine");
+                let check_frame = |f: usize, r: &[f64]| {
+                    let r = DVec3::new(r[0], r[1], r[2]);
+                    distance(dofs.project(prev * exp(r)), seg[f]) <= bound
+                };
+                refine_residual(&mut q, seg.len(), s, check_frame).expect("refine");
                 out.push(Coded {
                     joint: j,
                     len: seg.len() as u32,

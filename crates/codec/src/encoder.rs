@@ -138,6 +138,10 @@ struct Scratch {
     res: Vec<f64>,
     dec: Vec<f64>,
     weights: Vec<f64>,
+    /// Step index of the joint's previous rotation residual (search hint).
+    last_step: Option<u32>,
+    /// Same for translation residuals.
+    last_tstep: Option<u32>,
     classes: Vec<u8>,
     tpred: Vec<DVec3>,
     ws: Workspace,
@@ -195,6 +199,8 @@ impl<'a> Encoder<'a> {
         let mut sc = Scratch::default();
         for (j, joint) in skel.joints.iter().enumerate() {
             enc.joint = j;
+            sc.last_step = None;
+            sc.last_tstep = None;
             let threshold = st.threshold(groups[j]);
             let mut rep = JointReport {
                 name: joint.name.clone(),
@@ -490,6 +496,7 @@ fn encode_rotation_segment(
             len,
             &ctx.grid,
             ctx.residual == ResidualMode::Paper,
+            sc.last_step,
             &mut sc.ws,
             |dec| {
                 pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
@@ -530,14 +537,13 @@ fn encode_rotation_segment(
         let dofs = ctx.dofs;
         let bound = ctx.bound;
         let step = ctx.grid.step(index).unwrap_or(1.0);
-        refine_residual(&mut q, len, step, |dec| {
-            pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
-                let r = DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]);
-                distance(dofs.project(*p * crate::joint::exp(r)), *q) <= bound
-            })
+        refine_residual(&mut q, len, step, |f, r| {
+            let r = DVec3::new(r[0], r[1], r[2]);
+            distance(dofs.project(pred[f] * crate::joint::exp(r)), seg[f]) <= bound
         })?;
     }
     enc.push(Kind::Step, streams.step, index)?;
+    sc.last_step = Some(index);
     coeff_classes(len, &mut sc.classes);
     enc.coeffs(Kind::RotationCoeffs, streams.rot, &q, &sc.classes)?;
     rep.coefficients += q.len();
@@ -614,6 +620,7 @@ fn encode_translation_segment(
         len,
         grid,
         mode == ResidualMode::Paper,
+        sc.last_tstep,
         &mut sc.ws,
         |dec| {
             seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
@@ -625,13 +632,13 @@ fn encode_translation_segment(
     let mut q = q;
     if mode == ResidualMode::Bounded {
         let step = grid.step(index).unwrap_or(1.0);
-        refine_residual(&mut q, len, step, |dec| {
-            seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
-                (*p + DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]) - *x).length() <= bound
-            })
+        let tpred = &sc.tpred;
+        refine_residual(&mut q, len, step, |f, r| {
+            (tpred[f] + DVec3::new(r[0], r[1], r[2]) - seg[f]).length() <= bound
         })?;
     }
     enc.push(Kind::TranslationSide, streams.tstep, index)?;
+    sc.last_tstep = Some(index);
     coeff_classes(len, &mut sc.classes);
     enc.coeffs(Kind::TranslationCoeffs, streams.trans, &q, &sc.classes)?;
     let step = grid.step(index).unwrap_or(1.0);

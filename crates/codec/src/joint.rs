@@ -237,27 +237,68 @@ pub fn cost_estimate(q: &[i32]) -> f64 {
 pub const ZERO_RATIOS: [f64; 3] = [0.5, 0.6, 0.7];
 
 /// Finds, for each dead-zone ratio, the largest grid step the caller's
-/// check accepts (bisection, assuming finer steps never fail when a coarser
-/// one passes), and returns the cheapest by [`cost_estimate`]: grid index and
-/// quantized values. `check` receives candidate quantized values.
+/// check accepts (galloping from `hint`, then bisection, assuming finer steps
+/// never fail when a coarser one passes), and returns the cheapest by
+/// [`cost_estimate`]: grid index and quantized values. `check` receives
+/// candidate quantized values.
 pub fn search_step(
     coeffs: &[f64],
     weights: &[f64],
     grid: &StepGrid,
+    hint: Option<u32>,
     mut check: impl FnMut(&[i32], f64) -> bool,
 ) -> Option<(u32, Vec<i32>)> {
     let mut q = Vec::with_capacity(coeffs.len());
     let mut best: Option<(f64, u32, Vec<i32>)> = None;
-    for ratio in ZERO_RATIOS {
+    let len = grid.len();
+    'ratios: for ratio in ZERO_RATIOS {
         let mut test = |k: u32, q: &mut Vec<i32>| -> bool {
             let step = grid.step(k).unwrap_or(f64::MAX);
             quantize_weighted(coeffs, weights, step, ratio, q);
             check(q, step)
         };
-        if !test(0, &mut q) {
-            continue;
-        }
-        let (mut lo, mut hi) = (0u32, grid.len());
+        // Bracket [lo passes, hi fails]: gallop from the hint (a joint's
+        // step changes little between segments), else from the finest step.
+        let (mut lo, mut hi) = match hint.filter(|h| *h < len) {
+            Some(h) if test(h, &mut q) => {
+                let (mut lo, mut d) = (h, 1u32);
+                loop {
+                    let k = lo.saturating_add(d);
+                    if k >= len {
+                        break (lo, len);
+                    }
+                    if test(k, &mut q) {
+                        lo = k;
+                        d = d.saturating_mul(2);
+                    } else {
+                        break (lo, k);
+                    }
+                }
+            }
+            Some(h) => {
+                let (mut hi, mut d) = (h, 1u32);
+                loop {
+                    if hi <= d {
+                        if !test(0, &mut q) {
+                            continue 'ratios;
+                        }
+                        break (0, hi);
+                    }
+                    let k = hi - d;
+                    if test(k, &mut q) {
+                        break (k, hi);
+                    }
+                    hi = k;
+                    d = d.saturating_mul(2);
+                }
+            }
+            None => {
+                if !test(0, &mut q) {
+                    continue;
+                }
+                (0, len)
+            }
+        };
         while hi - lo > 1 {
             let mid = lo + (hi - lo) / 2;
             if test(mid, &mut q) {
@@ -266,7 +307,7 @@ pub fn search_step(
                 hi = mid;
             }
         }
-        // Verify the final choice (the check may be non-monotone).
+        // Leave `q` holding the choice, verified (the check may be non-monotone).
         while lo > 0 && !test(lo, &mut q) {
             lo -= 1;
         }
@@ -326,6 +367,7 @@ pub fn code_residual(
     len: usize,
     grid: &StepGrid,
     paper: bool,
+    hint: Option<u32>,
     ws: &mut Workspace,
     mut check: impl FnMut(&[f64]) -> bool,
 ) -> Result<Option<(u32, Vec<i32>)>> {
@@ -341,39 +383,82 @@ pub fn code_residual(
     }
     let mut dec = Vec::with_capacity(res.len());
     let mut ws2 = Workspace::new();
-    Ok(search_step(&c, &w, grid, |q, step| {
+    Ok(search_step(&c, &w, grid, hint, |q, step| {
         decode_coeffs(q, len, step, &w, &mut dec, &mut ws2).is_ok() && check(&dec)
     }))
 }
 
 /// Spends the slack the bound leaves after the step search: tries to zero
 /// each nonzero coefficient (smallest magnitude first), then to move each
-/// remaining one a unit towards zero, keeping every change the fully
-/// decoded segment still passes `check` with. Deterministic.
+/// remaining one a unit towards zero (twice), keeping every change after
+/// which every decoded frame still passes `check_frame(frame, residual)`.
+/// Deterministic. The result is verified with a full decode; should that
+/// ever disagree, the unrefined coefficients are kept.
 pub fn refine_residual(
     q: &mut [i32],
     len: usize,
     step: f64,
-    mut check: impl FnMut(&[f64]) -> bool,
+    mut check_frame: impl FnMut(usize, &[f64]) -> bool,
 ) -> Result<()> {
+    if q.len() != len * 3 {
+        return Err(Error::Malformed("coefficient count".into()));
+    }
     let mut w = Vec::new();
     band_weights(len, &mut w);
-    let mut dec = Vec::with_capacity(q.len());
     let mut ws = Workspace::new();
+    let levels = mocap_residual::effective_levels(len, LEVELS);
+    // Synthesis vector of every coefficient position (the transform is
+    // linear and per channel): one coefficient change moves the decoded
+    // residual of its channel by a known vector, and only the frames in that
+    // vector's support need checking again.
+    let mut basis = vec![0.0; len * len];
+    for (f, row) in basis.chunks_mut(len.max(1)).enumerate() {
+        row[f] = 1.0;
+        mocap_residual::inverse_with(row, WAVELET, levels, &mut ws)?;
+    }
+    let original = q.to_vec();
+    let mut dec = Vec::with_capacity(q.len());
+    decode_coeffs(q, len, step, &w, &mut dec, &mut ws)?;
     let mut order: Vec<usize> = (0..q.len()).filter(|&i| q[i] != 0).collect();
     order.sort_by_key(|&i| (q[i].unsigned_abs(), i));
+    let mut saved = vec![0.0; len];
     for pass in 0..3 {
         for &i in &order {
             let old = q[i];
             if old == 0 {
                 continue;
             }
-            q[i] = if pass == 0 { 0 } else { old - old.signum() };
-            decode_coeffs(q, len, step, &w, &mut dec, &mut ws)?;
-            if !check(&dec) {
-                q[i] = old;
+            let new = if pass == 0 { 0 } else { old - old.signum() };
+            let (f, c) = (i / 3, i % 3);
+            let delta = f64::from(new - old) * step * w[i];
+            let row = &basis[f * len..(f + 1) * len];
+            let mut ok = true;
+            for (t, b) in row.iter().enumerate() {
+                saved[t] = dec[3 * t + c];
+                if *b != 0.0 {
+                    dec[3 * t + c] += delta * b;
+                }
+            }
+            for (t, b) in row.iter().enumerate() {
+                if *b != 0.0 && !check_frame(t, &dec[3 * t..3 * t + 3]) {
+                    ok = false;
+                    break;
+                }
+            }
+            if ok {
+                q[i] = new;
+            } else {
+                for (t, v) in saved.iter().enumerate() {
+                    dec[3 * t + c] = *v;
+                }
             }
         }
+    }
+    // The incremental sums differ from the decoder's by rounding only (far
+    // below the bound margin); verify with the decoder's own arithmetic.
+    decode_coeffs(q, len, step, &w, &mut dec, &mut ws)?;
+    if !(0..len).all(|t| check_frame(t, &dec[3 * t..3 * t + 3])) {
+        q.copy_from_slice(&original);
     }
     Ok(())
 }
@@ -402,6 +487,42 @@ pub fn coeff_classes(len: usize, out: &mut Vec<u8>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refinement_keeps_the_bound_and_only_shrinks() {
+        let len = 32;
+        let res: Vec<f64> = (0..len * 3)
+            .map(|i| 0.05 * ((i as f64) * 0.37).sin() + 0.01 * ((i * i) as f64 * 0.11).cos())
+            .collect();
+        let grid = grid_for(0.01).unwrap();
+        let bound = 0.004;
+        let ok = |dec: &[f64]| res.iter().zip(dec).all(|(a, b)| (a - b).abs() <= bound);
+        let mut ws = Workspace::new();
+        let (k, q0) = code_residual(&res, len, &grid, false, None, &mut ws, ok)
+            .unwrap()
+            .unwrap();
+        let step = grid.step(k).unwrap();
+        let mut q = q0.clone();
+        refine_residual(&mut q, len, step, |f, r| {
+            (0..3).all(|c| (res[3 * f + c] - r[c]).abs() <= bound)
+        })
+        .unwrap();
+        assert!(q
+            .iter()
+            .zip(&q0)
+            .all(|(a, b)| a.unsigned_abs() <= b.unsigned_abs()));
+        assert!(q.iter().filter(|v| **v != 0).count() < q0.iter().filter(|v| **v != 0).count());
+        let mut w = Vec::new();
+        band_weights(len, &mut w);
+        let mut dec = Vec::new();
+        decode_coeffs(&q, len, step, &w, &mut dec, &mut ws).unwrap();
+        assert!(ok(&dec));
+        // A warm-started search finds the same step as a cold one here.
+        let (k2, _) = code_residual(&res, len, &grid, false, Some(k + 5), &mut ws, ok)
+            .unwrap()
+            .unwrap();
+        assert_eq!(k2, k);
+    }
 
     #[test]
     fn log_exp_inverse() {
