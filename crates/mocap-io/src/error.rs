@@ -78,7 +78,7 @@ pub enum Error {
         /// What is unsupported.
         message: String,
     },
-    /// The input exceeds a configured [`Limits`](crate::Limits) bound.
+    /// The input exceeds a configured [`Limits`] bound.
     #[error("limit exceeded: {what} is {found}, limit {limit}")]
     LimitExceeded {
         /// Which quantity.
