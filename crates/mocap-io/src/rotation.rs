@@ -77,54 +77,49 @@ fn mat(q: DQuat) -> [[f64; 3]; 3] {
 fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
     let (i, j, k) = (ax[0].index(), ax[1].index(), ax[2].index());
     let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+    let pi = std::f64::consts::PI;
+    // b and c from N = R_i(-a) q = R_j(b) R_k(c): column k of N gives b, row
+    // j gives c, well conditioned even where a is not.
+    let rest = |a: f64| -> [f64; 3] {
+        let n = mat(axis_quat(ax[0], -a) * q);
+        [
+            a,
+            (s * n[i][k]).atan2(n[k][k]),
+            (s * n[j][i]).atan2(n[j][j]),
+        ]
+    };
     let m = mat(q);
     let a0 = (-s * m[j][k]).atan2(m[k][k]);
     let cos_b = m[j][k].hypot(m[k][k]);
-    let mut cands: Vec<f64> = vec![a0, a0 + std::f64::consts::PI];
-    if let Some(h) = hint {
-        // Near gimbal lock `a` is ill-conditioned; the hint's value is as
-        // valid as any and keeps the round trip exact.
-        if cos_b < 1e-3 {
-            cands.push(h[0]);
+    // The other Tait-Bryan branch is (a + pi, pi - b, c + pi): the same rotation.
+    let v1 = rest(a0);
+    let v2 = [v1[0] + pi, pi - v1[1], v1[2] + pi];
+    let Some(h) = hint else {
+        return [wrap_to(v1[0], 0.0), v1[1], v1[2]];
+    };
+    let near = |v: [f64; 3]| -> ([f64; 3], f64) {
+        let w = [
+            wrap_to(v[0], h[0]),
+            wrap_to(v[1], h[1]),
+            wrap_to(v[2], h[2]),
+        ];
+        let d = (0..3).map(|t| (w[t] - h[t]).powi(2)).sum::<f64>();
+        (w, d)
+    };
+    let (w1, d1) = near(v1);
+    let (w2, d2) = near(v2);
+    let (best, best_d) = if d2 < d1 { (w2, d2) } else { (w1, d1) };
+    if cos_b < 1e-3 {
+        // Near gimbal lock `a` is ill-conditioned; the hint's own value is as
+        // valid as any (when it reproduces the rotation) and keeps the round
+        // trip of the original values exact.
+        let (w3, d3) = near(rest(h[0]));
+        let back = axis_quat(ax[0], w3[0]) * axis_quat(ax[1], w3[1]) * axis_quat(ax[2], w3[2]);
+        if distance(back, q) <= 1e-12 && d3 < best_d {
+            return w3;
         }
     }
-    let mut best: Option<([f64; 3], f64, f64)> = None; // angles, error, hint distance
-    for a in cands {
-        let n = mat(axis_quat(ax[0], -a) * q);
-        let b = (s * n[i][k]).atan2(n[k][k]);
-        let c = (s * n[j][i]).atan2(n[j][j]);
-        let mut v = [a, b, c];
-        let hd = match hint {
-            Some(h) => {
-                for t in 0..3 {
-                    v[t] = wrap_to(v[t], h[t]);
-                }
-                (0..3).map(|t| (v[t] - h[t]).powi(2)).sum::<f64>()
-            }
-            None => {
-                v[0] = wrap_to(v[0], 0.0);
-                v[1].abs()
-            }
-        };
-        let back = axis_quat(ax[0], v[0]) * axis_quat(ax[1], v[1]) * axis_quat(ax[2], v[2]);
-        let err = distance(back, q);
-        let better = match &best {
-            None => true,
-            Some((_, be, bh)) => {
-                // Prefer exact reconstructions; among those, the closest to the hint.
-                let tol = 1e-12;
-                if err <= be.max(0.0) + tol && *be <= err + tol {
-                    hd < *bh
-                } else {
-                    err < *be
-                }
-            }
-        };
-        if better {
-            best = Some((v, err, hd));
-        }
-    }
-    best.map_or([0.0; 3], |b| b.0)
+    best
 }
 
 /// Best fit `(u, v)` of `q ~ R_p(x) R_r(y)` (product order, `p != r`) with
