@@ -178,8 +178,66 @@ fn inspect_stream(file: &Path, asf: Option<&Path>, db_args: &DbArgs) -> Result<(
         Ok(db) => {
             let d = decode_bytes(file, &bytes, db.as_ref(), Some(skel))?;
             println!("decode:     ok, {} frames", d.motion.frame_count());
+            print_joint_stats(&d);
         }
         Err(why) => println!("decode:     not checked ({why})"),
     }
     Ok(())
+}
+
+/// Per-joint segment counts found by the decoder.
+fn print_joint_stats(d: &mocap_codec::Decoded) {
+    println!();
+    println!(
+        "{:<12} {:>6} {:>9} {:>9} {:>10} {:>9} {:>12}",
+        "joint", "group", "segments", "residual", "primitive", "nonzero", "translation"
+    );
+    let pct = |a: usize, b: usize| {
+        if b == 0 {
+            0.0
+        } else {
+            100.0 * a as f64 / b as f64
+        }
+    };
+    let (mut segs, mut res) = (0, 0);
+    for ((j, st), g) in d
+        .skeleton
+        .joints
+        .iter()
+        .zip(&d.joints)
+        .zip(&d.header.groups)
+    {
+        if st.segments == 0 && st.translation_segments.0 == 0 {
+            continue;
+        }
+        segs += st.segments;
+        res += st.residual_segments;
+        let group = match g {
+            mocap_codec::BodyGroup::Lower => "lower",
+            mocap_codec::BodyGroup::Upper => "upper",
+        };
+        let trans = if st.translation_segments.0 > 0 {
+            format!(
+                "{} ({:.0}% res.)",
+                st.translation_segments.0,
+                pct(st.translation_segments.1, st.translation_segments.0)
+            )
+        } else {
+            "-".to_string()
+        };
+        println!(
+            "{:<12} {:>6} {:>9} {:>8.1}% {:>9.1}% {:>9} {:>12}",
+            j.name,
+            group,
+            st.segments,
+            pct(st.residual_segments, st.segments),
+            pct(st.primitive_segments, st.segments),
+            st.nonzero,
+            trans
+        );
+    }
+    println!(
+        "rotation segments: {segs}, {:.1}% with a residual (per-joint bit shares: `mocap encode --report`)",
+        pct(res, segs)
+    );
 }

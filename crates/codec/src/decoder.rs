@@ -29,6 +29,23 @@ pub struct Decoded {
     pub tracks: Tracks,
     /// The motion in the skeleton's own DOFs.
     pub motion: Motion,
+    /// What each joint's stream held, in skeleton joint order.
+    pub joints: Vec<JointStats>,
+}
+
+/// Per-joint counts found while decoding (what `mocap inspect` reports).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct JointStats {
+    /// Rotation segments.
+    pub segments: usize,
+    /// Rotation segments with a residual.
+    pub residual_segments: usize,
+    /// Rotation segments predicted by a primitive.
+    pub primitive_segments: usize,
+    /// Nonzero rotation residual coefficients.
+    pub nonzero: usize,
+    /// Translation segments, and those with a residual.
+    pub translation_segments: (usize, usize),
 }
 
 /// Decodes containers written by [`Encoder`](crate::Encoder).
@@ -103,6 +120,7 @@ impl<'a> Decoder<'a> {
             translations: vec![Vec::new(); skel.joints.len()],
         };
         let mut ws = Workspace::new();
+        let mut stats = vec![JointStats::default(); skel.joints.len()];
         let mut weights = Vec::new();
         let mut classes = Vec::new();
         let (mut pred, mut res, mut q, mut out, mut tpred) =
@@ -161,7 +179,13 @@ impl<'a> Decoder<'a> {
                     };
                     let (prev, prev2) = last_two(track);
                     predict_rotation(kind, prev, prev2, prim, len, &mut pred)?;
+                    let st = &mut stats[j];
+                    st.segments += 1;
+                    if prim.is_some() {
+                        st.primitive_segments += 1;
+                    }
                     if mode % 2 == 1 {
+                        st.residual_segments += 1;
                         let k = dec.next(streams.step)?;
                         let step = grid
                             .step(k)
@@ -169,6 +193,7 @@ impl<'a> Decoder<'a> {
                         q.clear();
                         coeff_classes(len, &mut classes);
                         dec.next_coeffs_ctx(streams.rot, &classes, &mut q)?;
+                        stats[j].nonzero += q.iter().filter(|v| **v != 0).count();
                         band_weights(len, &mut weights);
                         decode_coeffs(&q, len, step, &weights, &mut res, &mut ws)?;
                         apply_rotation(&pred, &res, &dofs, &mut out);
@@ -192,7 +217,9 @@ impl<'a> Decoder<'a> {
                     };
                     let (prev, prev2) = last_two_v(track);
                     predict_translation(kind, prev, prev2, len, &mut tpred);
+                    stats[j].translation_segments.0 += 1;
                     if mode % 2 == 1 {
+                        stats[j].translation_segments.1 += 1;
                         let k = dec.next(streams.tstep)?;
                         let step = grid
                             .step(k)
@@ -223,6 +250,7 @@ impl<'a> Decoder<'a> {
             skeleton: skel,
             tracks,
             motion,
+            joints: stats,
         })
     }
 }

@@ -49,7 +49,7 @@ pub mod streams;
 pub mod tally;
 pub mod train;
 
-pub use decoder::{Decoded, Decoder};
+pub use decoder::{Decoded, Decoder, JointStats};
 pub use encoder::{Encoded, Encoder, JointReport, Report};
 pub use error::{Error, Result};
 pub use settings::{BodyGroup, BodyMap, ResidualMode, Segmentation, Settings};
