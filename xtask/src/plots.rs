@@ -103,10 +103,37 @@ where
     Ok(())
 }
 
-fn svg(path: &Path, f: impl FnOnce(&mut String) -> Result<()>) -> Result<()> {
-    let mut s = String::new();
-    f(&mut s)?;
-    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+/// Draws one figure twice: SVG (text as text) and PNG (text rasterized with
+/// a font shipped as a crate, so no system fonts are needed).
+macro_rules! figure {
+    ($dir:expr, $stem:expr, $size:expr, |$root:ident| $body:block) => {{
+        let mut s = String::new();
+        {
+            let $root = SVGBackend::with_string(&mut s, $size).into_drawing_area();
+            $root.fill(&WHITE).map_err(err)?;
+            $body
+            $root.present().map_err(err)?;
+        }
+        let svg_path = $dir.join(format!("{}.svg", $stem));
+        std::fs::write(&svg_path, s).with_context(|| format!("writing {}", svg_path.display()))?;
+        let png_path = $dir.join(format!("{}.png", $stem));
+        {
+            let $root = BitMapBackend::new(&png_path, $size).into_drawing_area();
+            $root.fill(&WHITE).map_err(err)?;
+            $body
+            $root.present().map_err(err)?;
+        }
+    }};
+}
+
+/// Registers the embedded font under the family plotters uses by default.
+fn register_font() -> Result<()> {
+    plotters::style::register_font(
+        "sans-serif",
+        plotters::style::FontStyle::Normal,
+        epaint_default_fonts::UBUNTU_LIGHT,
+    )
+    .map_err(|_| anyhow!("cannot load the embedded font"))
 }
 
 /// Curves of CR against `t_L x 1000` and against max position error (cm), per clip.
@@ -169,21 +196,16 @@ pub fn write(t: &RatioTable, dir: &Path) -> Result<Vec<(String, String)>> {
     let mut out = Vec::new();
     let x_tl = "t_L x 1000";
     let x_err = "max joint position error (cm)";
+    register_font()?;
     let name = "cr_vs_tl.svg";
-    svg(&dir.join(name), |s| {
-        let root = SVGBackend::with_string(s, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
+    figure!(dir, "cr_vs_tl", SIZE, |root| {
         draw(&root, "CR against t_L (dashed: the paper)", x_tl, &by_tl)?;
-        root.present().map_err(err)
-    })?;
+    });
     out.push(("CR against t_L, all clips".to_string(), name.to_string()));
     let name = "cr_vs_max_pos_error.svg";
-    svg(&dir.join(name), |s| {
-        let root = SVGBackend::with_string(s, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
+    figure!(dir, "cr_vs_max_pos_error", SIZE, |root| {
         draw(&root, "CR against max position error", x_err, &by_err)?;
-        root.present().map_err(err)
-    })?;
+    });
     out.push((
         "CR against max joint position error, all clips".to_string(),
         name.to_string(),
@@ -206,9 +228,7 @@ pub fn write(t: &RatioTable, dir: &Path) -> Result<Vec<(String, String)>> {
         };
         let (a, b) = (pick(&by_tl), pick(&by_err));
         let name = format!("rd_{clip}.svg");
-        svg(&dir.join(&name), |s| {
-            let root = SVGBackend::with_string(s, (SIZE.0 * 2, SIZE.1)).into_drawing_area();
-            root.fill(&WHITE).map_err(err)?;
+        figure!(dir, format!("rd_{clip}"), (SIZE.0 * 2, SIZE.1), |root| {
             let halves = root.split_evenly((1, 2));
             if let [l, r] = halves.as_slice() {
                 draw(l, &format!("{clip}: CR against t_L"), x_tl, &a)?;
@@ -219,8 +239,7 @@ pub fn write(t: &RatioTable, dir: &Path) -> Result<Vec<(String, String)>> {
                     &b,
                 )?;
             }
-            root.present().map_err(err)
-        })?;
+        });
         out.push((format!("{clip}: rate-distortion"), name));
     }
     Ok(out)

@@ -511,11 +511,12 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     if !plots.is_empty() {
         s.push_str(
             "### Plots\n\n\
-             Rate-distortion curves, SVG only: plotters draws text into a bitmap only through a \
-             font backend that needs a font file, while SVG text needs none.\n\n",
+             Rate-distortion curves, as SVG and as PNG (text drawn with a font shipped as a \
+             crate, so no system fonts are needed).\n\n",
         );
         for (title, file) in plots {
-            let _ = writeln!(s, "- [{title}]({file})");
+            let png = file.replace(".svg", ".png");
+            let _ = writeln!(s, "- [{title}]({file}) ([PNG]({png}))");
         }
         s.push('\n');
     }
