@@ -59,8 +59,20 @@ fn envelope(series: &[f64], fps: f64, buckets: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Registers a font shipped as a crate under the family the figures use, so
+/// text layout never depends on system fonts.
+fn register_font() -> Result<()> {
+    plotters::style::register_font(
+        "sans-serif",
+        plotters::style::FontStyle::Normal,
+        epaint_default_fonts::UBUNTU_LIGHT,
+    )
+    .map_err(|_| Error::InvalidArgument("cannot load the embedded font".into()))
+}
+
 /// Draws the comparison as SVG text.
 pub fn errors_svg(cmp: &Comparison, opts: &PlotOptions) -> Result<String> {
+    register_font()?;
     let (w, h) = opts.size;
     if !(200..=8000).contains(&w) || !(200..=8000).contains(&h) {
         return Err(Error::InvalidArgument(
