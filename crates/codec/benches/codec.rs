@@ -133,20 +133,14 @@ fn residuals(
                 let r = log(prev.inverse() * *q);
                 res.extend_from_slice(&[r.x, r.y, r.z]);
             }
-            let check = |dec: &[f64]| {
-                seg.iter().zip(dec.chunks_exact(3)).all(|(q, r)| {
-                    let r = DVec3::new(r[0], r[1], r[2]);
-                    distance(dofs.project(prev * exp(r)), *q) <= bound
-                })
+            let check_frame = |f: usize, r: &[f64]| {
+                let r = DVec3::new(r[0], r[1], r[2]);
+                distance(dofs.project(prev * exp(r)), seg[f]) <= bound
             };
-            let coded = code_residual(&res, seg.len(), &grid, false, None, &mut ws, check)
+            let coded = code_residual(&res, seg.len(), &grid, false, None, &mut ws, check_frame)
                 .expect("residual");
             if let Some((step, mut q)) = coded {
                 let s = grid.step(step).expect("step");
-                let check_frame = |f: usize, r: &[f64]| {
-                    let r = DVec3::new(r[0], r[1], r[2]);
-                    distance(dofs.project(prev * exp(r)), seg[f]) <= bound
-                };
                 refine_residual(&mut q, seg.len(), s, check_frame).expect("refine");
                 out.push(Coded {
                     joint: j,

@@ -99,8 +99,9 @@ pub fn skeleton_text(s: &Skeleton) -> Result<(u8, String)> {
     })
 }
 
-/// Writes a whole container.
-pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<Vec<u8>> {
+/// Writes a whole container; also returns the bytes the embedded skeleton
+/// takes (0 when only its fingerprint is written).
+pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>, usize)> {
     let mut w = ByteWriter::default();
     w.buf.extend_from_slice(&MAGIC);
     w.u8(VERSION);
@@ -131,12 +132,18 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<Vec<u8>>
     w.varint(h.first_frame_number);
     let (kind, text) = skeleton_text(skeleton)?;
     w.u8(kind);
+    let skel_start = w.buf.len();
     if h.skeleton_embedded {
         w.varint(text.len() as u64);
         w.bytes(&miniz_oxide::deflate::compress_to_vec(text.as_bytes(), 10));
     } else {
         w.u64(fnv1a(text.as_bytes()));
     }
+    let skeleton_bytes = if h.skeleton_embedded {
+        w.buf.len() - skel_start
+    } else {
+        0
+    };
     w.varint(h.amc_header.len() as u64);
     for l in &h.amc_header {
         w.bytes(l.as_bytes());
@@ -151,7 +158,7 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<Vec<u8>>
     w.bytes(payload);
     let crc = crc32fast::hash(&w.buf);
     w.u32(crc);
-    Ok(w.buf)
+    Ok((w.buf, skeleton_bytes))
 }
 
 /// A parsed container: header, skeleton and the payload bytes.

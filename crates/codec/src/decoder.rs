@@ -1,6 +1,6 @@
 //! The batch decoder.
 
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 use mocap_entropy::{MixedDecoder, MixedLayout};
 use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
@@ -244,7 +244,6 @@ impl<'a> Decoder<'a> {
         motion.fps = h.fps;
         motion.first_frame_number = h.first_frame_number;
         motion.amc_header = h.amc_header.clone();
-        let _ = DQuat::IDENTITY;
         Ok(Decoded {
             header: h,
             skeleton: skel,

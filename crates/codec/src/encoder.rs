@@ -307,14 +307,7 @@ impl<'a> Encoder<'a> {
             amc_header: motion.amc_header.clone(),
             groups: groups.clone(),
         };
-        let bytes = container::write(&header, skel, &payload)?;
-        let skeleton_bytes = if st.embed_skeleton {
-            container::read(&bytes, None, &crate::Limits::default())?
-                .header
-                .skeleton_bytes
-        } else {
-            0
-        };
+        let (bytes, skeleton_bytes) = container::write(&header, skel, &payload)?;
         let mut report = Report {
             frames: tracks.frames,
             raw_bytes: motion.raw_bytes(),
@@ -498,12 +491,7 @@ fn encode_rotation_segment(
             ctx.residual == ResidualMode::Paper,
             sc.last_step,
             &mut sc.ws,
-            |dec| {
-                pred.iter().zip(seg).enumerate().all(|(f, (p, q))| {
-                    let r = DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]);
-                    distance(dofs.project(*p * crate::joint::exp(r)), *q) <= bound
-                })
-            },
+            |f, r| rotation_frame_ok(dofs, pred, seg, bound, f, r),
         )?;
         if let Some((k, q)) = coded {
             let side = if matches!(c, Predictor::Primitive(_) | Predictor::Anchored(_)) {
@@ -538,8 +526,7 @@ fn encode_rotation_segment(
         let bound = ctx.bound;
         let step = ctx.grid.step(index).unwrap_or(1.0);
         refine_residual(&mut q, len, step, |f, r| {
-            let r = DVec3::new(r[0], r[1], r[2]);
-            distance(dofs.project(pred[f] * crate::joint::exp(r)), seg[f]) <= bound
+            rotation_frame_ok(dofs, pred, seg, bound, f, r)
         })?;
     }
     enc.push(Kind::Step, streams.step, index)?;
@@ -553,6 +540,25 @@ fn encode_rotation_segment(
     decode_coeffs(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
     apply_rotation(&sc.best_pred, &sc.dec, ctx.dofs, &mut sc.out);
     Ok(())
+}
+
+/// Whether decoded rotation residual `r` (3 values) on frame `f` keeps the
+/// DOF-projected rotation within `bound` of the input.
+fn rotation_frame_ok(
+    dofs: &Dofs,
+    pred: &[DQuat],
+    seg: &[DQuat],
+    bound: f64,
+    f: usize,
+    r: &[f64],
+) -> bool {
+    let r = DVec3::new(r[0], r[1], r[2]);
+    distance(dofs.project(pred[f] * crate::joint::exp(r)), seg[f]) <= bound
+}
+
+/// Whether decoded translation residual `r` on frame `f` is within `bound`.
+fn translation_frame_ok(pred: &[DVec3], seg: &[DVec3], bound: f64, f: usize, r: &[f64]) -> bool {
+    (pred[f] + DVec3::new(r[0], r[1], r[2]) - seg[f]).length() <= bound
 }
 
 fn push_prim(enc: &mut Sink, streams: &Streams, joint: usize, id: u32) -> Result<()> {
@@ -622,11 +628,7 @@ fn encode_translation_segment(
         mode == ResidualMode::Paper,
         sc.last_tstep,
         &mut sc.ws,
-        |dec| {
-            seg.iter().zip(&sc.tpred).enumerate().all(|(f, (x, p))| {
-                (*p + DVec3::new(dec[3 * f], dec[3 * f + 1], dec[3 * f + 2]) - *x).length() <= bound
-            })
-        },
+        |f, r| translation_frame_ok(&sc.tpred, seg, bound, f, r),
     )?
     .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
     let mut q = q;
@@ -634,7 +636,7 @@ fn encode_translation_segment(
         let step = grid.step(index).unwrap_or(1.0);
         let tpred = &sc.tpred;
         refine_residual(&mut q, len, step, |f, r| {
-            (tpred[f] + DVec3::new(r[0], r[1], r[2]) - seg[f]).length() <= bound
+            translation_frame_ok(tpred, seg, bound, f, r)
         })?;
     }
     enc.push(Kind::TranslationSide, streams.tstep, index)?;

@@ -359,8 +359,8 @@ pub fn quantize_paper(coeffs: &[f64], weights: &[f64], grid: &StepGrid, out: &mu
 }
 
 /// Codes one residual segment (`len` frames x 3, frame-major): wavelet
-/// transform, then either the bounded step search (`check(decoded)` must
-/// accept the fully decoded residual) or the paper's rule. Returns the step
+/// transform, then either the bounded step search (`check_frame(frame,
+/// residual)` must accept every fully decoded frame) or the paper's rule. Returns the step
 /// index and quantized coefficients, or `None` when no step passes.
 pub fn code_residual(
     res: &[f64],
@@ -369,7 +369,7 @@ pub fn code_residual(
     paper: bool,
     hint: Option<u32>,
     ws: &mut Workspace,
-    mut check: impl FnMut(&[f64]) -> bool,
+    mut check_frame: impl FnMut(usize, &[f64]) -> bool,
 ) -> Result<Option<(u32, Vec<i32>)>> {
     let mut c = res.to_vec();
     let levels = mocap_residual::effective_levels(len, LEVELS);
@@ -384,7 +384,8 @@ pub fn code_residual(
     let mut dec = Vec::with_capacity(res.len());
     let mut ws2 = Workspace::new();
     Ok(search_step(&c, &w, grid, hint, |q, step| {
-        decode_coeffs(q, len, step, &w, &mut dec, &mut ws2).is_ok() && check(&dec)
+        decode_coeffs(q, len, step, &w, &mut dec, &mut ws2).is_ok()
+            && (0..len).all(|t| check_frame(t, &dec[3 * t..3 * t + 3]))
     }))
 }
 
@@ -497,16 +498,14 @@ mod tests {
         let grid = grid_for(0.01).unwrap();
         let bound = 0.004;
         let ok = |dec: &[f64]| res.iter().zip(dec).all(|(a, b)| (a - b).abs() <= bound);
+        let frame_ok = |f: usize, r: &[f64]| (0..3).all(|c| (res[3 * f + c] - r[c]).abs() <= bound);
         let mut ws = Workspace::new();
-        let (k, q0) = code_residual(&res, len, &grid, false, None, &mut ws, ok)
+        let (k, q0) = code_residual(&res, len, &grid, false, None, &mut ws, frame_ok)
             .unwrap()
             .unwrap();
         let step = grid.step(k).unwrap();
         let mut q = q0.clone();
-        refine_residual(&mut q, len, step, |f, r| {
-            (0..3).all(|c| (res[3 * f + c] - r[c]).abs() <= bound)
-        })
-        .unwrap();
+        refine_residual(&mut q, len, step, frame_ok).unwrap();
         assert!(q
             .iter()
             .zip(&q0)
@@ -518,7 +517,7 @@ mod tests {
         decode_coeffs(&q, len, step, &w, &mut dec, &mut ws).unwrap();
         assert!(ok(&dec));
         // A warm-started search finds the same step as a cold one here.
-        let (k2, _) = code_residual(&res, len, &grid, false, Some(k + 5), &mut ws, ok)
+        let (k2, _) = code_residual(&res, len, &grid, false, Some(k + 5), &mut ws, frame_ok)
             .unwrap()
             .unwrap();
         assert_eq!(k2, k);
