@@ -37,6 +37,7 @@ pub mod plots;
 pub mod primitives_only;
 pub mod ratio;
 pub mod report;
+pub mod streaming;
 pub mod train;
 
 use std::path::{Path, PathBuf};

@@ -3,7 +3,8 @@
 //! - `train-default-db [--data DIR] [-o PATH]`: trains the default primitive
 //!   database from the paper's training clips (61_04, 02_02, and 05_20 in place
 //!   of 94_01, which exists here only as BVH of another skeleton) and writes
-//!   it (default `crates/codec/assets/default.mcdb`).
+//!   it (default `crates/codec/assets/default.mcdb`), then the stream
+//!   packets' entropy models trained with it, beside it (`default.mcsm`).
 //! - `ratio-table [--data DIR] [--runs N] [--threads N] [--manifest PATH]`:
 //!   reproduces the paper's Tables 1 and 2 and the delay figures for the
 //!   clips of `xtask/clips.toml`, with baselines and ablations; prints the
@@ -75,6 +76,17 @@ fn train_default_db(args: &Args) -> Result<()> {
         db.joint_count(),
         prims,
         db.fingerprint()
+    );
+    // The stream models are trained with the database just written, beside it.
+    let models = train::train_default_stream_models(&data, &db)?;
+    let m_out = out.with_extension("mcsm");
+    let m_bytes = models.to_bytes();
+    std::fs::write(&m_out, &m_bytes)?;
+    println!(
+        "wrote {} ({} bytes, fingerprint {:016x})",
+        m_out.display(),
+        m_bytes.len(),
+        models.fingerprint()
     );
     Ok(())
 }

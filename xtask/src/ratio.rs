@@ -48,12 +48,22 @@ pub struct DbInfo {
     /// Fingerprint of a database trained now from the manifest's training
     /// clips as `train-default-db` trains.
     pub retrained_fingerprint: u64,
+    /// Fingerprint of the embedded stream models.
+    pub models_fingerprint: u64,
+    /// Fingerprint of stream models trained now as `train-default-db` trains
+    /// them (with the embedded database).
+    pub retrained_models_fingerprint: u64,
 }
 
 impl DbInfo {
     /// Whether the embedded database is what the training roles give.
     pub fn matches_training(&self) -> bool {
         self.fingerprint == self.retrained_fingerprint
+    }
+
+    /// Whether the embedded stream models are what training gives.
+    pub fn models_match_training(&self) -> bool {
+        self.models_fingerprint == self.retrained_models_fingerprint
     }
 }
 
@@ -109,6 +119,8 @@ pub struct ClipResults {
     pub primitives_only: PrimRow,
     /// Lossless baselines.
     pub baselines: Baselines,
+    /// Streaming at Table 1's `t_L`.
+    pub stream: crate::streaming::StreamRow,
 }
 
 impl ClipResults {
@@ -213,7 +225,11 @@ fn db_info(db: &Database, opts: &Options) -> Result<DbInfo> {
         .map(|c| (c.subject(), c.name.as_str()))
         .collect();
     let retrained = crate::train::train_from(&opts.data, &pairs)?;
+    let models = mocap_codec::stream::default_stream_models()?;
+    let retrained_models = crate::train::train_stream_models_from(&opts.data, &pairs, db)?;
     Ok(DbInfo {
+        models_fingerprint: models.fingerprint(),
+        retrained_models_fingerprint: retrained_models.fingerprint(),
         bytes: db.encoded_len(),
         fingerprint: db.fingerprint(),
         joints: db.joint_count(),
@@ -334,6 +350,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     };
     let amc_text = std::fs::read(&clip.path)?;
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
+    let stream = crate::streaming::measure(clip, db, m.table1_t_l)?;
     Ok(ClipResults {
         frames: clip.frames(),
         fps: clip.entry.fps,
@@ -348,5 +365,6 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         zero_crossing,
         primitives_only,
         baselines,
+        stream,
     })
 }

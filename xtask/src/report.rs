@@ -473,6 +473,99 @@ fn db_note(t: &RatioTable) -> String {
         } else {
             "DIFFERENT: the embedded database is stale, run `cargo xtask train-default-db`"
         }
+    ) + &format!(
+        "Stream models (static entropy models of stream packets, trained with that database at \
+         `intra_period` 1): fingerprint {:016x}; retrained now: {:016x}, {}.\n\n",
+        d.models_fingerprint,
+        d.retrained_models_fingerprint,
+        if d.models_match_training() {
+            "identical"
+        } else {
+            "DIFFERENT: the embedded models are stale, run `cargo xtask train-default-db`"
+        }
+    )
+}
+
+fn stream_table(t: &RatioTable) -> String {
+    let mut tab = Table::new(
+        &[
+            "clip",
+            "intra period",
+            "raw B",
+            "packets",
+            "segment payload B",
+            "framing B",
+            "header+end B",
+            "total B",
+            "CR total",
+            "CR payload",
+            "batch payload B",
+            "payload vs batch",
+        ],
+        2,
+    );
+    let mut loss = Table::new(
+        &[
+            "clip",
+            "packets sent",
+            "dropped",
+            "joint-frames concealed",
+            "max d concealed",
+            "mean d concealed",
+            "decoded frames exact",
+        ],
+        1,
+    );
+    for c in &t.clips {
+        let Some(r) = &c.results else { continue };
+        for z in &r.stream.sizes {
+            tab.push(vec![
+                c.entry.name.clone(),
+                z.intra_period.to_string(),
+                r.raw_bytes.to_string(),
+                z.packets.to_string(),
+                z.payload.to_string(),
+                z.framing.to_string(),
+                z.headers.to_string(),
+                z.total().to_string(),
+                format!("{:.1}", ratio(r.raw_bytes, z.total())),
+                format!("{:.1}", ratio(r.raw_bytes, z.payload)),
+                z.batch_payload.to_string(),
+                format!(
+                    "{:+.1} %",
+                    100.0 * (z.payload as f64 / z.batch_payload.max(1) as f64 - 1.0)
+                ),
+            ]);
+        }
+        let l = &r.stream.loss;
+        loss.push(vec![
+            c.entry.name.clone(),
+            l.sent.to_string(),
+            l.dropped.to_string(),
+            format!("{:.2} %", 100.0 * l.concealed_share),
+            format!("{:.4}", l.max_error),
+            format!("{:.4}", l.mean_error),
+            if l.decoded_exact { "yes" } else { "NO" }.into(),
+        ]);
+    }
+    format!(
+        "### Streaming\n\n\
+         Streams of the clips at Table 1's t_L (`mocap_codec::stream`, S_M = {}, one packet per \
+         period, header repeated every 32 periods, skeleton embedded in each header). Intra period 1: \
+         every packet decodes on its own; 0: segments predicted across packets as in batch coding \
+         (a loss then drifts). Segment payloads are coded with the static stream models instead of \
+         per-clip tables; framing is 2 sync bytes, kind, stream id, sequence number, length, frame \
+         and joint range, CRC32. CR = raw B / bytes; batch payload is `Encoder` with the same \
+         settings. Stream decoding equals batch decoding bit for bit (tested on every clip).\n\n{}\n\
+         Loss: {} % of the segment packets dropped at random (seed {:#x}), intra period 1, {} joints \
+         per packet; concealed joint-frames interpolated or held; d = quaternion distance to the \
+         original on the concealed joint-frames only.\n\n{}\n",
+        mocap_codec::Settings::default().s_m,
+        tab.render(),
+        crate::streaming::LOSS * 100.0,
+        crate::streaming::LOSS_SEED,
+        crate::streaming::LOSS_JOINTS_PER_PACKET,
+        loss.render()
     )
 }
 
@@ -508,6 +601,7 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     s.push_str(&baselines_table(t));
     s.push_str(&ablations_table(t));
     s.push_str(&bits_table(t));
+    s.push_str(&stream_table(t));
     if !plots.is_empty() {
         s.push_str(
             "### Plots\n\n\
@@ -576,6 +670,10 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
     let mut dl = String::new();
     let mut bl = String::new();
     let mut ab = String::new();
+    let mut st = format!(
+        "stream models match training: {}\n",
+        t.db.models_match_training()
+    );
     for c in &t.clips {
         let Some((e, r)) = avail(c) else {
             let _ = writeln!(t1, "{} not available", c.entry.name);
@@ -627,6 +725,28 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
             e.name,
             det_row(&r, &r.zero_crossing)
         );
+        for z in &r.stream.sizes {
+            let _ = writeln!(
+                st,
+                "{} intra {} | packets {} | cr total {:.1} | cr payload {:.1} | batch cr {:.1}",
+                e.name,
+                z.intra_period,
+                z.packets,
+                ratio(r.raw_bytes, z.total()),
+                ratio(r.raw_bytes, z.payload),
+                ratio(r.raw_bytes, z.batch_payload)
+            );
+        }
+        let l = &r.stream.loss;
+        let _ = writeln!(
+            st,
+            "{} loss | dropped {}/{} | concealed {:.2} % | decoded exact {}",
+            e.name,
+            l.dropped,
+            l.sent,
+            100.0 * l.concealed_share,
+            l.decoded_exact
+        );
         let p = &r.primitives_only;
         let _ = writeln!(
             ab,
@@ -642,6 +762,7 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
         ("delay", dl),
         ("baselines", bl),
         ("ablations", ab),
+        ("streaming", st),
     ]
 }
 

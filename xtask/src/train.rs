@@ -3,8 +3,9 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use mocap_codec::stream::{train_stream_models, StreamModels};
 use mocap_codec::{train_database, Settings, TrainingClip};
-use mocap_io::{amc, asf, clip, Limits};
+use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
 use mocap_primitives::{Database, TrainConfig};
 
 /// The clips the default database is trained from (subject, clip): the
@@ -20,9 +21,26 @@ pub fn train_default_db(data: &Path) -> Result<Database> {
     train_from(data, &TRAINING_CLIPS)
 }
 
-/// Trains a database from CMU clips `(subject, clip)` under
-/// `data/cmu/asf-amc/<subject>/`, with the default settings and [`SEED`].
-pub fn train_from(data: &Path, clips: &[(&str, &str)]) -> Result<Database> {
+/// Trains the default stream models from the same clips, with the default
+/// settings at `intra_period = 1` and the given (default) database.
+pub fn train_default_stream_models(data: &Path, db: &Database) -> Result<StreamModels> {
+    train_stream_models_from(data, &TRAINING_CLIPS, db)
+}
+
+/// Trains stream models from CMU clips `(subject, clip)` as
+/// [`train_default_stream_models`] does.
+pub fn train_stream_models_from(
+    data: &Path,
+    clips: &[(&str, &str)],
+    db: &Database,
+) -> Result<StreamModels> {
+    let loaded = load(data, clips)?;
+    let clips = as_training(&loaded);
+    let settings = Settings::default().with_intra_period(1);
+    Ok(train_stream_models(&clips, &settings, Some(db))?)
+}
+
+fn load(data: &Path, clips: &[(&str, &str)]) -> Result<Vec<(String, Skeleton, Motion)>> {
     let mut loaded = Vec::new();
     for (subject, name) in clips {
         let dir = data.join("cmu/asf-amc").join(subject);
@@ -37,16 +55,27 @@ pub fn train_from(data: &Path, clips: &[(&str, &str)]) -> Result<Database> {
             &Limits::default(),
         )
         .with_context(|| format!("reading {}", amc_path.display()))?;
-        loaded.push((*name, s, m));
+        loaded.push((name.to_string(), s, m));
     }
-    let clips: Vec<TrainingClip<'_>> = loaded
+    Ok(loaded)
+}
+
+fn as_training(loaded: &[(String, Skeleton, Motion)]) -> Vec<TrainingClip<'_>> {
+    loaded
         .iter()
         .map(|(n, s, m)| TrainingClip {
             name: n,
             skeleton: s,
             motion: m,
         })
-        .collect();
+        .collect()
+}
+
+/// Trains a database from CMU clips `(subject, clip)` under
+/// `data/cmu/asf-amc/<subject>/`, with the default settings and [`SEED`].
+pub fn train_from(data: &Path, clips: &[(&str, &str)]) -> Result<Database> {
+    let loaded = load(data, clips)?;
+    let clips = as_training(&loaded);
     let config = TrainConfig {
         seed: SEED,
         ..TrainConfig::default()

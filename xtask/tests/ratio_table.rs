@@ -36,6 +36,13 @@ fn ratio_table_matches_snapshots() {
         t.db.fingerprint,
         t.db.retrained_fingerprint
     );
+    assert!(
+        t.db.models_match_training(),
+        "default stream models {:016x} differ from retrained ones ({:016x}): run `cargo xtask \
+         train-default-db`",
+        t.db.models_fingerprint,
+        t.db.retrained_models_fingerprint
+    );
     // The bounded rows keep the codec's guarantee on what was read back from disk.
     let slack = 1e-6;
     for c in &t.clips {
@@ -66,6 +73,12 @@ fn ratio_table_matches_snapshots() {
             assert!(row.timing.is_none());
             assert!(row.payload_bytes < row.total_bytes);
         }
+        // Packets marked decoded are exact under loss; streams cover every frame.
+        assert!(r.stream.loss.decoded_exact, "{name}: stream under loss");
+        assert!(
+            r.stream.loss.dropped > 0,
+            "{name}: the loss pattern dropped nothing"
+        );
         // A looser threshold never costs more bytes.
         for w in r.sweep.windows(2) {
             assert!(

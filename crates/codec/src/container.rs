@@ -4,8 +4,9 @@
 //!
 //! ```text
 //! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
-//!   bit2 zero-crossing segmentation with transmitted lengths)
+//!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present)
 //! t_l f64 | t_u_ratio f64 | t_pos (skeleton units) f64 | s_m varint | s_min varint
+//!   [intra period varint, only with flag bit3; absent means 0]
 //! database fingerprint u64 (0: no database used)
 //! fps f64 | frame_time f64 | frames varint | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF, 1 BVH)
@@ -54,6 +55,8 @@ pub struct Header {
     pub residual: ResidualMode,
     /// Segmentation rule.
     pub segmentation: Segmentation,
+    /// Intra period of the tracks (see [`crate::Settings::intra_period`]).
+    pub intra_period: usize,
     /// Database fingerprint, 0 when none was used.
     pub database: u64,
     /// Frames per second.
@@ -115,12 +118,18 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if h.segmentation == Segmentation::ZeroCrossing {
         flags |= 4;
     }
+    if h.intra_period != 0 {
+        flags |= 8;
+    }
     w.u8(flags);
     w.f64(h.t_l);
     w.f64(h.t_u_ratio);
     w.f64(h.t_pos);
     w.varint(h.s_m as u64);
     w.varint(h.s_min as u64);
+    if h.intra_period != 0 {
+        w.varint(h.intra_period as u64);
+    }
     w.u64(h.database);
     w.f64(h.fps);
     w.f64(h.frame_time);
@@ -213,7 +222,7 @@ pub fn read<'a>(
         return Err(Error::Checksum { stored, computed });
     }
     let flags = r.u8("flags")?;
-    if flags & !7 != 0 {
+    if flags & !15 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
     let t_l = r.f64("t_l")?;
@@ -227,6 +236,15 @@ pub fn read<'a>(
     if s_m < 1 || s_min < 1 {
         return Err(Error::Malformed("segment bounds".into()));
     }
+    let intra_period = if flags & 8 != 0 {
+        let p = r.bounded("intra period", crate::settings::MAX_INTRA_PERIOD as u64)?;
+        if p == 0 {
+            return Err(Error::Malformed("intra period flag with period 0".into()));
+        }
+        p as usize
+    } else {
+        0
+    };
     let database = r.u64("database fingerprint")?;
     let fps = r.f64("fps")?;
     let frame_time = r.f64("frame time")?;
@@ -316,6 +334,7 @@ pub fn read<'a>(
             } else {
                 Segmentation::Fixed
             },
+            intra_period,
             residual: if flags & 2 != 0 {
                 ResidualMode::Paper
             } else {

@@ -22,7 +22,7 @@ use crate::tally::{Kind, Tally};
 
 /// Slack kept below every bound so rounding in the output writer cannot
 /// push a checked value over it.
-const MARGIN: f64 = 1e-9;
+pub(crate) const MARGIN: f64 = 1e-9;
 
 /// Predictors whose residual is fully coded to compare their cost.
 const CODED_CANDIDATES: usize = 4;
@@ -110,38 +110,50 @@ pub struct Encoder<'a> {
 }
 
 /// The entropy encoder plus the tally of what went into it.
-struct Sink {
-    enc: MixedEncoder,
-    tally: Tally,
-    joint: usize,
+pub(crate) struct Sink {
+    pub(crate) enc: MixedEncoder,
+    /// Bit estimates for reports (batch only).
+    pub(crate) tally: Option<Tally>,
+    /// Symbol statistics for training stream models.
+    pub(crate) rec: Option<crate::stream::models::Recorder>,
+    pub(crate) joint: usize,
 }
 
 impl Sink {
     fn push(&mut self, kind: Kind, model: ModelId, symbol: u32) -> Result<()> {
-        self.tally
-            .symbol(self.joint, kind, u32::from(model.0), symbol);
+        if let Some(t) = &mut self.tally {
+            t.symbol(self.joint, kind, u32::from(model.0), symbol);
+        }
+        if let Some(r) = &mut self.rec {
+            r.symbol(model, symbol);
+        }
         Ok(self.enc.push(model, symbol)?)
     }
     fn coeffs(&mut self, kind: Kind, ch: CtxChannel, values: &[i32], classes: &[u8]) -> Result<()> {
-        self.tally.coeffs(self.joint, kind, u32::from(ch.0), values);
+        if let Some(t) = &mut self.tally {
+            t.coeffs(self.joint, kind, u32::from(ch.0), values);
+        }
+        if let Some(r) = &mut self.rec {
+            r.block(ch, values, classes)?;
+        }
         Ok(self.enc.push_coeffs_ctx(ch, values, classes)?)
     }
 }
 
 /// Reusable buffers of the per-segment work.
-#[derive(Default)]
-struct Scratch {
+#[derive(Debug, Default)]
+pub(crate) struct Scratch {
     pred: Vec<DQuat>,
     best_pred: Vec<DQuat>,
     norm: Vec<DQuat>,
-    out: Vec<DQuat>,
+    pub(crate) out: Vec<DQuat>,
     res: Vec<f64>,
     dec: Vec<f64>,
     weights: Vec<f64>,
     /// Step index of the joint's previous rotation residual (search hint).
-    last_step: Option<u32>,
+    pub(crate) last_step: Option<u32>,
     /// Same for translation residuals.
-    last_tstep: Option<u32>,
+    pub(crate) last_tstep: Option<u32>,
     classes: Vec<u8>,
     tpred: Vec<DVec3>,
     ws: Workspace,
@@ -181,7 +193,8 @@ impl<'a> Encoder<'a> {
         let streams = register(&mut enc, st.s_m, db, &map)?;
         let mut enc = Sink {
             enc,
-            tally: Tally::default(),
+            tally: Some(Tally::default()),
+            rec: None,
             joint: 0,
         };
         let seg_cfg = SegmentConfig {
@@ -232,8 +245,12 @@ impl<'a> Encoder<'a> {
                 };
                 let out = &mut decoded.rotations[j];
                 out.reserve_exact(track.len());
-                for s in segs {
-                    let (prev, prev2) = last_two(out);
+                for (si, s) in segs.into_iter().enumerate() {
+                    let (prev, prev2) = if st.is_intra(si) {
+                        (DQuat::IDENTITY, DQuat::IDENTITY)
+                    } else {
+                        last_two(out)
+                    };
                     encode_rotation_segment(
                         &ctx,
                         &streams,
@@ -258,7 +275,11 @@ impl<'a> Encoder<'a> {
                 let mut start = 0;
                 while start < ttrack.len() {
                     let end = (start + st.s_m).min(ttrack.len());
-                    let (prev, prev2) = last_two_v(out);
+                    let (prev, prev2) = if st.is_intra(start / st.s_m) {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    } else {
+                        last_two_v(out)
+                    };
                     encode_translation_segment(
                         &ttrack[start..end],
                         prev,
@@ -282,7 +303,11 @@ impl<'a> Encoder<'a> {
             }
             reports.push(rep);
         }
-        let est = enc.tally.bits(skel.joints.len());
+        let est = enc
+            .tally
+            .as_ref()
+            .map(|t| t.bits(skel.joints.len()))
+            .unwrap_or_default();
         for (r, b) in reports.iter_mut().zip(&est) {
             r.estimated_bits = *b;
         }
@@ -295,6 +320,7 @@ impl<'a> Encoder<'a> {
             s_min: st.s_min,
             residual: st.residual,
             segmentation: st.segmentation,
+            intra_period: st.intra_period,
             database: db.map_or(0, Database::fingerprint),
             fps: motion.fps,
             frame_time: motion.frame_time,
@@ -341,7 +367,7 @@ impl<'a> Encoder<'a> {
 }
 
 /// Rejects motion metadata the container cannot carry (the decoder's limits).
-fn check_motion_header(m: &Motion) -> Result<()> {
+pub(crate) fn check_motion_header(m: &Motion) -> Result<()> {
     let pos = |x: f64| x.is_finite() && x > 0.0;
     if !pos(m.fps) || !pos(m.frame_time) {
         return Err(Error::Mismatch(format!(
@@ -381,13 +407,13 @@ pub(crate) fn last_two_v(out: &[DVec3]) -> (DVec3, DVec3) {
     }
 }
 
-struct RotCtx<'c> {
-    dofs: &'c Dofs,
-    send_lengths: bool,
-    bound: f64,
-    db_joint: Option<(&'c Database, usize)>,
-    residual: ResidualMode,
-    grid: StepGrid,
+pub(crate) struct RotCtx<'c> {
+    pub(crate) dofs: &'c Dofs,
+    pub(crate) send_lengths: bool,
+    pub(crate) bound: f64,
+    pub(crate) db_joint: Option<(&'c Database, usize)>,
+    pub(crate) residual: ResidualMode,
+    pub(crate) grid: StepGrid,
 }
 
 fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
@@ -403,7 +429,7 @@ fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn encode_rotation_segment(
+pub(crate) fn encode_rotation_segment(
     ctx: &RotCtx<'_>,
     streams: &Streams,
     joint: usize,
@@ -416,7 +442,10 @@ fn encode_rotation_segment(
 ) -> Result<()> {
     let len = seg.len();
     if ctx.send_lengths {
-        enc.push(Kind::Length, streams.len, len as u32)?;
+        let m = streams
+            .len
+            .ok_or_else(|| Error::Mismatch("segment lengths without a length model".into()))?;
+        enc.push(Kind::Length, m, len as u32)?;
     }
     rep.segments += 1;
     // Candidate predictors, cheapest first.
@@ -571,7 +600,7 @@ fn push_prim(enc: &mut Sink, streams: &Streams, joint: usize, id: u32) -> Result
 }
 
 #[allow(clippy::too_many_arguments)]
-fn encode_translation_segment(
+pub(crate) fn encode_translation_segment(
     seg: &[DVec3],
     prev: DVec3,
     prev2: DVec3,

@@ -45,6 +45,7 @@ pub mod encoder;
 pub mod error;
 pub mod joint;
 pub mod settings;
+pub mod stream;
 pub mod streams;
 pub mod tally;
 pub mod train;
@@ -53,6 +54,7 @@ pub use decoder::{Decoded, Decoder, JointStats};
 pub use encoder::{Encoded, Encoder, JointReport, Report};
 pub use error::{Error, Result};
 pub use settings::{BodyGroup, BodyMap, ResidualMode, Segmentation, Settings};
+pub use stream::{Frame, JointStatus, StreamDecoder, StreamEncoder};
 pub use train::{train_database, TrainingClip};
 
 pub use mocap_entropy as entropy;
@@ -76,6 +78,11 @@ pub struct Limits {
     pub max_skeleton_bytes: u64,
     /// Largest `S_M`.
     pub max_segment: usize,
+    /// Largest stream packet.
+    pub max_packet_bytes: usize,
+    /// Longest outage (frames) a stream decoder conceals frame by frame;
+    /// after a longer one it resumes at the new packet.
+    pub max_gap_frames: usize,
 }
 
 impl Default for Limits {
@@ -87,6 +94,8 @@ impl Default for Limits {
             max_joints: 4096,
             max_skeleton_bytes: 16 << 20,
             max_segment: 1024,
+            max_packet_bytes: 1 << 20,
+            max_gap_frames: 4096,
         }
     }
 }

@@ -78,6 +78,15 @@ pub enum Segmentation {
     ZeroCrossing,
 }
 
+/// Whether segment `index` of a track is intra under `intra_period` (see
+/// [`Settings::intra_period`]).
+pub fn is_intra(intra_period: usize, index: usize) -> bool {
+    index == 0 || (intra_period > 0 && index % intra_period == 0)
+}
+
+/// Largest [`Settings::intra_period`] (beyond it, use 0).
+pub const MAX_INTRA_PERIOD: usize = 1 << 20;
+
 /// Encoder settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -108,6 +117,15 @@ pub struct Settings {
     pub use_database: bool,
     /// Embed the skeleton in the stream (else only its fingerprint).
     pub embed_skeleton: bool,
+    /// Every `intra_period`-th segment of a track (counting from 0) is
+    /// predicted without reference to earlier segments, as the first one
+    /// is; 0 means only the first. With 1 every segment decodes on its own,
+    /// so a lost stream packet costs only the frames it carries (see
+    /// [`crate::stream`]); larger values let a loss drift into the following
+    /// segments until the next intra segment. Measured on the CMU clips at
+    /// `t_L = 0.01` with the default database: 1 costs 9 % (61_04) to 53 %
+    /// (135_04, a slow motion that Hold predicts well) of the payload.
+    pub intra_period: usize,
 }
 
 impl Default for Settings {
@@ -124,6 +142,7 @@ impl Default for Settings {
             residual: ResidualMode::Bounded,
             use_database: true,
             embed_skeleton: true,
+            intra_period: 0,
         }
     }
 }
@@ -145,6 +164,20 @@ impl Settings {
             s_min: 16.min(s_m.div_ceil(2)).max(1),
             ..self
         }
+    }
+
+    /// These settings with another [`intra_period`](Settings::intra_period).
+    pub fn with_intra_period(self, intra_period: usize) -> Self {
+        Settings {
+            intra_period,
+            ..self
+        }
+    }
+
+    /// Whether segment `index` of a track is predicted without reference to
+    /// earlier segments.
+    pub fn is_intra(&self, index: usize) -> bool {
+        is_intra(self.intra_period, index)
     }
 
     /// Checks ranges.
@@ -179,6 +212,12 @@ impl Settings {
             return Err(Error::InvalidSettings(format!(
                 "s_m = {} not in 2..=1024",
                 self.s_m
+            )));
+        }
+        if self.intra_period > MAX_INTRA_PERIOD {
+            return Err(Error::InvalidSettings(format!(
+                "intra_period = {} above {MAX_INTRA_PERIOD}",
+                self.intra_period
             )));
         }
         if self.s_min == 0 || 2 * self.s_min > self.s_m + 1 {

@@ -1,7 +1,9 @@
 //! The models and channels of the one mixed entropy stream of a clip, in the
 //! fixed registration order both sides use.
 
-use mocap_entropy::{CategoricalModel, CtxChannel, MixedEncoder, MixedLayout, ModelId};
+use mocap_entropy::{
+    CategoricalModel, CtxChannel, CtxModelSet, MixedEncoder, MixedLayout, ModelId,
+};
 use mocap_io::Skeleton;
 use mocap_primitives::Database;
 
@@ -16,6 +18,8 @@ pub trait Registry {
     fn data(&mut self, alphabet: u32) -> Result<ModelId>;
     /// Registers a context-coded coefficient channel.
     fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel>;
+    /// Registers a context-coded coefficient channel with trained models.
+    fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel>;
 }
 
 impl Registry for MixedEncoder {
@@ -27,6 +31,9 @@ impl Registry for MixedEncoder {
     }
     fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
         Ok(self.add_ctx_channel_strided(classes, stride)?)
+    }
+    fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
+        Ok(self.add_external_ctx_channel(m)?)
     }
 }
 
@@ -40,13 +47,16 @@ impl Registry for MixedLayout {
     fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
         Ok(self.add_ctx_channel_strided(classes, stride)?)
     }
+    fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
+        Ok(self.add_external_ctx_channel(m)?)
+    }
 }
 
 /// Handles of every model and channel.
 #[derive(Debug, Clone)]
 pub struct Streams {
-    /// Segment lengths (1..=s_m).
-    pub len: ModelId,
+    /// Segment lengths (1..=s_m); only with zero-crossing segmentation.
+    pub len: Option<ModelId>,
     /// Rotation segment modes.
     pub mode: ModelId,
     /// Rotation step indices.
@@ -79,20 +89,50 @@ pub fn database_map(skel: &Skeleton, db: Option<&Database>) -> Vec<Option<usize>
         .collect()
 }
 
-/// Registers everything in the fixed order.
+/// Registers everything of a clip's stream in the fixed order: models
+/// built from the data, except the primitive ids.
 pub fn register<R: Registry>(
     r: &mut R,
     s_m: usize,
     db: Option<&Database>,
     map: &[Option<usize>],
 ) -> Result<Streams> {
-    let len = r.data(s_m as u32 + 1)?;
+    let len = Some(r.data(s_m as u32 + 1)?);
     let mode = r.data(MODES)?;
     let step = r.data(GRID_LEN)?;
     let tmode = r.data(TMODES)?;
     let tstep = r.data(GRID_LEN)?;
     let rot = r.ctx(CLASSES, 3)?;
     let trans = r.ctx(CLASSES, 3)?;
+    finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)
+}
+
+/// Registers everything of a stream packet: trained models only (fixed-run
+/// segmentation, so no lengths).
+pub fn register_static<R: Registry>(
+    r: &mut R,
+    models: &crate::stream::StreamModels,
+    db: Option<&Database>,
+    map: &[Option<usize>],
+) -> Result<Streams> {
+    let mode = r.external(models.mode.clone());
+    let step = r.external(models.step.clone());
+    let tmode = r.external(models.tmode.clone());
+    let tstep = r.external(models.tstep.clone());
+    let rot = r.external_ctx(models.rot.clone())?;
+    let trans = r.external_ctx(models.trans.clone())?;
+    finish_register(r, db, map, None, [mode, step, tmode, tstep], rot, trans)
+}
+
+fn finish_register<R: Registry>(
+    r: &mut R,
+    db: Option<&Database>,
+    map: &[Option<usize>],
+    len: Option<ModelId>,
+    [mode, step, tmode, tstep]: [ModelId; 4],
+    rot: CtxChannel,
+    trans: CtxChannel,
+) -> Result<Streams> {
     let mut prim = Vec::with_capacity(map.len());
     for m in map {
         let id = match (db, m) {

@@ -88,6 +88,10 @@ pub enum Error {
         /// The channel's class count.
         classes: u8,
     },
+    /// The bare framing was asked for with a layout that has data models or channels,
+    /// whose tables a bare stream cannot carry.
+    #[error("a bare stream needs a layout of external models only: {0}")]
+    BareLayout(&'static str),
     /// `finish` was called on a decoder before all symbols were read.
     #[error("{remaining} symbols were not decoded")]
     Incomplete {

@@ -19,7 +19,13 @@
 //!   Coefficient blocks go either to run/value channels ([`CoeffChannel`]: zero runs and
 //!   values as tokens) or to context channels ([`CtxChannel`]: a significance flag per
 //!   position, modeled by the caller's class of the position and by already coded
-//!   neighbours, which suits wavelet coefficients with their subband structure).
+//!   neighbours, which suits wavelet coefficients with their subband structure). A context
+//!   channel either builds its tables from the data and stores them in the stream, or codes
+//!   with tables trained offline ([`CtxTrainer`] → [`CtxModelSet`]) that both sides know,
+//!   like an external categorical model. A stream whose models and channels are all
+//!   external may use the *bare* framing ([`MixedEncoder::finish_bare_into`]), which drops
+//!   the version and kind bytes and the layout fingerprint: the form for tiny streams such
+//!   as one network packet each.
 //!
 //! All coding uses `constriction`'s ANS stack coder (32-bit words, 64-bit state). Because ANS
 //! is last-in first-out, encoders buffer their input and code it in reverse at `finish`.
@@ -119,6 +125,44 @@
 //! # }
 //! ```
 //!
+//! Trained context models for packet-sized streams: train once offline, ship the models
+//! (or their serialized bytes) to both sides, then code every packet as its own bare
+//! stream, which stores no tables:
+//!
+//! ```
+//! use mocap_entropy::{CtxModelSet, CtxTrainer, Limits, MixedDecoder, MixedEncoder, MixedLayout};
+//!
+//! # fn main() -> mocap_entropy::Result<()> {
+//! let classes = [0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 2, 2];
+//! let mut trainer = CtxTrainer::new(3, 3)?;
+//! for block in [[9, -3, 1, 0, 2, 0, 0, 0, 0, 1, 0, 0], [8, -2, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0]] {
+//!     trainer.observe(&block, &classes)?;
+//! }
+//! let models = trainer.build()?;
+//! let mut shipped = Vec::new();
+//! models.write_to(&mut shipped);
+//! let (received, _) = CtxModelSet::read_from(&shipped, &Limits::default())?;
+//! assert_eq!(received.fingerprint(), models.fingerprint());
+//!
+//! // One packet; values never seen in training are still encodable.
+//! let packet_values = [7, -2, 0, 0, 0, 0, 0, 0, i32::MIN, 0, 0, 0];
+//! let mut enc = MixedEncoder::new();
+//! let ch = enc.add_external_ctx_channel(models)?;
+//! enc.push_coeffs_ctx(ch, &packet_values, &classes)?;
+//! let mut packet = Vec::new();
+//! enc.finish_bare_into(&mut packet)?;
+//!
+//! let mut layout = MixedLayout::new();
+//! let ch = layout.add_external_ctx_channel(received)?;
+//! let mut dec = MixedDecoder::new_bare(&packet, &layout, &Limits::default())?;
+//! let mut out = Vec::new();
+//! dec.next_coeffs_ctx(ch, &classes, &mut out)?;
+//! assert_eq!(out, packet_values);
+//! assert_eq!(dec.finish()?, packet.len());
+//! # Ok(())
+//! # }
+//! ```
+//!
 //! Wavelet coefficients on a context channel: every position comes with a class (here the
 //! subband of a 4-frame, 3-channel block: approximation, then two detail levels), and the
 //! decoder passes the same classes:
@@ -206,9 +250,10 @@
 //! header  := eg(total)  [fingerprint:32]  table*  channel*  ctx_channel*
 //!            total: categorical symbols plus coefficient values, >= 1;
 //!            fingerprint: MixedLayout::fingerprint, present iff the layout has an
-//!            external model; one table per data model in ModelId order (external
-//!            models have none); channels in CoeffChannel order; context channels
-//!            in CtxChannel order
+//!            external model or an external context channel; one table per data model
+//!            in ModelId order (external models have none); channels in CoeffChannel
+//!            order; one ctx_channel per data context channel in CtxChannel order
+//!            (external context channels have none)
 //! channel := table(run tokens, K = 73)  [table(value tokens, K = 140)]
 //!            (the value table is present iff the run table is non-empty)
 //! ctx_channel := used:1  [ bin^(8 * classes)  bin^16  table(magnitude tokens, K = 70)
@@ -282,7 +327,45 @@
 //! 4. the sign (1 for negative) in context `3 s(prev) + s(parent)`.
 //!
 //! Every context has its own two-symbol model (built from the data, stored as `bin`); the
-//! magnitude tokens share one table per channel. An empty block codes nothing.
+//! magnitude tokens share one table per channel. An empty block codes nothing. An external
+//! context channel codes the same symbols in the same contexts with its [`CtxModelSet`].
+//!
+//! ## Trained context models
+//!
+//! [`CtxTrainer::observe`] counts the symbols above per context; [`CtxTrainer::build`] adds
+//! one to the count of every symbol of every context (so all `8 * classes + 16 + 9`
+//! two-symbol tables and the 70-token magnitude table give every symbol a nonzero
+//! probability) and normalizes each by the procedure of "Determinism".
+//! [`CtxModelSet::write_to`] stores them as
+//!
+//! ```text
+//! model_set := version:u8 (= 1)  classes:u8 (1..=16)  stride:u8 (1..=16)
+//!              sig:u16le^(8 * classes)  gt:u16le^16  mag:u16le^70  sign:u16le^9
+//!              fingerprint:u32le
+//! ```
+//!
+//! in context order, `2 * (8 * classes + 95) + 7` bytes. A two-symbol entry is the
+//! fixed-point probability `p` of symbol 1 (`1 <= p < 2^16`; symbol 0 has `2^16 - p`); the
+//! magnitude entries are the 70 probabilities, each at least 1, summing to `2^16`. The
+//! fingerprint ([`CtxModelSet::fingerprint`]) is 32-bit FNV-1a over every byte between the
+//! version byte and itself; [`CtxModelSet::read_from`] checks it and every table.
+//!
+//! ## Bare mixed streams
+//!
+//! ```text
+//! bare    := len:varint  byte^len
+//! ```
+//!
+//! The bytes are the ANS payload words as little-endian `u32`s with the trailing zero bytes
+//! of the last word dropped (it is nonzero, so the last stored byte is nonzero; `len = 0`
+//! for an empty stream). The content is that of a framed mixed stream whose layout has only
+//! external models and channels, without the fingerprint: `eg(total)` and the items. Raw
+//! fields (header fields and extra bits) are coded exactly: a `w`-bit field `v` is one
+//! uniform symbol at precision `w`, so the coder state becomes `state * 2^w + v` and costs
+//! exactly `w` bits even at the bottom of the stack, where framed streams' 24-bit raw
+//! symbols would cost up to 24. An empty bare stream is 1 byte; a stream holding one symbol
+//! that has the lowest cumulative frequency of its model (e.g. a zero value under a trained
+//! context model) is 2 bytes.
 //!
 //! # Integrity
 //!
@@ -292,7 +375,9 @@
 //! of bounds). [`CategoricalDecoder::finish`] / [`CoefficientDecoder::finish`] /
 //! [`MixedDecoder::finish`] verify that the
 //! payload was consumed exactly, which catches many corruptions; end-to-end integrity is the
-//! job of the enclosing container's CRC.
+//! job of the enclosing container's CRC. Bare mixed streams carry no layout fingerprint
+//! either: decoding one with other models gives wrong values (still never out of bounds)
+//! instead of [`Error::ModelMismatch`].
 
 mod bytes;
 mod categorical;
@@ -301,11 +386,13 @@ mod context;
 mod error;
 mod mixed;
 mod model;
+mod trained;
 
 pub use categorical::{CategoricalDecoder, CategoricalEncoder, CategoricalModel};
 pub use coefficients::{CoefficientDecoder, CoefficientEncoder};
 pub use error::{Error, Result};
 pub use mixed::{CoeffChannel, CtxChannel, MixedDecoder, MixedEncoder, MixedLayout, ModelId};
+pub use trained::{CtxModelSet, CtxTrainer, CTX_MODEL_FORMAT_VERSION};
 
 use bytes::{write_varint, Reader};
 

@@ -16,9 +16,12 @@ use crate::context::{
     contexts, Walker, GT_FLAGS, MAG_CONTEXTS, MAX_CLASSES, MAX_STRIDE, SIGN_CONTEXTS, SIG_PER_CLASS,
 };
 use crate::model::{
-    coder_exhausted, normalize, pop_raw, push_raw, read_payload, write_payload, Ans, CodingModel,
+    coder_exhausted, normalize, read_bare_payload, read_payload, write_bare_payload, write_payload,
+    Ans, CodingModel, Raw,
 };
-use crate::{CategoricalModel, Error, Limits, Result, StreamKind, FORMAT_VERSION, PRECISION};
+use crate::{
+    CategoricalModel, CtxModelSet, Error, Limits, Result, StreamKind, FORMAT_VERSION, PRECISION,
+};
 
 /// Run token meaning "the rest of the block is zero" (end of block).
 const EOB: u32 = 0;
@@ -56,9 +59,34 @@ pub struct CtxChannel(pub u16);
 /// Shape of a context channel: how many classes positions fall into and how many signals
 /// are interleaved in a block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct CtxSpec {
-    classes: u8,
-    stride: u8,
+pub(crate) struct CtxSpec {
+    pub(crate) classes: u8,
+    pub(crate) stride: u8,
+}
+
+impl CtxSpec {
+    /// Checks the bounds shared by every way of defining a context channel.
+    pub(crate) fn new(classes: u8, stride: u8) -> Result<Self> {
+        if classes == 0 || classes > MAX_CLASSES {
+            return Err(Error::InvalidModel(
+                "a context channel needs 1 to 16 classes",
+            ));
+        }
+        if stride == 0 || stride > MAX_STRIDE {
+            return Err(Error::InvalidModel(
+                "a context channel needs a stride of 1 to 16",
+            ));
+        }
+        Ok(Self { classes, stride })
+    }
+}
+
+/// A context channel of a layout: its shape and, for an external channel, its trained
+/// models (a data channel's models are built from the pushed blocks).
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct CtxSlot {
+    spec: CtxSpec,
+    external: Option<CtxModelSet>,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -84,7 +112,7 @@ enum Slot {
 pub struct MixedLayout {
     models: Vec<Slot>,
     channels: usize,
-    ctx: Vec<CtxSpec>,
+    ctx: Vec<CtxSlot>,
     overfull: bool,
 }
 
@@ -139,20 +167,34 @@ impl MixedLayout {
     /// Fails like [`add_ctx_channel`](Self::add_ctx_channel), and with
     /// [`Error::InvalidModel`] for a stride of 0 or above 16.
     pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
-        if classes == 0 || classes > MAX_CLASSES {
-            return Err(Error::InvalidModel(
-                "a context channel needs 1 to 16 classes",
-            ));
-        }
-        if stride == 0 || stride > MAX_STRIDE {
-            return Err(Error::InvalidModel(
-                "a context channel needs a stride of 1 to 16",
-            ));
-        }
+        let spec = CtxSpec::new(classes, stride)?;
+        self.add_ctx_slot(CtxSlot {
+            spec,
+            external: None,
+        })
+    }
+
+    /// Registers a context-coded coefficient channel coded with trained `models` known to
+    /// both sides (see [`CtxTrainer`](crate::CtxTrainer)); its class count and stride are
+    /// those of the models. The stream stores none of its tables, only the layout
+    /// fingerprint (which covers [`CtxModelSet::fingerprint`]), so a decoder with other
+    /// models fails with [`Error::ModelMismatch`]. Blocks are pushed and decoded exactly as
+    /// on a data context channel, and every block is encodable because trained tables give
+    /// every symbol a nonzero probability.
+    ///
+    /// Fails with [`Error::LimitExceeded`] beyond `2^16` context channels.
+    pub fn add_external_ctx_channel(&mut self, models: CtxModelSet) -> Result<CtxChannel> {
+        self.add_ctx_slot(CtxSlot {
+            spec: models.spec(),
+            external: Some(models),
+        })
+    }
+
+    fn add_ctx_slot(&mut self, slot: CtxSlot) -> Result<CtxChannel> {
         if self.ctx.len() >= MAX_IDS {
             return Err(too_many_ids());
         }
-        self.ctx.push(CtxSpec { classes, stride });
+        self.ctx.push(slot);
         Ok(CtxChannel((self.ctx.len() - 1) as u16))
     }
 
@@ -182,16 +224,28 @@ impl MixedLayout {
         self.ctx.len()
     }
 
-    /// True if at least one external model is registered (then streams carry a fingerprint).
+    /// True if at least one external categorical model or external context channel is
+    /// registered (then framed streams carry the layout fingerprint).
     pub fn has_external_models(&self) -> bool {
         self.models.iter().any(|s| matches!(s, Slot::External(_)))
+            || self.ctx.iter().any(|c| c.external.is_some())
+    }
+
+    /// True if every model and channel is external (no data model, no run/value channel,
+    /// no data context channel), so that streams hold no tables and may use the bare framing
+    /// ([`MixedEncoder::finish_bare_into`], [`MixedDecoder::new_bare`]).
+    pub fn supports_bare(&self) -> bool {
+        self.check_bare().is_ok()
     }
 
     /// 32-bit FNV-1a over the categorical models in id order (per model: tag byte 0 and the
     /// external model's [`fingerprint`](CategoricalModel::fingerprint), or tag byte 1 and the
     /// data model's alphabet size, as `u32le`), then tag byte 2 and the channel count as
-    /// `u32le`, then, only if context channels exist, tag byte 3 and per context channel its
-    /// class count and stride bytes.
+    /// `u32le`, then, only if context channels exist, tag byte 3 and per context channel in
+    /// [`CtxChannel`] order: for a data channel its class count and stride bytes; for an
+    /// external one its class count plus `0x80`, its stride, and the
+    /// [`CtxModelSet::fingerprint`] as `u32le`. (Class counts are at most 16, so the two
+    /// kinds cannot be confused.)
     pub fn fingerprint(&self) -> u32 {
         let mut h: u32 = 0x811c_9dc5;
         let mut feed = |bytes: &[u8]| {
@@ -216,8 +270,14 @@ impl MixedLayout {
         feed(&(self.channels as u32).to_le_bytes());
         if !self.ctx.is_empty() {
             feed(&[3]);
-            for spec in &self.ctx {
-                feed(&[spec.classes, spec.stride]);
+            for slot in &self.ctx {
+                match &slot.external {
+                    None => feed(&[slot.spec.classes, slot.spec.stride]),
+                    Some(models) => {
+                        feed(&[slot.spec.classes | 0x80, slot.spec.stride]);
+                        feed(&models.fingerprint().to_le_bytes());
+                    }
+                }
             }
         }
         h
@@ -237,14 +297,27 @@ impl MixedLayout {
         })
     }
 
-    fn ctx_spec(&self, ch: CtxChannel) -> Result<CtxSpec> {
-        self.ctx
-            .get(usize::from(ch.0))
-            .copied()
-            .ok_or(Error::UnknownId {
-                what: "context channel",
-                id: ch.0,
-            })
+    /// Fails with [`Error::BareLayout`] unless every model and channel is external.
+    fn check_bare(&self) -> Result<()> {
+        if self.models.iter().any(|s| matches!(s, Slot::Data(_))) {
+            return Err(Error::BareLayout("the layout has a data model"));
+        }
+        if self.channels > 0 {
+            return Err(Error::BareLayout(
+                "the layout has a run/value coefficient channel",
+            ));
+        }
+        if self.ctx.iter().any(|c| c.external.is_none()) {
+            return Err(Error::BareLayout("the layout has a data context channel"));
+        }
+        Ok(())
+    }
+
+    fn ctx_slot(&self, ch: CtxChannel) -> Result<&CtxSlot> {
+        self.ctx.get(usize::from(ch.0)).ok_or(Error::UnknownId {
+            what: "context channel",
+            id: ch.0,
+        })
     }
 
     fn check_channel(&self, ch: CoeffChannel) -> Result<usize> {
@@ -269,7 +342,7 @@ fn too_many_ids() -> Error {
 
 /// What a buffered item is coded with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Table {
+pub(crate) enum Table {
     Model,
     Run,
     Value,
@@ -356,15 +429,15 @@ impl CtxCounts {
 
 /// The models of one context channel, per context (`None`: the context never occurred).
 #[derive(Debug, Clone, Default)]
-struct CtxModels {
-    sig: Vec<Option<CodingModel>>,
-    gt: Vec<Option<CodingModel>>,
-    mag: Option<CodingModel>,
-    sign: Vec<Option<CodingModel>>,
+pub(crate) struct CtxModels {
+    pub(crate) sig: Vec<Option<CodingModel>>,
+    pub(crate) gt: Vec<Option<CodingModel>>,
+    pub(crate) mag: Option<CodingModel>,
+    pub(crate) sign: Vec<Option<CodingModel>>,
 }
 
 impl CtxModels {
-    fn get(&self, table: Table) -> Option<&CodingModel> {
+    pub(crate) fn get(&self, table: Table) -> Option<&CodingModel> {
         let (models, c) = match table {
             Table::Sig(c) => (&self.sig, c),
             Table::Gt(c) => (&self.gt, c),
@@ -373,6 +446,24 @@ impl CtxModels {
             _ => return None,
         };
         models.get(usize::from(c)).and_then(Option::as_ref)
+    }
+}
+
+/// Where the models of a context channel come from, on either side of the stream.
+#[derive(Debug, Clone)]
+enum CtxSource {
+    /// Built from the data and stored in the stream header.
+    Data(CtxModels),
+    /// Trained tables shared by encoder and decoder.
+    External(CtxModelSet),
+}
+
+impl CtxSource {
+    fn get(&self, table: Table) -> Option<&CodingModel> {
+        match self {
+            Self::Data(models) => models.get(table),
+            Self::External(set) => set.models().get(table),
+        }
     }
 }
 
@@ -464,6 +555,15 @@ impl MixedEncoder {
     /// [`MixedLayout::add_ctx_channel_strided`]).
     pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
         let id = self.layout.add_ctx_channel_strided(classes, stride)?;
+        self.ctx
+            .resize_with(self.layout.ctx.len(), CtxCounts::default);
+        Ok(id)
+    }
+
+    /// Registers a context-coded coefficient channel with trained models known to both
+    /// sides (see [`MixedLayout::add_external_ctx_channel`]).
+    pub fn add_external_ctx_channel(&mut self, models: CtxModelSet) -> Result<CtxChannel> {
+        let id = self.layout.add_external_ctx_channel(models)?;
         self.ctx
             .resize_with(self.layout.ctx.len(), CtxCounts::default);
         Ok(id)
@@ -605,7 +705,8 @@ impl MixedEncoder {
         classes: &[u8],
     ) -> Result<()> {
         self.layout.check()?;
-        let spec = self.layout.ctx_spec(ch)?;
+        let slot = self.layout.ctx_slot(ch)?;
+        let (spec, data) = (slot.spec, slot.external.is_none());
         check_classes(spec, values.len(), classes)?;
         let unknown = Error::UnknownId {
             what: "context channel",
@@ -619,9 +720,12 @@ impl MixedEncoder {
             return Ok(());
         }
         let counts = self.ctx.get_mut(usize::from(ch.0)).ok_or(unknown)?;
-        ctx_symbols(values, classes, spec.stride, |table, symbol, _, _| {
-            counts.count(spec, table, symbol);
-        });
+        // External channels code with fixed tables, so only data channels need counts.
+        if data {
+            ctx_symbols(values, classes, spec.stride, |table, symbol, _, _| {
+                counts.count(spec, table, symbol);
+            });
+        }
         self.ctx_values.extend_from_slice(values);
         self.ctx_classes.extend_from_slice(classes);
         self.ctx_lens.push(values.len());
@@ -652,9 +756,48 @@ impl MixedEncoder {
             write_varint(out, 0);
             return Ok(());
         }
+        let coder = self.encode(true)?;
+        write_payload(out, coder)
+    }
+
+    /// Encodes the stream in the bare framing and returns its bytes (see
+    /// [`finish_bare_into`](Self::finish_bare_into)).
+    pub fn finish_bare(self) -> Result<Vec<u8>> {
+        let mut out = Vec::new();
+        self.finish_bare_into(&mut out)?;
+        Ok(out)
+    }
+
+    /// Encodes the stream in the bare framing for tiny streams and appends its bytes to
+    /// `out`: no version byte, no kind byte and no layout fingerprint, so the decoder
+    /// ([`MixedDecoder::new_bare`]) cannot check that its layout is the encoder's; the caller
+    /// vouches for that (e.g. a packet whose enclosing stream pinned the models). What
+    /// remains is the symbol count and the ANS payload, with the unused high bytes of the
+    /// last payload word dropped (see the crate docs, "Bare mixed streams"): an empty
+    /// stream is 1 byte.
+    ///
+    /// Only layouts whose models and channels are all external qualify
+    /// ([`MixedLayout::supports_bare`]); otherwise this fails with [`Error::BareLayout`] and
+    /// appends nothing.
+    pub fn finish_bare_into(self, out: &mut Vec<u8>) -> Result<()> {
+        self.layout.check()?;
+        self.layout.check_bare()?;
+        let coder = if self.total == 0 {
+            Ans::new()
+        } else {
+            self.encode(false)?
+        };
+        write_bare_payload(out, coder)
+    }
+
+    /// Codes the header and every item of a non-empty stream; `framed` streams carry the
+    /// layout fingerprint when the layout has external models and code raw fields at 24-bit
+    /// precision, bare ones code them exactly.
+    fn encode(self, framed: bool) -> Result<Ans> {
+        let raw = if framed { Raw::Scaled } else { Raw::Exact };
         let mut header = Fields::default();
         header.put_eg0(self.total);
-        if self.layout.has_external_models() {
+        if framed && self.layout.has_external_models() {
             header.put(u64::from(self.layout.fingerprint()), 32);
         }
         let mut data_models: Vec<Option<CodingModel>> = Vec::with_capacity(self.counts.len());
@@ -675,8 +818,11 @@ impl MixedEncoder {
             channel_models.push((run, value));
         }
         let mut ctx_models = Vec::with_capacity(self.ctx.len());
-        for (spec, counts) in self.layout.ctx.iter().zip(&self.ctx) {
-            ctx_models.push(write_ctx_tables(&mut header, *spec, counts)?);
+        for (slot, counts) in self.layout.ctx.iter().zip(&self.ctx) {
+            ctx_models.push(match &slot.external {
+                Some(set) => CtxSource::External(set.clone()),
+                None => CtxSource::Data(write_ctx_tables(&mut header, slot.spec, counts)?),
+            });
         }
 
         let mut coder = Ans::new();
@@ -689,7 +835,7 @@ impl MixedEncoder {
         for item in self.items.iter().rev() {
             if item.table == Table::CtxBlock {
                 let i = usize::from(item.id);
-                let (spec, models) = self
+                let (slot, models) = self
                     .layout
                     .ctx
                     .get(i)
@@ -709,13 +855,13 @@ impl MixedEncoder {
                 ctx_symbols(
                     values,
                     classes,
-                    spec.stride,
+                    slot.spec.stride,
                     |table, symbol, bits, extra| {
                         block.push((table, symbol, bits, extra));
                     },
                 );
                 for &(table, symbol, bits, extra) in block.iter().rev() {
-                    push_raw(&mut coder, extra, bits)?;
+                    raw.push(&mut coder, extra, bits)?;
                     models
                         .get(table)
                         .ok_or(Error::Coder("context symbol without a model"))?
@@ -723,7 +869,7 @@ impl MixedEncoder {
                 }
                 continue;
             }
-            push_raw(&mut coder, item.extra, u32::from(item.bits))?;
+            raw.push(&mut coder, item.extra, u32::from(item.bits))?;
             let i = usize::from(item.id);
             let model = match item.table {
                 Table::Model => match self.layout.models.get(i) {
@@ -742,14 +888,14 @@ impl MixedEncoder {
         }
         // The header goes on top of the stack so the decoder reads it first.
         for &(value, bits) in header.fields.iter().rev() {
-            push_raw(&mut coder, value, bits)?;
+            raw.push(&mut coder, value, bits)?;
         }
-        write_payload(out, coder)
+        Ok(coder)
     }
 }
 
 /// Checks a block's classes against its context channel.
-fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Result<()> {
+pub(crate) fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Result<()> {
     if classes.len() != values {
         return Err(Error::LengthMismatch {
             values: values as u64,
@@ -769,7 +915,7 @@ fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Result<()> {
 /// in decoding order: per position its significance flag, then for a nonzero value the
 /// greater-than flags (stopping at the first 0), the magnitude token with its extra bits if
 /// both flags are 1, and the sign.
-fn ctx_symbols(
+pub(crate) fn ctx_symbols(
     values: &[i32],
     classes: &[u8],
     stride: u8,
@@ -902,16 +1048,17 @@ fn low_mask(bits: u32) -> u32 {
 /// Pops header fields in the order [`Fields`] wrote them.
 struct FieldReader<'c> {
     coder: &'c mut Ans,
+    raw: Raw,
 }
 
 impl FieldReader<'_> {
     fn get(&mut self, bits: u32) -> Result<u64> {
         let lo_bits = bits.min(32);
-        let lo = u64::from(pop_raw(self.coder, lo_bits)?);
+        let lo = u64::from(self.raw.pop(self.coder, lo_bits)?);
         if bits <= 32 {
             return Ok(lo);
         }
-        let hi = u64::from(pop_raw(self.coder, bits - 32)?);
+        let hi = u64::from(self.raw.pop(self.coder, bits - 32)?);
         Ok(lo | (hi << 32))
     }
 
@@ -1201,8 +1348,9 @@ struct ChannelModels {
 pub struct MixedDecoder<'a> {
     models: Vec<DecodeSlot>,
     channels: Vec<ChannelModels>,
-    ctx: Vec<(CtxSpec, CtxModels)>,
+    ctx: Vec<(CtxSpec, CtxSource)>,
     coder: Ans,
+    raw: Raw,
     remaining: u64,
     total: u64,
     encoded_len: usize,
@@ -1212,9 +1360,10 @@ pub struct MixedDecoder<'a> {
 impl<'a> MixedDecoder<'a> {
     /// Opens the mixed stream at the start of `bytes` (which may continue past it).
     ///
-    /// `layout` must equal the encoder's: same external models, data-model alphabets and
-    /// channel count, with models in the same id order. When the layout has external models,
-    /// a mismatch gives [`Error::ModelMismatch`] (fingerprints of the whole layout, see
+    /// `layout` must equal the encoder's: same external models, data-model alphabets,
+    /// channel count and context channels (shapes and, for external ones, models), with
+    /// models in the same id order. When the layout has external models or external context
+    /// channels, a mismatch gives [`Error::ModelMismatch`] (fingerprints of the whole layout, see
     /// [`MixedLayout::fingerprint`]); an empty stream stores no fingerprint.
     pub fn new(bytes: &'a [u8], layout: &MixedLayout, limits: &Limits) -> Result<Self> {
         layout.check()?;
@@ -1230,8 +1379,35 @@ impl<'a> MixedDecoder<'a> {
                 expected: StreamKind::Mixed as u8,
             });
         }
-        let mut coder = read_payload(&mut r, limits)?;
-        let encoded_len = r.position();
+        let coder = read_payload(&mut r, limits)?;
+        Self::open(coder, r.position(), layout, limits, true)
+    }
+
+    /// Opens a stream written by [`MixedEncoder::finish_bare_into`] at the start of `bytes`
+    /// (which may continue past it).
+    ///
+    /// Bare streams store no layout fingerprint, so nothing detects a `layout` other than
+    /// the encoder's: wrong models decode to wrong values (never out of bounds, and usually
+    /// caught by [`finish`](Self::finish)). Fails with [`Error::BareLayout`] for a layout
+    /// with data models or channels, which bare streams cannot carry.
+    pub fn new_bare(bytes: &'a [u8], layout: &MixedLayout, limits: &Limits) -> Result<Self> {
+        layout.check()?;
+        layout.check_bare()?;
+        let mut r = Reader::new(bytes);
+        let coder = read_bare_payload(&mut r, limits)?;
+        Self::open(coder, r.position(), layout, limits, false)
+    }
+
+    /// Reads the header inside the payload and sets up the models; `framed` streams carry
+    /// the layout fingerprint when the layout has external models.
+    fn open(
+        mut coder: Ans,
+        encoded_len: usize,
+        layout: &MixedLayout,
+        limits: &Limits,
+        framed: bool,
+    ) -> Result<Self> {
+        let raw = if framed { Raw::Scaled } else { Raw::Exact };
         let limit = u64::from(limits.max_alphabet);
         for slot in &layout.models {
             if let &Slot::Data(k) = slot {
@@ -1247,7 +1423,10 @@ impl<'a> MixedDecoder<'a> {
         let empty = coder_exhausted(&coder);
         let mut total = 0;
         if !empty {
-            let mut fr = FieldReader { coder: &mut coder };
+            let mut fr = FieldReader {
+                coder: &mut coder,
+                raw,
+            };
             total = fr.get_eg0()?;
             if total == 0 {
                 return Err(Error::Malformed("empty stream with a payload"));
@@ -1259,7 +1438,7 @@ impl<'a> MixedDecoder<'a> {
                     limit: limits.max_symbols,
                 });
             }
-            if layout.has_external_models() {
+            if framed && layout.has_external_models() {
                 let found = fr.get(32)? as u32;
                 let expected = layout.fingerprint();
                 if found != expected {
@@ -1272,7 +1451,10 @@ impl<'a> MixedDecoder<'a> {
             models.push(match slot {
                 Slot::External(m) => DecodeSlot::External(Arc::clone(m)),
                 &Slot::Data(k) if !empty => DecodeSlot::Data(read_table(
-                    &mut FieldReader { coder: &mut coder },
+                    &mut FieldReader {
+                        coder: &mut coder,
+                        raw,
+                    },
                     k as usize,
                 )?),
                 Slot::Data(_) => DecodeSlot::Data(None),
@@ -1280,7 +1462,10 @@ impl<'a> MixedDecoder<'a> {
         }
         let mut channels = Vec::with_capacity(layout.channels);
         for _ in 0..layout.channels {
-            let mut fr = FieldReader { coder: &mut coder };
+            let mut fr = FieldReader {
+                coder: &mut coder,
+                raw,
+            };
             let run = if empty {
                 None
             } else {
@@ -1294,19 +1479,26 @@ impl<'a> MixedDecoder<'a> {
             channels.push(ChannelModels { run, value });
         }
         let mut ctx = Vec::with_capacity(layout.ctx.len());
-        for &spec in &layout.ctx {
-            let models = if empty {
-                CtxModels::default()
-            } else {
-                read_ctx_tables(&mut FieldReader { coder: &mut coder }, spec)?
+        for slot in &layout.ctx {
+            let models = match &slot.external {
+                Some(set) => CtxSource::External(set.clone()),
+                None if empty => CtxSource::Data(CtxModels::default()),
+                None => CtxSource::Data(read_ctx_tables(
+                    &mut FieldReader {
+                        coder: &mut coder,
+                        raw,
+                    },
+                    slot.spec,
+                )?),
             };
-            ctx.push((spec, models));
+            ctx.push((slot.spec, models));
         }
         Ok(Self {
             models,
             channels,
             ctx,
             coder,
+            raw,
             remaining: total,
             total,
             encoded_len,
@@ -1400,7 +1592,7 @@ impl<'a> MixedDecoder<'a> {
                 break;
             }
             let t = token - 1;
-            let extra = pop_raw(&mut self.coder, uint_extra_bits(t))?;
+            let extra = self.raw.pop(&mut self.coder, uint_extra_bits(t))?;
             let run = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
             let run64 = u64::from(run);
             // A run is always followed by at least one more value of the block.
@@ -1422,7 +1614,7 @@ impl<'a> MixedDecoder<'a> {
             } else {
                 (token - MAG_TOKENS, true)
             };
-            let extra = pop_raw(&mut self.coder, uint_extra_bits(t))?;
+            let extra = self.raw.pop(&mut self.coder, uint_extra_bits(t))?;
             let v = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
             let magnitude = i64::from(v) + 1;
             let value = i32::try_from(if negative { -magnitude } else { magnitude })
@@ -1486,7 +1678,7 @@ impl<'a> MixedDecoder<'a> {
             }
             if above {
                 let t = model(Table::Mag)?.decode(&mut self.coder)?;
-                let extra = pop_raw(&mut self.coder, uint_extra_bits(t))?;
+                let extra = self.raw.pop(&mut self.coder, uint_extra_bits(t))?;
                 let u = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
                 v = u
                     .checked_add(GT_FLAGS as u32)
@@ -1581,10 +1773,13 @@ mod tests {
         }
         let mut coder = Ans::new();
         for &(v, b) in f.fields.iter().rev() {
-            push_raw(&mut coder, v, b).unwrap();
+            Raw::Scaled.push(&mut coder, v, b).unwrap();
         }
         let mut dec = Ans::from_compressed(coder.into_compressed().unwrap()).unwrap();
-        let mut r = FieldReader { coder: &mut dec };
+        let mut r = FieldReader {
+            coder: &mut dec,
+            raw: Raw::Scaled,
+        };
         for (counts, model) in cases.iter().zip(&written) {
             let read = read_binary_table(&mut r).unwrap();
             assert_eq!(
@@ -1639,10 +1834,13 @@ mod tests {
         }
         let mut coder = Ans::new();
         for &(v, b) in f.fields.iter().rev() {
-            push_raw(&mut coder, v, b).unwrap();
+            Raw::Scaled.push(&mut coder, v, b).unwrap();
         }
         let mut dec = Ans::from_compressed(coder.into_compressed().unwrap()).unwrap();
-        let mut r = FieldReader { coder: &mut dec };
+        let mut r = FieldReader {
+            coder: &mut dec,
+            raw: Raw::Scaled,
+        };
         for &v in &values {
             assert_eq!(r.get_eg0().unwrap(), v);
             assert_eq!(r.get(64).unwrap(), v);

@@ -388,6 +388,100 @@ pub(crate) fn pop_raw(coder: &mut Ans, bits: u32) -> Result<u32> {
     Ok(lo | (hi << lo_bits))
 }
 
+/// Uniform model over `0..2^W` at precision `W`: every value has probability 1 of `2^W`,
+/// so coding a value shifts it into the coder state exactly (`state * 2^W + value`). Unlike
+/// [`RawBits`], a field coded onto a nearly empty state costs no more than its width, which
+/// is what makes tiny bare streams small.
+#[derive(Debug, Clone, Copy)]
+struct ExactBits<const W: usize>;
+
+impl<const W: usize> EntropyModel<W> for ExactBits<W> {
+    type Symbol = u32;
+    type Probability = u32;
+}
+
+impl<const W: usize> EncoderModel<W> for ExactBits<W> {
+    fn left_cumulative_and_probability(
+        &self,
+        symbol: impl core::borrow::Borrow<u32>,
+    ) -> Option<(u32, NonZeroU32)> {
+        let s = *symbol.borrow();
+        if W < 32 && s >> W != 0 {
+            return None;
+        }
+        Some((s, NonZeroU32::MIN))
+    }
+}
+
+impl<const W: usize> DecoderModel<W> for ExactBits<W> {
+    fn quantile_function(&self, quantile: u32) -> (u32, u32, NonZeroU32) {
+        (quantile, quantile, NonZeroU32::MIN)
+    }
+}
+
+fn push_exact<const W: usize>(coder: &mut Ans, value: u32) -> Result<()> {
+    coder
+        .encode_symbol(value, ExactBits::<W>)
+        .map_err(|_| Error::Coder("raw field rejected"))
+}
+
+fn pop_exact<const W: usize>(coder: &mut Ans) -> Result<u32> {
+    coder
+        .decode_symbol(ExactBits::<W>)
+        .map_err(|_| Error::Coder("raw decode failed"))
+}
+
+/// How raw fields (header fields, extra bits) are coded in a payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Raw {
+    /// [`push_raw`] / [`pop_raw`]: 24-bit precision, in chunks of at most 24 bits (framed
+    /// streams).
+    Scaled,
+    /// One exact symbol of its width per field (bare streams).
+    Exact,
+}
+
+macro_rules! exact_widths {
+    ($bits:expr, $f:ident $args:tt; $($w:literal)*) => {
+        match $bits {
+            $($w => $f::<$w> $args,)*
+            _ => Err(Error::Coder("raw field wider than 32 bits")),
+        }
+    };
+}
+
+impl Raw {
+    /// Pushes the low `bits` bits of `value` (0 <= bits <= 32) so that [`pop`](Self::pop)
+    /// returns them.
+    pub(crate) fn push(self, coder: &mut Ans, value: u32, bits: u32) -> Result<()> {
+        match (self, bits) {
+            (_, 0) => Ok(()),
+            (Self::Scaled, _) => push_raw(coder, value, bits),
+            (Self::Exact, _) => {
+                let v = if bits >= 32 {
+                    value
+                } else {
+                    value & ((1 << bits) - 1)
+                };
+                exact_widths!(bits, push_exact (coder, v);
+                    1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16
+                    17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32)
+            }
+        }
+    }
+
+    /// Pops a `bits`-wide field pushed by [`push`](Self::push).
+    pub(crate) fn pop(self, coder: &mut Ans, bits: u32) -> Result<u32> {
+        match (self, bits) {
+            (_, 0) => Ok(0),
+            (Self::Scaled, _) => pop_raw(coder, bits),
+            (Self::Exact, _) => exact_widths!(bits, pop_exact (coder);
+                1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16
+                17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32),
+        }
+    }
+}
+
 /// Writes the ANS payload: `varint w` then `w` little-endian 32-bit words.
 pub(crate) fn write_payload(out: &mut Vec<u8>, coder: Ans) -> Result<()> {
     let words = coder
@@ -419,6 +513,57 @@ pub(crate) fn read_payload(r: &mut Reader<'_>, limits: &Limits) -> Result<Ans> {
     let buf: Vec<u32> = raw
         .chunks_exact(4)
         .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    Ans::from_compressed(buf).map_err(|_| Error::Malformed("entropy payload ends in a zero word"))
+}
+
+/// Writes a bare ANS payload: `varint n`, then the `n` bytes of the words as little-endian
+/// `u32`s in order, without the trailing zero bytes (the last word is nonzero, so at most
+/// its three high bytes are dropped, and the last stored byte is nonzero).
+pub(crate) fn write_bare_payload(out: &mut Vec<u8>, coder: Ans) -> Result<()> {
+    let words = coder
+        .into_compressed()
+        .map_err(|_| Error::Coder("could not flush the coder"))?;
+    let last_len = words
+        .last()
+        .map_or(0, |&w| 4 - (w.leading_zeros() / 8) as usize);
+    let len = words.len().saturating_sub(1) * 4 + last_len;
+    write_varint(out, len as u64);
+    out.reserve(len);
+    let start = out.len();
+    for w in words {
+        out.extend_from_slice(&w.to_le_bytes());
+    }
+    out.truncate(start + len);
+    Ok(())
+}
+
+/// Reads a payload written by [`write_bare_payload`]; the word buffer is bounded by the input
+/// length and `limits`.
+pub(crate) fn read_bare_payload(r: &mut Reader<'_>, limits: &Limits) -> Result<Ans> {
+    let len = r.varint("payload length")?;
+    if len > limits.max_payload_bytes {
+        return Err(Error::LimitExceeded {
+            what: "payload bytes",
+            value: len,
+            limit: limits.max_payload_bytes,
+        });
+    }
+    if len > r.remaining() as u64 {
+        return Err(Error::Truncated("entropy payload"));
+    }
+    let raw = r.bytes(len as usize, "entropy payload")?;
+    // One representation per payload: the encoder drops every trailing zero byte.
+    if raw.last() == Some(&0) {
+        return Err(Error::Malformed("bare payload ends in a zero byte"));
+    }
+    let buf: Vec<u32> = raw
+        .chunks(4)
+        .map(|c| {
+            let mut b = [0u8; 4];
+            b.iter_mut().zip(c).for_each(|(d, &s)| *d = s);
+            u32::from_le_bytes(b)
+        })
         .collect();
     Ans::from_compressed(buf).map_err(|_| Error::Malformed("entropy payload ends in a zero word"))
 }
@@ -487,6 +632,35 @@ mod tests {
     fn normalization_rejects_empty() {
         assert!(normalize(&[]).is_err());
         assert!(normalize(&[0, 0]).is_err());
+    }
+
+    #[test]
+    fn exact_raw_fields_round_trip_and_cost_their_width() {
+        let fields = [
+            (0u32, 0u32),
+            (1, 1),
+            (0xabc, 12),
+            (0xff_ffff, 24),
+            (0x1ff_ffff, 25),
+            (u32::MAX, 32),
+            (0x1234_5678, 31),
+            (5, 3),
+        ];
+        let mut coder = Ans::new();
+        for &(v, b) in fields.iter().rev() {
+            Raw::Exact.push(&mut coder, v, b).unwrap();
+        }
+        let width: u32 = fields.iter().map(|&(_, b)| b).sum();
+        // The bottom field (5, 3 bits wide) has its top bit set, so the payload holds
+        // exactly the fields' bits (`num_valid_bits` discounts a leading one).
+        assert_eq!(coder.num_valid_bits() + 1, width as usize);
+        let words = coder.into_compressed().unwrap();
+        let mut dec = Ans::from_compressed(words).unwrap();
+        for &(v, b) in &fields {
+            assert_eq!(Raw::Exact.pop(&mut dec, b).unwrap(), v);
+        }
+        assert!(coder_exhausted(&dec));
+        assert!(Raw::Exact.push(&mut Ans::new(), 1, 33).is_err());
     }
 
     #[test]

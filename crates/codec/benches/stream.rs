@@ -1,0 +1,186 @@
+//! Streaming throughput: `cargo bench -p mocap-codec --bench stream`.
+//!
+//! The clip is CMU 61_04 (1871 frames at 60 fps) from the shared data
+//! (`MOCAP_DATA`, else `../shared/mocap`), or the bundled 3-frame fixture
+//! without it. Settings: defaults with `intra_period = 1` (every packet
+//! decodes on its own), S_M = 32, one packet per period. Counters are
+//! frames, so divan's throughput column is frames per second (summed over
+//! all streams in the many-streams benchmarks). Per-frame latency
+//! percentiles (median / p99 / max of single `push_frame` calls) are what
+//! `mocap stream-bench` prints; divan reports medians of whole runs.
+
+use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
+
+use divan::counter::ItemsCount;
+use divan::{black_box, Bencher};
+use mocap_codec::stream::{Frame, Packet, StreamDecoder, StreamEncoder, StreamInfo};
+use mocap_codec::Settings;
+use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
+use mocap_primitives::Database;
+
+fn main() {
+    eprintln!("benchmark clip: {}", FIXTURE.name);
+    divan::main();
+}
+
+/// Streams of the many-streams benchmarks.
+const STREAMS: usize = 100;
+/// Frames of each of those streams (10 periods).
+const MANY_FRAMES: usize = 320;
+
+struct Fixture {
+    name: String,
+    skel: Skeleton,
+    motion: Motion,
+    short: Motion,
+    db: Database,
+    settings: Settings,
+    packets: Vec<Packet>,
+    short_packets: Vec<Packet>,
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn load() -> (String, Skeleton, Motion) {
+    if let Ok(mocap_io::data::DataDir::Found(d)) = mocap_io::data::locate(&workspace()) {
+        let p = d.join("cmu/asf-amc/61/61_04.amc");
+        if let Ok(c) = clip::load(&p, None, Some(60.0), &Limits::default()) {
+            return (
+                "CMU 61_04 (1871 frames, 60 fps)".into(),
+                c.skeleton,
+                c.motion,
+            );
+        }
+    }
+    let dir = workspace().join("fixtures/asf-amc");
+    let skel = asf::read(&dir.join("tiny.asf"), &Limits::default()).expect("fixture skeleton");
+    let motion =
+        amc::read(&dir.join("tiny.amc"), &skel, 30.0, &Limits::default()).expect("fixture motion");
+    (
+        "fixture tiny.amc (no shared data found)".into(),
+        skel,
+        motion,
+    )
+}
+
+fn encode(db: &Database, settings: &Settings, skel: &Skeleton, m: &Motion) -> Vec<Packet> {
+    StreamEncoder::new(Some(db), settings.clone(), skel, StreamInfo::of(m))
+        .expect("stream encoder")
+        .encode_motion(m)
+        .expect("stream encode")
+}
+
+static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
+    let (name, skel, motion) = load();
+    let db = mocap_codec::default_database().expect("database");
+    let settings = Settings::default().with_intra_period(1);
+    let mut short = motion.clone();
+    short
+        .values
+        .truncate(MANY_FRAMES.min(motion.frame_count()) * motion.channels);
+    let packets = encode(&db, &settings, &skel, &motion);
+    let short_packets = encode(&db, &settings, &skel, &short);
+    Fixture {
+        name,
+        skel,
+        motion,
+        short,
+        db,
+        settings,
+        packets,
+        short_packets,
+    }
+});
+
+/// One stream, frame by frame.
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn encode_one_stream(b: Bencher) {
+    let f = &*FIXTURE;
+    b.counter(ItemsCount::new(f.motion.frame_count()))
+        .bench(|| black_box(encode(&f.db, &f.settings, &f.skel, &f.motion)).len());
+}
+
+/// One stream, packet by packet, pulling every frame.
+#[divan::bench(sample_count = 20)]
+fn decode_one_stream(b: Bencher) {
+    let f = &*FIXTURE;
+    b.counter(ItemsCount::new(f.motion.frame_count()))
+        .bench(|| {
+            let mut dec = StreamDecoder::new(Some(&f.db)).expect("decoder");
+            let mut frame = Frame {
+                index: 0,
+                rotations: Vec::new(),
+                translations: Vec::new(),
+                status: Vec::new(),
+            };
+            let mut n = 0;
+            for p in &f.packets {
+                dec.push_packet(&p.bytes).expect("packet");
+                while dec.next_frame_into(&mut frame) {
+                    n += 1;
+                }
+            }
+            dec.finish().expect("finish");
+            while dec.next_frame_into(&mut frame) {
+                n += 1;
+            }
+            black_box(n)
+        });
+}
+
+/// 100 encoders on one thread, fed frame by frame in turn.
+#[divan::bench(sample_count = 3, sample_size = 1)]
+fn encode_many_streams(b: Bencher) {
+    let f = &*FIXTURE;
+    let frames = f.short.frame_count();
+    b.counter(ItemsCount::new(frames * STREAMS)).bench(|| {
+        let mut encs: Vec<StreamEncoder<'_>> = (0..STREAMS)
+            .map(|_| {
+                StreamEncoder::new(
+                    Some(&f.db),
+                    f.settings.clone(),
+                    &f.skel,
+                    StreamInfo::of(&f.short),
+                )
+                .expect("stream encoder")
+            })
+            .collect();
+        let mut bytes = 0;
+        for k in 0..frames {
+            let fr = f.short.frame(k).unwrap_or(&[]);
+            for e in &mut encs {
+                bytes += e
+                    .push_frame(fr)
+                    .expect("push")
+                    .map(|p| p.bytes.len())
+                    .sum::<usize>();
+            }
+        }
+        black_box(bytes)
+    });
+}
+
+/// 100 decoders on one thread, fed packet by packet in turn.
+#[divan::bench(sample_count = 10, sample_size = 1)]
+fn decode_many_streams(b: Bencher) {
+    let f = &*FIXTURE;
+    let frames = f.short.frame_count();
+    b.counter(ItemsCount::new(frames * STREAMS)).bench(|| {
+        let mut decs: Vec<StreamDecoder<'_>> = (0..STREAMS)
+            .map(|_| StreamDecoder::new(Some(&f.db)).expect("decoder"))
+            .collect();
+        let mut n = 0;
+        for p in &f.short_packets {
+            for d in &mut decs {
+                d.push_packet(&p.bytes).expect("packet");
+                while d.next_frame().is_some() {
+                    n += 1;
+                }
+            }
+        }
+        black_box(n)
+    });
+}

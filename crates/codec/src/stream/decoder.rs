@@ -1,0 +1,943 @@
+//! The stream decoder.
+
+use std::collections::VecDeque;
+use std::ops::Range;
+
+use glam::{DQuat, DVec3};
+use mocap_entropy::{MixedDecoder, MixedLayout};
+use mocap_io::tracks::Tracks;
+use mocap_io::{Motion, Skeleton};
+use mocap_primitives::Database;
+
+use crate::container::{self, Header};
+use crate::decoder::{
+    decode_rotation_segment, decode_translation_segment, resolve_database, JointCtx, JointStats,
+    SegScratch,
+};
+use crate::encoder::{last_two, last_two_v};
+use crate::error::{Error, Result};
+use crate::joint::grid_for;
+use crate::settings::is_intra;
+use crate::streams::{database_map, register_static, Streams};
+use crate::Limits;
+
+use super::encoder::joint_groups;
+use super::models::{default_stream_models, StreamModels};
+use super::packet::{self, PacketKind, SegmentBody};
+
+/// How a joint's value on a frame was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JointStatus {
+    /// Decoded from its packet: exactly what the encoder reconstructed.
+    Decoded,
+    /// Its packet was lost or damaged: interpolated between the neighbouring
+    /// decoded frames (when the next packet is intra) or held.
+    Concealed,
+    /// Decoded, but predicted from concealed frames (only when
+    /// `intra_period != 1`): approximate until the next intra segment.
+    Drifted,
+}
+
+/// One decoded frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Frame index in the stream (0 = first frame encoded).
+    pub index: usize,
+    /// Rotation of every skeleton joint (identity for joints without
+    /// rotation channels).
+    pub rotations: Vec<DQuat>,
+    /// Translation of every joint (zero for joints without translation
+    /// channels).
+    pub translations: Vec<DVec3>,
+    /// Per joint, how its value was obtained (joints without channels:
+    /// [`JointStatus::Decoded`]).
+    pub status: Vec<JointStatus>,
+}
+
+impl Frame {
+    /// True when every joint was decoded exactly.
+    pub fn is_exact(&self) -> bool {
+        self.status.iter().all(|s| *s == JointStatus::Decoded)
+    }
+}
+
+/// Something the decoder noticed; read them with
+/// [`StreamDecoder::next_event`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Event {
+    /// Packets are missing between two sequence numbers.
+    SequenceGap {
+        /// Sequence number expected next.
+        expected: u64,
+        /// Sequence number received.
+        found: u64,
+    },
+    /// A packet was rejected (bad CRC, malformed body, ...); the text says why.
+    Rejected(String),
+    /// A period of a joint group never arrived; its frames are concealed.
+    Lost {
+        /// Frames concealed.
+        frames: Range<usize>,
+        /// Joints concealed (skeleton indices).
+        joints: Range<usize>,
+    },
+    /// A segment packet arrived before any header and was dropped.
+    NoHeader,
+    /// A packet arrived for a period already emitted (late or duplicate).
+    Late {
+        /// Its first frame.
+        frame: usize,
+    },
+    /// A packet of another stream id was ignored.
+    OtherStream(u32),
+}
+
+/// What the decoder did with a packet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Accepted {
+    /// The stream header (first time or repeated).
+    Header,
+    /// A segment packet, decoded.
+    Segment,
+    /// The end packet.
+    End,
+    /// Ignored (see the events).
+    Ignored,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum GroupState {
+    Waiting,
+    Decoded,
+    /// Lost; concealed once the group's next packet (or the end) is known.
+    Lost,
+    Concealed,
+}
+
+#[derive(Debug)]
+struct PeriodBuf {
+    period: usize,
+    /// Frame count, once any packet of the period told it.
+    frames: Option<usize>,
+    groups: Vec<GroupState>,
+    rot: Vec<Vec<DQuat>>,
+    trans: Vec<Vec<DVec3>>,
+    status: Vec<JointStatus>,
+}
+
+#[derive(Debug)]
+struct Active<'d> {
+    header: Header,
+    header_body: Vec<u8>,
+    skeleton: Skeleton,
+    layout: MixedLayout,
+    streams: Streams,
+    joints: Vec<JointCtx<'d>>,
+    has_trans: Vec<bool>,
+    groups: Vec<Range<usize>>,
+    /// (period, group) expected next.
+    next: (usize, usize),
+    pending: VecDeque<PeriodBuf>,
+    /// Period of `pending[0]`.
+    base: usize,
+    /// Per joint: last two finalized frames (the prediction state).
+    last_rot: Vec<Vec<DQuat>>,
+    last_trans: Vec<Vec<DVec3>>,
+    /// Per joint: predicted from concealed frames since the last intra segment.
+    tainted: Vec<bool>,
+    end_frames: Option<usize>,
+    /// The header came after the stream's start (a repeated one).
+    late_join: bool,
+    /// A segment packet has been seen.
+    started: bool,
+    stats: Vec<JointStats>,
+    sc: SegScratch,
+    trans_grid: mocap_residual::StepGrid,
+}
+
+/// Decodes a stream packet by packet and hands out frames in order as soon as
+/// every joint group has covered them (pull style: [`push_packet`], then
+/// [`next_frame`] until `None`).
+///
+/// [`push_packet`]: StreamDecoder::push_packet
+/// [`next_frame`]: StreamDecoder::next_frame
+#[derive(Debug)]
+pub struct StreamDecoder<'d> {
+    db: Option<&'d Database>,
+    models: StreamModels,
+    models_fp: u64,
+    limits: Limits,
+    skeleton: Option<Skeleton>,
+    stream_id: Option<u32>,
+    seq: Option<u64>,
+    st: Option<Active<'d>>,
+    events: VecDeque<Event>,
+    /// Complete periods whose frames have not all been pulled, and the next
+    /// frame within the first (frames are built on demand, so the decoder
+    /// holds one copy of them).
+    ready: VecDeque<PeriodBuf>,
+    ready_pos: usize,
+    finished: bool,
+}
+
+impl<'d> StreamDecoder<'d> {
+    /// A decoder with the default stream models; `db` is the database streams
+    /// may refer to.
+    pub fn new(db: Option<&'d Database>) -> Result<Self> {
+        Ok(Self::with_models(db, default_stream_models()?))
+    }
+
+    /// A decoder with explicit stream models.
+    pub fn with_models(db: Option<&'d Database>, models: StreamModels) -> Self {
+        let models_fp = models.fingerprint();
+        StreamDecoder {
+            db,
+            models,
+            models_fp,
+            limits: Limits::default(),
+            skeleton: None,
+            stream_id: None,
+            seq: None,
+            st: None,
+            events: VecDeque::new(),
+            ready: VecDeque::new(),
+            ready_pos: 0,
+            finished: false,
+        }
+    }
+
+    /// Sets the limits applied to packets.
+    #[must_use]
+    pub fn with_limits(mut self, limits: Limits) -> Self {
+        self.limits = limits;
+        self
+    }
+
+    /// The skeleton for streams that carry only its fingerprint.
+    #[must_use]
+    pub fn with_skeleton(mut self, skeleton: Skeleton) -> Self {
+        self.skeleton = Some(skeleton);
+        self
+    }
+
+    /// Decode only this stream id (default: the id of the first header).
+    #[must_use]
+    pub fn with_stream_id(mut self, id: u32) -> Self {
+        self.stream_id = Some(id);
+        self
+    }
+
+    /// The stream header, once one has arrived.
+    pub fn header(&self) -> Option<&Header> {
+        self.st.as_ref().map(|a| &a.header)
+    }
+
+    /// The skeleton, once a header has arrived.
+    pub fn skeleton(&self) -> Option<&Skeleton> {
+        self.st.as_ref().map(|a| &a.skeleton)
+    }
+
+    /// Per-joint counts of the segments decoded so far.
+    pub fn joint_stats(&self) -> &[JointStats] {
+        self.st.as_ref().map_or(&[], |a| &a.stats)
+    }
+
+    /// The next event, oldest first.
+    pub fn next_event(&mut self) -> Option<Event> {
+        self.events.pop_front()
+    }
+
+    /// The next decoded frame, in order.
+    pub fn next_frame(&mut self) -> Option<Frame> {
+        let mut f = Frame {
+            index: 0,
+            rotations: Vec::new(),
+            translations: Vec::new(),
+            status: Vec::new(),
+        };
+        self.next_frame_into(&mut f).then_some(f)
+    }
+
+    /// Like [`next_frame`](Self::next_frame), reusing `frame`'s buffers;
+    /// false when no frame is ready.
+    pub fn next_frame_into(&mut self, frame: &mut Frame) -> bool {
+        let s_m = self.st.as_ref().map_or(1, |a| a.header.s_m);
+        loop {
+            let Some(pb) = self.ready.front() else {
+                return false;
+            };
+            let frames = pb.frames.unwrap_or(s_m);
+            if self.ready_pos >= frames {
+                self.ready.pop_front();
+                self.ready_pos = 0;
+                continue;
+            }
+            let f = self.ready_pos;
+            frame.index = pb.period * s_m + f;
+            frame.rotations.clear();
+            frame.translations.clear();
+            frame.status.clear();
+            for (r, t) in pb.rot.iter().zip(&pb.trans) {
+                frame
+                    .rotations
+                    .push(r.get(f).copied().unwrap_or(DQuat::IDENTITY));
+                frame
+                    .translations
+                    .push(t.get(f).copied().unwrap_or(DVec3::ZERO));
+            }
+            frame.status.extend_from_slice(&pb.status);
+            self.ready_pos += 1;
+            return true;
+        }
+    }
+
+    /// Bytes of per-stream state held (not the shared database or models).
+    pub fn state_bytes(&self) -> usize {
+        let q = std::mem::size_of::<DQuat>();
+        let v = std::mem::size_of::<DVec3>();
+        let mut n = std::mem::size_of::<Self>();
+        let period = |p: &PeriodBuf| {
+            std::mem::size_of::<PeriodBuf>()
+                + p.rot.iter().map(|r| r.capacity() * q).sum::<usize>()
+                + p.trans.iter().map(|t| t.capacity() * v).sum::<usize>()
+                + p.rot.capacity() * std::mem::size_of::<Vec<DQuat>>()
+                + p.trans.capacity() * std::mem::size_of::<Vec<DVec3>>()
+                + p.status.len()
+                + p.groups.len()
+        };
+        n += self.ready.iter().map(period).sum::<usize>();
+        if let Some(a) = &self.st {
+            n += std::mem::size_of::<Active<'_>>() + a.header_body.capacity();
+            n += a.skeleton.joints.len() * 256; // joints: names, channels, ASF fields
+            n += a.joints.len() * std::mem::size_of::<JointCtx<'_>>();
+            n += a.pending.iter().map(period).sum::<usize>();
+            n += a.last_rot.len() * 2 * q + a.last_trans.len() * 2 * v;
+        }
+        n
+    }
+
+    /// Takes one packet. A damaged, foreign or out-of-place packet is
+    /// reported (an [`Event`], and for damage also this error) and leaves the
+    /// decoder ready for the next one; frames of lost packets are concealed.
+    pub fn push_packet(&mut self, bytes: &[u8]) -> Result<Accepted> {
+        if self.finished {
+            return Err(Error::Mismatch("packet after finish".into()));
+        }
+        let raw = match packet::parse(bytes, self.limits.max_packet_bytes) {
+            Ok(p) => p,
+            Err(e) => {
+                self.events.push_back(Event::Rejected(e.to_string()));
+                return Err(e);
+            }
+        };
+        if raw.len != bytes.len() {
+            let e = Error::Malformed(format!("{} bytes after the packet", bytes.len() - raw.len));
+            self.events.push_back(Event::Rejected(e.to_string()));
+            return Err(e);
+        }
+        match self.stream_id {
+            Some(id) if id != raw.stream_id => {
+                self.events.push_back(Event::OtherStream(raw.stream_id));
+                return Ok(Accepted::Ignored);
+            }
+            None if raw.kind == PacketKind::Header => self.stream_id = Some(raw.stream_id),
+            None => {
+                self.events.push_back(Event::NoHeader);
+                return Ok(Accepted::Ignored);
+            }
+            _ => {}
+        }
+        if let Some(s) = self.seq {
+            if raw.seq > s + 1 {
+                self.events.push_back(Event::SequenceGap {
+                    expected: s + 1,
+                    found: raw.seq,
+                });
+            }
+        }
+        self.seq = Some(self.seq.map_or(raw.seq, |s| s.max(raw.seq)));
+        let r = match raw.kind {
+            PacketKind::Header => self.on_header(raw.body, raw.seq),
+            PacketKind::Segment => self.on_segment(raw.body),
+            PacketKind::End => self.on_end(raw.body),
+        };
+        if let Err(e) = &r {
+            self.events.push_back(Event::Rejected(e.to_string()));
+        }
+        r
+    }
+
+    /// Ends the stream: conceals what is still missing (up to the end
+    /// packet's frame count, or the last frame any packet covered) and
+    /// releases every remaining frame.
+    pub fn finish(&mut self) -> Result<()> {
+        if self.finished {
+            return Ok(());
+        }
+        self.finished = true;
+        let Some(a) = self.st.as_mut() else {
+            return Ok(());
+        };
+        let s_m = a.header.s_m;
+        let groups = a.groups.len();
+        let have = a.base + a.pending.len();
+        // The last period: the end packet's, else the newest one seen.
+        let last = match a.end_frames {
+            Some(0) => None,
+            Some(total) => Some(total.div_ceil(s_m) - 1),
+            None => have.checked_sub(1),
+        };
+        if let Some(last) = last {
+            if groups > 0 && last >= a.base && last <= have + max_gap_periods(&self.limits, s_m) {
+                mark_lost_through(a, (last, groups - 1), &mut self.events, &self.limits)?;
+                if let (Some(total), Some(pb)) = (a.end_frames, a.pending.back_mut()) {
+                    if pb.period == last && pb.frames.is_none() {
+                        pb.frames = Some(total - last * s_m);
+                    }
+                }
+            }
+        }
+        for g in 0..a.groups.len() {
+            conceal_group(a, g, None)?;
+        }
+        emit(a, &mut self.ready, true);
+        Ok(())
+    }
+
+    fn on_header(&mut self, body: &[u8], seq: u64) -> Result<Accepted> {
+        if let Some(a) = &self.st {
+            if a.header_body == body {
+                return Ok(Accepted::Header);
+            }
+            return Err(Error::Mismatch("stream header changed mid-stream".into()));
+        }
+        let (container_bytes, models_fp, per_packet) = super::read_header_body(body)?;
+        if models_fp != self.models_fp {
+            return Err(Error::Mismatch(format!(
+                "stream coded with stream models {models_fp:016x}, decoder has {:016x}",
+                self.models_fp
+            )));
+        }
+        let parsed = container::read(container_bytes, self.skeleton.as_ref(), &self.limits)?;
+        let h = parsed.header;
+        if h.segmentation != crate::Segmentation::Fixed || h.frames != 0 {
+            return Err(Error::Malformed("stream header of a clip container".into()));
+        }
+        let skel = parsed.skeleton;
+        let db = resolve_database(h.database, self.db)?;
+        let map = database_map(&skel, db);
+        let mut layout = MixedLayout::new();
+        let streams = register_static(&mut layout, &self.models, db, &map)?;
+        let mut joints = Vec::with_capacity(skel.joints.len());
+        for (j, m) in map.iter().enumerate() {
+            joints.push(JointCtx::new(&skel, j, &h, db, *m)?);
+        }
+        let groups = joint_groups(&skel, per_packet);
+        let n = skel.joints.len();
+        self.st = Some(Active {
+            trans_grid: grid_for(h.t_pos)?,
+            has_trans: skel.joints.iter().map(|j| j.has_translation()).collect(),
+            header: h,
+            header_body: body.to_vec(),
+            skeleton: skel,
+            layout,
+            streams,
+            joints,
+            groups,
+            next: (0, 0),
+            pending: VecDeque::new(),
+            base: 0,
+            last_rot: vec![Vec::new(); n],
+            last_trans: vec![Vec::new(); n],
+            tainted: vec![false; n],
+            end_frames: None,
+            late_join: seq > 0,
+            started: false,
+            stats: vec![JointStats::default(); n],
+            sc: SegScratch::default(),
+        });
+        Ok(Accepted::Header)
+    }
+
+    fn on_end(&mut self, body: &[u8]) -> Result<Accepted> {
+        let Some(a) = self.st.as_mut() else {
+            self.events.push_back(Event::NoHeader);
+            return Ok(Accepted::Ignored);
+        };
+        let mut r = crate::bytes::ByteReader::new(body);
+        let total = r.bounded("frame count", self.limits.max_frames as u64)? as usize;
+        a.end_frames = Some(total);
+        Ok(Accepted::End)
+    }
+
+    fn on_segment(&mut self, body: &[u8]) -> Result<Accepted> {
+        let Some(a) = self.st.as_mut() else {
+            self.events.push_back(Event::NoHeader);
+            return Ok(Accepted::Ignored);
+        };
+        let b = SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?;
+        let s_m = a.header.s_m;
+        if b.first_frame % s_m != 0 || b.frames == 0 || b.frames > s_m {
+            return Err(Error::Malformed(format!(
+                "segment packet frames {}+{} do not fit S_M = {s_m}",
+                b.first_frame, b.frames
+            )));
+        }
+        let range = b.first_joint..b.first_joint + b.joints;
+        let g =
+            a.groups.iter().position(|r| *r == range).ok_or_else(|| {
+                Error::Malformed(format!("joints {range:?} are not a packet group"))
+            })?;
+        let p = b.first_frame / s_m;
+        if (p, g) < a.next {
+            self.events.push_back(Event::Late {
+                frame: b.first_frame,
+            });
+            return Ok(Accepted::Ignored);
+        }
+        if let Some(end) = a.end_frames {
+            if b.first_frame + b.frames > end {
+                return Err(Error::Malformed(
+                    "segment past the end of the stream".into(),
+                ));
+            }
+        }
+        if !a.started {
+            // A receiver that joined late starts at the first packet it sees.
+            a.started = true;
+            if a.late_join {
+                a.base = p;
+                a.next = (p, 0);
+            }
+        }
+        let have = a.base + a.pending.len();
+        if p > have + max_gap_periods(&self.limits, s_m) {
+            // A long outage: release what is pending (held), resume here.
+            if have > 0 {
+                let last = (have - 1, a.groups.len() - 1);
+                mark_lost_through(a, last, &mut self.events, &self.limits)?;
+            }
+            for g in 0..a.groups.len() {
+                conceal_group(a, g, None)?;
+            }
+            emit(a, &mut self.ready, true);
+            self.events.push_back(Event::Lost {
+                frames: have * s_m..p * s_m,
+                joints: 0..a.skeleton.joints.len(),
+            });
+            a.base = p;
+            a.next = (p, 0);
+            a.tainted.iter_mut().for_each(|t| *t = true);
+        }
+        // Everything between the expected packet and this one was lost.
+        if (p, g) > a.next {
+            let before = if g == 0 {
+                (p - 1, a.groups.len() - 1)
+            } else {
+                (p, g - 1)
+            };
+            mark_lost_through(a, before, &mut self.events, &self.limits)?;
+        }
+        ensure_period(a, p, &self.limits)?;
+        let idx = p - a.base;
+        let pb = a
+            .pending
+            .get_mut(idx)
+            .ok_or_else(|| Error::Malformed("period buffer".into()))?;
+        match pb.frames {
+            Some(f) if f != b.frames => {
+                return Err(Error::Malformed(format!(
+                    "period {p} has {f} and {} frames in two packets",
+                    b.frames
+                )))
+            }
+            _ => pb.frames = Some(b.frames),
+        }
+        // Decode into temporary tracks first: a damaged payload must not
+        // leave half a group decoded.
+        let intra = is_intra(a.header.intra_period, p);
+        let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &entropy_limits(s_m))?;
+        let prev_lost = idx > 0
+            && a.pending
+                .get(idx - 1)
+                .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
+        if prev_lost && !intra {
+            // Not intra: the prediction needs the lost frames now, so hold.
+            conceal_group(a, g, None)?;
+        }
+        let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
+        let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
+        for j in range.clone() {
+            let jc = a
+                .joints
+                .get(j)
+                .ok_or_else(|| Error::Malformed("joint index".into()))?;
+            let mut r = Vec::new();
+            if let Some(rj) = &jc.rot {
+                let pr = if intra {
+                    (DQuat::IDENTITY, DQuat::IDENTITY)
+                } else {
+                    last_two(&a.last_rot[j])
+                };
+                r.reserve_exact(b.frames);
+                decode_rotation_segment(
+                    &mut dec,
+                    &a.streams,
+                    jc,
+                    rj,
+                    b.frames,
+                    pr,
+                    &mut a.sc,
+                    &mut a.stats[j],
+                    &mut r,
+                )?;
+            }
+            let mut t = Vec::new();
+            if a.has_trans[j] {
+                let pr = if intra {
+                    (DVec3::ZERO, DVec3::ZERO)
+                } else {
+                    last_two_v(&a.last_trans[j])
+                };
+                t.reserve_exact(b.frames);
+                decode_translation_segment(
+                    &mut dec,
+                    &a.streams,
+                    &a.trans_grid,
+                    b.frames,
+                    pr,
+                    &mut a.sc,
+                    &mut a.stats[j],
+                    &mut t,
+                )?;
+            }
+            rot.push(r);
+            trans.push(t);
+        }
+        dec.finish()?;
+        if prev_lost {
+            // Intra: interpolate the lost frames towards this packet's first.
+            let first: Vec<(Option<DQuat>, Option<DVec3>)> = rot
+                .iter()
+                .zip(&trans)
+                .map(|(r, t)| (r.first().copied(), t.first().copied()))
+                .collect();
+            conceal_group(a, g, Some(&first))?;
+        }
+        let pb = a
+            .pending
+            .get_mut(idx)
+            .ok_or_else(|| Error::Malformed("period buffer".into()))?;
+        for (k, j) in range.clone().enumerate() {
+            let status = if intra || !a.tainted[j] {
+                a.tainted[j] = false;
+                JointStatus::Decoded
+            } else {
+                JointStatus::Drifted
+            };
+            pb.status[j] = status;
+            let r = std::mem::take(&mut rot[k]);
+            let t = std::mem::take(&mut trans[k]);
+            keep_tail(&mut a.last_rot[j], &r);
+            keep_tail(&mut a.last_trans[j], &t);
+            pb.rot[j] = r;
+            pb.trans[j] = t;
+        }
+        pb.groups[g] = GroupState::Decoded;
+        a.next = if g + 1 < a.groups.len() {
+            (p, g + 1)
+        } else {
+            (p + 1, 0)
+        };
+        emit(a, &mut self.ready, false);
+        Ok(Accepted::Segment)
+    }
+
+    /// Decodes a whole packet byte string (a packet file): splits it,
+    /// pushes every packet, finishes, and collects the frames.
+    pub fn decode_all(mut self, bytes: &[u8]) -> Result<StreamDecoded> {
+        let mut frames = Vec::new();
+        let mut rejected = 0;
+        let max = self.limits.max_packet_bytes;
+        for p in packet::PacketReader::new(bytes, max) {
+            let ok = match p {
+                Ok(p) => self.push_packet(p).is_ok(),
+                Err((_, e)) => {
+                    self.events.push_back(Event::Rejected(e.to_string()));
+                    false
+                }
+            };
+            if !ok {
+                rejected += 1;
+            }
+            while let Some(f) = self.next_frame() {
+                frames.push(f);
+            }
+        }
+        self.finish()?;
+        while let Some(f) = self.next_frame() {
+            frames.push(f);
+        }
+        let events: Vec<Event> = self.events.drain(..).collect();
+        let a = self
+            .st
+            .take()
+            .ok_or_else(|| Error::Malformed("no stream header in the packets".into()))?;
+        let first = frames.first().map_or(0, |f| f.index);
+        if frames.iter().enumerate().any(|(i, f)| f.index != first + i) {
+            return Err(Error::Malformed("frames out of order".into()));
+        }
+        let n = a.skeleton.joints.len();
+        let mut tracks = Tracks {
+            frames: frames.len(),
+            fps: a.header.fps,
+            rotations: vec![Vec::new(); n],
+            translations: vec![Vec::new(); n],
+        };
+        for (j, joint) in a.skeleton.joints.iter().enumerate() {
+            if joint.rotation_dofs() > 0 {
+                tracks.rotations[j] = frames.iter().map(|f| f.rotations[j]).collect();
+            }
+            if joint.has_translation() {
+                tracks.translations[j] = frames.iter().map(|f| f.translations[j]).collect();
+            }
+        }
+        let mut motion = tracks.to_motion(&a.skeleton, a.header.angle, None)?;
+        motion.frame_time = a.header.frame_time;
+        motion.first_frame_number = a.header.first_frame_number + first as u64;
+        motion.amc_header.clone_from(&a.header.amc_header);
+        let status = frames.into_iter().map(|f| f.status).collect();
+        Ok(StreamDecoded {
+            header: a.header,
+            skeleton: a.skeleton,
+            first_frame: first,
+            tracks,
+            motion,
+            status,
+            events,
+            rejected,
+            joints: a.stats,
+        })
+    }
+}
+
+/// A whole decoded packet stream.
+#[derive(Debug, Clone)]
+pub struct StreamDecoded {
+    /// The stream header.
+    pub header: Header,
+    /// The skeleton.
+    pub skeleton: Skeleton,
+    /// Index of the first frame decoded (nonzero after a late join).
+    pub first_frame: usize,
+    /// Rotation and translation tracks.
+    pub tracks: Tracks,
+    /// The motion in the skeleton's DOFs.
+    pub motion: Motion,
+    /// Per frame, per joint status.
+    pub status: Vec<Vec<JointStatus>>,
+    /// Everything noticed, in order.
+    pub events: Vec<Event>,
+    /// Packets rejected (damaged or malformed).
+    pub rejected: usize,
+    /// Per-joint segment counts.
+    pub joints: Vec<JointStats>,
+}
+
+fn entropy_limits(s_m: usize) -> mocap_entropy::Limits {
+    mocap_entropy::Limits {
+        max_symbols: 1 << 24,
+        max_payload_bytes: (s_m as u64) << 16,
+        ..mocap_entropy::Limits::default()
+    }
+}
+
+fn keep_tail<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
+    if new.is_empty() {
+        return;
+    }
+    keep.extend_from_slice(&new[new.len().saturating_sub(2)..]);
+    let n = keep.len();
+    if n > 2 {
+        keep.drain(..n - 2);
+    }
+}
+
+/// Adds empty period buffers up to period `p`.
+fn ensure_period(a: &mut Active<'_>, p: usize, limits: &Limits) -> Result<()> {
+    let n = a.skeleton.joints.len();
+    // Callers bound `p` to a few periods past the pending ones (see
+    // `max_gap_periods`), so a forged frame number cannot allocate much.
+    let _ = limits;
+    while a.base + a.pending.len() <= p {
+        let period = a.base + a.pending.len();
+        a.pending.push_back(PeriodBuf {
+            period,
+            frames: None,
+            groups: vec![GroupState::Waiting; a.groups.len()],
+            rot: vec![Vec::new(); n],
+            trans: vec![Vec::new(); n],
+            status: vec![JointStatus::Decoded; n],
+        });
+    }
+    Ok(())
+}
+
+/// Periods a lost group may hold back before it is concealed by holding.
+const MAX_PENDING_PERIODS: usize = 4;
+
+/// Longest run of missing periods concealed frame by frame; after a longer
+/// outage the decoder resumes at the new period (frame indices jump).
+fn max_gap_periods(limits: &Limits, s_m: usize) -> usize {
+    (limits.max_gap_frames / s_m.max(1)).max(1)
+}
+
+/// Marks every (period, group) from the expected one through `last` as lost.
+fn mark_lost_through(
+    a: &mut Active<'_>,
+    last: (usize, usize),
+    events: &mut VecDeque<Event>,
+    limits: &Limits,
+) -> Result<()> {
+    if last < a.next {
+        return Ok(());
+    }
+    // A long outage: conceal by holding without keeping every period.
+    ensure_period(a, last.0, limits)?;
+    let groups = a.groups.len();
+    let mut cur = a.next;
+    while cur <= last {
+        let (p, g) = cur;
+        if let Some(pb) = a.pending.get_mut(p - a.base) {
+            if pb.groups[g] == GroupState::Waiting {
+                pb.groups[g] = GroupState::Lost;
+                let s_m = a.header.s_m;
+                let frames = pb.frames.unwrap_or(s_m);
+                events.push_back(Event::Lost {
+                    frames: p * s_m..p * s_m + frames,
+                    joints: a.groups[g].clone(),
+                });
+            }
+        }
+        cur = if g + 1 < groups {
+            (p, g + 1)
+        } else {
+            (p + 1, 0)
+        };
+    }
+    a.next = cur;
+    // Lost groups far behind the newest period are concealed by holding now
+    // so frames keep flowing.
+    let newest = a.base + a.pending.len();
+    for g in 0..groups {
+        let oldest_lost = a
+            .pending
+            .iter()
+            .find(|pb| pb.groups[g] == GroupState::Lost)
+            .map(|pb| pb.period);
+        if let Some(q) = oldest_lost {
+            if newest - q > MAX_PENDING_PERIODS {
+                conceal_group(a, g, None)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Conceals every lost period of group `g` still pending, in order: towards
+/// `next` (per group joint: the first rotation / translation of the packet
+/// that follows) by interpolation, or by holding when `next` is `None`.
+fn conceal_group(
+    a: &mut Active<'_>,
+    g: usize,
+    next: Option<&[(Option<DQuat>, Option<DVec3>)]>,
+) -> Result<()> {
+    let range = a.groups.get(g).cloned().unwrap_or(0..0);
+    let s_m = a.header.s_m;
+    let lost: Vec<usize> = a
+        .pending
+        .iter()
+        .enumerate()
+        .filter(|(_, pb)| pb.groups.get(g) == Some(&GroupState::Lost))
+        .map(|(i, _)| i)
+        .collect();
+    if lost.is_empty() {
+        return Ok(());
+    }
+    // Frames to fill, across the run of lost periods (they are consecutive
+    // for this group: later ones only exist when nothing arrived between).
+    let total: usize = lost
+        .iter()
+        .map(|&i| a.pending[i].frames.unwrap_or(s_m))
+        .sum();
+    let mut done = 0usize;
+    for &i in &lost {
+        let frames = a.pending[i].frames.unwrap_or(s_m);
+        for (k, j) in range.clone().enumerate() {
+            let target = next.and_then(|n| n.get(k)).copied();
+            let has_rot = a.joints.get(j).is_some_and(|jc| jc.rot.is_some());
+            let mut r = Vec::new();
+            if has_rot {
+                let from = a.last_rot[j].last().copied().unwrap_or(DQuat::IDENTITY);
+                for f in 0..frames {
+                    let q = match target.and_then(|t| t.0) {
+                        Some(to) => {
+                            let t = (done + f + 1) as f64 / (total + 1) as f64;
+                            let to = if to.dot(from) < 0.0 { -to } else { to };
+                            from.slerp(to, t).normalize()
+                        }
+                        None => from,
+                    };
+                    r.push(q);
+                }
+            }
+            let mut t = Vec::new();
+            if a.has_trans[j] {
+                let from = a.last_trans[j].last().copied().unwrap_or(DVec3::ZERO);
+                for f in 0..frames {
+                    let v = match target.and_then(|t| t.1) {
+                        Some(to) => {
+                            let w = (done + f + 1) as f64 / (total + 1) as f64;
+                            from.lerp(to, w)
+                        }
+                        None => from,
+                    };
+                    t.push(v);
+                }
+            }
+            keep_tail(&mut a.last_rot[j], &r);
+            keep_tail(&mut a.last_trans[j], &t);
+            let pb = &mut a.pending[i];
+            pb.rot[j] = r;
+            pb.trans[j] = t;
+            pb.status[j] = JointStatus::Concealed;
+            a.tainted[j] = true;
+        }
+        a.pending[i].groups[g] = GroupState::Concealed;
+        done += frames;
+    }
+    Ok(())
+}
+
+/// Releases complete periods from the front (with `all`, incomplete ones
+/// are dropped).
+fn emit(a: &mut Active<'_>, ready: &mut VecDeque<PeriodBuf>, all: bool) {
+    while let Some(pb) = a.pending.front() {
+        let complete = pb
+            .groups
+            .iter()
+            .all(|g| matches!(g, GroupState::Decoded | GroupState::Concealed));
+        if !complete && !all {
+            break;
+        }
+        let Some(pb) = a.pending.pop_front() else {
+            break;
+        };
+        a.base += 1;
+        if complete {
+            ready.push_back(pb);
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! Real-time streaming: a bounded-delay encoder that turns frames into
+//! self-contained packets as they arrive, and a decoder that survives lost
+//! and damaged packets.
+//!
+//! The stream uses fixed runs of `S_M` frames (no look-ahead). Each run is a
+//! *period*; when a period closes, the encoder codes every joint's segment
+//! exactly as the batch [`Encoder`](crate::Encoder) does (same predictors,
+//! same quantizer search, same reconstruction, so a stream decodes to
+//! bit-identical values) and emits one packet per joint group. A frame
+//! therefore leaves at most `S_M - 1` frames after it arrives (0.26 s at
+//! 120 fps for `S_M = 32`).
+//!
+//! Packets carry no coder state from one to the next: each is a bare ANS
+//! stream coded with static models trained offline ([`StreamModels`]),
+//! framed with stream id, sequence number, frame and joint range and CRC32
+//! ([`packet`]). With [`Settings::intra_period`](crate::Settings::intra_period)
+//! `= 1` no segment is predicted from an earlier packet either, so a lost
+//! packet costs exactly the frames and joints it carries; with larger
+//! periods a loss drifts into later packets until the next intra segment.
+//! The header packet (settings, skeleton or its fingerprint, database and
+//! models fingerprints) is repeated so a receiver may join late.
+//!
+//! ```
+//! use mocap_codec::stream::{StreamDecoder, StreamEncoder, StreamInfo};
+//! use mocap_codec::Settings;
+//! use mocap_io::{amc, asf, Limits};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/asf-amc");
+//! let skel = asf::read(format!("{dir}/tiny.asf").as_ref(), &Limits::default())?;
+//! let motion = amc::read(format!("{dir}/tiny.amc").as_ref(), &skel, 30.0, &Limits::default())?;
+//!
+//! let settings = Settings::with_t_l(0.01).with_intra_period(1);
+//! let mut enc = StreamEncoder::new(None, settings, &skel, StreamInfo::of(&motion))?;
+//! let mut dec = StreamDecoder::new(None)?;
+//! let mut frames = 0;
+//! for f in 0..motion.frame_count() {
+//!     for packet in enc.push_frame(motion.frame(f).unwrap_or(&[]))? {
+//!         dec.push_packet(&packet.bytes)?; // or send it anywhere
+//!     }
+//!     while let Some(frame) = dec.next_frame() {
+//!         assert!(frame.is_exact());
+//!         frames += 1;
+//!     }
+//! }
+//! for packet in enc.finish()? {
+//!     dec.push_packet(&packet.bytes)?;
+//! }
+//! dec.finish()?;
+//! while dec.next_frame().is_some() {
+//!     frames += 1;
+//! }
+//! assert_eq!(frames, motion.frame_count());
+//! # Ok(())
+//! # }
+//! ```
+
+pub mod decoder;
+pub mod encoder;
+pub mod models;
+pub mod packet;
+
+pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
+pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};
+pub use models::{default_stream_models, train_stream_models, StreamModels};
+pub use packet::{Packet, PacketKind, PacketReader};
+
+use crate::bytes::{ByteReader, ByteWriter};
+use crate::error::Result;
+
+/// Largest container header a header packet may carry (the skeleton is
+/// bounded separately by the decoder's limits).
+const MAX_HEADER_CONTAINER: u64 = 64 << 20;
+
+/// Writes a header packet body.
+pub(crate) fn write_header_body(container: &[u8], models: u64, config: &StreamConfig) -> Vec<u8> {
+    let mut w = ByteWriter::default();
+    w.bytes(container);
+    w.u64(models);
+    w.varint(config.joints_per_packet as u64);
+    w.buf
+}
+
+/// Parses a header packet body: container bytes, models fingerprint, joints
+/// per packet.
+pub(crate) fn read_header_body(body: &[u8]) -> Result<(&[u8], u64, usize)> {
+    let mut r = ByteReader::new(body);
+    let c = r.bytes("header container", MAX_HEADER_CONTAINER)?;
+    let m = r.u64("stream models fingerprint")?;
+    let per = r.bounded("joints per packet", 1 << 16)? as usize;
+    if r.remaining() != 0 {
+        return Err(crate::Error::Malformed(format!(
+            "{} bytes after the stream header",
+            r.remaining()
+        )));
+    }
+    Ok((c, m, per))
+}

@@ -1,0 +1,390 @@
+//! Streaming: stream decoding equals batch decoding, the delay bound, loss
+//! and corruption concealment, late join, several streams in one channel.
+
+mod common;
+
+use common::{data, db, shared_amc, tiny_amc, Loaded};
+use mocap_codec::stream::{
+    Event, JointStatus, Packet, PacketKind, StreamConfig, StreamDecoded, StreamDecoder,
+    StreamEncoder, StreamInfo,
+};
+use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_io::rotation::distance;
+use mocap_io::tracks::Tracks;
+
+/// Small deterministic generator for loss patterns.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn stream(c: &Loaded, settings: &Settings, config: StreamConfig) -> Vec<Packet> {
+    let models = mocap_codec::stream::default_stream_models().expect("models");
+    StreamEncoder::with_options(
+        Some(db()),
+        settings.clone(),
+        &c.skeleton,
+        StreamInfo::of(&c.motion),
+        config,
+        &models,
+    )
+    .expect("stream encoder")
+    .encode_motion(&c.motion)
+    .expect("stream encode")
+}
+
+fn decode(packets: &[&Packet]) -> StreamDecoded {
+    let bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
+    StreamDecoder::new(Some(db()))
+        .expect("decoder")
+        .decode_all(&bytes)
+        .expect("decode")
+}
+
+fn batch(c: &Loaded, settings: &Settings) -> Tracks {
+    let enc = Encoder::new(Some(db()), settings.clone())
+        .expect("encoder")
+        .encode(&c.skeleton, &c.motion)
+        .expect("encode");
+    let dec = Decoder::new(Some(db()))
+        .decode(&enc.bytes, None)
+        .expect("decode");
+    assert_eq!(dec.tracks, enc.decoded);
+    dec.tracks
+}
+
+#[test]
+fn tiny_stream_round_trip() {
+    let c = tiny_amc();
+    let s = Settings::default().with_intra_period(1);
+    let packets = stream(&c, &s, StreamConfig::default());
+    assert_eq!(packets.first().map(|p| p.kind), Some(PacketKind::Header));
+    assert_eq!(packets.last().map(|p| p.kind), Some(PacketKind::End));
+    let d = decode(&packets.iter().collect::<Vec<_>>());
+    assert_eq!(d.tracks, batch(&c, &s));
+    assert!(d.events.is_empty(), "{:?}", d.events);
+}
+
+#[test]
+fn stream_equals_batch_on_every_shared_clip() {
+    let Some(data) = data() else { return };
+    for (amc, asf) in common::all_shared_amc(&data) {
+        let c = common::load_amc_file(&amc, &asf);
+        for intra in [1, 0] {
+            let s = Settings::default().with_intra_period(intra);
+            let packets = stream(&c, &s, StreamConfig::default());
+            let d = decode(&packets.iter().collect::<Vec<_>>());
+            assert_eq!(d.tracks.frames, c.motion.frame_count(), "{}", c.name);
+            assert!(
+                d.tracks == batch(&c, &s),
+                "{} intra {intra}: stream and batch decoding differ",
+                c.name
+            );
+            assert!(d
+                .status
+                .iter()
+                .flatten()
+                .all(|s| *s == JointStatus::Decoded));
+            let payload: usize = packets.iter().map(|p| p.bytes.len()).sum();
+            println!(
+                "{} intra_period {intra}: {} packets, {} B with framing, CR {:.1}:1 vs raw {} B",
+                c.name,
+                packets.len(),
+                payload,
+                c.motion.raw_bytes() as f64 / payload as f64,
+                c.motion.raw_bytes()
+            );
+        }
+    }
+}
+
+#[test]
+fn delay_is_at_most_s_m_minus_one_frames() {
+    let Some(data) = data() else { return };
+    let c = shared_amc(&data, "61", "61_04");
+    for s_m in [16, 32] {
+        let s = Settings::default().with_s_m(s_m).with_intra_period(1);
+        let mut enc =
+            StreamEncoder::new(Some(db()), s, &c.skeleton, StreamInfo::of(&c.motion)).unwrap();
+        let mut worst = 0;
+        for f in 0..c.motion.frame_count() {
+            let out: Vec<Packet> = enc
+                .push_frame(c.motion.frame(f).unwrap())
+                .unwrap()
+                .collect();
+            assert!(enc.buffered_frames() < s_m);
+            for p in out.iter().filter(|p| p.kind == PacketKind::Segment) {
+                assert_eq!(
+                    p.frames.end,
+                    f + 1,
+                    "a packet leaves when its last frame arrives"
+                );
+                worst = worst.max(f - p.frames.start);
+            }
+        }
+        assert_eq!(worst, s_m - 1, "S_M {s_m}");
+        println!(
+            "S_M {s_m}: worst delay {worst} frames = {:.3} s at {} fps",
+            worst as f64 / c.motion.fps,
+            c.motion.fps
+        );
+    }
+}
+
+/// Decodes `packets` with each packet dropped with probability `loss`;
+/// checks frame count and exactness of undamaged joints, returns (share of
+/// joint-frames concealed, max and mean error on concealed joint-frames).
+fn lossy(c: &Loaded, s: &Settings, packets: &[Packet], loss: f64, seed: u64) -> (f64, f64, f64) {
+    let reference = batch(c, s);
+    let original = Tracks::from_motion(&c.skeleton, &c.motion).unwrap();
+    let mut rng = Rng(seed);
+    let kept: Vec<&Packet> = packets
+        .iter()
+        .filter(|p| p.kind != PacketKind::Segment || rng.unit() >= loss)
+        .collect();
+    let d = decode(&kept);
+    assert_eq!(
+        d.tracks.frames,
+        c.motion.frame_count(),
+        "{} loss {loss}",
+        c.name
+    );
+    let (mut affected, mut total, mut worst, mut sum) = (0usize, 0usize, 0.0f64, 0.0f64);
+    for (j, track) in d.tracks.rotations.iter().enumerate() {
+        for (f, q) in track.iter().enumerate() {
+            total += 1;
+            match d.status[f][j] {
+                JointStatus::Decoded => assert_eq!(
+                    *q, reference.rotations[j][f],
+                    "{}: joint {j} frame {f} marked decoded differs",
+                    c.name
+                ),
+                _ => {
+                    affected += 1;
+                    let e = distance(*q, original.rotations[j][f]);
+                    worst = worst.max(e);
+                    sum += e;
+                }
+            }
+        }
+    }
+    let lost_events = d
+        .events
+        .iter()
+        .filter(|e| matches!(e, Event::Lost { .. }))
+        .count();
+    assert_eq!(
+        lost_events,
+        packets.len() - kept.len(),
+        "every lost packet is reported"
+    );
+    (
+        affected as f64 / total as f64,
+        worst,
+        sum / affected.max(1) as f64,
+    )
+}
+
+#[test]
+fn random_loss_is_concealed() {
+    let Some(data) = data() else { return };
+    for (subject, name) in [("61", "61_04"), ("135", "135_04")] {
+        let c = shared_amc(&data, subject, name);
+        let s = Settings::default().with_intra_period(1);
+        let config = StreamConfig {
+            joints_per_packet: 8,
+            ..StreamConfig::default()
+        };
+        let packets = stream(&c, &s, config);
+        for (loss, seed) in [(0.01, 1), (0.05, 2), (0.20, 3)] {
+            let (share, worst, mean) = lossy(&c, &s, &packets, loss, seed);
+            println!(
+                "{name} loss {:.0} %: {:.1} % of joint-frames concealed, error there max {worst:.4} mean {mean:.4}",
+                loss * 100.0,
+                share * 100.0
+            );
+            assert!(
+                share <= loss * 3.0 + 0.01,
+                "concealment spread too far: {share}"
+            );
+        }
+    }
+}
+
+#[test]
+fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
+    let Some(data) = data() else { return };
+    let c = shared_amc(&data, "02", "02_02");
+    let s = Settings::default().with_intra_period(4);
+    let packets = stream(&c, &s, StreamConfig::default());
+    // Drop the segment packet of period 1: periods 2 and 3 drift, 4 is intra.
+    let kept: Vec<&Packet> = packets
+        .iter()
+        .filter(|p| !(p.kind == PacketKind::Segment && p.frames.start == 32))
+        .collect();
+    let d = decode(&kept);
+    assert_eq!(d.tracks.frames, c.motion.frame_count());
+    let root = 0;
+    assert_eq!(d.status[31][root], JointStatus::Decoded);
+    assert_eq!(d.status[32][root], JointStatus::Concealed);
+    assert_eq!(d.status[64][root], JointStatus::Drifted);
+    assert_eq!(d.status[127][root], JointStatus::Drifted);
+    assert_eq!(d.status[128][root], JointStatus::Decoded);
+    let reference = batch(&c, &s);
+    for f in 128..d.tracks.frames {
+        assert_eq!(d.tracks.rotations[root][f], reference.rotations[root][f]);
+    }
+}
+
+#[test]
+fn flipped_bytes_cost_only_their_packets() {
+    let Some(data) = data() else { return };
+    let c = shared_amc(&data, "05", "05_20");
+    let s = Settings::default().with_intra_period(1);
+    let packets = stream(&c, &s, StreamConfig::default());
+    let reference = batch(&c, &s);
+    let mut bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
+    // Flip one byte inside each of a few segment packets (not the header or end).
+    let mut offset = 0;
+    let mut flipped = 0;
+    for (i, p) in packets.iter().enumerate() {
+        if p.kind == PacketKind::Segment && i % 5 == 2 {
+            bytes[offset + p.bytes.len() / 2] ^= 0x5a;
+            flipped += 1;
+        }
+        offset += p.bytes.len();
+    }
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&bytes)
+        .unwrap();
+    assert_eq!(d.tracks.frames, c.motion.frame_count());
+    assert_eq!(d.rejected, flipped);
+    let mut concealed_frames = 0;
+    for f in 0..d.tracks.frames {
+        if d.status[f].iter().all(|s| *s == JointStatus::Decoded) {
+            for (j, t) in d.tracks.rotations.iter().enumerate() {
+                assert_eq!(
+                    t.get(f),
+                    reference.rotations[j].get(f),
+                    "joint {j} frame {f}"
+                );
+            }
+        } else {
+            concealed_frames += 1;
+        }
+    }
+    println!("05_20: {flipped} packets damaged, {concealed_frames} frames concealed");
+    assert!(concealed_frames <= flipped * s.s_m);
+}
+
+#[test]
+fn late_join_starts_at_a_repeated_header() {
+    let Some(data) = data() else { return };
+    let c = shared_amc(&data, "02", "02_02");
+    let s = Settings::default().with_intra_period(1);
+    let config = StreamConfig {
+        header_interval: 4,
+        ..StreamConfig::default()
+    };
+    let packets = stream(&c, &s, config);
+    let headers: Vec<usize> = packets
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.kind == PacketKind::Header)
+        .map(|(i, _)| i)
+        .collect();
+    assert!(headers.len() >= 2);
+    let from = headers[1];
+    let late: Vec<&Packet> = packets[from..].iter().collect();
+    let d = decode(&late);
+    let first = packets[from + 1].frames.start;
+    assert_eq!(d.first_frame, first);
+    assert_eq!(d.tracks.frames, c.motion.frame_count() - first);
+    let reference = batch(&c, &s);
+    for (j, t) in d.tracks.rotations.iter().enumerate() {
+        assert_eq!(
+            t[..],
+            reference.rotations[j][first.min(reference.rotations[j].len())..]
+        );
+    }
+}
+
+#[test]
+fn two_streams_share_a_channel() {
+    let Some(data) = data() else { return };
+    let a = shared_amc(&data, "02", "02_02");
+    let b = tiny_amc();
+    let s = Settings::default().with_intra_period(1);
+    let pa = stream(&a, &s, StreamConfig::default());
+    let pb = stream(
+        &b,
+        &s,
+        StreamConfig {
+            stream_id: 7,
+            ..StreamConfig::default()
+        },
+    );
+    // Interleave packet by packet.
+    let mut bytes = Vec::new();
+    let n = pa.len().max(pb.len());
+    for i in 0..n {
+        for p in [pa.get(i), pb.get(i)].into_iter().flatten() {
+            bytes.extend_from_slice(&p.bytes);
+        }
+    }
+    let da = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .with_stream_id(0)
+        .decode_all(&bytes)
+        .unwrap();
+    let dbb = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .with_stream_id(7)
+        .decode_all(&bytes)
+        .unwrap();
+    assert_eq!(da.tracks, batch(&a, &s));
+    assert_eq!(dbb.tracks, batch(&b, &s));
+}
+
+#[test]
+fn decoder_state_is_small() {
+    let Some(data) = data() else { return };
+    let c = shared_amc(&data, "61", "61_04");
+    let s = Settings::default().with_intra_period(1);
+    let packets = stream(&c, &s, StreamConfig::default());
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    let mut worst = 0;
+    let mut frames = 0;
+    for p in &packets {
+        dec.push_packet(&p.bytes).unwrap();
+        worst = worst.max(dec.state_bytes());
+        while dec.next_frame().is_some() {
+            frames += 1;
+        }
+        worst = worst.max(dec.state_bytes());
+    }
+    dec.finish().unwrap();
+    while dec.next_frame().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, c.motion.frame_count());
+    println!("61_04 decoder state: at most {worst} bytes");
+    assert!(worst <= 64 * 1024, "decoder state {worst} bytes");
+    let mut enc =
+        StreamEncoder::new(Some(db()), s, &c.skeleton, StreamInfo::of(&c.motion)).unwrap();
+    let mut eworst = 0;
+    for f in 0..c.motion.frame_count() {
+        let _ = enc.push_frame(c.motion.frame(f).unwrap()).unwrap().count();
+        eworst = eworst.max(enc.state_bytes());
+    }
+    println!("61_04 encoder state: at most {eworst} bytes");
+}

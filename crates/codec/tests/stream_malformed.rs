@@ -1,0 +1,211 @@
+//! Hostile packets: arbitrary bytes, mutated streams and forged fields give
+//! errors or concealment, never a panic or a large allocation.
+
+mod common;
+
+use common::{db, tiny_amc};
+use mocap_codec::stream::packet::{self, PacketKind, SegmentBody};
+use mocap_codec::stream::{Event, Packet, StreamConfig, StreamDecoder, StreamEncoder, StreamInfo};
+use mocap_codec::{Error, Limits, Settings};
+use proptest::prelude::*;
+
+fn tiny_packets(intra: usize) -> Vec<Packet> {
+    let c = tiny_amc();
+    let models = mocap_codec::stream::default_stream_models().unwrap();
+    StreamEncoder::with_options(
+        Some(db()),
+        Settings::default().with_intra_period(intra),
+        &c.skeleton,
+        StreamInfo::of(&c.motion),
+        StreamConfig::default(),
+        &models,
+    )
+    .unwrap()
+    .encode_motion(&c.motion)
+    .unwrap()
+}
+
+/// A synthetic 70-frame motion of the tiny skeleton (several periods).
+fn longer_packets() -> Vec<Packet> {
+    let c = tiny_amc();
+    let mut m = c.motion.clone();
+    let n = m.channels;
+    m.values.clear();
+    for f in 0..70 {
+        for k in 0..n {
+            m.values.push(((f * 7 + k * 13) % 50) as f64 * 0.5 - 12.0);
+        }
+    }
+    StreamEncoder::new(
+        Some(db()),
+        Settings::default().with_intra_period(1).with_s_m(16),
+        &c.skeleton,
+        StreamInfo::of(&m),
+    )
+    .unwrap()
+    .encode_motion(&m)
+    .unwrap()
+}
+
+fn header_bytes(p: &[Packet]) -> Vec<u8> {
+    p.iter()
+        .find(|p| p.kind == PacketKind::Header)
+        .unwrap()
+        .bytes
+        .clone()
+}
+
+#[test]
+fn forged_frame_number_allocates_nothing_large() {
+    let p = longer_packets();
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    dec.push_packet(&header_bytes(&p)).unwrap();
+    let seg = p.iter().find(|p| p.kind == PacketKind::Segment).unwrap();
+    let raw = packet::parse(&seg.bytes, 1 << 20).unwrap();
+    let body = SegmentBody::parse(raw.body, usize::MAX, usize::MAX).unwrap();
+    for first in [16 * 1000, 16 * 600_000, 16 * 1_000_000_000] {
+        let forged = SegmentBody {
+            first_frame: first,
+            ..body
+        };
+        let mut b = Vec::new();
+        forged.write(&mut b);
+        let bytes = packet::write(PacketKind::Segment, 0, raw.seq + 1, &b);
+        let _ = dec.push_packet(&bytes);
+        assert!(
+            dec.state_bytes() < 256 * 1024,
+            "state {} after a forged frame {first}",
+            dec.state_bytes()
+        );
+        while dec.next_frame().is_some() {}
+    }
+}
+
+#[test]
+fn oversized_and_foreign_packets_are_typed_errors() {
+    let p = tiny_packets(1);
+    let tight = Limits {
+        max_packet_bytes: 64,
+        ..Limits::default()
+    };
+    let mut dec = StreamDecoder::new(Some(db())).unwrap().with_limits(tight);
+    let e = dec.push_packet(&header_bytes(&p)).unwrap_err();
+    assert!(
+        matches!(e, Error::LimitExceeded { .. }),
+        "header over the packet limit: {e}"
+    );
+
+    // Another database: the header names the default one.
+    let mut dec = StreamDecoder::new(None).unwrap();
+    let e = dec.push_packet(&header_bytes(&p)).unwrap_err();
+    assert!(matches!(e, Error::DatabaseMismatch { .. }), "{e}");
+
+    // Other stream models.
+    let models = mocap_codec::stream::StreamModels::untrained().unwrap();
+    let mut dec = StreamDecoder::with_models(Some(db()), models);
+    let e = dec.push_packet(&header_bytes(&p)).unwrap_err();
+    assert!(matches!(e, Error::Mismatch(_)), "{e}");
+
+    // Trailing bytes after a packet.
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    let mut h = header_bytes(&p);
+    h.push(0);
+    assert!(matches!(dec.push_packet(&h), Err(Error::Malformed(_))));
+    // ... and the decoder goes on.
+    dec.push_packet(&header_bytes(&p)).unwrap();
+}
+
+#[test]
+fn every_byte_flip_of_a_stream_is_handled() {
+    let p = tiny_packets(1);
+    let bytes: Vec<u8> = p.iter().flat_map(|p| p.bytes.clone()).collect();
+    let frames = tiny_amc().motion.frame_count();
+    for i in 0..bytes.len() {
+        let mut b = bytes.clone();
+        b[i] ^= 0x20;
+        match StreamDecoder::new(Some(db())).unwrap().decode_all(&b) {
+            Ok(d) => {
+                assert!(d.tracks.frames <= frames, "flip at {i}");
+                assert!(d.rejected >= 1 || d.tracks.frames == frames, "flip at {i}");
+            }
+            // Only the header can make the whole stream undecodable.
+            Err(_) => assert!(i < p[0].bytes.len(), "flip at {i} outside the header"),
+        }
+    }
+}
+
+#[test]
+fn segment_before_header_and_other_streams_are_reported() {
+    let p = tiny_packets(1);
+    let mut dec = StreamDecoder::new(Some(db())).unwrap().with_stream_id(3);
+    for q in &p {
+        dec.push_packet(&q.bytes).unwrap();
+    }
+    assert!(matches!(dec.next_event(), Some(Event::OtherStream(0))));
+    assert!(dec.next_frame().is_none());
+
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    let seg = p.iter().find(|q| q.kind == PacketKind::Segment).unwrap();
+    dec.push_packet(&seg.bytes).unwrap();
+    assert_eq!(dec.next_event(), Some(Event::NoHeader));
+}
+
+fn fixed_crc(mut b: Vec<u8>) -> Vec<u8> {
+    if b.len() >= 4 {
+        let n = b.len() - 4;
+        let crc = crc32fast::hash(&b[..n]);
+        b[n..].copy_from_slice(&crc.to_le_bytes());
+    }
+    b
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn arbitrary_packets_never_panic(body in proptest::collection::vec(any::<u8>(), 0..400)) {
+        let p = tiny_packets(1);
+        let mut dec = StreamDecoder::new(Some(db())).unwrap();
+        let _ = dec.push_packet(&body);
+        dec.push_packet(&header_bytes(&p)).unwrap();
+        let _ = dec.push_packet(&body);
+        // The same bytes framed as a valid packet of each kind.
+        for kind in [PacketKind::Segment, PacketKind::End, PacketKind::Header] {
+            let _ = dec.push_packet(&packet::write(kind, 0, 5, &body));
+        }
+        let _ = dec.finish();
+        while dec.next_frame().is_some() {}
+    }
+
+    #[test]
+    fn mutated_streams_never_panic(
+        flips in proptest::collection::vec((any::<u16>(), any::<u8>()), 1..8),
+    ) {
+        let p = longer_packets();
+        let mut dec = StreamDecoder::new(Some(db())).unwrap();
+        let mut last = None;
+        for (k, q) in p.iter().enumerate() {
+            let mut b = q.bytes.clone();
+            for (pos, x) in &flips {
+                if usize::from(*pos) % p.len() == k {
+                    let i = usize::from(*pos) % b.len();
+                    b[i] ^= x | 1;
+                }
+            }
+            let _ = dec.push_packet(&fixed_crc(b));
+            while let Some(f) = dec.next_frame() {
+                if let Some(l) = last {
+                    prop_assert_eq!(f.index, l + 1);
+                }
+                last = Some(f.index);
+            }
+        }
+        let _ = dec.finish();
+        while let Some(f) = dec.next_frame() {
+            if let Some(l) = last {
+                prop_assert_eq!(f.index, l + 1);
+            }
+            last = Some(f.index);
+        }
+    }
+}
