@@ -388,3 +388,33 @@ fn decoder_state_is_small() {
     }
     println!("61_04 encoder state: at most {eworst} bytes");
 }
+
+#[test]
+fn stream_equals_batch_on_bvh_skeletons() {
+    let Some(data) = data() else { return };
+    for rel in [
+        "cmu/bvh/cgspeed-mb/05_20.bvh",
+        "cmu/bvh/cgspeed-max/131_01.bvh",
+        "other-bvh/perfume/A_test.bvh",
+        "other-bvh/brekel/Jackson.bvh",
+        "other-bvh/bvh_anim/test_simple.bvh",
+        "other-bvh/rgbdacquisition/makehuman.bvh",
+    ] {
+        let c = common::shared_bvh(&data, rel);
+        for (intra, per) in [(1, 0), (3, 5)] {
+            let s = Settings::default().with_intra_period(intra);
+            let config = StreamConfig {
+                joints_per_packet: per,
+                ..StreamConfig::default()
+            };
+            let packets = stream(&c, &s, config);
+            let d = decode(&packets.iter().collect::<Vec<_>>());
+            assert_eq!(d.tracks.frames, c.motion.frame_count(), "{rel}");
+            assert!(
+                d.tracks == batch(&c, &s),
+                "{rel} intra {intra}: stream and batch decoding differ"
+            );
+            assert_eq!(d.motion.channels, c.motion.channels);
+        }
+    }
+}
