@@ -7,7 +7,9 @@
 //! frames, so divan's throughput column is frames per second (summed over
 //! all streams in the many-streams benchmarks). Per-frame latency
 //! percentiles (median / p99 / max of single `push_frame` calls) are what
-//! `mocap stream-bench` prints; divan reports medians of whole runs.
+//! `mocap stream-bench` prints; divan reports medians of whole runs. All
+//! streams share one `PrimitiveCache` (stretched primitives), as a process
+//! serving many characters would.
 
 use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
@@ -15,7 +17,7 @@ use std::sync::LazyLock;
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use mocap_codec::stream::{Frame, Packet, StreamDecoder, StreamEncoder, StreamInfo};
-use mocap_codec::Settings;
+use mocap_codec::{PrimitiveCache, Settings};
 use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
 use mocap_primitives::Database;
 
@@ -35,6 +37,7 @@ struct Fixture {
     motion: Motion,
     short: Motion,
     db: Database,
+    cache: PrimitiveCache,
     settings: Settings,
     packets: Vec<Packet>,
     short_packets: Vec<Packet>,
@@ -83,11 +86,13 @@ static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
         .truncate(MANY_FRAMES.min(motion.frame_count()) * motion.channels);
     let packets = encode(&db, &settings, &skel, &motion);
     let short_packets = encode(&db, &settings, &skel, &short);
+    let cache = PrimitiveCache::new(&db, settings.s_m);
     Fixture {
         name,
         skel,
         motion,
         short,
+        cache,
         db,
         settings,
         packets,
@@ -109,7 +114,9 @@ fn decode_one_stream(b: Bencher) {
     let f = &*FIXTURE;
     b.counter(ItemsCount::new(f.motion.frame_count()))
         .bench(|| {
-            let mut dec = StreamDecoder::new(Some(&f.db)).expect("decoder");
+            let mut dec = StreamDecoder::new(Some(&f.db))
+                .expect("decoder")
+                .with_primitive_cache(&f.cache);
             let mut frame = Frame {
                 index: 0,
                 rotations: Vec::new(),
@@ -146,6 +153,7 @@ fn encode_many_streams(b: Bencher) {
                     StreamInfo::of(&f.short),
                 )
                 .expect("stream encoder")
+                .with_primitive_cache(&f.cache)
             })
             .collect();
         let mut bytes = 0;
@@ -170,7 +178,11 @@ fn decode_many_streams(b: Bencher) {
     let frames = f.short.frame_count();
     b.counter(ItemsCount::new(frames * STREAMS)).bench(|| {
         let mut decs: Vec<StreamDecoder<'_>> = (0..STREAMS)
-            .map(|_| StreamDecoder::new(Some(&f.db)).expect("decoder"))
+            .map(|_| {
+                StreamDecoder::new(Some(&f.db))
+                    .expect("decoder")
+                    .with_primitive_cache(&f.cache)
+            })
             .collect();
         let mut n = 0;
         for p in &f.short_packets {

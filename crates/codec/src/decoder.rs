@@ -7,11 +7,12 @@ use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 use mocap_residual::{StepGrid, Workspace};
 
+use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
 use crate::encoder::{last_two, last_two_v};
 use crate::error::{Error, Result};
 use crate::joint::{
-    apply_rotation, band_weights, coeff_classes, decode_coeffs, grid_for, predict_rotation,
+    apply_rotation, band_weights, coeff_classes, decode_coeffs, grid_for, predict_rotation_with,
     predict_translation, Dofs, Predictor,
 };
 use crate::settings::{is_intra, BodyGroup, Segmentation};
@@ -102,9 +103,12 @@ impl<'a> Decoder<'a> {
             translations: vec![Vec::new(); skel.joints.len()],
         };
         let mut sc = SegScratch::default();
+        // Filled lazily, dropped with this call.
+        let cache = db.map(|d| PrimitiveCache::new(d, h.s_m));
         let mut stats = vec![JointStats::default(); skel.joints.len()];
         for (j, joint) in skel.joints.iter().enumerate() {
-            let jc = JointCtx::new(&skel, j, &h, db, map[j])?;
+            let mut jc = JointCtx::new(&skel, j, &h, db, map[j])?;
+            jc.cache = cache.as_ref();
             if let Some(rot) = &jc.rot {
                 let track = &mut tracks.rotations[j];
                 track.reserve_exact(n);
@@ -213,6 +217,7 @@ pub(crate) struct JointCtx<'d> {
     /// Present when the joint has rotation DOFs.
     pub(crate) rot: Option<RotJoint>,
     pub(crate) db: Option<(&'d Database, usize)>,
+    pub(crate) cache: Option<&'d PrimitiveCache>,
 }
 
 impl<'d> JointCtx<'d> {
@@ -245,6 +250,7 @@ impl<'d> JointCtx<'d> {
             name: joint.name.clone(),
             rot,
             db: db.zip(db_joint),
+            cache: None,
         })
     }
 }
@@ -294,7 +300,15 @@ pub(crate) fn decode_rotation_segment(
         ),
         _ => None,
     };
-    predict_rotation(kind, prev, prev2, prim, len, &mut sc.pred)?;
+    let resampled = match (kind, jc.db, jc.cache) {
+        (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k)), Some(c))
+            if c.len() == len =>
+        {
+            c.get(db, k, id as usize)?
+        }
+        _ => None,
+    };
+    predict_rotation_with(kind, prev, prev2, prim, resampled, len, &mut sc.pred)?;
     st.segments += 1;
     if prim.is_some() {
         st.primitive_segments += 1;

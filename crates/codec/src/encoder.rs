@@ -13,7 +13,7 @@ use crate::container::{self, Header};
 use crate::error::{Error, Result};
 use crate::joint::{
     apply_rotation, band_weights, code_residual, coeff_classes, cost_estimate, decode_coeffs,
-    grid_for, log, predict_rotation, predict_translation, refine_residual, Dofs, Predictor,
+    grid_for, log, predict_rotation_with, predict_translation, refine_residual, Dofs, Predictor,
     PRIMITIVE_FRAMES,
 };
 use crate::settings::{BodyGroup, ResidualMode, Segmentation, Settings};
@@ -209,6 +209,8 @@ impl<'a> Encoder<'a> {
             translations: vec![Vec::new(); skel.joints.len()],
         };
         let mut reports = Vec::with_capacity(skel.joints.len());
+        // Filled lazily, dropped with this call.
+        let cache = db.map(|d| crate::cache::PrimitiveCache::new(d, st.s_m));
         let mut sc = Scratch::default();
         for (j, joint) in skel.joints.iter().enumerate() {
             enc.joint = j;
@@ -240,6 +242,7 @@ impl<'a> Encoder<'a> {
                     send_lengths: st.segmentation == Segmentation::ZeroCrossing,
                     bound: threshold - MARGIN,
                     db_joint: map[j].and_then(|k| Some((db?, k))),
+                    cache: cache.as_ref(),
                     residual: st.residual,
                     grid: grid_for(threshold)?,
                 };
@@ -412,6 +415,7 @@ pub(crate) struct RotCtx<'c> {
     pub(crate) send_lengths: bool,
     pub(crate) bound: f64,
     pub(crate) db_joint: Option<(&'c Database, usize)>,
+    pub(crate) cache: Option<&'c crate::cache::PrimitiveCache>,
     pub(crate) residual: ResidualMode,
     pub(crate) grid: StepGrid,
 }
@@ -467,7 +471,15 @@ pub(crate) fn encode_rotation_segment(
                 .and_then(|(db, k)| db.primitive(k, id as usize)),
             _ => None,
         };
-        predict_rotation(c, prev, prev2, prim, len, &mut sc.pred)?;
+        let resampled = match (c, ctx.db_joint, ctx.cache) {
+            (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k)), Some(cache))
+                if cache.len() == len =>
+            {
+                cache.get(db, k, id as usize)?
+            }
+            _ => None,
+        };
+        predict_rotation_with(c, prev, prev2, prim, resampled, len, &mut sc.pred)?;
         let err = max_error(&sc.pred, seg, ctx.dofs, ctx.bound);
         if err <= ctx.bound {
             enc.push(Kind::Mode, streams.mode, c.mode(false))?;

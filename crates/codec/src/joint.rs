@@ -111,6 +111,21 @@ pub fn predict_rotation(
     len: usize,
     out: &mut Vec<DQuat>,
 ) -> Result<()> {
+    predict_rotation_with(p, prev, prev2, primitive, None, len, out)
+}
+
+/// [`predict_rotation`] with the primitive already resampled to `len`
+/// frames (from a [`PrimitiveCache`](crate::cache::PrimitiveCache)); the
+/// result is the same.
+pub fn predict_rotation_with(
+    p: Predictor,
+    prev: DQuat,
+    prev2: DQuat,
+    primitive: Option<&[DQuat]>,
+    resampled: Option<&[DQuat]>,
+    len: usize,
+    out: &mut Vec<DQuat>,
+) -> Result<()> {
     out.clear();
     match p {
         Predictor::Hold => out.extend(std::iter::repeat(prev).take(len)),
@@ -124,7 +139,10 @@ pub fn predict_rotation(
             let prim = primitive.ok_or_else(|| {
                 Error::Malformed("primitive predictor without a primitive".into())
             })?;
-            mocap_segment::resample(prim, len, out)?;
+            match resampled {
+                Some(r) if r.len() == len => out.extend_from_slice(r),
+                _ => mocap_segment::resample(prim, len, out)?,
+            }
             if let (Predictor::Anchored(_), Some(&first)) = (p, prim.first()) {
                 let base = prev * first.inverse();
                 for q in out.iter_mut() {

@@ -39,6 +39,7 @@
 //! ```
 
 pub mod bytes;
+pub mod cache;
 pub mod container;
 pub mod decoder;
 pub mod encoder;
@@ -50,6 +51,7 @@ pub mod streams;
 pub mod tally;
 pub mod train;
 
+pub use cache::PrimitiveCache;
 pub use decoder::{Decoded, Decoder, JointStats};
 pub use encoder::{Encoded, Encoder, JointReport, Report};
 pub use error::{Error, Result};

@@ -379,6 +379,29 @@ fn decoder_state_is_small() {
     assert_eq!(frames, c.motion.frame_count());
     println!("61_04 decoder state: at most {worst} bytes");
     assert!(worst <= 64 * 1024, "decoder state {worst} bytes");
+    // While losses are concealed, a lost group holds back the periods after
+    // it until its next packet: more state, still bounded.
+    let config = StreamConfig {
+        joints_per_packet: 8,
+        ..StreamConfig::default()
+    };
+    let lossy_packets = stream(&c, &s, config);
+    let mut rng = Rng(11);
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    let mut lossy_worst = 0;
+    for p in &lossy_packets {
+        if p.kind == PacketKind::Segment && rng.unit() < 0.05 {
+            continue;
+        }
+        dec.push_packet(&p.bytes).unwrap();
+        lossy_worst = lossy_worst.max(dec.state_bytes());
+        while dec.next_frame().is_some() {}
+    }
+    println!("61_04 decoder state at 5 % loss, 8 joints per packet: at most {lossy_worst} bytes");
+    assert!(
+        lossy_worst <= 256 * 1024,
+        "decoder state {lossy_worst} bytes under loss"
+    );
     let mut enc =
         StreamEncoder::new(Some(db()), s, &c.skeleton, StreamInfo::of(&c.motion)).unwrap();
     let mut eworst = 0;
@@ -417,4 +440,36 @@ fn stream_equals_batch_on_bvh_skeletons() {
             assert_eq!(d.motion.channels, c.motion.channels);
         }
     }
+}
+
+#[test]
+fn a_shared_primitive_cache_changes_nothing() {
+    let Some(data) = data() else { return };
+    let c = shared_amc(&data, "05", "05_20");
+    let s = Settings::default().with_intra_period(1);
+    let cache = mocap_codec::PrimitiveCache::new(db(), s.s_m);
+    let plain = stream(&c, &s, StreamConfig::default());
+    let cached = StreamEncoder::new(
+        Some(db()),
+        s.clone(),
+        &c.skeleton,
+        StreamInfo::of(&c.motion),
+    )
+    .unwrap()
+    .with_primitive_cache(&cache)
+    .encode_motion(&c.motion)
+    .unwrap();
+    assert_eq!(plain, cached, "packets with and without the cache");
+    let bytes: Vec<u8> = plain.iter().flat_map(|p| p.bytes.clone()).collect();
+    let a = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&bytes)
+        .unwrap();
+    let b = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .with_primitive_cache(&cache)
+        .decode_all(&bytes)
+        .unwrap();
+    assert_eq!(a.tracks, b.tracks);
+    assert!(cache.bytes() > 0, "the cache was used");
 }

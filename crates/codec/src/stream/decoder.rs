@@ -9,6 +9,7 @@ use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 
+use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
 use crate::decoder::{
     decode_rotation_segment, decode_translation_segment, resolve_database, JointCtx, JointStats,
@@ -166,6 +167,7 @@ struct Active<'d> {
 #[derive(Debug)]
 pub struct StreamDecoder<'d> {
     db: Option<&'d Database>,
+    cache: Option<&'d PrimitiveCache>,
     models: StreamModels,
     models_fp: u64,
     limits: Limits,
@@ -194,6 +196,7 @@ impl<'d> StreamDecoder<'d> {
         let models_fp = models.fingerprint();
         StreamDecoder {
             db,
+            cache: None,
             models,
             models_fp,
             limits: Limits::default(),
@@ -206,6 +209,16 @@ impl<'d> StreamDecoder<'d> {
             ready_pos: 0,
             finished: false,
         }
+    }
+
+    /// Shares stretched primitives with other decoders (see
+    /// [`PrimitiveCache`]); used when it was built for the stream's database
+    /// and `S_M`. Saves the SLERP resampling of every primitive-predicted
+    /// segment without per-stream memory.
+    #[must_use]
+    pub fn with_primitive_cache(mut self, cache: &'d PrimitiveCache) -> Self {
+        self.cache = Some(cache);
+        self
     }
 
     /// Sets the limits applied to packets.
@@ -431,8 +444,13 @@ impl<'d> StreamDecoder<'d> {
         let mut layout = MixedLayout::new();
         let streams = register_static(&mut layout, &self.models, db, &map)?;
         let mut joints = Vec::with_capacity(skel.joints.len());
+        let cache = self
+            .cache
+            .filter(|c| db.is_some_and(|d| c.serves(d)) && c.len() == h.s_m);
         for (j, m) in map.iter().enumerate() {
-            joints.push(JointCtx::new(&skel, j, &h, db, *m)?);
+            let mut jc = JointCtx::new(&skel, j, &h, db, *m)?;
+            jc.cache = cache;
+            joints.push(jc);
         }
         let groups = joint_groups(&skel, per_packet);
         let n = skel.joints.len();

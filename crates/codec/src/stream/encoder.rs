@@ -111,6 +111,7 @@ struct JointEnc {
 #[derive(Debug)]
 pub struct StreamEncoder<'d> {
     db: Option<&'d Database>,
+    cache: Option<&'d crate::cache::PrimitiveCache>,
     settings: Settings,
     config: StreamConfig,
     convention: Convention,
@@ -265,6 +266,7 @@ impl<'d> StreamEncoder<'d> {
         let streams = register_static(&mut layout, models, db, &map)?;
         Ok(StreamEncoder {
             db,
+            cache: None,
             settings,
             config,
             convention: skeleton.convention,
@@ -286,6 +288,18 @@ impl<'d> StreamEncoder<'d> {
             payload_bytes: 0,
             finished: false,
         })
+    }
+
+    /// Shares stretched primitives with other encoders and decoders (see
+    /// [`PrimitiveCache`](crate::PrimitiveCache)); used when it was built for
+    /// this database and `S_M`.
+    #[must_use]
+    pub fn with_primitive_cache(mut self, cache: &'d crate::cache::PrimitiveCache) -> Self {
+        let ok = self.db.is_some_and(|d| cache.serves(d)) && cache.len() == self.settings.s_m;
+        if ok {
+            self.cache = Some(cache);
+        }
+        self
     }
 
     /// Records symbol statistics (for training stream models).
@@ -492,6 +506,7 @@ impl<'d> StreamEncoder<'d> {
 
     fn encode_joint(&mut self, j: usize, len: usize, intra: bool, sink: &mut Sink) -> Result<()> {
         let db = self.db;
+        let cache = self.cache;
         let residual = self.settings.residual;
         let (t_pos, cm) = (self.t_pos, self.cm);
         let sc = &mut self.scratch;
@@ -507,6 +522,7 @@ impl<'d> StreamEncoder<'d> {
                 send_lengths: false,
                 bound: je.threshold - MARGIN,
                 db_joint: je.db_joint.and_then(|k| Some((db?, k))),
+                cache,
                 residual,
                 grid: je.grid,
             };
