@@ -269,11 +269,19 @@ pub fn search_step(
     let mut q = Vec::with_capacity(coeffs.len());
     let mut best: Option<(f64, u32, Vec<i32>)> = None;
     let len = grid.len();
+    // Dead-zone ratios often quantize to the same values at a step: the
+    // check is a full decode, so its outcome is remembered per (step, values).
+    let mut memo: Vec<(u32, Vec<i32>, bool)> = Vec::new();
     'ratios: for ratio in ZERO_RATIOS {
         let mut test = |k: u32, q: &mut Vec<i32>| -> bool {
             let step = grid.step(k).unwrap_or(f64::MAX);
             quantize_weighted(coeffs, weights, step, ratio, q);
-            check(q, step)
+            if let Some((_, _, ok)) = memo.iter().find(|(mk, mq, _)| *mk == k && mq == q) {
+                return *ok;
+            }
+            let ok = check(q, step);
+            memo.push((k, q.clone(), ok));
+            ok
         };
         // Bracket [lo passes, hi fails]: gallop from the hint (a joint's
         // step changes little between segments), else from the finest step.
@@ -401,9 +409,25 @@ pub fn code_residual(
     }
     let mut dec = Vec::with_capacity(res.len());
     let mut ws2 = Workspace::new();
+    // The frame that failed last is tried first: failures tend to recur on
+    // the same frame, and the outcome (all frames pass) does not depend on
+    // the order.
+    let mut last_fail = 0usize;
     Ok(search_step(&c, &w, grid, hint, |q, step| {
-        decode_coeffs(q, len, step, &w, &mut dec, &mut ws2).is_ok()
-            && (0..len).all(|t| check_frame(t, &dec[3 * t..3 * t + 3]))
+        if decode_coeffs(q, len, step, &w, &mut dec, &mut ws2).is_err() {
+            return false;
+        }
+        let first = last_fail.min(len.saturating_sub(1));
+        if len > 0 && !check_frame(first, &dec[3 * first..3 * first + 3]) {
+            return false;
+        }
+        for t in (0..len).filter(|&t| t != first) {
+            if !check_frame(t, &dec[3 * t..3 * t + 3]) {
+                last_fail = t;
+                return false;
+            }
+        }
+        true
     }))
 }
 
