@@ -89,6 +89,40 @@ pub(crate) fn choose_database(a: &DbArgs) -> Result<ChosenDb> {
     })
 }
 
+/// The chosen database if it knows some of the skeleton's joints (an
+/// explicitly named one that knows none is an error), with a line saying
+/// what is used.
+pub(crate) fn fitted_database<'a>(
+    chosen: &'a ChosenDb,
+    skel: &Skeleton,
+    input: &Path,
+) -> Result<(Option<&'a Database>, String)> {
+    let map = mocap_codec::streams::database_map(skel, chosen.db.as_ref());
+    let fitted = map.iter().filter(|m| m.is_some()).count();
+    Ok(match &chosen.db {
+        None => (None, "none".to_string()),
+        Some(_) if fitted == 0 && chosen.explicit => bail!(
+            "database {} knows none of the joints of {} (matched by name and rotation DOF count); \
+             use another --db or --no-db",
+            chosen.origin,
+            input.display()
+        ),
+        Some(_) if fitted == 0 => (
+            None,
+            "none (the built-in database knows none of these joints)".to_string(),
+        ),
+        Some(d) => (
+            Some(d),
+            format!(
+                "{} (fingerprint {:016x}), primitives for {fitted} of {} joints",
+                chosen.origin,
+                d.fingerprint(),
+                skel.joints.len()
+            ),
+        ),
+    })
+}
+
 /// Where a centimetre scale came from.
 pub(crate) fn cm_per_unit(over: Option<f64>, skel: &Skeleton) -> Result<(f64, &'static str)> {
     if let Some(c) = over {
@@ -127,6 +161,15 @@ pub(crate) fn bits_per_frame(bytes: usize, frames: usize) -> f64 {
         0.0
     } else {
         bytes as f64 * 8.0 / frames as f64
+    }
+}
+
+/// `1 packet`, `2 packets`.
+pub(crate) fn plural(n: usize, what: &str) -> String {
+    if n == 1 {
+        format!("1 {what}")
+    } else {
+        format!("{n} {what}s")
     }
 }
 

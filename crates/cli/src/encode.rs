@@ -1,23 +1,30 @@
-//! `mocap encode`: a clip into an `.mcz` stream, with its size and error figures.
+//! `mocap encode`: a clip into an `.mcz` container or, with `--stream`, a
+//! packet file, with its size and error figures.
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
+use mocap_codec::primitives::Database;
 use mocap_codec::settings::BodyGroup;
+use mocap_codec::stream::{
+    default_stream_models, joint_groups, Packet, PacketKind, StreamConfig, StreamEncoder,
+    StreamInfo,
+};
 use mocap_codec::tally::Kind;
 use mocap_codec::{Encoder, Report, ResidualMode, Settings};
+use mocap_io::clip;
 
 use crate::common::{self, bits_per_frame, num, percent, ratio};
-use crate::DbArgs;
+use crate::{packets, DbArgs};
 
 /// Options of `mocap encode`.
 #[derive(Args, Debug)]
 pub(crate) struct EncodeArgs {
     /// Input `.amc` or `.bvh`.
     input: PathBuf,
-    /// Output stream (`.mcz`).
-    #[arg(short, long, value_name = "OUT.mcz")]
+    /// Output: an `.mcz` container, or with `--stream` a packet file.
+    #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
     /// Skeleton of an AMC input (default: found next to it).
     #[arg(long)]
@@ -54,8 +61,28 @@ pub(crate) struct EncodeArgs {
     /// frame and share) and per kind of symbol. Bits are the encoder's
     /// estimates from its symbol statistics; the real payload is shown next
     /// to their total.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "stream")]
     report: bool,
+    /// Write a packet file (the real-time stream: header, segment and end
+    /// packets, concatenated) instead of a container.
+    #[arg(long)]
+    stream: bool,
+    /// Code every N-th segment of a track without reference to earlier ones
+    /// (1: every segment, so a lost packet costs only its own frames; 0: only
+    /// the first). Default 1 with `--stream`, else 0.
+    #[arg(long, value_name = "N")]
+    intra_period: Option<usize>,
+    /// Joints (with channels) per segment packet; 0 = all joints in one
+    /// packet per period.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
+    joints_per_packet: usize,
+    /// Repeat the header packet every N periods so a receiver may join late
+    /// (0: only at the start).
+    #[arg(long, value_name = "N", default_value_t = 32, requires = "stream")]
+    header_interval: usize,
+    /// Stream id written in every packet.
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
+    stream_id: u32,
 }
 
 pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
@@ -63,30 +90,8 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
     let (skel, motion) = (&c.skeleton, &c.motion);
     let (cm, cm_origin) = common::cm_per_unit(a.cm_per_unit, skel)?;
     let chosen = common::choose_database(&a.db)?;
-    let map = mocap_codec::streams::database_map(skel, chosen.db.as_ref());
-    let fitted = map.iter().filter(|m| m.is_some()).count();
-    let (db, db_line) = match &chosen.db {
-        None => (None, "none".to_string()),
-        Some(_) if fitted == 0 && chosen.explicit => bail!(
-            "database {} knows none of the joints of {} (matched by name and rotation DOF count); \
-             use another --db or --no-db",
-            chosen.origin,
-            a.input.display()
-        ),
-        Some(_) if fitted == 0 => (
-            None,
-            "none (the built-in database knows none of these joints)".to_string(),
-        ),
-        Some(d) => (
-            Some(d),
-            format!(
-                "{} (fingerprint {:016x}), primitives for {fitted} of {} joints",
-                chosen.origin,
-                d.fingerprint(),
-                skel.joints.len()
-            ),
-        ),
-    };
+    let (db, db_line) = common::fitted_database(&chosen, skel, &a.input)?;
+    let intra_period = a.intra_period.unwrap_or(usize::from(a.stream));
     let settings = Settings {
         t_l: a.tl,
         t_u_ratio: a.tu_ratio,
@@ -101,7 +106,15 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
         embed_skeleton: !a.no_skeleton,
         ..Settings::default()
     }
-    .with_s_m(a.sm);
+    .with_s_m(a.sm)
+    .with_intra_period(intra_period);
+    let scale = Scale {
+        cm,
+        origin: cm_origin,
+    };
+    if a.stream {
+        return run_stream(a, &c, db, settings, &db_line, &scale);
+    }
     let enc = Encoder::new(db, settings.clone())
         .context("bad encoder settings")?
         .encode(skel, motion)
@@ -110,20 +123,7 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
         .with_context(|| format!("cannot write {}", a.output.display()))?;
 
     let r = &enc.report;
-    let dofs = skel.channel_count();
-    println!(
-        "input:     {} ({}, {} joints, {} frames at {} fps)",
-        a.input.display(),
-        c.format,
-        skel.joints.len(),
-        r.frames,
-        num(motion.fps)
-    );
-    println!("database:  {db_line}");
-    println!(
-        "raw:       {} B ({dofs} DOF values x 4 B x {} frames)",
-        r.raw_bytes, r.frames
-    );
+    print_input(a, &c, r.frames, &db_line, r.raw_bytes);
     println!(
         "payload:   {} B, ratio {} vs raw, {:.1} bits/frame",
         r.payload_bytes,
@@ -141,6 +141,72 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
         ratio(r.raw_bytes, r.total_bytes),
         bits_per_frame(r.total_bytes, r.frames)
     );
+    if settings.intra_period > 0 {
+        println!("intra:     {}", intra_note(settings.intra_period));
+    }
+    let translation = r
+        .joints
+        .iter()
+        .any(|j| j.max_translation_cm.is_some())
+        .then_some(r.max_translation_cm);
+    print_errors(
+        &settings,
+        r.max_distance_lower,
+        r.max_distance_upper,
+        translation,
+        &scale,
+    );
+    if a.report {
+        print_report(r);
+    }
+    println!("wrote {}", a.output.display());
+    Ok(())
+}
+
+/// Centimetres per skeleton unit and where the figure came from.
+struct Scale {
+    cm: f64,
+    origin: &'static str,
+}
+
+/// The lines every encoding starts with: input, database, raw size.
+fn print_input(a: &EncodeArgs, c: &clip::Clip, frames: usize, db_line: &str, raw: u64) {
+    let skel = &c.skeleton;
+    println!(
+        "input:     {} ({}, {} joints, {frames} frames at {} fps)",
+        a.input.display(),
+        c.format,
+        skel.joints.len(),
+        num(c.motion.fps)
+    );
+    println!("database:  {db_line}");
+    println!(
+        "raw:       {raw} B ({} DOF values x 4 B x {frames} frames)",
+        skel.channel_count()
+    );
+}
+
+/// What an intra period means for losses.
+fn intra_note(period: usize) -> String {
+    match period {
+        0 => "only the first segment of a track is coded on its own (intra period 0)".into(),
+        1 => "every segment coded on its own (intra period 1): a lost packet costs only its frames"
+            .into(),
+        n => format!(
+            "every {n}th segment coded on its own (intra period {n}): a loss drifts into \
+             later segments until the next one"
+        ),
+    }
+}
+
+/// The largest errors per body group, with the bounds they are held to.
+fn print_errors(
+    settings: &Settings,
+    lower: f64,
+    upper: f64,
+    translation_cm: Option<f64>,
+    scale: &Scale,
+) {
     let bounded = settings.residual == ResidualMode::Bounded;
     let bound = |b: String| {
         if bounded {
@@ -150,26 +216,149 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
         }
     };
     println!(
-        "max d lower: {:.6} (t_L {})",
-        r.max_distance_lower,
+        "max d lower: {lower:.6} (t_L {})",
         bound(format!("{}", settings.t_l))
     );
     println!(
-        "max d upper: {:.6} (t_U {})",
-        r.max_distance_upper,
+        "max d upper: {upper:.6} (t_U {})",
         bound(format!("{}", settings.threshold(BodyGroup::Upper)))
     );
-    if r.joints.iter().any(|j| j.max_translation_cm.is_some()) {
+    if let Some(t) = translation_cm {
         println!(
-            "max translation: {:.6} cm (t_pos {}; {} cm per unit from {cm_origin})",
-            r.max_translation_cm,
+            "max translation: {t:.6} cm (t_pos {}; {} cm per unit from {})",
             bound(format!("{} cm", settings.t_pos_cm)),
-            num(cm)
+            num(scale.cm),
+            scale.origin
         );
     }
-    if a.report {
-        print_report(r);
+}
+
+/// `mocap encode --stream`: frames pushed one by one into a stream encoder,
+/// the packets concatenated into a packet file.
+fn run_stream(
+    a: &EncodeArgs,
+    c: &clip::Clip,
+    db: Option<&Database>,
+    settings: Settings,
+    db_line: &str,
+    scale: &Scale,
+) -> Result<()> {
+    let (skel, motion) = (&c.skeleton, &c.motion);
+    let config = StreamConfig {
+        stream_id: a.stream_id,
+        joints_per_packet: a.joints_per_packet,
+        header_interval: a.header_interval,
+    };
+    let models = default_stream_models().context("cannot load the stream models")?;
+    let mut enc = StreamEncoder::with_options(
+        db,
+        settings.clone(),
+        skel,
+        StreamInfo::of(motion),
+        config,
+        &models,
+    )
+    .context("bad stream settings")?;
+    let mut packets: Vec<Packet> = Vec::new();
+    let fail = || format!("cannot encode {}", a.input.display());
+    for f in 0..motion.frame_count() {
+        let frame = motion.frame(f).unwrap_or(&[]);
+        packets.extend(enc.push_frame(frame).with_context(fail)?);
     }
+    packets.extend(enc.finish().with_context(fail)?);
+    let bytes: Vec<u8> = packets
+        .iter()
+        .flat_map(|p| p.bytes.iter().copied())
+        .collect();
+    std::fs::write(&a.output, &bytes)
+        .with_context(|| format!("cannot write {}", a.output.display()))?;
+
+    let frames = motion.frame_count();
+    let raw = motion.raw_bytes();
+    print_input(a, c, frames, db_line, raw);
+    let count = |k: PacketKind| packets.iter().filter(|p| p.kind == k).count();
+    let (headers, segments, ends) = (
+        count(PacketKind::Header),
+        count(PacketKind::Segment),
+        count(PacketKind::End),
+    );
+    let groups = joint_groups(skel, a.joints_per_packet).len();
+    let layout = if a.joints_per_packet == 0 {
+        "all joints in one packet per period".to_string()
+    } else {
+        format!(
+            "{} joints per packet, {} per period",
+            a.joints_per_packet,
+            common::plural(groups, "packet")
+        )
+    };
+    let repeat = if a.header_interval == 0 {
+        "header only at the start".to_string()
+    } else {
+        format!("header every {} periods", a.header_interval)
+    };
+    println!(
+        "packets:   {} ({headers} header, {segments} segment, {ends} end), stream id {}; {layout}; {repeat}",
+        packets.len(),
+        a.stream_id
+    );
+    let payload = enc.payload_bytes();
+    let header_bytes: usize = packets
+        .iter()
+        .filter(|p| p.kind == PacketKind::Header)
+        .map(|p| p.bytes.len())
+        .sum();
+    let total = bytes.len();
+    let framing = total.saturating_sub(payload + header_bytes);
+    println!(
+        "payload:   {payload} B in segment packets, ratio {} vs raw, {:.1} bits/frame",
+        ratio(raw, payload),
+        bits_per_frame(payload, frames)
+    );
+    println!(
+        "total:     {total} B, ratio {} vs raw, {:.1} bits/frame",
+        ratio(raw, total),
+        bits_per_frame(total, frames)
+    );
+    let first = packets.first().map(|p| p.bytes.as_slice()).unwrap_or(&[]);
+    let skel_note = match packets::read_header(first, Some(skel)) {
+        Ok(h) if h.header.skeleton_embedded => {
+            format!("skeleton embedded, {} B of each", h.header.skeleton_bytes)
+        }
+        _ => "skeleton by fingerprint".to_string(),
+    };
+    println!(
+        "bytes:     segments {payload} B (entropy-coded payload), headers {header_bytes} B \
+         ({}; {skel_note}), framing {framing} B (sync, kind, ids, lengths, \
+         frame and joint ranges, CRC; end packet)",
+        common::plural(headers, "packet")
+    );
+    println!("intra:     {}", intra_note(settings.intra_period));
+    println!(
+        "delay:     a frame leaves at most S_M - 1 = {} frames ({:.3} s at {} fps) after it arrives",
+        settings.s_m - 1,
+        (settings.s_m - 1) as f64 / motion.fps,
+        num(motion.fps)
+    );
+    let reports = enc.joint_reports();
+    let worst = |g: BodyGroup| {
+        reports
+            .iter()
+            .filter(|j| j.group == g)
+            .map(|j| j.max_distance)
+            .fold(0.0, f64::max)
+    };
+    let translation = reports
+        .iter()
+        .filter_map(|j| j.max_translation_cm)
+        .reduce(f64::max);
+    print_errors(
+        &settings,
+        worst(BodyGroup::Lower),
+        worst(BodyGroup::Upper),
+        translation,
+        scale,
+    );
     println!("wrote {}", a.output.display());
     Ok(())
 }

@@ -1,12 +1,16 @@
 //! The `mocap` command-line tool: inspect and convert motion-capture clips,
-//! train primitive databases, encode and decode `.mcz` streams, and compare
-//! a decoded clip with its original.
+//! train primitive databases, encode and decode `.mcz` containers and
+//! real-time packet files, simulate a lossy channel, benchmark the stream
+//! codec, and compare a decoded clip with its original.
 
+mod bench;
 mod common;
 mod compare;
 mod decode;
 mod encode;
 mod inspect;
+mod packets;
+mod simulate;
 mod train;
 mod viewer_cmds;
 
@@ -42,11 +46,14 @@ pub(crate) struct DbArgs {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Print what a clip or an `.mcz` stream holds.
+    /// Print what a clip, an `.mcz` container or a packet file holds.
     ///
     /// For `.bvh`/`.amc`: format, joints, DOFs, frames, frame rate, duration
     /// and raw size. For `.mcz` (recognised by extension or content): the
-    /// container header, sizes, bits per frame, and whether the payload decodes.
+    /// container header, sizes, bits per frame, and whether the payload
+    /// decodes. For a packet file (recognised by content): the stream
+    /// header, packet counts and bytes by kind, damage and sequence gaps,
+    /// and a check decode with its losses.
     Inspect {
         /// A `.bvh`, `.amc` or `.mcz` file.
         file: PathBuf,
@@ -59,6 +66,9 @@ enum Cmd {
         fps: Option<f64>,
         #[command(flatten)]
         db: DbArgs,
+        /// Packet files: the stream id to show (default: that of the first header).
+        #[arg(long, value_name = "N")]
+        stream_id: Option<u32>,
     },
     /// Convert between AMC and BVH (or rewrite in the same format).
     Convert {
@@ -79,10 +89,16 @@ enum Cmd {
     },
     /// Train a primitive database from clips (one skeleton family).
     Train(train::TrainArgs),
-    /// Encode a clip into an `.mcz` stream.
+    /// Encode a clip into an `.mcz` container, or with `--stream` a packet file.
     Encode(encode::EncodeArgs),
-    /// Decode an `.mcz` stream to `.amc` (with `.asf`) or `.bvh`.
+    /// Decode an `.mcz` container or a packet file to `.amc` (with `.asf`) or `.bvh`.
     Decode(decode::DecodeArgs),
+    /// Drop and damage packets of a packet file as a lossy channel would
+    /// (reproducible for a seed).
+    SimulateLoss(simulate::SimulateArgs),
+    /// Stream encoder and decoder figures on a clip: per-frame latency
+    /// percentiles, throughput, bytes and state, for one or many streams.
+    StreamBench(bench::BenchArgs),
     /// Compare a decoded clip with its original: rotation error per joint and
     /// joint position error.
     Compare(compare::CompareArgs),
@@ -100,7 +116,13 @@ enum Cmd {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
-        Cmd::Inspect { file, asf, fps, db } => inspect::run(&file, asf.as_deref(), fps, &db),
+        Cmd::Inspect {
+            file,
+            asf,
+            fps,
+            db,
+            stream_id,
+        } => inspect::run(&file, asf.as_deref(), fps, &db, stream_id),
         Cmd::Convert {
             input,
             output,
@@ -119,6 +141,8 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Train(a) => train::run(&a),
         Cmd::Encode(a) => encode::run(&a),
         Cmd::Decode(a) => decode::run(&a),
+        Cmd::SimulateLoss(a) => simulate::run(&a),
+        Cmd::StreamBench(a) => bench::run(&a),
         Cmd::Compare(a) => compare::run(&a),
         Cmd::View(c) => viewer_cmds::run_view(&c),
         Cmd::Plot(c) => viewer_cmds::run_plot(&c),

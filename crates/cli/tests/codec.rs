@@ -1,95 +1,11 @@
 //! End-to-end tests of `mocap train/encode/inspect/decode/compare` on the
 //! bundled fixtures, plus one test on a shared CMU clip when present.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn fixtures() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
-}
+use std::path::Path;
 
-fn amc() -> String {
-    fixtures().join("asf-amc/tiny.amc").display().to_string()
-}
-
-fn asf() -> String {
-    fixtures().join("asf-amc/tiny.asf").display().to_string()
-}
-
-fn bvh() -> String {
-    fixtures().join("bvh/tiny.bvh").display().to_string()
-}
-
-/// A fresh scratch directory per test.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("mocap-cli-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Scratch(d)
-    }
-    fn path(&self, file: &str) -> String {
-        self.0.join(file).display().to_string()
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-struct Run {
-    ok: bool,
-    out: String,
-    err: String,
-}
-
-fn mocap(args: &[&str]) -> Run {
-    let o = Command::new(env!("CARGO_BIN_EXE_mocap"))
-        .args(args)
-        .output()
-        .expect("run mocap");
-    Run {
-        ok: o.status.success(),
-        out: String::from_utf8_lossy(&o.stdout).into_owned(),
-        err: String::from_utf8_lossy(&o.stderr).into_owned(),
-    }
-}
-
-/// Runs a command that must succeed.
-fn ok(args: &[&str]) -> String {
-    let r = mocap(args);
-    assert!(r.ok, "mocap {args:?} failed: {}", r.err);
-    r.out
-}
-
-/// Runs a command that must fail with exactly one `error: ` line; returns it.
-fn fails(args: &[&str]) -> String {
-    let r = mocap(args);
-    assert!(!r.ok, "mocap {args:?} succeeded: {}", r.out);
-    let line = r.err.trim_end();
-    assert_eq!(line.lines().count(), 1, "mocap {args:?}: {}", r.err);
-    assert!(line.starts_with("error: "), "{line}");
-    line.to_string()
-}
-
-/// The number right after `prefix` at the start of a line.
-fn value(out: &str, prefix: &str) -> f64 {
-    let line = out
-        .lines()
-        .find(|l| l.starts_with(prefix))
-        .unwrap_or_else(|| panic!("no `{prefix}` in:\n{out}"));
-    let tok = line[prefix.len()..]
-        .split_whitespace()
-        .next()
-        .unwrap_or_else(|| panic!("no value in `{line}`"));
-    tok.trim_end_matches(',')
-        .parse()
-        .unwrap_or_else(|_| panic!("bad number `{tok}` in `{line}`"))
-}
+use common::{amc, asf, bvh, fails, mocap, ok, value, Scratch};
 
 fn encode_tiny_amc(s: &Scratch, name: &str, extra: &[&str]) -> (String, String) {
     let out = s.path(name);

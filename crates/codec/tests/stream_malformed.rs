@@ -194,8 +194,9 @@ proptest! {
             }
             let _ = dec.push_packet(&fixed_crc(b));
             while let Some(f) = dec.next_frame() {
+                // In order; a jump only after an outage beyond the gap limit.
                 if let Some(l) = last {
-                    prop_assert_eq!(f.index, l + 1);
+                    prop_assert!(f.index > l);
                 }
                 last = Some(f.index);
             }
@@ -203,9 +204,82 @@ proptest! {
         let _ = dec.finish();
         while let Some(f) = dec.next_frame() {
             if let Some(l) = last {
-                prop_assert_eq!(f.index, l + 1);
+                prop_assert!(f.index > l);
             }
             last = Some(f.index);
         }
     }
+}
+
+/// A synthetic motion of the tiny skeleton with `frames` frames.
+fn long_motion(frames: usize) -> (mocap_io::Skeleton, mocap_io::Motion) {
+    let c = tiny_amc();
+    let mut m = c.motion.clone();
+    let n = m.channels;
+    m.values.clear();
+    for f in 0..frames {
+        for k in 0..n {
+            m.values
+                .push(((f as f64) * 0.01 * (k + 1) as f64).sin() * 20.0);
+        }
+    }
+    (c.skeleton, m)
+}
+
+#[test]
+fn outages_longer_than_the_gap_limit_still_give_every_frame() {
+    let (skel, m) = long_motion(6000);
+    let s = Settings::default().with_intra_period(1);
+    let packets = StreamEncoder::new(Some(db()), s, &skel, StreamInfo::of(&m))
+        .unwrap()
+        .encode_motion(&m)
+        .unwrap();
+    let all: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
+    let reference = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&all)
+        .unwrap();
+    // A 5160-frame outage in the middle (longer than max_gap_frames).
+    let mid: Vec<u8> = packets
+        .iter()
+        .filter(|p| {
+            !(p.kind == PacketKind::Segment && p.frames.start >= 640 && p.frames.end <= 5800)
+        })
+        .flat_map(|p| p.bytes.clone())
+        .collect();
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&mid)
+        .unwrap();
+    assert_eq!(d.tracks.frames, 6000);
+    for f in (0..640).chain(5824..6000) {
+        assert!(
+            d.status[f]
+                .iter()
+                .all(|s| *s == mocap_codec::JointStatus::Decoded),
+            "frame {f}"
+        );
+        for (j, t) in reference.tracks.rotations.iter().enumerate() {
+            assert_eq!(
+                d.tracks.rotations[j].get(f),
+                t.get(f),
+                "joint {j} frame {f}"
+            );
+        }
+    }
+    assert!(d.status[3000]
+        .iter()
+        .all(|s| *s == mocap_codec::JointStatus::Concealed));
+    // Every segment lost: the end packet still gives the frame count.
+    let none: Vec<u8> = packets
+        .iter()
+        .filter(|p| p.kind != PacketKind::Segment)
+        .flat_map(|p| p.bytes.clone())
+        .collect();
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&none)
+        .unwrap();
+    assert_eq!(d.tracks.frames, 6000);
+    assert!(d.events.iter().any(|e| matches!(e, Event::Lost { .. })));
 }

@@ -153,6 +153,11 @@ struct Active<'d> {
     late_join: bool,
     /// A segment packet has been seen.
     started: bool,
+    /// Newest period decoded.
+    newest: usize,
+    /// The short (last) period once seen, and its frame count.
+    short_period: Option<usize>,
+    short_frames: usize,
     stats: Vec<JointStats>,
     sc: SegScratch,
     trans_grid: mocap_residual::StepGrid,
@@ -245,6 +250,12 @@ impl<'d> StreamDecoder<'d> {
     /// The stream header, once one has arrived.
     pub fn header(&self) -> Option<&Header> {
         self.st.as_ref().map(|a| &a.header)
+    }
+
+    /// The joint groups of the stream's segment packets (skeleton joint
+    /// index ranges), once a header has arrived.
+    pub fn joint_groups(&self) -> &[Range<usize>] {
+        self.st.as_ref().map_or(&[], |a| &a.groups)
     }
 
     /// The skeleton, once a header has arrived.
@@ -473,6 +484,9 @@ impl<'d> StreamDecoder<'d> {
             end_frames: None,
             late_join: seq > 0,
             started: false,
+            newest: 0,
+            short_period: None,
+            short_frames: 0,
             stats: vec![JointStats::default(); n],
             sc: SegScratch::default(),
         });
@@ -484,8 +498,15 @@ impl<'d> StreamDecoder<'d> {
             self.events.push_back(Event::NoHeader);
             return Ok(Accepted::Ignored);
         };
-        let mut r = crate::bytes::ByteReader::new(body);
-        let total = r.bounded("frame count", self.limits.max_frames as u64)? as usize;
+        let total = super::parse_end_body(body, self.limits.max_frames)?;
+        let covered = a.short_period.map_or(a.newest * a.header.s_m, |q| {
+            q * a.header.s_m + a.short_frames
+        });
+        if a.started && total < covered {
+            return Err(Error::Malformed(format!(
+                "end packet says {total} frames, segments cover {covered}"
+            )));
+        }
         a.end_frames = Some(total);
         Ok(Accepted::End)
     }
@@ -664,6 +685,11 @@ impl<'d> StreamDecoder<'d> {
             pb.trans[j] = t;
         }
         pb.groups[g] = GroupState::Decoded;
+        a.newest = a.newest.max(p);
+        if b.frames < s_m {
+            a.short_period = Some(p);
+            a.short_frames = b.frames;
+        }
         a.next = if g + 1 < a.groups.len() {
             (p, g + 1)
         } else {
@@ -698,16 +724,58 @@ impl<'d> StreamDecoder<'d> {
         while let Some(f) = self.next_frame() {
             frames.push(f);
         }
-        let events: Vec<Event> = self.events.drain(..).collect();
+        let mut events: Vec<Event> = self.events.drain(..).collect();
         let a = self
             .st
             .take()
             .ok_or_else(|| Error::Malformed("no stream header in the packets".into()))?;
-        let first = frames.first().map_or(0, |f| f.index);
-        if frames.iter().enumerate().any(|(i, f)| f.index != first + i) {
-            return Err(Error::Malformed("frames out of order".into()));
-        }
         let n = a.skeleton.joints.len();
+        let first = frames.first().map_or(0, |f| f.index);
+        let first = if a.late_join { first } else { 0 };
+        // Frames the streaming interface skips (an outage longer than
+        // `max_gap_frames`, or a lost tail) are filled here by holding, up to
+        // the end packet's count: a whole-stream decode has the memory anyway,
+        // within the frames x channels limit.
+        let end = a
+            .end_frames
+            .unwrap_or_else(|| frames.last().map_or(first, |f| f.index + 1));
+        let channels = a.skeleton.channel_count().max(1);
+        if end.saturating_sub(first).saturating_mul(channels) > self.limits.max_values {
+            return Err(Error::LimitExceeded {
+                what: "frames x channels",
+                limit: self.limits.max_values as u64,
+                found: (end.saturating_sub(first) as u64).saturating_mul(channels as u64),
+            });
+        }
+        let held = |index: usize, like: Option<&Frame>| Frame {
+            index,
+            rotations: like.map_or_else(|| vec![DQuat::IDENTITY; n], |f| f.rotations.clone()),
+            translations: like.map_or_else(|| vec![DVec3::ZERO; n], |f| f.translations.clone()),
+            status: vec![JointStatus::Concealed; n],
+        };
+        let mut filled: Vec<Frame> = Vec::with_capacity(end.saturating_sub(first));
+        for f in frames {
+            if f.index < first + filled.len() {
+                return Err(Error::Malformed("frames out of order".into()));
+            }
+            while first + filled.len() < f.index {
+                let h = held(first + filled.len(), filled.last());
+                filled.push(h);
+            }
+            filled.push(f);
+        }
+        let tail = first + filled.len();
+        while first + filled.len() < end {
+            let h = held(first + filled.len(), filled.last());
+            filled.push(h);
+        }
+        if tail < end {
+            events.push(Event::Lost {
+                frames: tail..end,
+                joints: 0..n,
+            });
+        }
+        let frames = filled;
         let mut tracks = Tracks {
             frames: frames.len(),
             fps: a.header.fps,

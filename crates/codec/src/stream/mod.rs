@@ -81,6 +81,43 @@ pub(crate) fn write_header_body(container: &[u8], models: u64, config: &StreamCo
     w.buf
 }
 
+/// The body of a header packet, parsed (see [`packet`] for the layout).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HeaderBody<'a> {
+    /// The `MOCZ` container header (frame count 0, empty payload); read it
+    /// with [`container::read`](crate::container::read).
+    pub container: &'a [u8],
+    /// Fingerprint of the stream models the packets are coded with.
+    pub models_fingerprint: u64,
+    /// Joints with channels per segment packet (0 = all).
+    pub joints_per_packet: usize,
+}
+
+impl<'a> HeaderBody<'a> {
+    /// Parses a header packet's body.
+    pub fn parse(body: &'a [u8]) -> Result<Self> {
+        let (container, models_fingerprint, joints_per_packet) = read_header_body(body)?;
+        Ok(HeaderBody {
+            container,
+            models_fingerprint,
+            joints_per_packet,
+        })
+    }
+}
+
+/// Parses an end packet's body: the total frame count (bounded by
+/// `max_frames`).
+pub fn parse_end_body(body: &[u8], max_frames: usize) -> Result<usize> {
+    let mut r = ByteReader::new(body);
+    let n = r.bounded("frame count", max_frames as u64)? as usize;
+    if r.remaining() != 0 {
+        return Err(crate::Error::Malformed(
+            "bytes after the end packet's frame count".into(),
+        ));
+    }
+    Ok(n)
+}
+
 /// Parses a header packet body: container bytes, models fingerprint, joints
 /// per packet.
 pub(crate) fn read_header_body(body: &[u8]) -> Result<(&[u8], u64, usize)> {
