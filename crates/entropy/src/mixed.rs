@@ -13,11 +13,12 @@ use crate::coefficients::{
     uint_extra_bits, uint_join, uint_split, MAG_TOKENS, RUN_CONTINUES, UINT_TOKENS, VALUE_ALPHABET,
 };
 use crate::context::{
-    contexts, Walker, GT_FLAGS, MAG_CONTEXTS, MAX_CLASSES, MAX_STRIDE, SIGN_CONTEXTS, SIG_PER_CLASS,
+    sig_context, value_contexts, GeometryCache, Layout, Pos, Positions, StepSums, GT_FLAGS,
+    MAG_CONTEXTS, MAX_CLASSES, MAX_STRIDE, SIGN_CONTEXTS, SIG_PER_CLASS,
 };
 use crate::model::{
     coder_exhausted, normalize, read_bare_payload, read_payload, write_bare_payload, write_payload,
-    Ans, CodingModel, Raw,
+    Ans, Binary, CodingModel, Raw,
 };
 use crate::{
     CategoricalModel, CtxModelSet, Error, Limits, Result, StreamKind, FORMAT_VERSION, PRECISION,
@@ -427,17 +428,139 @@ impl CtxCounts {
     }
 }
 
-/// The models of one context channel, per context (`None`: the context never occurred).
+/// The models of one context channel, per context (`None`: the context never occurred),
+/// with their binary models in the compact form the coding loops index directly.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct CtxModels {
-    pub(crate) sig: Vec<Option<CodingModel>>,
-    pub(crate) gt: Vec<Option<CodingModel>>,
-    pub(crate) mag: Option<CodingModel>,
-    pub(crate) sign: Vec<Option<CodingModel>>,
+    sig: Vec<Option<CodingModel>>,
+    gt: Vec<Option<CodingModel>>,
+    mag: Option<CodingModel>,
+    sign: Vec<Option<CodingModel>>,
+    fast: CtxTables,
 }
 
+/// [`Binary`] forms of the models of a context channel; contexts beyond a channel's models
+/// are [`Binary::MISSING`].
+#[derive(Debug, Clone)]
+struct CtxTables {
+    sig: [Binary; MAX_SIG_CONTEXTS],
+    gt: [Binary; GT_FLAGS * MAG_CONTEXTS],
+    sign: [Binary; SIGN_CONTEXTS],
+}
+
+/// The compact forms and the models of one group of binary contexts, and a context in it.
+type BinaryGroup<'a> = (&'a [Binary], &'a [Option<CodingModel>], usize);
+
+/// Significance contexts of a channel with the most classes.
+const MAX_SIG_CONTEXTS: usize = MAX_CLASSES as usize * SIG_PER_CLASS;
+
+impl Default for CtxTables {
+    fn default() -> Self {
+        Self {
+            sig: [Binary::MISSING; MAX_SIG_CONTEXTS],
+            gt: [Binary::MISSING; GT_FLAGS * MAG_CONTEXTS],
+            sign: [Binary::MISSING; SIGN_CONTEXTS],
+        }
+    }
+}
+
+/// Error of a context without a model, on the decoder's side.
+const NO_MODEL_DECODE: Error = Error::Malformed("context has no model in this stream");
+/// Error of a context without a model, on the encoder's side.
+const NO_MODEL_ENCODE: Error = Error::Coder("context symbol without a model");
+
 impl CtxModels {
-    pub(crate) fn get(&self, table: Table) -> Option<&CodingModel> {
+    pub(crate) fn new(
+        sig: Vec<Option<CodingModel>>,
+        gt: Vec<Option<CodingModel>>,
+        mag: Option<CodingModel>,
+        sign: Vec<Option<CodingModel>>,
+    ) -> Self {
+        let mut fast = CtxTables::default();
+        for (out, models) in [
+            (&mut fast.sig[..], &sig),
+            (&mut fast.gt[..], &gt),
+            (&mut fast.sign[..], &sign),
+        ] {
+            for (b, m) in out.iter_mut().zip(models) {
+                *b = Binary::of(m.as_ref());
+            }
+        }
+        Self {
+            sig,
+            gt,
+            mag,
+            sign,
+            fast,
+        }
+    }
+
+    /// The binary models of `table`: compact forms and the models themselves.
+    #[inline(always)]
+    fn binary(&self, table: Table) -> Option<BinaryGroup<'_>> {
+        match table {
+            Table::Sig(c) => Some((&self.fast.sig, &self.sig, usize::from(c))),
+            Table::Gt(c) => Some((&self.fast.gt, &self.gt, usize::from(c))),
+            Table::Sign(c) => Some((&self.fast.sign, &self.sign, usize::from(c))),
+            _ => None,
+        }
+    }
+
+    /// Pops a binary symbol of context `c` of one of the binary groups (`fast`, `models`).
+    #[inline(always)]
+    fn decode_in(
+        coder: &mut Ans,
+        fast: &[Binary],
+        models: &[Option<CodingModel>],
+        c: usize,
+    ) -> Result<u32> {
+        fast.get(c).copied().unwrap_or_default().decode(
+            coder,
+            || models.get(c).and_then(Option::as_ref),
+            NO_MODEL_DECODE,
+        )
+    }
+
+    #[inline(always)]
+    fn decode_sig(&self, coder: &mut Ans, c: usize) -> Result<u32> {
+        Self::decode_in(coder, &self.fast.sig, &self.sig, c)
+    }
+
+    #[inline(always)]
+    fn decode_gt(&self, coder: &mut Ans, c: usize) -> Result<u32> {
+        Self::decode_in(coder, &self.fast.gt, &self.gt, c)
+    }
+
+    #[inline(always)]
+    fn decode_sign(&self, coder: &mut Ans, c: usize) -> Result<u32> {
+        Self::decode_in(coder, &self.fast.sign, &self.sign, c)
+    }
+
+    /// Pops a magnitude token and its extra bits; returns the magnitude minus 3.
+    fn decode_mag(&self, coder: &mut Ans, raw: Raw) -> Result<u32> {
+        let t = self.mag.as_ref().ok_or(NO_MODEL_DECODE)?.decode(coder)?;
+        let extra = raw.pop(coder, uint_extra_bits(t))?;
+        uint_join(t, extra).ok_or(Error::Malformed("token out of range"))
+    }
+
+    /// Pushes `symbol` of `table`, as the model [`get`](Self::get) returns would.
+    #[inline(always)]
+    fn encode(&self, coder: &mut Ans, table: Table, symbol: u32) -> Result<()> {
+        match self.binary(table) {
+            Some((fast, models, c)) => fast.get(c).copied().unwrap_or_default().encode(
+                coder,
+                symbol,
+                || models.get(c).and_then(Option::as_ref),
+                NO_MODEL_ENCODE,
+            ),
+            None => self
+                .get(table)
+                .ok_or(NO_MODEL_ENCODE)?
+                .encode(coder, symbol),
+        }
+    }
+
+    fn get(&self, table: Table) -> Option<&CodingModel> {
         let (models, c) = match table {
             Table::Sig(c) => (&self.sig, c),
             Table::Gt(c) => (&self.gt, c),
@@ -453,16 +576,16 @@ impl CtxModels {
 #[derive(Debug, Clone)]
 enum CtxSource {
     /// Built from the data and stored in the stream header.
-    Data(CtxModels),
+    Data(Box<CtxModels>),
     /// Trained tables shared by encoder and decoder.
     External(CtxModelSet),
 }
 
 impl CtxSource {
-    fn get(&self, table: Table) -> Option<&CodingModel> {
+    fn models(&self) -> &CtxModels {
         match self {
-            Self::Data(models) => models.get(table),
-            Self::External(set) => set.models().get(table),
+            Self::Data(models) => models,
+            Self::External(set) => set.models(),
         }
     }
 }
@@ -821,7 +944,9 @@ impl MixedEncoder {
         for (slot, counts) in self.layout.ctx.iter().zip(&self.ctx) {
             ctx_models.push(match &slot.external {
                 Some(set) => CtxSource::External(set.clone()),
-                None => CtxSource::Data(write_ctx_tables(&mut header, slot.spec, counts)?),
+                None => {
+                    CtxSource::Data(Box::new(write_ctx_tables(&mut header, slot.spec, counts)?))
+                }
             });
         }
 
@@ -830,6 +955,7 @@ impl MixedEncoder {
         let mut ctx_end = self.ctx_values.len();
         let mut ctx_lens = self.ctx_lens.iter().rev();
         let mut block = Vec::new();
+        let mut geometry = GeometryCache::default();
         // Reverse order, and within an item the extra bits before the token, so that the
         // decoder pops token, then extra bits, in push order.
         for item in self.items.iter().rev() {
@@ -852,20 +978,24 @@ impl MixedEncoder {
                 let classes = self.ctx_classes.get(start..ctx_end).unwrap_or(&[]);
                 ctx_end = start;
                 block.clear();
-                ctx_symbols(
-                    values,
-                    classes,
-                    slot.spec.stride,
-                    |table, symbol, bits, extra| {
-                        block.push((table, symbol, bits, extra));
-                    },
-                );
+                // At least one symbol per value.
+                block.reserve(values.len());
+                let emit = |table, symbol, bits, extra| block.push((table, symbol, bits, extra));
+                let walk = Positions::new(classes, slot.spec.stride);
+                match geometry.lookup(classes, slot.spec.stride) {
+                    Layout::Known(known) => ctx_symbols_at(values, known.iter().copied(), emit),
+                    Layout::Record(rec) => {
+                        ctx_symbols_at(values, walk.inspect(|p| rec.push(*p)), emit);
+                    }
+                    Layout::Walk => ctx_symbols_at(values, walk, emit),
+                }
+                let models = models.models();
                 for &(table, symbol, bits, extra) in block.iter().rev() {
-                    raw.push(&mut coder, extra, bits)?;
-                    models
-                        .get(table)
-                        .ok_or(Error::Coder("context symbol without a model"))?
-                        .encode(&mut coder, symbol)?;
+                    // Only magnitude tokens carry extra bits.
+                    if bits > 0 {
+                        raw.push(&mut coder, extra, bits)?;
+                    }
+                    models.encode(&mut coder, table, symbol)?;
                 }
                 continue;
             }
@@ -902,11 +1032,14 @@ pub(crate) fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Res
             classes: classes.len() as u64,
         });
     }
-    if let Some(&class) = classes.iter().find(|&&c| c >= spec.classes) {
-        return Err(Error::ClassOutOfRange {
-            class,
-            classes: spec.classes,
-        });
+    // The largest class, found without branches, says whether to look for the culprit.
+    if classes.iter().fold(0u8, |m, &c| m.max(c)) >= spec.classes {
+        if let Some(&class) = classes.iter().find(|&&c| c >= spec.classes) {
+            return Err(Error::ClassOutOfRange {
+                class,
+                classes: spec.classes,
+            });
+        }
     }
     Ok(())
 }
@@ -919,22 +1052,37 @@ pub(crate) fn ctx_symbols(
     values: &[i32],
     classes: &[u8],
     stride: u8,
+    emit: impl FnMut(Table, u32, u32, u32),
+) {
+    ctx_symbols_at(values, Positions::new(classes, stride), emit);
+}
+
+/// [`ctx_symbols`] for a block whose positions have the given geometry (one per value).
+fn ctx_symbols_at(
+    values: &[i32],
+    positions: impl Iterator<Item = Pos>,
     mut emit: impl FnMut(Table, u32, u32, u32),
 ) {
-    let mut walker = Walker::new(classes, stride);
-    for (i, &v) in values.iter().enumerate() {
-        let g = walker.at(i);
-        let c = contexts(values.get(..i).unwrap_or(&[]), &g);
+    let mut sums = StepSums::default();
+    for (&v, p) in values.iter().zip(positions) {
+        sums.enter(&p);
         // Context indices are below 128 and 9 (see `context`).
-        emit(Table::Sig(c.sig as u8), u32::from(v != 0), 0, 0);
+        emit(
+            Table::Sig(sig_context(values, &p, &sums) as u8),
+            u32::from(v != 0),
+            0,
+            0,
+        );
         if v == 0 {
             continue;
         }
+        let (mag, sign) = value_contexts(values, &p, &sums);
+        sums.add(v);
         let a = v.unsigned_abs();
         let mut above = true;
         for k in 0..GT_FLAGS {
             above = a > k as u32 + 1;
-            emit(gt_table(k, c.mag), u32::from(above), 0, 0);
+            emit(gt_table(k, mag), u32::from(above), 0, 0);
             if !above {
                 break;
             }
@@ -943,7 +1091,7 @@ pub(crate) fn ctx_symbols(
             let (t, bits, extra) = uint_split(a - 1 - GT_FLAGS as u32);
             emit(Table::Mag, t, bits, extra);
         }
-        emit(Table::Sign(c.sign as u8), u32::from(v < 0), 0, 0);
+        emit(Table::Sign(sign as u8), u32::from(v < 0), 0, 0);
     }
 }
 
@@ -957,48 +1105,51 @@ fn gt_table(k: usize, mag: usize) -> Table {
 /// tables, the greater-than flag tables, the magnitude table and the sign tables, each group
 /// in context order.
 fn write_ctx_tables(header: &mut Fields, spec: CtxSpec, counts: &CtxCounts) -> Result<CtxModels> {
-    let mut models = CtxModels::default();
     if counts.sig.is_empty() {
         header.put(0, 1);
-        return Ok(models);
+        return Ok(CtxModels::default());
     }
     header.put(1, 1);
     let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    let (mut sig, mut gt) = (Vec::new(), Vec::new());
     for (out, counts, contexts) in [
-        (&mut models.sig, &counts.sig, sig_contexts),
-        (&mut models.gt, &counts.gt, GT_FLAGS * MAG_CONTEXTS),
+        (&mut sig, &counts.sig, sig_contexts),
+        (&mut gt, &counts.gt, GT_FLAGS * MAG_CONTEXTS),
     ] {
         for c in 0..contexts {
             let table = counts.get(2 * c..2 * c + 2).unwrap_or(&[]);
             out.push(write_binary_table(header, table)?);
         }
     }
-    models.mag = write_table(header, &counts.mag)?;
+    let mag = write_table(header, &counts.mag)?;
+    let mut sign = Vec::with_capacity(SIGN_CONTEXTS);
     for c in 0..SIGN_CONTEXTS {
         let table = counts.sign.get(2 * c..2 * c + 2).unwrap_or(&[]);
-        models.sign.push(write_binary_table(header, table)?);
+        sign.push(write_binary_table(header, table)?);
     }
-    Ok(models)
+    Ok(CtxModels::new(sig, gt, mag, sign))
 }
 
 /// Reads the tables written by [`write_ctx_tables`].
 fn read_ctx_tables(r: &mut FieldReader<'_>, spec: CtxSpec) -> Result<CtxModels> {
-    let mut models = CtxModels::default();
     if r.get(1)? == 0 {
-        return Ok(models);
+        return Ok(CtxModels::default());
     }
     let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    let mut sig = Vec::with_capacity(sig_contexts);
     for _ in 0..sig_contexts {
-        models.sig.push(read_binary_table(r)?);
+        sig.push(read_binary_table(r)?);
     }
+    let mut gt = Vec::with_capacity(GT_FLAGS * MAG_CONTEXTS);
     for _ in 0..GT_FLAGS * MAG_CONTEXTS {
-        models.gt.push(read_binary_table(r)?);
+        gt.push(read_binary_table(r)?);
     }
-    models.mag = read_table(r, MAG_TOKENS as usize)?;
+    let mag = read_table(r, MAG_TOKENS as usize)?;
+    let mut sign = Vec::with_capacity(SIGN_CONTEXTS);
     for _ in 0..SIGN_CONTEXTS {
-        models.sign.push(read_binary_table(r)?);
+        sign.push(read_binary_table(r)?);
     }
-    Ok(models)
+    Ok(CtxModels::new(sig, gt, mag, sign))
 }
 
 /// Header fields in read order, each at most 32 bits wide, and their total width.
@@ -1349,6 +1500,8 @@ pub struct MixedDecoder<'a> {
     models: Vec<DecodeSlot>,
     channels: Vec<ChannelModels>,
     ctx: Vec<(CtxSpec, CtxSource)>,
+    /// Geometry of the recent context-block layouts.
+    geometry: GeometryCache,
     coder: Ans,
     raw: Raw,
     remaining: u64,
@@ -1482,14 +1635,14 @@ impl<'a> MixedDecoder<'a> {
         for slot in &layout.ctx {
             let models = match &slot.external {
                 Some(set) => CtxSource::External(set.clone()),
-                None if empty => CtxSource::Data(CtxModels::default()),
-                None => CtxSource::Data(read_ctx_tables(
+                None if empty => CtxSource::Data(Box::default()),
+                None => CtxSource::Data(Box::new(read_ctx_tables(
                     &mut FieldReader {
                         coder: &mut coder,
                         raw,
                     },
                     slot.spec,
-                )?),
+                )?)),
             };
             ctx.push((slot.spec, models));
         }
@@ -1497,6 +1650,7 @@ impl<'a> MixedDecoder<'a> {
             models,
             channels,
             ctx,
+            geometry: GeometryCache::default(),
             coder,
             raw,
             remaining: total,
@@ -1638,7 +1792,7 @@ impl<'a> MixedDecoder<'a> {
         classes: &[u8],
         out: &mut Vec<i32>,
     ) -> Result<()> {
-        let (spec, models) = self.ctx.get(usize::from(ch.0)).ok_or(Error::UnknownId {
+        let (spec, source) = self.ctx.get(usize::from(ch.0)).ok_or(Error::UnknownId {
             what: "context channel",
             id: ch.0,
         })?;
@@ -1649,47 +1803,30 @@ impl<'a> MixedDecoder<'a> {
         if n == 0 {
             return Ok(());
         }
-        let model = |table: Table| {
-            models
-                .get(table)
-                .ok_or(Error::Malformed("context has no model in this stream"))
-        };
-        out.reserve(n);
+        let models = source.models();
+        // Zeros, the most frequent value, need no store; one more zero past the block is
+        // where missing neighbours point. On an error the block is cut back to the values
+        // decoded before it.
         let start = out.len();
-        let mut walker = Walker::new(classes, spec.stride);
-        for i in 0..n {
-            let g = walker.at(i);
-            let c = contexts(out.get(start..).unwrap_or(&[]), &g);
-            // Context indices are below 128 and 9 (see `context`).
-            let sig = model(Table::Sig(c.sig as u8))?.decode(&mut self.coder)?;
-            if sig == 0 {
-                out.push(0);
-                continue;
+        out.resize(start.saturating_add(n).saturating_add(1), 0);
+        let block = out.get_mut(start..).unwrap_or(&mut []);
+        let (coder, raw) = (&mut self.coder, self.raw);
+        let walk = Positions::new(classes, spec.stride);
+        let decoded = match self.geometry.lookup(classes, spec.stride) {
+            Layout::Known(known) => {
+                decode_ctx_block(coder, raw, models, known.iter().copied(), block)
             }
-            // `v` is the magnitude minus one.
-            let mut v = 0u32;
-            let mut above = true;
-            for k in 0..GT_FLAGS {
-                above = model(gt_table(k, c.mag))?.decode(&mut self.coder)? == 1;
-                if !above {
-                    break;
-                }
-                v = k as u32 + 1;
+            Layout::Record(rec) => {
+                let positions = walk.inspect(|p| rec.push(*p));
+                decode_ctx_block(coder, raw, models, positions, block)
             }
-            if above {
-                let t = model(Table::Mag)?.decode(&mut self.coder)?;
-                let extra = self.raw.pop(&mut self.coder, uint_extra_bits(t))?;
-                let u = uint_join(t, extra).ok_or(Error::Malformed("token out of range"))?;
-                v = u
-                    .checked_add(GT_FLAGS as u32)
-                    .ok_or(Error::Malformed("value outside i32"))?;
-            }
-            let negative = model(Table::Sign(c.sign as u8))?.decode(&mut self.coder)? == 1;
-            let magnitude = i64::from(v) + 1;
-            let value = i32::try_from(if negative { -magnitude } else { magnitude })
-                .map_err(|_| Error::Malformed("value outside i32"))?;
-            out.push(value);
+            Layout::Walk => decode_ctx_block(coder, raw, models, walk, block),
+        };
+        if let Err((done, e)) = decoded {
+            out.truncate(start + done);
+            return Err(e);
         }
+        out.truncate(start + n);
         self.remaining -= n64;
         Ok(())
     }
@@ -1707,6 +1844,66 @@ impl<'a> MixedDecoder<'a> {
         }
         Ok(self.encoded_len)
     }
+}
+
+/// Decodes the values of a context-channel block with the given geometry (one position per
+/// value) into `block`, which holds zeros (and one more past the positions); on an error,
+/// returns how many positions were decoded before it.
+fn decode_ctx_block(
+    coder: &mut Ans,
+    raw: Raw,
+    models: &CtxModels,
+    positions: impl Iterator<Item = Pos>,
+    block: &mut [i32],
+) -> core::result::Result<(), (usize, Error)> {
+    let mut sums = StepSums::default();
+    for (i, p) in positions.enumerate() {
+        sums.enter(&p);
+        let v = decode_ctx_value(coder, raw, models, block, &p, &sums).map_err(|e| (i, e))?;
+        if v != 0 {
+            sums.add(v);
+            if let Some(slot) = block.get_mut(i) {
+                *slot = v;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Decodes position `p` of a context-channel block whose earlier values are in `block`.
+#[inline(always)]
+fn decode_ctx_value(
+    coder: &mut Ans,
+    raw: Raw,
+    models: &CtxModels,
+    block: &[i32],
+    p: &Pos,
+    sums: &StepSums,
+) -> Result<i32> {
+    if models.decode_sig(coder, sig_context(block, p, sums))? == 0 {
+        return Ok(0);
+    }
+    let (mag, sign) = value_contexts(block, p, sums);
+    // `v` is the magnitude minus one.
+    let mut v = 0u32;
+    let mut above = true;
+    for k in 0..GT_FLAGS {
+        above = models.decode_gt(coder, k * MAG_CONTEXTS + mag)? == 1;
+        if !above {
+            break;
+        }
+        v = k as u32 + 1;
+    }
+    if above {
+        v = models
+            .decode_mag(coder, raw)?
+            .checked_add(GT_FLAGS as u32)
+            .ok_or(Error::Malformed("value outside i32"))?;
+    }
+    let negative = models.decode_sign(coder, sign)? == 1;
+    let magnitude = i64::from(v) + 1;
+    i32::try_from(if negative { -magnitude } else { magnitude })
+        .map_err(|_| Error::Malformed("value outside i32"))
 }
 
 /// Appends `n` zeros; `n` never exceeds the block length the caller asked for.

@@ -289,6 +289,147 @@ impl CodingModel {
     }
 }
 
+/// Two-symbol model with both symbols possible: symbol 0 on the quantiles `0..p0`, symbol 1
+/// on `p0..2^PRECISION`, which is exactly how `constriction` codes the categorical model of
+/// the same table, without its table search and indirections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct BinaryModel {
+    p0: NonZeroU32,
+    p1: NonZeroU32,
+}
+
+impl EntropyModel<PREC> for BinaryModel {
+    type Symbol = u32;
+    type Probability = u32;
+}
+
+impl EncoderModel<PREC> for BinaryModel {
+    #[inline(always)]
+    fn left_cumulative_and_probability(
+        &self,
+        symbol: impl core::borrow::Borrow<u32>,
+    ) -> Option<(u32, NonZeroU32)> {
+        match *symbol.borrow() {
+            0 => Some((0, self.p0)),
+            1 => Some((self.p0.get(), self.p1)),
+            _ => None,
+        }
+    }
+}
+
+impl DecoderModel<PREC> for BinaryModel {
+    #[inline(always)]
+    fn quantile_function(&self, quantile: u32) -> (u32, u32, NonZeroU32) {
+        if quantile < self.p0.get() {
+            (0, 0, self.p0)
+        } else {
+            (1, self.p0.get(), self.p1)
+        }
+    }
+}
+
+/// A [`CodingModel`] of a binary context in the form the coding loops use: the common case,
+/// both symbols of a two-symbol alphabet possible, is tested with one comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Binary {
+    /// Set when both symbols of a two-symbol alphabet are possible.
+    two: Option<BinaryModel>,
+    /// What the model is otherwise.
+    other: Other,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Other {
+    /// The context has no model.
+    Missing,
+    /// One symbol carries all the mass and costs nothing.
+    Only(u32),
+    /// Any other model: code with the [`CodingModel`] itself.
+    General,
+}
+
+impl Default for Binary {
+    fn default() -> Self {
+        Self::MISSING
+    }
+}
+
+impl Binary {
+    /// A context without a model.
+    pub(crate) const MISSING: Self = Self {
+        two: None,
+        other: Other::Missing,
+    };
+
+    pub(crate) fn of(model: Option<&CodingModel>) -> Self {
+        let other = |other| Self { two: None, other };
+        let Some(m) = model else {
+            return Self::MISSING;
+        };
+        // Both symbols of a two-symbol table possible: `constriction` codes it over the
+        // table `[0, p0, 2^PRECISION]`.
+        if let (&[p0, p1], Some(_)) = (m.probs.as_slice(), &m.categorical) {
+            if let (Some(p0), Some(p1)) = (NonZeroU32::new(p0), NonZeroU32::new(p1)) {
+                return Self {
+                    two: Some(BinaryModel { p0, p1 }),
+                    other: Other::General,
+                };
+            }
+        }
+        match m.used.as_slice() {
+            // A single used symbol has no categorical model and costs nothing.
+            &[s] => other(Other::Only(s)),
+            _ => other(Other::General),
+        }
+    }
+
+    /// Pops one symbol, as [`CodingModel::decode`] of the model this was made from; `general`
+    /// gives that model, needed only for models of other shapes.
+    #[inline(always)]
+    pub(crate) fn decode<'m>(
+        self,
+        coder: &mut Ans,
+        general: impl FnOnce() -> Option<&'m CodingModel>,
+        missing: Error,
+    ) -> Result<u32> {
+        if let Some(m) = self.two {
+            return coder
+                .decode_symbol(m)
+                .map_err(|_| Error::Coder("categorical decode failed"));
+        }
+        match self.other {
+            Other::Only(s) => Ok(s),
+            Other::General => general().ok_or(missing)?.decode(coder),
+            Other::Missing => Err(missing),
+        }
+    }
+
+    /// Pushes `symbol`, as [`CodingModel::encode`] of the model this was made from.
+    #[inline(always)]
+    pub(crate) fn encode<'m>(
+        self,
+        coder: &mut Ans,
+        symbol: u32,
+        general: impl FnOnce() -> Option<&'m CodingModel>,
+        missing: Error,
+    ) -> Result<()> {
+        if let Some(m) = self.two {
+            if symbol > 1 {
+                return Err(Error::SymbolNotInModel(symbol));
+            }
+            return coder
+                .encode_symbol(symbol, m)
+                .map_err(|_| Error::Coder("symbol rejected by the categorical model"));
+        }
+        match self.other {
+            Other::Only(s) if s == symbol => Ok(()),
+            Other::Only(_) => Err(Error::SymbolNotInModel(symbol)),
+            Other::General => general().ok_or(missing)?.encode(coder, symbol),
+            Other::Missing => Err(missing),
+        }
+    }
+}
+
 /// Precision of the raw-bit pseudo-model; chunks of up to this many bits cost exactly their width.
 const RAW_PREC: usize = 24;
 

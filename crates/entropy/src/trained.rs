@@ -237,13 +237,13 @@ impl CtxModelSet {
             ));
         }
         let mag_counts: Vec<u64> = mag.iter().map(|&p| u64::from(p)).collect();
-        let models = CtxModels {
-            sig: sig.iter().map(|&p| binary(p)).collect::<Result<_>>()?,
-            gt: gt.iter().map(|&p| binary(p)).collect::<Result<_>>()?,
+        let models = CtxModels::new(
+            sig.iter().map(|&p| binary(p)).collect::<Result<_>>()?,
+            gt.iter().map(|&p| binary(p)).collect::<Result<_>>()?,
             // Sums to 2^PRECISION, so normalization keeps the entries as they are.
-            mag: Some(CodingModel::from_counts(&mag_counts)?),
-            sign: sign.iter().map(|&p| binary(p)).collect::<Result<_>>()?,
-        };
+            Some(CodingModel::from_counts(&mag_counts)?),
+            sign.iter().map(|&p| binary(p)).collect::<Result<_>>()?,
+        );
         let fingerprint = fingerprint(spec, &entries);
         Ok(Self {
             inner: Arc::new(Inner {
