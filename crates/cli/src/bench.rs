@@ -11,7 +11,7 @@ use mocap_codec::stream::{
     default_stream_models, Frame, Packet, PacketKind, StreamConfig, StreamDecoder, StreamEncoder,
     StreamInfo, StreamModels,
 };
-use mocap_codec::Settings;
+use mocap_codec::{PrimitiveCache, Settings};
 
 use crate::common::{self, num, ratio};
 use crate::DbArgs;
@@ -142,9 +142,12 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
     let frames = motion.frame_count();
     let fps = motion.fps;
 
+    // One cache of stretched primitives for all streams, as a process serving
+    // many characters would share it.
+    let cache = db.map(|d| PrimitiveCache::new(d, settings.s_m));
     let mut lanes = Vec::with_capacity(a.streams);
     for id in 0..a.streams {
-        lanes.push(lane(a, db, &settings, &c, &models, id)?);
+        lanes.push(lane(a, db, cache.as_ref(), &settings, &c, &models, id)?);
     }
     let mut enc_all = Samples::default();
     let mut enc_closing = Samples::default();
@@ -322,6 +325,7 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
 fn lane<'d>(
     a: &BenchArgs,
     db: Option<&'d Database>,
+    cache: Option<&'d PrimitiveCache>,
     settings: &Settings,
     c: &mocap_io::clip::Clip,
     models: &StreamModels,
@@ -342,7 +346,14 @@ fn lane<'d>(
         models,
     )
     .context("bad stream settings")?;
-    let dec = StreamDecoder::with_models(db, models.clone()).with_stream_id(stream_id);
+    let mut dec = StreamDecoder::with_models(db, models.clone()).with_stream_id(stream_id);
+    let enc = match cache {
+        Some(c) => {
+            dec = dec.with_primitive_cache(c);
+            enc.with_primitive_cache(c)
+        }
+        None => enc,
+    };
     Ok(Lane {
         enc,
         dec,
