@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Bounded fuzz campaign: seeds the corpora, builds every target once, then
 # fuzzes the targets one after another for SECONDS each (one worker), so the
-# whole run takes about 7 x SECONDS. Findings land in fuzz/artifacts/<target>/,
+# whole run takes about 8 x SECONDS. Findings land in fuzz/artifacts/<target>/,
 # per-target logs and a summary in fuzz/logs/ (all ignored by git).
 #
 # Usage (from the repository root): bash fuzz/campaign.sh [SECONDS] [TARGET...]
@@ -14,7 +14,7 @@ secs="${1:-240}"
 shift || true
 targets=("$@")
 if [ "${#targets[@]}" -eq 0 ]; then
-    targets=(asf amc bvh db container entropy_mixed roundtrip)
+    targets=(asf amc bvh db container entropy_mixed roundtrip packets)
 fi
 
 max_len() {
@@ -22,6 +22,7 @@ max_len() {
         roundtrip) echo 1346 ;;      # 2 setting bytes + 96 frames x 14 channels
         entropy_mixed) echo 2048 ;;
         container) echo 8192 ;;
+        packets) echo 8192 ;;        # decode mode: seeds up to ~6.4 KB; round trip at most 1356
         *) echo 0 ;;                 # 0: libFuzzer picks it from the corpus
     esac
 }

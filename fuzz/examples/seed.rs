@@ -12,10 +12,12 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use mocap_codec::stream::{Packet, PacketKind, StreamConfig, StreamEncoder, StreamInfo};
 use mocap_codec::{Encoder, Segmentation, Settings};
 use mocap_fuzz::{
-    decode_script, default_db, encode_script, parse_script, synthetic_motion, tiny_db,
-    tiny_skeleton,
+    check_packet_stream, check_stream_roundtrip, decode_script, default_db, encode_script,
+    parse_script, stream_case, stream_models, synthetic_motion, tiny_db, tiny_skeleton,
+    DROP_MASK_BYTES,
 };
 use mocap_io::{amc, asf, bvh, clip, Limits, Motion, Skeleton};
 
@@ -40,6 +42,8 @@ impl Rng {
 struct Corpus {
     root: PathBuf,
     counts: Vec<(String, usize)>,
+    /// Seeds of the `packets` target, checked against it before exiting.
+    packets: Vec<Vec<u8>>,
 }
 
 impl Corpus {
@@ -47,6 +51,9 @@ impl Corpus {
         let dir = self.root.join(target);
         fs::create_dir_all(&dir).expect("create corpus dir");
         fs::write(dir.join(name), bytes).expect("write seed");
+        if target == "packets" {
+            self.packets.push(bytes.to_vec());
+        }
         match self.counts.iter_mut().find(|(t, _)| t == target) {
             Some((_, n)) => *n += 1,
             None => self.counts.push((target.to_string(), 1)),
@@ -114,6 +121,113 @@ fn container_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, db
     );
 }
 
+fn stream(skel: &Skeleton, m: &Motion, settings: Settings, config: StreamConfig) -> Vec<Packet> {
+    StreamEncoder::with_options(
+        Some(default_db()),
+        settings,
+        skel,
+        StreamInfo::of(m),
+        config,
+        stream_models(),
+    )
+    .expect("stream settings")
+    .encode_motion(m)
+    .expect("stream-encode seed clip")
+}
+
+/// A decode-mode input of the `packets` target: mode byte 0, then packets.
+fn decode_input<'a>(packets: impl IntoIterator<Item = &'a Packet>) -> Vec<u8> {
+    let mut v = vec![0u8];
+    for p in packets {
+        v.extend_from_slice(&p.bytes);
+    }
+    v
+}
+
+/// Decode-mode seeds of one clip: a few packet layouts, plus losses, a
+/// damaged byte, a late join and a second stream in the same bytes.
+fn packet_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, s_m: usize) {
+    let intra = Settings::default().with_s_m(s_m).with_intra_period(1);
+    let layouts = [
+        ("i1", intra.clone(), StreamConfig::default()),
+        (
+            "i1-j2-h2",
+            intra.clone(),
+            StreamConfig {
+                joints_per_packet: 2,
+                header_interval: 2,
+                ..StreamConfig::default()
+            },
+        ),
+        (
+            "i0",
+            Settings::default().with_s_m(s_m).with_intra_period(0),
+            StreamConfig::default(),
+        ),
+        (
+            "i2-t025",
+            Settings::with_t_l(0.025).with_s_m(s_m).with_intra_period(2),
+            StreamConfig {
+                joints_per_packet: 3,
+                ..StreamConfig::default()
+            },
+        ),
+    ];
+    for (name, settings, config) in layouts {
+        let packets = stream(skel, m, settings, config);
+        c.put("packets", &format!("{tag}-{name}"), &decode_input(&packets));
+    }
+    let config = StreamConfig {
+        joints_per_packet: 2,
+        header_interval: 2,
+        stream_id: 3,
+    };
+    let packets = stream(skel, m, intra.clone(), config);
+    let segments: Vec<usize> = (0..packets.len())
+        .filter(|&i| packets[i].kind == PacketKind::Segment)
+        .collect();
+    // Every third segment packet lost.
+    let lossy = packets
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !segments.iter().step_by(3).any(|s| s == i))
+        .map(|(_, p)| p);
+    c.put("packets", &format!("{tag}-lossy"), &decode_input(lossy));
+    // One byte flipped in the middle of a segment packet.
+    if let Some(&i) = segments.get(segments.len() / 2) {
+        let mut damaged = packets.clone();
+        let b = &mut damaged[i].bytes;
+        let mid = b.len() / 2;
+        b[mid] ^= 0x5a;
+        c.put(
+            "packets",
+            &format!("{tag}-damaged"),
+            &decode_input(&damaged),
+        );
+    }
+    // Joining at the second header.
+    if let Some(h) = (1..packets.len()).find(|&i| packets[i].kind == PacketKind::Header) {
+        c.put(
+            "packets",
+            &format!("{tag}-late"),
+            &decode_input(&packets[h..]),
+        );
+    }
+    // A second stream (another id, other settings) interleaved.
+    let other = stream(
+        skel,
+        m,
+        Settings::with_t_l(0.005).with_s_m(s_m),
+        StreamConfig::default(),
+    );
+    let mut mixed = Vec::new();
+    for i in 0..packets.len().max(other.len()) {
+        mixed.extend(packets.get(i));
+        mixed.extend(other.get(i));
+    }
+    c.put("packets", &format!("{tag}-two"), &decode_input(mixed));
+}
+
 fn main() {
     let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
     let repo = manifest.parent().expect("fuzz/ has a parent");
@@ -125,6 +239,7 @@ fn main() {
     let mut c = Corpus {
         root: manifest.join("corpus"),
         counts: Vec::new(),
+        packets: Vec::new(),
     };
     let limits = Limits::default();
 
@@ -193,6 +308,18 @@ fn main() {
         &encode(skel, &syn, bare, false),
     );
 
+    // Stream packets of the fixtures (decode mode).
+    packet_variants(&mut c, "tiny-amc", &tiny_amc.skeleton, &tiny_amc.motion, 4);
+    packet_variants(&mut c, "tiny-bvh", &tiny_bvh.skeleton, &tiny_bvh.motion, 2);
+    packet_variants(&mut c, "synthetic", skel, &syn, 16);
+    let mut bare = Settings::default().with_s_m(16).with_intra_period(1);
+    bare.embed_skeleton = false;
+    c.put(
+        "packets",
+        "synthetic-bare",
+        &decode_input(&stream(skel, &syn, bare, StreamConfig::default())),
+    );
+
     // Databases.
     c.put("db", "default.mcdb", mocap_codec::DEFAULT_DATABASE_BYTES);
     c.put("db", "tiny.mcdb", &tiny_db().to_bytes());
@@ -223,6 +350,8 @@ fn main() {
             let m = truncated(&clip.motion, CLIP_FRAMES);
             let tag = format!("cmu-{subject}");
             container_variants(&mut c, &tag, &clip.skeleton, &m, true);
+            let m = truncated(&clip.motion, CLIP_FRAMES / 2);
+            packet_variants(&mut c, &tag, &clip.skeleton, &m, 8);
         }
         for rel in [
             "other-bvh/bvh_anim/test_simple.bvh",
@@ -297,6 +426,38 @@ fn main() {
         let mut input = vec![(rng.next() % 256) as u8, b1];
         input.extend(rng.bytes(frames * channels));
         c.put("roundtrip", &format!("flags-{b1:02x}"), &input);
+    }
+
+    // Packets, round-trip mode: every packet layout byte's joints-per-packet
+    // and header-interval choice, no loss, some loss, loss of any packet,
+    // duplicates; random frames.
+    for k in 0u8..24 {
+        let layout = (k % 8) | ((k * 3 % 8) << 3) | if k >= 16 { 0x40 | (k & 1) << 7 } else { 0 };
+        let mut input = vec![1u8, layout];
+        let mask = match k / 8 {
+            0 => 0u64,
+            1 => rng.next() & rng.next(),
+            _ => rng.next(),
+        };
+        input.extend_from_slice(&mask.to_le_bytes()[..DROP_MASK_BYTES]);
+        let frames = 1 + (rng.next() % 40) as usize;
+        let b1 = (((rng.next() % 16) as u8) << 4) | (k & 0xe);
+        input.extend_from_slice(&[(rng.next() % 256) as u8, b1]);
+        input.extend(rng.bytes(frames * channels));
+        c.put("packets", &format!("rt-{k:02}"), &input);
+    }
+
+    // The seeds must pass their own target.
+    for data in &c.packets {
+        match data.split_first() {
+            Some((m, rest)) if m & 1 == 0 => {
+                check_packet_stream(rest);
+            }
+            Some((_, rest)) => {
+                check_stream_roundtrip(&stream_case(rest));
+            }
+            None => {}
+        }
     }
 
     for (target, n) in &c.counts {

@@ -4,8 +4,10 @@
 //! each group is a distinct path through the code under test.
 //!
 //! With `--min OUT`, each printed input is also shrunk (chunks deleted while
-//! the outcome stays the same; checksums fixed for `db` and `container`) and
-//! written to `OUT/<n>` for embedding in a test.
+//! the outcome stays the same; checksums fixed for `db`, `container` and
+//! `packets`) and written to `OUT/<n>` for embedding in a test. For
+//! `packets`, the outcome of a decode-mode input is that of
+//! `StreamDecoder::decode_all`.
 //!
 //! `--all` also lists every input with its outcome.
 //!
@@ -17,8 +19,10 @@ use std::fs;
 use std::path::PathBuf;
 
 use mocap_codec::Decoder;
+use mocap_codec::StreamDecoder;
 use mocap_fuzz::{
-    decode_script, default_db, parse_script, tiny_skeleton, with_fixed_crc, with_fixed_fingerprint,
+    decode_script, default_db, fixed_packet_stream, parse_script, tiny_skeleton, with_fixed_crc,
+    with_fixed_fingerprint,
 };
 use mocap_io::{amc, asf, bvh, text, Format, Limits};
 
@@ -60,6 +64,14 @@ fn outcome(target: &str, data: &[u8]) -> String {
                     .map_err(|e| e.to_string())
             }
         }
+        "packets" => match data.split_first() {
+            Some((m, rest)) if m & 1 == 0 => StreamDecoder::new(Some(default_db()))
+                .and_then(|d| d.decode_all(&fixed_packet_stream(rest)))
+                .map(|d| format!("{} frames", d.tracks.frames))
+                .map_err(|e| e.to_string()),
+            Some(_) => Ok("round trip".into()),
+            None => Ok("empty".into()),
+        },
         other => panic!("no triage for target `{other}`"),
     };
     let key = match r {
@@ -94,6 +106,14 @@ fn effective(target: &str, data: &[u8]) -> Vec<u8> {
     let fixed = match target {
         "db" => with_fixed_fingerprint(data),
         "container" => with_fixed_crc(data),
+        "packets" => match data.split_first() {
+            Some((m, rest)) if m & 1 == 0 => {
+                let mut v = vec![*m];
+                v.extend(fixed_packet_stream(rest));
+                Some(v)
+            }
+            _ => None,
+        },
         _ => None,
     };
     fixed.unwrap_or_else(|| data.to_vec())

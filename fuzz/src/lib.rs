@@ -1,14 +1,22 @@
 //! Shared pieces of the fuzz targets: fixed skeletons and databases, the
 //! byte-to-script mapping of the `entropy_mixed` target, the byte-to-motion
-//! mapping of the `roundtrip` target, and checksum fix-ups that let mutated
-//! containers and databases get past their integrity checks.
+//! mapping of the `roundtrip` target, the checks of the `packets` target,
+//! and checksum fix-ups that let mutated containers, databases and stream
+//! packets get past their integrity checks.
 //!
 //! Everything here is deterministic in the input bytes, so a crashing input
 //! reproduces with the same bytes in an ordinary test.
 
 use std::sync::OnceLock;
 
-use mocap_codec::{Decoder, Encoder, ResidualMode, Segmentation, Settings, TrainingClip};
+use mocap_codec::stream::{
+    packet, Event, Frame, JointStatus, Packet, PacketKind, PacketReader, StreamConfig, StreamInfo,
+    StreamModels,
+};
+use mocap_codec::{
+    Decoder, Encoder, ResidualMode, Segmentation, Settings, StreamDecoder, StreamEncoder,
+    TrainingClip,
+};
 use mocap_entropy::{
     CategoricalModel, CoeffChannel, CtxChannel, MixedDecoder, MixedEncoder, MixedLayout, ModelId,
 };
@@ -424,4 +432,521 @@ pub fn check_roundtrip(case: &RoundtripCase) {
             );
         }
     }
+}
+
+// ---------------------------------------------------------------------------
+// packets: the stream decoder on arbitrary packet bytes, and the stream round
+// trip under packet loss.
+
+/// Bound on `StreamDecoder::state_bytes` at every point of a packet stream.
+/// The codec's own test sees under 64 KiB for a 31-joint CMU clip; a
+/// decoder is meant to hold a few periods, so this is generous.
+pub const MAX_STREAM_STATE_BYTES: usize = 4 << 20;
+
+/// Bytes of the packet drop mask in a round-trip input.
+pub const DROP_MASK_BYTES: usize = 8;
+
+/// The codec's default stream models, parsed once.
+pub fn stream_models() -> &'static StreamModels {
+    static M: OnceLock<StreamModels> = OnceLock::new();
+    M.get_or_init(|| {
+        mocap_codec::stream::default_stream_models().expect("embedded stream models parse")
+    })
+}
+
+/// Reads an unsigned LEB128 varint at `*pos` (at most 10 bytes).
+fn read_varint(bytes: &[u8], pos: &mut usize) -> Option<u64> {
+    let mut v = 0u64;
+    for i in 0..10 {
+        let b = *bytes.get(*pos)?;
+        *pos += 1;
+        v |= u64::from(b & 0x7f).checked_shl(7 * i)?;
+        if b & 0x80 == 0 {
+            return Some(v);
+        }
+    }
+    None
+}
+
+/// Makes the checksums of the packet at the start of `bytes` consistent:
+/// the container CRC32 inside a header packet's body, then the packet's own
+/// CRC32. Returns the packet's bytes (without what follows it), or `None`
+/// when `bytes` does not start with a packet frame (sync, kind, stream id,
+/// sequence number, a complete length-prefixed body) or is already
+/// consistent.
+pub fn with_fixed_packet_crc(bytes: &[u8]) -> Option<Vec<u8>> {
+    if !bytes.starts_with(&packet::SYNC) {
+        return None;
+    }
+    let kind = *bytes.get(2)?;
+    let mut pos = 3;
+    read_varint(bytes, &mut pos)?;
+    read_varint(bytes, &mut pos)?;
+    let len = usize::try_from(read_varint(bytes, &mut pos)?).ok()?;
+    let end = pos.checked_add(len).filter(|&e| e <= bytes.len())?;
+    let mut v = bytes[..end].to_vec();
+    if kind == 0 {
+        // Header body: length-prefixed container, then its own fields.
+        let mut p = pos;
+        if let Some(n) = read_varint(&v, &mut p).and_then(|n| usize::try_from(n).ok()) {
+            if let Some(c_end) = p.checked_add(n).filter(|&e| e <= end) {
+                if let Some(fixed) = with_fixed_crc(&v[p..c_end]) {
+                    v[p..c_end].copy_from_slice(&fixed);
+                }
+            }
+        }
+    }
+    v.extend_from_slice(&crc32(&v).to_le_bytes());
+    (bytes.get(..v.len()) != Some(&v[..])).then_some(v)
+}
+
+/// FNV-1a over 64-bit words: a digest of frames, so the decode mode need
+/// not hold every frame to compare two decodings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Digest(pub u64);
+
+impl Default for Digest {
+    fn default() -> Self {
+        Digest(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Digest {
+    fn word(&mut self, w: u64) {
+        for b in w.to_le_bytes() {
+            self.0 = (self.0 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    fn floats(&mut self, v: impl IntoIterator<Item = f64>) {
+        for x in v {
+            self.word(x.to_bits());
+        }
+    }
+
+    /// Adds one frame: index, statuses, and the values of the joints that
+    /// have them (rotation channels, translation channels).
+    fn frame(
+        &mut self,
+        skel: &Skeleton,
+        index: usize,
+        status: &[JointStatus],
+        rot: impl Fn(usize) -> [f64; 4],
+        trans: impl Fn(usize) -> [f64; 3],
+    ) {
+        self.word(index as u64);
+        for s in status {
+            self.word(match s {
+                JointStatus::Decoded => 1,
+                JointStatus::Concealed => 2,
+                JointStatus::Drifted => 3,
+            });
+        }
+        for (j, joint) in skel.joints.iter().enumerate() {
+            if joint.rotation_dofs() > 0 {
+                self.floats(rot(j));
+            }
+            if joint.has_translation() {
+                self.floats(trans(j));
+            }
+        }
+    }
+}
+
+/// Frames pulled from a stream decoder, with the checks that hold for any
+/// input: one value and status per skeleton joint (identity rotation and
+/// zero translation where the joint has no such channel), indices
+/// consecutive except across an outage the decoder reported, state within
+/// [`MAX_STREAM_STATE_BYTES`] after every push and pull.
+#[derive(Debug, Default)]
+pub struct Pulled {
+    /// The frames, when kept (see [`Pulled::keeping`]).
+    pub frames: Vec<Frame>,
+    /// Whether frames are kept.
+    pub keep: bool,
+    /// Frames pulled.
+    pub count: usize,
+    /// Index of the first frame pulled.
+    pub first: Option<usize>,
+    /// Index of the last frame pulled.
+    pub last: Option<usize>,
+    /// Whether every index followed the previous one.
+    pub consecutive: bool,
+    /// Digest of the frames in pull order.
+    pub digest: Digest,
+    /// Frame ranges of `Lost` events that cover every joint (the decoder's
+    /// report of an outage after which frame indices may jump).
+    pub outages: Vec<std::ops::Range<usize>>,
+}
+
+impl Pulled {
+    /// An empty record that keeps the frames.
+    pub fn keeping() -> Self {
+        Pulled {
+            keep: true,
+            consecutive: true,
+            ..Pulled::default()
+        }
+    }
+
+    /// An empty record that keeps only counts and the digest.
+    pub fn counting() -> Self {
+        Pulled {
+            consecutive: true,
+            ..Pulled::default()
+        }
+    }
+
+    /// Checks the decoder's state size, then drains its events and frames.
+    pub fn pull(&mut self, dec: &mut StreamDecoder<'_>) {
+        check_state(dec);
+        let joints = dec.skeleton().map(|s| s.joints.len());
+        while let Some(e) = dec.next_event() {
+            if let Event::Lost { frames, joints: j } = e {
+                if j.start == 0 && Some(j.end) == joints && self.outages.len() < 1024 {
+                    self.outages.push(frames);
+                }
+            }
+        }
+        while let Some(f) = dec.next_frame() {
+            let skel = dec
+                .skeleton()
+                .unwrap_or_else(|| panic!("frame {} before any header", f.index));
+            let n = skel.joints.len();
+            assert_eq!(f.rotations.len(), n, "frame {}: rotations", f.index);
+            assert_eq!(f.translations.len(), n, "frame {}: translations", f.index);
+            assert_eq!(f.status.len(), n, "frame {}: statuses", f.index);
+            for (j, joint) in skel.joints.iter().enumerate() {
+                if joint.rotation_dofs() == 0 {
+                    let q = f.rotations[j].to_array();
+                    assert_eq!(q, [0.0, 0.0, 0.0, 1.0], "frame {} joint {j}", f.index);
+                }
+                if !joint.has_translation() {
+                    let t = f.translations[j].to_array();
+                    assert_eq!(t, [0.0; 3], "frame {} joint {j}", f.index);
+                }
+            }
+            if let Some(prev) = self.last {
+                let expected = prev + 1;
+                let jump = f.index > expected && self.outages.contains(&(expected..f.index));
+                assert!(
+                    f.index == expected || jump,
+                    "frame index {} follows {prev} with no outage reported",
+                    f.index
+                );
+                self.consecutive &= !jump;
+            }
+            self.first.get_or_insert(f.index);
+            self.last = Some(f.index);
+            self.count += 1;
+            self.digest.frame(
+                skel,
+                f.index,
+                &f.status,
+                |j| f.rotations[j].to_array(),
+                |j| f.translations[j].to_array(),
+            );
+            if self.keep {
+                self.frames.push(f);
+            }
+            check_state(dec);
+        }
+    }
+}
+
+fn check_state(dec: &StreamDecoder<'_>) {
+    let n = dec.state_bytes();
+    assert!(
+        n <= MAX_STREAM_STATE_BYTES,
+        "stream decoder holds {n} bytes of state"
+    );
+}
+
+/// The packets of `bytes` as the decode mode pushes them, minus the damaged
+/// spans: every packet [`PacketReader`] finds, and after each damaged span
+/// its checksum-fixed packet when that parses. Decoding the result gives the
+/// same frames as the decode mode.
+pub fn fixed_packet_stream(bytes: &[u8]) -> Vec<u8> {
+    let max = mocap_codec::Limits::default().max_packet_bytes;
+    let mut out = Vec::new();
+    for item in PacketReader::new(bytes, max) {
+        match item {
+            Ok(p) => out.extend_from_slice(p),
+            Err((at, _)) => {
+                if let Some(fixed) = with_fixed_packet_crc(&bytes[at..]) {
+                    if packet::parse(&fixed, max).is_ok_and(|r| r.len == fixed.len()) {
+                        out.extend_from_slice(&fixed);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Decode mode of the `packets` target: splits `bytes` with
+/// [`PacketReader`], pushes every packet into a [`StreamDecoder`] with the
+/// default database (a damaged span as it is, then, when it has a packet
+/// frame, again with its checksums fixed), pulls frames after every push and
+/// after `finish`, and panics unless the [`Pulled`] checks hold, a packet
+/// after `finish` is refused, and `decode_all` over the packets that passed
+/// the packet-level parse gives the same frames (it may fail only without a
+/// header or after an outage jump).
+pub fn check_packet_stream(bytes: &[u8]) -> Pulled {
+    let max = mocap_codec::Limits::default().max_packet_bytes;
+    let mut dec = StreamDecoder::with_models(Some(default_db()), stream_models().clone());
+    let mut out = Pulled::counting();
+    // Packets that parse on their own, in push order: decode_all's input.
+    let mut parsed = Vec::new();
+    let mut push = |dec: &mut StreamDecoder<'_>, out: &mut Pulled, p: &[u8]| {
+        let _ = dec.push_packet(p);
+        if packet::parse(p, max).is_ok_and(|r| r.len == p.len()) {
+            parsed.extend_from_slice(p);
+        }
+        out.pull(dec);
+    };
+    let mut reader = PacketReader::new(bytes, max);
+    while let Some(item) = reader.next() {
+        match item {
+            Ok(p) => push(&mut dec, &mut out, p),
+            Err((at, _)) => {
+                let end = reader.position().clamp(at, bytes.len());
+                push(&mut dec, &mut out, &bytes[at..end]);
+                if let Some(fixed) = with_fixed_packet_crc(&bytes[at..]) {
+                    push(&mut dec, &mut out, &fixed);
+                }
+            }
+        }
+    }
+    let _ = dec.finish();
+    out.pull(&mut dec);
+    let again = packet::write(PacketKind::End, 0, 0, &[0]);
+    assert!(
+        dec.push_packet(&again).is_err(),
+        "packet accepted after finish"
+    );
+    let had_header = dec.header().is_some();
+    let all =
+        StreamDecoder::with_models(Some(default_db()), stream_models().clone()).decode_all(&parsed);
+    match all {
+        Ok(d) => {
+            assert!(had_header, "decode_all decoded a stream without header");
+            assert_eq!(d.status.len(), out.count, "decode_all frame count");
+            assert_eq!(d.tracks.frames, out.count, "decode_all track frames");
+            assert_eq!(d.motion.frame_count(), out.count, "decode_all motion");
+            assert_eq!(
+                d.first_frame,
+                out.first.unwrap_or(0),
+                "decode_all first frame"
+            );
+            let mut digest = Digest::default();
+            for (k, status) in d.status.iter().enumerate() {
+                digest.frame(
+                    &d.skeleton,
+                    d.first_frame + k,
+                    status,
+                    |j| d.tracks.rotations[j][k].to_array(),
+                    |j| d.tracks.translations[j][k].to_array(),
+                );
+            }
+            assert_eq!(digest, out.digest, "decode_all gives other frames");
+        }
+        Err(e) => assert!(
+            !had_header || !out.consecutive,
+            "decode_all failed on a stream that decodes incrementally: {e}"
+        ),
+    }
+    out
+}
+
+/// What the round-trip mode of the `packets` target encodes and drops.
+#[derive(Debug, Clone)]
+pub struct StreamCase {
+    /// Settings, database choice and motion (fixed-run segmentation,
+    /// `intra_period` 1).
+    pub case: RoundtripCase,
+    /// Packet layout.
+    pub config: StreamConfig,
+    /// Packet `i` is dropped when bit `i % 64` of this mask is set.
+    pub drop: u64,
+    /// Whether header and end packets may be dropped too (otherwise only
+    /// segment packets are).
+    pub drop_any: bool,
+    /// Whether every kept packet is pushed twice.
+    pub duplicate: bool,
+}
+
+/// Derives a stream round-trip case from bytes: byte 0 holds joints per
+/// packet (bits 0-2), a header interval choice (bits 3-5), "drop any packet"
+/// (bit 6) and "push twice" (bit 7); the next [`DROP_MASK_BYTES`] bytes are
+/// the drop mask (little-endian); the rest is a [`roundtrip_case`], whose
+/// segmentation is forced to fixed runs (its `S_M` choice stays).
+pub fn stream_case(data: &[u8]) -> StreamCase {
+    const HEADER_INTERVAL: [usize; 8] = [0, 1, 2, 3, 4, 8, 16, 32];
+    let b0 = data.first().copied().unwrap_or(0);
+    let mut mask = [0u8; DROP_MASK_BYTES];
+    for (m, b) in mask.iter_mut().zip(data.iter().skip(1)) {
+        *m = *b;
+    }
+    let mut case = roundtrip_case(data.get(1 + DROP_MASK_BYTES..).unwrap_or(&[]));
+    case.settings.segmentation = Segmentation::Fixed;
+    case.settings = case.settings.with_intra_period(1);
+    StreamCase {
+        case,
+        config: StreamConfig {
+            stream_id: 0,
+            joints_per_packet: usize::from(b0 & 7),
+            header_interval: HEADER_INTERVAL[usize::from((b0 >> 3) & 7)],
+        },
+        drop: u64::from_le_bytes(mask),
+        drop_any: b0 & 0x40 != 0,
+        duplicate: b0 & 0x80 != 0,
+    }
+}
+
+/// Stream-encodes a case, drops packets by its mask, decodes what is left
+/// and panics unless: encoding succeeds and yields header first, end last,
+/// consecutive sequence numbers; every kept packet is accepted; the
+/// [`Pulled`] checks hold; a joint is `Decoded` exactly on the frames whose
+/// segment packet was kept, and then equals the batch `Decoder` output of
+/// the same settings bit for bit; concealed values are finite; with the
+/// first header and the end packet kept, every frame of the motion comes
+/// out, from index 0; with the end packet kept, the last frame is the
+/// motion's last.
+pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
+    let skel = tiny_skeleton();
+    let case = &sc.case;
+    let db = case.with_db.then(tiny_db);
+    let st = &case.settings;
+    let motion = &case.motion;
+    let given = (!st.embed_skeleton).then_some(skel);
+    let enc = Encoder::new(db, st.clone())
+        .expect("derived settings are valid")
+        .encode(skel, motion)
+        .unwrap_or_else(|e| panic!("batch encoding a valid motion failed: {e}"));
+    let reference = Decoder::new(db)
+        .decode(&enc.bytes, given)
+        .unwrap_or_else(|e| panic!("batch decoding the encoder's own stream failed: {e}"))
+        .tracks;
+    assert_eq!(
+        reference, enc.decoded,
+        "batch decoder disagrees with encoder"
+    );
+
+    let packets: Vec<Packet> = StreamEncoder::with_options(
+        db,
+        st.clone(),
+        skel,
+        StreamInfo::of(motion),
+        sc.config,
+        stream_models(),
+    )
+    .expect("stream encoder accepts the settings")
+    .encode_motion(motion)
+    .unwrap_or_else(|e| panic!("stream encoding a valid motion failed: {e}"));
+    assert_eq!(packets.first().map(|p| p.kind), Some(PacketKind::Header));
+    assert_eq!(packets.last().map(|p| p.kind), Some(PacketKind::End));
+    for (i, p) in packets.iter().enumerate() {
+        assert_eq!(p.seq, i as u64, "sequence numbers");
+        assert!(p.frames.end <= motion.frame_count(), "packet past the end");
+    }
+    let all: Vec<u8> = packets
+        .iter()
+        .flat_map(|p| p.bytes.iter().copied())
+        .collect();
+    let split: Vec<&[u8]> = PacketReader::new(&all, usize::MAX)
+        .map(|r| r.unwrap_or_else(|(at, e)| panic!("own packet at {at} unreadable: {e}")))
+        .collect();
+    assert_eq!(split.len(), packets.len(), "packet reader split");
+
+    let dropped = |i: usize, p: &Packet| {
+        (sc.drop_any || p.kind == PacketKind::Segment) && sc.drop >> (i % 64) & 1 != 0
+    };
+    let kept: Vec<&Packet> = packets
+        .iter()
+        .enumerate()
+        .filter(|(i, p)| !dropped(*i, p))
+        .map(|(_, p)| p)
+        .collect();
+    let mut dec = StreamDecoder::with_models(db, stream_models().clone());
+    if let Some(s) = given {
+        dec = dec.with_skeleton(s.clone());
+    }
+    let mut out = Pulled::keeping();
+    for p in &kept {
+        for _ in 0..1 + usize::from(sc.duplicate) {
+            if let Err(e) = dec.push_packet(&p.bytes) {
+                panic!("packet {} ({:?}) refused: {e}", p.seq, p.kind);
+            }
+            out.pull(&mut dec);
+        }
+    }
+    dec.finish()
+        .unwrap_or_else(|e| panic!("finish failed: {e}"));
+    out.pull(&mut dec);
+
+    assert!(out.consecutive, "frame indices jump in a short stream");
+    let frames = motion.frame_count();
+    let kept_seq = |seq: u64| kept.iter().any(|p| p.seq == seq);
+    let end_kept = kept_seq(packets.len() as u64 - 1);
+    if kept_seq(0) && end_kept {
+        assert_eq!(out.frames.len(), frames, "frame count");
+        assert_eq!(out.frames.first().map_or(0, |f| f.index), 0, "first frame");
+    }
+    if !kept.iter().any(|p| p.kind == PacketKind::Header) {
+        assert!(out.frames.is_empty(), "frames without a header");
+    }
+    if let Some(last) = out.frames.last() {
+        assert!(last.index < frames, "frame {} past the end", last.index);
+        if end_kept {
+            assert_eq!(last.index + 1, frames, "last frame");
+        }
+    }
+    // Which (frame, joint) a kept segment packet carried.
+    let carried = |f: usize, j: usize| {
+        kept.iter().any(|p| {
+            p.kind == PacketKind::Segment && p.frames.contains(&f) && p.joints.contains(&j)
+        })
+    };
+    for fr in &out.frames {
+        let i = fr.index;
+        for (j, joint) in skel.joints.iter().enumerate() {
+            let status = fr.status[j];
+            if joint.channels.is_empty() {
+                // Documented as always `Decoded`, but concealment marks the
+                // whole group range, channel-less joints inside it too.
+                continue;
+            }
+            let want = if carried(i, j) {
+                JointStatus::Decoded
+            } else {
+                JointStatus::Concealed
+            };
+            assert_eq!(status, want, "joint `{}` frame {i}", joint.name);
+            let (q, t) = (fr.rotations[j], fr.translations[j]);
+            if status == JointStatus::Decoded {
+                if joint.rotation_dofs() > 0 {
+                    assert_eq!(
+                        Some(&q),
+                        reference.rotations[j].get(i),
+                        "joint {j} frame {i}"
+                    );
+                }
+                if joint.has_translation() {
+                    let r = reference.translations[j].get(i);
+                    assert_eq!(Some(&t), r, "joint {j} frame {i} translation");
+                }
+            } else {
+                assert!(
+                    q.is_finite() && t.is_finite(),
+                    "joint {j} frame {i} concealed"
+                );
+                assert!(
+                    (q.length() - 1.0).abs() < 1e-9,
+                    "joint {j} frame {i} not unit"
+                );
+            }
+        }
+    }
+    out
 }

@@ -13,6 +13,11 @@
 //! CRC-checked container. Root translation follows the same wavelet path with
 //! a bound in centimetres.
 //!
+//! For live capture, [`stream`] codes the same way period by period: frames
+//! go in one at a time and leave in self-contained, CRC-checked packets at
+//! most `S_M - 1` frames later; a decoder survives lost and damaged packets
+//! and otherwise reproduces batch decoding bit for bit.
+//!
 //! **The guarantee:** after decoding and back-conversion to each joint's own
 //! DOFs, every joint on every frame is within its threshold `t_j` (quaternion
 //! distance `min(|q1 - q2|, |q1 + q2|)`; `t_L` lower body, `t_U` upper body)
