@@ -913,8 +913,7 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
         for (j, joint) in skel.joints.iter().enumerate() {
             let status = fr.status[j];
             if joint.channels.is_empty() {
-                // Documented as always `Decoded`, but concealment marks the
-                // whole group range, channel-less joints inside it too.
+                assert_eq!(status, JointStatus::Decoded, "channel-less joint `{}`", joint.name);
                 continue;
             }
             let want = if carried(i, j) {

@@ -283,3 +283,37 @@ fn outages_longer_than_the_gap_limit_still_give_every_frame() {
     assert_eq!(d.tracks.frames, 6000);
     assert!(d.events.iter().any(|e| matches!(e, Event::Lost { .. })));
 }
+
+#[test]
+fn concealment_leaves_channel_less_joints_alone() {
+    // tiny.asf: joint 1 (`hip`) has no channels and falls inside the first
+    // group of two joints with channels (root, thigh).
+    let (skel, m) = long_motion(100);
+    assert!(skel.joints[1].channels.is_empty());
+    let s = Settings::default().with_intra_period(1).with_s_m(16);
+    let models = mocap_codec::stream::default_stream_models().unwrap();
+    let config = StreamConfig {
+        joints_per_packet: 2,
+        ..StreamConfig::default()
+    };
+    let packets =
+        StreamEncoder::with_options(Some(db()), s, &skel, StreamInfo::of(&m), config, &models)
+            .unwrap()
+            .encode_motion(&m)
+            .unwrap();
+    let kept: Vec<u8> = packets
+        .iter()
+        .filter(|p| !(p.kind == PacketKind::Segment && p.joints.start == 0 && p.frames.start == 16))
+        .flat_map(|p| p.bytes.clone())
+        .collect();
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&kept)
+        .unwrap();
+    assert_eq!(d.tracks.frames, 100);
+    assert_eq!(d.status[20][0], mocap_codec::JointStatus::Concealed);
+    assert!(d
+        .status
+        .iter()
+        .all(|s| s[1] == mocap_codec::JointStatus::Decoded));
+}

@@ -414,7 +414,10 @@ impl<'d> StreamDecoder<'d> {
             None => have.checked_sub(1),
         };
         if let Some(last) = last {
-            if groups > 0 && last >= a.base && last <= have + max_gap_periods(&self.limits, s_m) {
+            if groups > 0
+                && last >= a.base
+                && last <= have + max_gap_periods(&self.limits, s_m, &a.groups)
+            {
                 mark_lost_through(a, (last, groups - 1), &mut self.events, &self.limits)?;
                 if let (Some(total), Some(pb)) = (a.end_frames, a.pending.back_mut()) {
                     if pb.period == last && pb.frames.is_none() {
@@ -543,16 +546,117 @@ impl<'d> StreamDecoder<'d> {
                 ));
             }
         }
+        // Only the last period may be short, and a period has one frame count.
+        if let Some(q) = a.short_period {
+            if p > q || (p == q && b.frames != a.short_frames) {
+                return Err(Error::Malformed(format!(
+                    "segment of period {p} after the short last period {q}"
+                )));
+            }
+        }
+        if b.frames < s_m && p < a.newest {
+            return Err(Error::Malformed(format!(
+                "short segment in period {p} before period {}",
+                a.newest
+            )));
+        }
+        if let Some(f) = p
+            .checked_sub(a.base)
+            .and_then(|i| a.pending.get(i))
+            .and_then(|pb| pb.frames)
+        {
+            if f != b.frames {
+                return Err(Error::Malformed(format!(
+                    "period {p} has {f} and {} frames in two packets",
+                    b.frames
+                )));
+            }
+        }
+        // Decode before touching any state: a packet that fails (damaged
+        // payload with a valid CRC, forged fields) must leave the decoder as
+        // it was. The prediction state is what it will be once the periods
+        // before this one are final: a lost previous period is held.
+        let intra = is_intra(a.header.intra_period, p);
+        let prev_final = p == 0
+            || p - 1 < a.base
+            || p.checked_sub(1 + a.base)
+                .and_then(|i| a.pending.get(i))
+                .is_some_and(|q| {
+                    matches!(
+                        q.groups.get(g),
+                        Some(GroupState::Decoded | GroupState::Concealed)
+                    )
+                });
+        let late_start = !a.started && a.late_join;
+        let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &entropy_limits(s_m))?;
+        let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
+        let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
+        let mut stats: Vec<JointStats> = Vec::with_capacity(range.len());
+        for j in range.clone() {
+            let jc = a
+                .joints
+                .get(j)
+                .ok_or_else(|| Error::Malformed("joint index".into()))?;
+            let mut st = JointStats::default();
+            let mut r = Vec::new();
+            if let Some(rj) = &jc.rot {
+                let last = &a.last_rot[j];
+                let pr = if intra {
+                    (DQuat::IDENTITY, DQuat::IDENTITY)
+                } else if prev_final && !late_start {
+                    last_two(last)
+                } else {
+                    let q = last.last().copied().unwrap_or(DQuat::IDENTITY);
+                    (q, q)
+                };
+                r.reserve_exact(b.frames);
+                decode_rotation_segment(
+                    &mut dec, &a.streams, jc, rj, b.frames, pr, &mut a.sc, &mut st, &mut r,
+                )?;
+            }
+            let mut t = Vec::new();
+            if a.has_trans[j] {
+                let last = &a.last_trans[j];
+                let pr = if intra {
+                    (DVec3::ZERO, DVec3::ZERO)
+                } else if prev_final && !late_start {
+                    last_two_v(last)
+                } else {
+                    let v = last.last().copied().unwrap_or(DVec3::ZERO);
+                    (v, v)
+                };
+                t.reserve_exact(b.frames);
+                decode_translation_segment(
+                    &mut dec,
+                    &a.streams,
+                    &a.trans_grid,
+                    b.frames,
+                    pr,
+                    &mut a.sc,
+                    &mut st,
+                    &mut t,
+                )?;
+            }
+            rot.push(r);
+            trans.push(t);
+            stats.push(st);
+        }
+        dec.finish()?;
+
+        // The packet is good: now account for what was lost before it.
         if !a.started {
             // A receiver that joined late starts at the first packet it sees.
             a.started = true;
             if a.late_join {
                 a.base = p;
                 a.next = (p, 0);
+                if !intra {
+                    a.tainted.iter_mut().for_each(|t| *t = true);
+                }
             }
         }
         let have = a.base + a.pending.len();
-        if p > have + max_gap_periods(&self.limits, s_m) {
+        if p > have + max_gap_periods(&self.limits, s_m, &a.groups) {
             // A long outage: release what is pending (held), resume here.
             if have > 0 {
                 let last = (have - 1, a.groups.len() - 1);
@@ -581,94 +685,25 @@ impl<'d> StreamDecoder<'d> {
         }
         ensure_period(a, p, &self.limits)?;
         let idx = p - a.base;
-        let pb = a
-            .pending
-            .get_mut(idx)
-            .ok_or_else(|| Error::Malformed("period buffer".into()))?;
-        match pb.frames {
-            Some(f) if f != b.frames => {
-                return Err(Error::Malformed(format!(
-                    "period {p} has {f} and {} frames in two packets",
-                    b.frames
-                )))
-            }
-            _ => pb.frames = Some(b.frames),
-        }
-        // Decode into temporary tracks first: a damaged payload must not
-        // leave half a group decoded.
-        let intra = is_intra(a.header.intra_period, p);
-        let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &entropy_limits(s_m))?;
         let prev_lost = idx > 0
             && a.pending
                 .get(idx - 1)
                 .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
-        if prev_lost && !intra {
-            // Not intra: the prediction needs the lost frames now, so hold.
-            conceal_group(a, g, None)?;
-        }
-        let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
-        let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
-        for j in range.clone() {
-            let jc = a
-                .joints
-                .get(j)
-                .ok_or_else(|| Error::Malformed("joint index".into()))?;
-            let mut r = Vec::new();
-            if let Some(rj) = &jc.rot {
-                let pr = if intra {
-                    (DQuat::IDENTITY, DQuat::IDENTITY)
-                } else {
-                    last_two(&a.last_rot[j])
-                };
-                r.reserve_exact(b.frames);
-                decode_rotation_segment(
-                    &mut dec,
-                    &a.streams,
-                    jc,
-                    rj,
-                    b.frames,
-                    pr,
-                    &mut a.sc,
-                    &mut a.stats[j],
-                    &mut r,
-                )?;
-            }
-            let mut t = Vec::new();
-            if a.has_trans[j] {
-                let pr = if intra {
-                    (DVec3::ZERO, DVec3::ZERO)
-                } else {
-                    last_two_v(&a.last_trans[j])
-                };
-                t.reserve_exact(b.frames);
-                decode_translation_segment(
-                    &mut dec,
-                    &a.streams,
-                    &a.trans_grid,
-                    b.frames,
-                    pr,
-                    &mut a.sc,
-                    &mut a.stats[j],
-                    &mut t,
-                )?;
-            }
-            rot.push(r);
-            trans.push(t);
-        }
-        dec.finish()?;
         if prev_lost {
-            // Intra: interpolate the lost frames towards this packet's first.
+            // Intra: interpolate the lost frames towards this packet's first;
+            // otherwise hold them (what the prediction above assumed).
             let first: Vec<(Option<DQuat>, Option<DVec3>)> = rot
                 .iter()
                 .zip(&trans)
                 .map(|(r, t)| (r.first().copied(), t.first().copied()))
                 .collect();
-            conceal_group(a, g, Some(&first))?;
+            conceal_group(a, g, intra.then_some(&first[..]))?;
         }
         let pb = a
             .pending
             .get_mut(idx)
             .ok_or_else(|| Error::Malformed("period buffer".into()))?;
+        pb.frames = Some(b.frames);
         for (k, j) in range.clone().enumerate() {
             let status = if intra || !a.tainted[j] {
                 a.tainted[j] = false;
@@ -683,6 +718,13 @@ impl<'d> StreamDecoder<'d> {
             keep_tail(&mut a.last_trans[j], &t);
             pb.rot[j] = r;
             pb.trans[j] = t;
+            let (acc, st) = (&mut a.stats[j], &stats[k]);
+            acc.segments += st.segments;
+            acc.residual_segments += st.residual_segments;
+            acc.primitive_segments += st.primitive_segments;
+            acc.nonzero += st.nonzero;
+            acc.translation_segments.0 += st.translation_segments.0;
+            acc.translation_segments.1 += st.translation_segments.1;
         }
         pb.groups[g] = GroupState::Decoded;
         a.newest = a.newest.max(p);
@@ -699,8 +741,34 @@ impl<'d> StreamDecoder<'d> {
         Ok(Accepted::Segment)
     }
 
+    /// Pulls every ready frame into `frames`, within the limits on frames
+    /// and frames x channels (a whole-stream decode keeps every frame).
+    fn collect(&mut self, frames: &mut Vec<Frame>) -> Result<()> {
+        let channels = self
+            .st
+            .as_ref()
+            .map_or(1, |a| a.skeleton.channel_count().max(1));
+        while let Some(f) = self.next_frame() {
+            let first = frames.first().map_or(f.index, |g| g.index);
+            let span = f.index.saturating_sub(first).saturating_add(1);
+            if span > self.limits.max_frames
+                || span.saturating_mul(channels) > self.limits.max_values
+            {
+                return Err(Error::LimitExceeded {
+                    what: "frames x channels of a whole-stream decode",
+                    limit: self.limits.max_values as u64,
+                    found: (span as u64).saturating_mul(channels as u64),
+                });
+            }
+            frames.push(f);
+        }
+        Ok(())
+    }
+
     /// Decodes a whole packet byte string (a packet file): splits it,
-    /// pushes every packet, finishes, and collects the frames.
+    /// pushes every packet, finishes, and collects the frames. Every frame
+    /// is kept, so memory is bounded by `Limits::max_values` (frames x
+    /// channels) and `max_frames`; lower them for untrusted input.
     pub fn decode_all(mut self, bytes: &[u8]) -> Result<StreamDecoded> {
         let mut frames = Vec::new();
         let mut rejected = 0;
@@ -716,14 +784,10 @@ impl<'d> StreamDecoder<'d> {
             if !ok {
                 rejected += 1;
             }
-            while let Some(f) = self.next_frame() {
-                frames.push(f);
-            }
+            self.collect(&mut frames)?;
         }
         self.finish()?;
-        while let Some(f) = self.next_frame() {
-            frames.push(f);
-        }
+        self.collect(&mut frames)?;
         let mut events: Vec<Event> = self.events.drain(..).collect();
         let a = self
             .st
@@ -874,10 +938,19 @@ fn ensure_period(a: &mut Active<'_>, p: usize, limits: &Limits) -> Result<()> {
 /// Periods a lost group may hold back before it is concealed by holding.
 const MAX_PENDING_PERIODS: usize = 4;
 
+/// Joint-frames a decoder conceals at most in one outage (about 1 MB of
+/// rotations): bounds the state a single forged packet can cause, whatever
+/// the skeleton size.
+const MAX_CONCEALED_JOINT_FRAMES: usize = 32_768;
+
 /// Longest run of missing periods concealed frame by frame; after a longer
 /// outage the decoder resumes at the new period (frame indices jump).
-fn max_gap_periods(limits: &Limits, s_m: usize) -> usize {
-    (limits.max_gap_frames / s_m.max(1)).max(1)
+fn max_gap_periods(limits: &Limits, s_m: usize, groups: &[Range<usize>]) -> usize {
+    let joints: usize = groups.iter().map(|g| g.len()).sum::<usize>().max(1);
+    let frames = limits
+        .max_gap_frames
+        .min(MAX_CONCEALED_JOINT_FRAMES / joints);
+    (frames / s_m.max(1)).max(1)
 }
 
 /// Marks every (period, group) from the expected one through `last` as lost.
@@ -964,6 +1037,9 @@ fn conceal_group(
         for (k, j) in range.clone().enumerate() {
             let target = next.and_then(|n| n.get(k)).copied();
             let has_rot = a.joints.get(j).is_some_and(|jc| jc.rot.is_some());
+            if !has_rot && !a.has_trans[j] {
+                continue; // no channels: nothing to conceal
+            }
             let mut r = Vec::new();
             if has_rot {
                 let from = a.last_rot[j].last().copied().unwrap_or(DQuat::IDENTITY);
