@@ -23,7 +23,6 @@
 //! - `entropy`: the mixed ANS stream of those segments (lengths, modes,
 //!   steps, coefficients).
 
-use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
 
 use divan::counter::ItemsCount;
@@ -38,10 +37,13 @@ use mocap_codec::{Decoder, Encoder, Segmentation, Settings};
 use mocap_entropy::MixedEncoder;
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
-use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
+use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 use mocap_residual::Workspace;
 use mocap_segment::{Segment, SegmentConfig};
+
+mod common;
+use common::load;
 
 fn main() {
     eprintln!("benchmark clip: {}", FIXTURE.name);
@@ -72,32 +74,6 @@ impl Fixture {
     fn frames(&self) -> ItemsCount {
         ItemsCount::new(self.motion.frame_count())
     }
-}
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn load() -> (String, Skeleton, Motion) {
-    if let Ok(mocap_io::data::DataDir::Found(d)) = mocap_io::data::locate(&workspace()) {
-        let p = d.join("cmu/asf-amc/61/61_04.amc");
-        if let Ok(c) = clip::load(&p, None, Some(60.0), &Limits::default()) {
-            return (
-                "CMU 61_04 (1871 frames, 60 fps)".into(),
-                c.skeleton,
-                c.motion,
-            );
-        }
-    }
-    let dir = workspace().join("fixtures/asf-amc");
-    let skel = asf::read(&dir.join("tiny.asf"), &Limits::default()).expect("fixture skeleton");
-    let motion =
-        amc::read(&dir.join("tiny.amc"), &skel, 30.0, &Limits::default()).expect("fixture motion");
-    (
-        "fixture tiny.amc (no shared data found)".into(),
-        skel,
-        motion,
-    )
 }
 
 /// The residual stage on every segment: hold prediction, then the encoder's

@@ -11,15 +11,17 @@
 //! streams share one `PrimitiveCache` (stretched primitives), as a process
 //! serving many characters would.
 
-use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
 
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use mocap_codec::stream::{Frame, Packet, StreamDecoder, StreamEncoder, StreamInfo};
 use mocap_codec::{PrimitiveCache, Settings};
-use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
+use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
+
+mod common;
+use common::load;
 
 fn main() {
     eprintln!("benchmark clip: {}", FIXTURE.name);
@@ -41,32 +43,6 @@ struct Fixture {
     settings: Settings,
     packets: Vec<Packet>,
     short_packets: Vec<Packet>,
-}
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn load() -> (String, Skeleton, Motion) {
-    if let Ok(mocap_io::data::DataDir::Found(d)) = mocap_io::data::locate(&workspace()) {
-        let p = d.join("cmu/asf-amc/61/61_04.amc");
-        if let Ok(c) = clip::load(&p, None, Some(60.0), &Limits::default()) {
-            return (
-                "CMU 61_04 (1871 frames, 60 fps)".into(),
-                c.skeleton,
-                c.motion,
-            );
-        }
-    }
-    let dir = workspace().join("fixtures/asf-amc");
-    let skel = asf::read(&dir.join("tiny.asf"), &Limits::default()).expect("fixture skeleton");
-    let motion =
-        amc::read(&dir.join("tiny.amc"), &skel, 30.0, &Limits::default()).expect("fixture motion");
-    (
-        "fixture tiny.amc (no shared data found)".into(),
-        skel,
-        motion,
-    )
 }
 
 fn encode(db: &Database, settings: &Settings, skel: &Skeleton, m: &Motion) -> Vec<Packet> {

@@ -57,6 +57,25 @@ pub struct JointReport {
     pub estimated_bits: [f64; 7],
 }
 
+impl JointReport {
+    /// A joint's report before anything is coded.
+    pub fn new(name: &str, group: BodyGroup, threshold: f64) -> Self {
+        JointReport {
+            name: name.to_string(),
+            group,
+            threshold,
+            segments: 0,
+            residual_segments: 0,
+            primitive_segments: 0,
+            coefficients: 0,
+            nonzero: 0,
+            max_distance: 0.0,
+            max_translation_cm: None,
+            estimated_bits: [0.0; 7],
+        }
+    }
+}
+
 /// Figures of an encoding.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Report {
@@ -217,19 +236,7 @@ impl<'a> Encoder<'a> {
             sc.last_step = None;
             sc.last_tstep = None;
             let threshold = st.threshold(groups[j]);
-            let mut rep = JointReport {
-                name: joint.name.clone(),
-                group: groups[j],
-                threshold,
-                segments: 0,
-                residual_segments: 0,
-                primitive_segments: 0,
-                coefficients: 0,
-                nonzero: 0,
-                max_distance: 0.0,
-                max_translation_cm: None,
-                estimated_bits: [0.0; 7],
-            };
+            let mut rep = JointReport::new(&joint.name, groups[j], threshold);
             let track = &tracks.rotations[j];
             if !track.is_empty() {
                 let dofs = Dofs::new(joint.rotation_axes(), skel.convention);

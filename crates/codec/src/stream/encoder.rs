@@ -223,19 +223,7 @@ impl<'d> StreamEncoder<'d> {
                 trans_out: Vec::new(),
                 last_step: None,
                 last_tstep: None,
-                report: JointReport {
-                    name: joint.name.clone(),
-                    group: groups[j],
-                    threshold,
-                    segments: 0,
-                    residual_segments: 0,
-                    primitive_segments: 0,
-                    coefficients: 0,
-                    nonzero: 0,
-                    max_distance: 0.0,
-                    max_translation_cm: None,
-                    estimated_bits: [0.0; 7],
-                },
+                report: JointReport::new(&joint.name, groups[j], threshold),
             });
         }
         let group_ranges = joint_groups(skeleton, config.joints_per_packet);
