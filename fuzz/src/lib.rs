@@ -729,6 +729,17 @@ pub fn check_packet_stream(bytes: &[u8]) -> Pulled {
     let all =
         StreamDecoder::with_models(Some(default_db()), stream_models().clone()).decode_all(&parsed);
     match all {
+        // decode_all also fills what the incremental decoder skips after an
+        // outage beyond its gap limit (held frames), so it may hold more.
+        Ok(d) if d.status.len() != out.count => {
+            assert!(had_header, "decode_all decoded a stream without header");
+            assert!(
+                d.status.len() > out.count,
+                "decode_all has fewer frames than the incremental decoder"
+            );
+            let frames = d.tracks.frames;
+            assert!(frames == d.status.len() && d.motion.frame_count() == frames);
+        }
         Ok(d) => {
             assert!(had_header, "decode_all decoded a stream without header");
             assert_eq!(d.status.len(), out.count, "decode_all frame count");
@@ -902,10 +913,18 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
             assert_eq!(last.index + 1, frames, "last frame");
         }
     }
-    // Which (frame, joint) a kept segment packet carried.
+    // Which (frame, joint) a kept segment packet carried (segments before
+    // the first kept header cannot be decoded).
+    let joined = kept
+        .iter()
+        .find(|p| p.kind == PacketKind::Header)
+        .map_or(u64::MAX, |p| p.seq);
     let carried = |f: usize, j: usize| {
         kept.iter().any(|p| {
-            p.kind == PacketKind::Segment && p.frames.contains(&f) && p.joints.contains(&j)
+            p.kind == PacketKind::Segment
+                && p.seq > joined
+                && p.frames.contains(&f)
+                && p.joints.contains(&j)
         })
     };
     for fr in &out.frames {
@@ -913,7 +932,12 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
         for (j, joint) in skel.joints.iter().enumerate() {
             let status = fr.status[j];
             if joint.channels.is_empty() {
-                assert_eq!(status, JointStatus::Decoded, "channel-less joint `{}`", joint.name);
+                assert_eq!(
+                    status,
+                    JointStatus::Decoded,
+                    "channel-less joint `{}`",
+                    joint.name
+                );
                 continue;
             }
             let want = if carried(i, j) {

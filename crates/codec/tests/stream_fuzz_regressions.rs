@@ -114,3 +114,11 @@ fn whole_stream_decode_is_bounded_by_the_limits() {
         Err(e) => assert!(matches!(e, mocap_codec::Error::LimitExceeded { .. }), "{e}"),
     }
 }
+
+#[test]
+fn end_packets_must_agree_with_a_short_last_period() {
+    // Found by the fuzzer: a short period, then end packets claiming more
+    // frames, made concealment continue after it (frame indices jumped).
+    let b = input("end-after-short-period");
+    push_all(&b, 1 << 20);
+}

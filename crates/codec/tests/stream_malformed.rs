@@ -317,3 +317,84 @@ fn concealment_leaves_channel_less_joints_alone() {
         .iter()
         .all(|s| s[1] == mocap_codec::JointStatus::Decoded));
 }
+
+#[test]
+fn end_packets_must_agree_with_the_segments() {
+    let p = longer_packets(); // 70 frames at S_M 16: the last period has 6
+    let end = |n: u64| {
+        let mut b = Vec::new();
+        let mut v = n;
+        loop {
+            let byte = (v & 0x7f) as u8;
+            v >>= 7;
+            if v == 0 {
+                b.push(byte);
+                break;
+            }
+            b.push(byte | 0x80);
+        }
+        packet::write(PacketKind::End, 0, 99, &b)
+    };
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    for q in p.iter().filter(|q| q.kind != PacketKind::End) {
+        dec.push_packet(&q.bytes).unwrap();
+    }
+    assert!(matches!(
+        dec.push_packet(&end(80)),
+        Err(Error::Malformed(_))
+    ));
+    assert!(matches!(
+        dec.push_packet(&end(64)),
+        Err(Error::Malformed(_))
+    ));
+    dec.push_packet(&end(70)).unwrap();
+    assert!(matches!(
+        dec.push_packet(&end(71)),
+        Err(Error::Malformed(_))
+    ));
+    dec.finish().unwrap();
+    let mut n = 0;
+    while dec.next_frame().is_some() {
+        n += 1;
+    }
+    assert_eq!(n, 70);
+}
+
+#[test]
+fn a_late_join_without_segments_emits_no_frames() {
+    // Found by the fuzzer: the first header lost, a repeated one received,
+    // then no segment: the decoder does not know where it is in the stream.
+    let c = tiny_amc();
+    let (_, m) = long_motion(100);
+    let config = StreamConfig {
+        header_interval: 2,
+        ..StreamConfig::default()
+    };
+    let models = mocap_codec::stream::default_stream_models().unwrap();
+    let p = StreamEncoder::with_options(
+        Some(db()),
+        Settings::default().with_intra_period(1).with_s_m(16),
+        &c.skeleton,
+        StreamInfo::of(&m),
+        config,
+        &models,
+    )
+    .unwrap()
+    .encode_motion(&m)
+    .unwrap();
+    let second_header = p
+        .iter()
+        .enumerate()
+        .filter(|(_, q)| q.kind == PacketKind::Header)
+        .nth(1)
+        .map(|(i, _)| i)
+        .unwrap();
+    let mut dec = StreamDecoder::new(Some(db())).unwrap();
+    for q in &p[second_header..] {
+        if q.kind != PacketKind::Segment {
+            dec.push_packet(&q.bytes).unwrap();
+        }
+    }
+    dec.finish().unwrap();
+    assert!(dec.next_frame().is_none());
+}

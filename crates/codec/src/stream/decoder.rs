@@ -404,6 +404,10 @@ impl<'d> StreamDecoder<'d> {
         let Some(a) = self.st.as_mut() else {
             return Ok(());
         };
+        if a.late_join && !a.started {
+            // Joined late and never placed in the stream: no frame is known.
+            return Ok(());
+        }
         let s_m = a.header.s_m;
         let groups = a.groups.len();
         let have = a.base + a.pending.len();
@@ -505,9 +509,16 @@ impl<'d> StreamDecoder<'d> {
         let covered = a.short_period.map_or(a.newest * a.header.s_m, |q| {
             q * a.header.s_m + a.short_frames
         });
-        if a.started && total < covered {
+        let exact = a.short_period.is_some();
+        if (a.started && total < covered) || (exact && total != covered) {
             return Err(Error::Malformed(format!(
                 "end packet says {total} frames, segments cover {covered}"
+            )));
+        }
+        if a.end_frames.is_some_and(|e| e != total) {
+            return Err(Error::Malformed(format!(
+                "end packet says {total} frames, an earlier one {}",
+                a.end_frames.unwrap_or(0)
             )));
         }
         a.end_frames = Some(total);
@@ -540,10 +551,12 @@ impl<'d> StreamDecoder<'d> {
             return Ok(Accepted::Ignored);
         }
         if let Some(end) = a.end_frames {
-            if b.first_frame + b.frames > end {
-                return Err(Error::Malformed(
-                    "segment past the end of the stream".into(),
-                ));
+            // The end packet fixes every period's frame count.
+            if b.first_frame >= end || b.frames != s_m.min(end - b.first_frame) {
+                return Err(Error::Malformed(format!(
+                    "segment of frames {}+{} in a stream of {end} frames",
+                    b.first_frame, b.frames
+                )));
             }
         }
         // Only the last period may be short, and a period has one frame count.
