@@ -422,7 +422,7 @@ impl<'d> StreamDecoder<'d> {
                 && last >= a.base
                 && last <= have + max_gap_periods(&self.limits, s_m, &a.groups)
             {
-                mark_lost_through(a, (last, groups - 1), &mut self.events, &self.limits)?;
+                mark_lost_through(a, (last, groups - 1), &mut self.events)?;
                 if let (Some(total), Some(pb)) = (a.end_frames, a.pending.back_mut()) {
                     if pb.period == last && pb.frames.is_none() {
                         pb.frames = Some(total - last * s_m);
@@ -673,7 +673,7 @@ impl<'d> StreamDecoder<'d> {
             // A long outage: release what is pending (held), resume here.
             if have > 0 {
                 let last = (have - 1, a.groups.len() - 1);
-                mark_lost_through(a, last, &mut self.events, &self.limits)?;
+                mark_lost_through(a, last, &mut self.events)?;
             }
             for g in 0..a.groups.len() {
                 conceal_group(a, g, None)?;
@@ -694,9 +694,9 @@ impl<'d> StreamDecoder<'d> {
             } else {
                 (p, g - 1)
             };
-            mark_lost_through(a, before, &mut self.events, &self.limits)?;
+            mark_lost_through(a, before, &mut self.events)?;
         }
-        ensure_period(a, p, &self.limits)?;
+        ensure_period(a, p)?;
         let idx = p - a.base;
         let prev_lost = idx > 0
             && a.pending
@@ -929,11 +929,10 @@ fn keep_tail<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
 }
 
 /// Adds empty period buffers up to period `p`.
-fn ensure_period(a: &mut Active<'_>, p: usize, limits: &Limits) -> Result<()> {
+fn ensure_period(a: &mut Active<'_>, p: usize) -> Result<()> {
     let n = a.skeleton.joints.len();
     // Callers bound `p` to a few periods past the pending ones (see
     // `max_gap_periods`), so a forged frame number cannot allocate much.
-    let _ = limits;
     while a.base + a.pending.len() <= p {
         let period = a.base + a.pending.len();
         a.pending.push_back(PeriodBuf {
@@ -971,13 +970,12 @@ fn mark_lost_through(
     a: &mut Active<'_>,
     last: (usize, usize),
     events: &mut VecDeque<Event>,
-    limits: &Limits,
 ) -> Result<()> {
     if last < a.next {
         return Ok(());
     }
     // A long outage: conceal by holding without keeping every period.
-    ensure_period(a, last.0, limits)?;
+    ensure_period(a, last.0)?;
     let groups = a.groups.len();
     let mut cur = a.next;
     while cur <= last {
