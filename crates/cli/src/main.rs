@@ -189,7 +189,27 @@ fn usage_line(e: &clap::Error) -> String {
     }
 }
 
+/// A reader that stops reading (`mocap inspect x | head`) is not an error of
+/// ours: `println!` reports the closed pipe by panicking, so that one panic
+/// ends the process quietly, as a killed-by-SIGPIPE tool would.
+fn quiet_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.contains("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141); // 128 + SIGPIPE, what shells report for it
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
+    quiet_on_broken_pipe();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
