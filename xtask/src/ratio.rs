@@ -350,7 +350,8 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     };
     let amc_text = std::fs::read(&clip.path)?;
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
-    let stream = crate::streaming::measure(clip, db, m.table1_t_l)?;
+    let (table1, _) = memo.get(base)?;
+    let stream = crate::streaming::measure(clip, db, m.table1_t_l, table1.payload_bytes)?;
     Ok(ClipResults {
         frames: clip.frames(),
         fps: clip.entry.fps,

@@ -90,8 +90,10 @@ fn packets(
     .encode_motion(&clip.motion)?)
 }
 
-/// Measures a clip at `t_l`.
-pub fn measure(clip: &Loaded, db: &Database, t_l: f64) -> Result<StreamRow> {
+/// Measures a clip at `t_l`; `batch_payload` is the batch payload of the
+/// default settings at `t_l` (intra period 0), which the caller has already
+/// measured.
+pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch_payload: usize) -> Result<StreamRow> {
     let mut sizes = Vec::new();
     let mut batch_tracks = None;
     for intra in [1, 0] {
@@ -119,12 +121,14 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64) -> Result<StreamRow> {
                 row.headers += q.bytes.len();
             }
         }
-        let enc =
-            mocap_codec::Encoder::new(Some(db), s.clone())?.encode(&clip.skeleton, &clip.motion)?;
-        row.batch_payload = enc.report.payload_bytes;
-        if intra == 1 {
+        row.batch_payload = if intra == 0 {
+            batch_payload
+        } else {
+            let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
+                .encode(&clip.skeleton, &clip.motion)?;
             batch_tracks = Some(enc.decoded);
-        }
+            enc.report.payload_bytes
+        };
         sizes.push(row);
     }
     let reference = batch_tracks.ok_or_else(|| anyhow::anyhow!("no batch reference"))?;

@@ -81,6 +81,24 @@ pub struct Header {
     pub groups: Vec<BodyGroup>,
 }
 
+impl Header {
+    /// The motion in the skeleton's own DOFs of decoded `tracks` whose first
+    /// frame is frame `first` of the stream, with this header's metadata.
+    pub fn motion(
+        &self,
+        skel: &Skeleton,
+        tracks: &mocap_io::tracks::Tracks,
+        first: usize,
+    ) -> Result<mocap_io::Motion> {
+        let mut motion = tracks.to_motion(skel, self.angle, None)?;
+        motion.frame_time = self.frame_time;
+        motion.fps = self.fps;
+        motion.first_frame_number = self.first_frame_number.saturating_add(first as u64);
+        motion.amc_header.clone_from(&self.amc_header);
+        Ok(motion)
+    }
+}
+
 /// 64-bit FNV-1a, a stable fingerprint over bytes.
 pub fn fnv1a(data: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

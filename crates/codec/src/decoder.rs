@@ -49,6 +49,18 @@ pub struct JointStats {
     pub translation_segments: (usize, usize),
 }
 
+impl JointStats {
+    /// Adds another count of the same joint.
+    pub fn add(&mut self, o: &JointStats) {
+        self.segments += o.segments;
+        self.residual_segments += o.residual_segments;
+        self.primitive_segments += o.primitive_segments;
+        self.nonzero += o.nonzero;
+        self.translation_segments.0 += o.translation_segments.0;
+        self.translation_segments.1 += o.translation_segments.1;
+    }
+}
+
 /// Decodes containers written by [`Encoder`](crate::Encoder).
 #[derive(Debug, Clone)]
 pub struct Decoder<'a> {
@@ -174,11 +186,7 @@ impl<'a> Decoder<'a> {
             }
         }
         dec.finish()?;
-        let mut motion = tracks.to_motion(&skel, h.angle, None)?;
-        motion.frame_time = h.frame_time;
-        motion.fps = h.fps;
-        motion.first_frame_number = h.first_frame_number;
-        motion.amc_header = h.amc_header.clone();
+        let motion = h.motion(&skel, &tracks, 0)?;
         Ok(Decoded {
             header: h,
             skeleton: skel,

@@ -63,44 +63,101 @@ fn layouts(skel: &Skeleton) -> Vec<Layout> {
         .collect()
 }
 
+/// Converts frames of channel values to joint rotations and translations,
+/// one frame at a time, exactly as [`Tracks::from_motion`] does for a whole
+/// motion (for callers that receive frames as they are captured).
+#[derive(Debug, Clone)]
+pub struct FrameConverter {
+    layouts: Vec<Layout>,
+    convention: crate::model::Convention,
+    angle: AngleUnit,
+    /// Previous rotation per joint: consecutive quaternions stay in one
+    /// hemisphere.
+    prev: Vec<Option<DQuat>>,
+}
+
+impl FrameConverter {
+    /// A converter for `skel`'s channels with angles in `angle`.
+    pub fn new(skel: &Skeleton, angle: AngleUnit) -> Self {
+        let layouts = layouts(skel);
+        FrameConverter {
+            prev: vec![None; layouts.len()],
+            layouts,
+            convention: skel.convention,
+            angle,
+        }
+    }
+
+    /// Whether joint `j` has rotation channels.
+    pub fn has_rotation(&self, j: usize) -> bool {
+        self.layouts.get(j).is_some_and(|l| !l.rot_axes.is_empty())
+    }
+
+    /// Whether joint `j` has translation channels.
+    pub fn has_translation(&self, j: usize) -> bool {
+        self.layouts.get(j).is_some_and(|l| !l.trans.is_empty())
+    }
+
+    /// Joint `j`'s rotation in `frame` (`None` for a joint without rotation
+    /// channels), sign-aligned with the rotation this converter last gave
+    /// for the joint. Missing values count as 0.
+    pub fn rotation(&mut self, j: usize, frame: &[f64]) -> Option<DQuat> {
+        let l = self.layouts.get(j)?;
+        if l.rot_axes.is_empty() {
+            return None;
+        }
+        let mut ang = [0.0f64; 3];
+        for (t, &i) in l.rot_idx.iter().enumerate().take(3) {
+            ang[t] = self.angle.to_radians(frame.get(i).copied().unwrap_or(0.0));
+        }
+        let n = l.rot_axes.len().min(3);
+        let mut q = euler_to_quat(&l.rot_axes, &ang[..n], self.convention);
+        let prev = self.prev.get_mut(j)?;
+        if prev.is_some_and(|p| q.dot(p) < 0.0) {
+            q = -q;
+        }
+        *prev = Some(q);
+        Some(q)
+    }
+
+    /// Joint `j`'s translation in `frame` (`None` without translation
+    /// channels); axes without a channel hold 0.
+    pub fn translation(&self, j: usize, frame: &[f64]) -> Option<DVec3> {
+        let l = self.layouts.get(j)?;
+        if l.trans.is_empty() {
+            return None;
+        }
+        let mut v = DVec3::ZERO;
+        for &(a, i) in &l.trans {
+            v[a.index()] = frame.get(i).copied().unwrap_or(0.0);
+        }
+        Some(v)
+    }
+}
+
 impl Tracks {
     /// Converts a motion to tracks.
     pub fn from_motion(skel: &Skeleton, motion: &Motion) -> Result<Tracks> {
         motion.check_fits(skel)?;
         skel.validate()?;
         let n = motion.frame_count();
-        let lay = layouts(skel);
-        let mut rotations = Vec::with_capacity(lay.len());
-        let mut translations = Vec::with_capacity(lay.len());
-        let mut ang = [0.0f64; 3];
-        for l in &lay {
+        let mut conv = FrameConverter::new(skel, motion.angle);
+        let joints = skel.joints.len();
+        let mut rotations = Vec::with_capacity(joints);
+        let mut translations = Vec::with_capacity(joints);
+        for j in 0..joints {
             let mut rot = Vec::new();
-            if !l.rot_axes.is_empty() {
+            if conv.has_rotation(j) {
                 rot.reserve_exact(n);
-                let mut prev = DQuat::IDENTITY;
                 for f in 0..n {
-                    let fr = motion.frame(f).unwrap_or(&[]);
-                    for (t, &i) in l.rot_idx.iter().enumerate() {
-                        ang[t] = motion.angle.to_radians(fr.get(i).copied().unwrap_or(0.0));
-                    }
-                    let mut q = euler_to_quat(&l.rot_axes, &ang, skel.convention);
-                    if f > 0 && q.dot(prev) < 0.0 {
-                        q = -q;
-                    }
-                    prev = q;
-                    rot.push(q);
+                    rot.extend(conv.rotation(j, motion.frame(f).unwrap_or(&[])));
                 }
             }
             let mut tr = Vec::new();
-            if !l.trans.is_empty() {
+            if conv.has_translation(j) {
                 tr.reserve_exact(n);
                 for f in 0..n {
-                    let fr = motion.frame(f).unwrap_or(&[]);
-                    let mut v = DVec3::ZERO;
-                    for &(a, i) in &l.trans {
-                        v[a.index()] = fr.get(i).copied().unwrap_or(0.0);
-                    }
-                    tr.push(v);
+                    tr.extend(conv.translation(j, motion.frame(f).unwrap_or(&[])));
                 }
             }
             rotations.push(rot);

@@ -727,17 +727,11 @@ impl<'d> StreamDecoder<'d> {
             pb.status[j] = status;
             let r = std::mem::take(&mut rot[k]);
             let t = std::mem::take(&mut trans[k]);
-            keep_tail(&mut a.last_rot[j], &r);
-            keep_tail(&mut a.last_trans[j], &t);
+            super::keep_tail(&mut a.last_rot[j], &r);
+            super::keep_tail(&mut a.last_trans[j], &t);
             pb.rot[j] = r;
             pb.trans[j] = t;
-            let (acc, st) = (&mut a.stats[j], &stats[k]);
-            acc.segments += st.segments;
-            acc.residual_segments += st.residual_segments;
-            acc.primitive_segments += st.primitive_segments;
-            acc.nonzero += st.nonzero;
-            acc.translation_segments.0 += st.translation_segments.0;
-            acc.translation_segments.1 += st.translation_segments.1;
+            a.stats[j].add(&stats[k]);
         }
         pb.groups[g] = GroupState::Decoded;
         a.newest = a.newest.max(p);
@@ -867,10 +861,7 @@ impl<'d> StreamDecoder<'d> {
                 tracks.translations[j] = frames.iter().map(|f| f.translations[j]).collect();
             }
         }
-        let mut motion = tracks.to_motion(&a.skeleton, a.header.angle, None)?;
-        motion.frame_time = a.header.frame_time;
-        motion.first_frame_number = a.header.first_frame_number + first as u64;
-        motion.amc_header.clone_from(&a.header.amc_header);
+        let motion = a.header.motion(&a.skeleton, &tracks, first)?;
         let status = frames.into_iter().map(|f| f.status).collect();
         Ok(StreamDecoded {
             header: a.header,
@@ -914,17 +905,6 @@ fn entropy_limits(s_m: usize) -> mocap_entropy::Limits {
         max_symbols: 1 << 24,
         max_payload_bytes: (s_m as u64) << 16,
         ..mocap_entropy::Limits::default()
-    }
-}
-
-fn keep_tail<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
-    if new.is_empty() {
-        return;
-    }
-    keep.extend_from_slice(&new[new.len().saturating_sub(2)..]);
-    let n = keep.len();
-    if n > 2 {
-        keep.drain(..n - 2);
     }
 }
 
@@ -1080,8 +1060,8 @@ fn conceal_group(
                     t.push(v);
                 }
             }
-            keep_tail(&mut a.last_rot[j], &r);
-            keep_tail(&mut a.last_trans[j], &t);
+            super::keep_tail(&mut a.last_rot[j], &r);
+            super::keep_tail(&mut a.last_trans[j], &t);
             let pb = &mut a.pending[i];
             pb.rot[j] = r;
             pb.trans[j] = t;

@@ -2,8 +2,8 @@
 
 use glam::{DQuat, DVec3};
 use mocap_entropy::{MixedEncoder, MixedLayout};
-use mocap_io::rotation::euler_to_quat;
-use mocap_io::{AngleUnit, Axis, Channel, Convention, Motion, Skeleton};
+use mocap_io::tracks::FrameConverter;
+use mocap_io::{AngleUnit, Motion, Skeleton};
 use mocap_primitives::Database;
 use mocap_residual::StepGrid;
 
@@ -86,15 +86,10 @@ impl Default for StreamConfig {
 #[derive(Debug)]
 struct JointEnc {
     dofs: Option<Dofs>,
-    rot_axes: Vec<Axis>,
-    rot_idx: Vec<usize>,
-    trans: Vec<(Axis, usize)>,
+    has_trans: bool,
     threshold: f64,
     grid: StepGrid,
     db_joint: Option<usize>,
-    /// Input rotation of the previous frame (sign continuity, as in
-    /// [`mocap_io::tracks::Tracks::from_motion`]).
-    prev_in: Option<DQuat>,
     /// Input frames of the open period.
     rot_in: Vec<DQuat>,
     trans_in: Vec<DVec3>,
@@ -114,9 +109,9 @@ pub struct StreamEncoder<'d> {
     cache: Option<&'d crate::cache::PrimitiveCache>,
     settings: Settings,
     config: StreamConfig,
-    convention: Convention,
+    /// Channel values to rotations and translations, as batch coding converts them.
+    conv: FrameConverter,
     channels: usize,
-    angle: AngleUnit,
     joints: Vec<JointEnc>,
     /// Joint groups: skeleton joint index ranges.
     groups: Vec<std::ops::Range<usize>>,
@@ -131,6 +126,8 @@ pub struct StreamEncoder<'d> {
     /// Frames in the open period.
     open: usize,
     t_pos: f64,
+    /// Quantizer grid of translation residuals.
+    trans_grid: StepGrid,
     cm: f64,
     recorder: Option<Recorder>,
     payload_bytes: usize,
@@ -192,31 +189,18 @@ impl<'d> StreamEncoder<'d> {
             .enumerate()
             .map(|(i, j)| settings.body_map.group(i, &j.name))
             .collect();
-        let offs = skeleton.channel_offsets();
+        let conv = FrameConverter::new(skeleton, info.angle);
         let mut joints = Vec::with_capacity(skeleton.joints.len());
         for (j, joint) in skeleton.joints.iter().enumerate() {
             let threshold = settings.threshold(groups[j]);
-            let (mut rot_axes, mut rot_idx, mut trans) = (Vec::new(), Vec::new(), Vec::new());
-            let o = offs.get(j).copied().unwrap_or(0);
-            for (k, c) in joint.channels.iter().enumerate() {
-                match c {
-                    Channel::Rotation(a) => {
-                        rot_axes.push(*a);
-                        rot_idx.push(o + k);
-                    }
-                    Channel::Translation(a) => trans.push((*a, o + k)),
-                }
-            }
             joints.push(JointEnc {
-                dofs: (!rot_axes.is_empty())
-                    .then(|| Dofs::new(rot_axes.clone(), skeleton.convention)),
-                rot_axes,
-                rot_idx,
-                trans,
+                dofs: conv
+                    .has_rotation(j)
+                    .then(|| Dofs::new(joint.rotation_axes(), skeleton.convention)),
+                has_trans: conv.has_translation(j),
                 threshold,
                 grid: grid_for(threshold)?,
                 db_joint: map[j],
-                prev_in: None,
                 rot_in: Vec::with_capacity(settings.s_m),
                 trans_in: Vec::new(),
                 rot_out: Vec::with_capacity(2),
@@ -257,9 +241,8 @@ impl<'d> StreamEncoder<'d> {
             cache: None,
             settings,
             config,
-            convention: skeleton.convention,
+            conv,
             channels: skeleton.channel_count(),
-            angle: info.angle,
             joints,
             groups: group_ranges,
             header_body,
@@ -271,6 +254,7 @@ impl<'d> StreamEncoder<'d> {
             frames: 0,
             open: 0,
             t_pos,
+            trans_grid: grid_for(t_pos)?,
             cm,
             recorder: None,
             payload_bytes: 0,
@@ -385,28 +369,9 @@ impl<'d> StreamEncoder<'d> {
         if let Some(v) = values.iter().find(|v| !v.is_finite()) {
             return Err(Error::Mismatch(format!("non-finite channel value {v}")));
         }
-        let mut ang = [0.0f64; 3];
-        for j in &mut self.joints {
-            if !j.rot_axes.is_empty() {
-                for (t, &i) in j.rot_idx.iter().enumerate() {
-                    ang[t] = self.angle.to_radians(values[i]);
-                }
-                let mut q = euler_to_quat(&j.rot_axes, &ang[..j.rot_axes.len()], self.convention);
-                if let Some(p) = j.prev_in {
-                    if q.dot(p) < 0.0 {
-                        q = -q;
-                    }
-                }
-                j.prev_in = Some(q);
-                j.rot_in.push(q);
-            }
-            if !j.trans.is_empty() {
-                let mut v = DVec3::ZERO;
-                for &(a, i) in &j.trans {
-                    v[a.index()] = values[i];
-                }
-                j.trans_in.push(v);
-            }
+        for (k, j) in self.joints.iter_mut().enumerate() {
+            j.rot_in.extend(self.conv.rotation(k, values));
+            j.trans_in.extend(self.conv.translation(k, values));
         }
         self.frames += 1;
         self.open += 1;
@@ -496,7 +461,7 @@ impl<'d> StreamEncoder<'d> {
         let db = self.db;
         let cache = self.cache;
         let residual = self.settings.residual;
-        let (t_pos, cm) = (self.t_pos, self.cm);
+        let (t_pos, cm, trans_grid) = (self.t_pos, self.cm, self.trans_grid);
         let sc = &mut self.scratch;
         let streams = &self.streams;
         let je = self
@@ -538,11 +503,10 @@ impl<'d> StreamEncoder<'d> {
                     .max_distance
                     .max(mocap_io::rotation::distance(*a, *b));
             }
-            keep_last_two(&mut je.rot_out, &sc.out);
+            super::keep_tail(&mut je.rot_out, &sc.out);
             je.rot_in.clear();
         }
-        if !je.trans.is_empty() {
-            let grid = grid_for(t_pos)?;
+        if je.has_trans {
             let (prev, prev2) = if intra {
                 (DVec3::ZERO, DVec3::ZERO)
             } else {
@@ -555,7 +519,7 @@ impl<'d> StreamEncoder<'d> {
                 prev,
                 prev2,
                 t_pos - MARGIN * t_pos,
-                &grid,
+                &trans_grid,
                 residual,
                 streams,
                 sink,
@@ -570,19 +534,10 @@ impl<'d> StreamEncoder<'d> {
                 .map(|(a, b)| (*a - *b).length() * cm)
                 .fold(je.report.max_translation_cm.unwrap_or(0.0), f64::max);
             je.report.max_translation_cm = Some(worst);
-            keep_last_two(&mut je.trans_out, &out);
+            super::keep_tail(&mut je.trans_out, &out);
             je.trans_in.clear();
         }
         Ok(())
-    }
-}
-
-/// Keeps the last two items of `new` (after those of `keep`).
-fn keep_last_two<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
-    keep.extend_from_slice(new);
-    let n = keep.len();
-    if n > 2 {
-        keep.drain(..n - 2);
     }
 }
 

@@ -68,6 +68,16 @@ pub use packet::{Packet, PacketKind, PacketReader};
 use crate::bytes::{ByteReader, ByteWriter};
 use crate::error::Result;
 
+/// Keeps in `keep` the last two items of `keep` followed by `new`: the
+/// prediction state (last two decoded frames) of a track, on both sides.
+pub(crate) fn keep_tail<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
+    keep.extend_from_slice(&new[new.len().saturating_sub(2)..]);
+    let n = keep.len();
+    if n > 2 {
+        keep.drain(..n - 2);
+    }
+}
+
 /// Largest container header a header packet may carry (the skeleton is
 /// bounded separately by the decoder's limits).
 const MAX_HEADER_CONTAINER: u64 = 64 << 20;

@@ -32,9 +32,6 @@ use crate::error::{Error, Result};
 /// packet file find the next packet).
 pub const SYNC: [u8; 2] = [0xB5, 0x4D];
 
-/// Smallest possible packet: sync, kind, three one-byte varints, CRC.
-pub const MIN_PACKET_BYTES: usize = 2 + 1 + 3 + 4;
-
 /// What a packet carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
