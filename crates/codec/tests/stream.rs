@@ -413,6 +413,29 @@ fn decoder_state_is_small() {
 }
 
 #[test]
+fn stream_equals_batch_on_every_shared_bvh() {
+    let Some(data) = data() else { return };
+    let files = common::all_shared_bvh(&data);
+    assert!(!files.is_empty(), "no BVH under the shared data");
+    let s = Settings::default().with_intra_period(1);
+    for rel in &files {
+        let c = common::shared_bvh(&data, rel);
+        let packets = stream(&c, &s, StreamConfig::default());
+        let d = decode(&packets.iter().collect::<Vec<_>>());
+        assert_eq!(d.tracks.frames, c.motion.frame_count(), "{rel}");
+        assert!(
+            d.tracks == batch(&c, &s),
+            "{rel}: stream and batch decoding differ"
+        );
+    }
+    println!(
+        "{} BVH files: stream decoding equals batch decoding",
+        files.len()
+    );
+}
+
+/// Other intra periods and joint groups on a few skeletons.
+#[test]
 fn stream_equals_batch_on_bvh_skeletons() {
     let Some(data) = data() else { return };
     for rel in [

@@ -111,6 +111,30 @@ pub fn shared_bvh(data: &Path, rel: &str) -> Loaded {
     }
 }
 
+/// Every shared BVH file, as paths relative to the data directory, sorted.
+pub fn all_shared_bvh(data: &Path) -> Vec<String> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for p in entries.filter_map(|e| e.ok().map(|e| e.path())) {
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().and_then(|e| e.to_str()) == Some("bvh") {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(data, &mut files);
+    files.sort();
+    files
+        .iter()
+        .filter_map(|p| p.strip_prefix(data).ok())
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect()
+}
+
 /// Every shared AMC clip `cmu/asf-amc/*/*.amc` with its subject ASF, sorted.
 pub fn all_shared_amc(data: &Path) -> Vec<(PathBuf, PathBuf)> {
     let mut out = Vec::new();
