@@ -300,7 +300,7 @@ pub struct Row {
     /// Times, when measured.
     pub timing: Option<Timing>,
     /// The encoder's estimated bits by kind, summed over joints, in
-    /// `mocap_codec::tally::Kind::ALL` order.
+    /// `mocap_codec::SymbolKind::ALL` order.
     pub bits_by_kind: [f64; 7],
 }
 

@@ -18,9 +18,9 @@ use std::collections::BTreeMap;
 
 use anyhow::{Context, Result};
 use glam::DQuat;
-use mocap_codec::joint::Dofs;
-use mocap_codec::streams::database_map;
-use mocap_codec::tally::Kind;
+use mocap_codec::database_map;
+use mocap_codec::kernels::Dofs;
+use mocap_codec::SymbolKind as Kind;
 use mocap_codec::{Encoded, Segmentation, Settings};
 use mocap_io::tracks::Tracks;
 use mocap_primitives::Database;

@@ -411,7 +411,7 @@ fn ablations_table(t: &RatioTable) -> String {
 
 fn bits_table(t: &RatioTable) -> String {
     let m = &t.manifest;
-    let kinds = mocap_codec::tally::Kind::ALL;
+    let kinds = mocap_codec::SymbolKind::ALL;
     let mut h = vec!["clip".to_string(), "payload B".to_string()];
     h.extend(kinds.iter().map(|k| format!("{} %", k.label())));
     let hr: Vec<&str> = h.iter().map(String::as_str).collect();
@@ -433,7 +433,7 @@ fn bits_table(t: &RatioTable) -> String {
         "### Where the payload goes (t_L = {})
 
 {}
-         Shares of the encoder's own bit estimate (`mocap_codec::tally`: each symbol at -log2 p \
+         Shares of the encoder's own bit estimate (`mocap_codec::SymbolKind`: each symbol at -log2 p \
          under its model's histogram), which is within a few percent of the real payload.\n\n",
         m.table1_t_l,
         tab.render()

@@ -97,7 +97,7 @@ pub(crate) fn fitted_database<'a>(
     skel: &Skeleton,
     input: &Path,
 ) -> Result<(Option<&'a Database>, String)> {
-    let map = mocap_codec::streams::database_map(skel, chosen.db.as_ref());
+    let map = mocap_codec::database_map(skel, chosen.db.as_ref());
     let fitted = map.iter().filter(|m| m.is_some()).count();
     Ok(match &chosen.db {
         None => (None, "none".to_string()),

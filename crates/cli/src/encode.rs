@@ -11,7 +11,7 @@ use mocap_codec::stream::{
     default_stream_models, joint_groups, Packet, PacketKind, StreamConfig, StreamEncoder,
     StreamInfo,
 };
-use mocap_codec::tally::Kind;
+use mocap_codec::SymbolKind as Kind;
 use mocap_codec::{Encoder, Report, ResidualMode, Settings};
 use mocap_io::clip;
 

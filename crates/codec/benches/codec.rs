@@ -16,7 +16,7 @@
 //!   for every segment (as the settings cut them) of every joint the
 //!   database covers;
 //! - `residual_search`: the encoder's bounded step search and refinement
-//!   (`joint::code_residual`, `joint::refine_residual`, with the
+//!   (`ResidualCoder::code` and `refine` as the codec configures them, with the
 //!   decoded-rotation check) of every segment's residual against the hold
 //!   prediction (the previous frame); the encoder runs it for several
 //!   candidate predictors per segment;
@@ -28,11 +28,10 @@ use std::sync::LazyLock;
 use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use glam::{DQuat, DVec3};
-use mocap_codec::joint::{
-    code_residual, exp, grid_for, log, refine_residual, Dofs, Predictor, GRID_LEN, MODES,
-    PRIMITIVE_FRAMES,
+use mocap_codec::database_map;
+use mocap_codec::kernels::{
+    exp, grid_for, log, residual_coder, Dofs, Predictor, GRID_LEN, MODES, PRIMITIVE_FRAMES,
 };
-use mocap_codec::streams::database_map;
 use mocap_codec::{Decoder, Encoder, Segmentation, Settings};
 use mocap_entropy::MixedEncoder;
 use mocap_io::rotation::distance;
@@ -77,8 +76,8 @@ impl Fixture {
 }
 
 /// The residual stage on every segment: hold prediction, then the encoder's
-/// bounded step search and refinement (`joint::code_residual`,
-/// `joint::refine_residual`) with the decoded-rotation check.
+/// bounded step search and refinement (`ResidualCoder::code`,
+/// `ResidualCoder::refine`) with the decoded-rotation check.
 fn residuals(
     skel: &Skeleton,
     tracks: &Tracks,
@@ -88,6 +87,7 @@ fn residuals(
     let mut out = Vec::new();
     let mut res = Vec::new();
     let mut ws = Workspace::new();
+    let coder = residual_coder();
     for (j, joint) in skel.joints.iter().enumerate() {
         let track = &tracks.rotations[j];
         if track.is_empty() {
@@ -113,11 +113,16 @@ fn residuals(
                 let r = DVec3::new(r[0], r[1], r[2]);
                 distance(dofs.project(prev * exp(r)), seg[f]) <= bound
             };
-            let coded = code_residual(&res, seg.len(), &grid, false, None, &mut ws, check_frame)
+            let coded = coder
+                .code(&res, seg.len(), &grid, None, &mut ws, check_frame)
                 .expect("residual");
-            if let Some((step, mut q)) = coded {
+            if let Some(choice) = coded {
+                let step = choice.index;
+                let mut q = choice.quantized;
                 let s = grid.step(step).expect("step");
-                refine_residual(&mut q, seg.len(), s, check_frame).expect("refine");
+                coder
+                    .refine(&mut q, seg.len(), s, check_frame)
+                    .expect("refine");
                 out.push(Coded {
                     joint: j,
                     len: seg.len() as u32,

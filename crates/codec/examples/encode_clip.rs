@@ -64,7 +64,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let total: f64 = kinds.iter().sum();
-    for (k, b) in mocap_codec::tally::Kind::ALL.iter().zip(kinds) {
+    for (k, b) in mocap_codec::SymbolKind::ALL.iter().zip(kinds) {
         print!("  {}: {:.1}%", k.label(), 100.0 * b / total);
     }
     println!("  (estimated {:.0} B)", total / 8.0);

@@ -2,8 +2,9 @@
 
 /// Every error the encoder and decoder return. Variants say whose fault it
 /// is: the input stream (`Malformed`, `Truncated`, `Unsupported`,
-/// `LimitExceeded`, `Checksum`), the caller (`InvalidSettings`, `Mismatch`,
-/// `DatabaseMismatch`, `SkeletonRequired`), or a stage.
+/// `LimitExceeded`, `Checksum`), the caller's data (`InvalidSettings`,
+/// `Mismatch`, `DatabaseMismatch`, `SkeletonRequired`), the caller's use of
+/// the API (`Misuse`), a stage, or this crate (`Internal`, a bug).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
@@ -51,6 +52,14 @@ pub enum Error {
     /// Skeleton, motion or database do not fit together.
     #[error("mismatch: {0}")]
     Mismatch(String),
+    /// A method was called out of order (e.g. a frame pushed after
+    /// `finish`).
+    #[error("API misuse: {0}")]
+    Misuse(&'static str),
+    /// An invariant of this crate did not hold: a bug, never expected
+    /// (debug builds panic instead).
+    #[error("internal error: {0}")]
+    Internal(&'static str),
     /// The error bound could not be met (only with extreme settings).
     #[error("bound not met: {0}")]
     BoundNotMet(String),
@@ -69,6 +78,15 @@ pub enum Error {
     /// From the entropy stage.
     #[error(transparent)]
     Entropy(#[from] mocap_entropy::Error),
+}
+
+impl Error {
+    /// An [`Error::Internal`]; panics in debug builds, where a broken
+    /// invariant should stop the tests.
+    pub(crate) fn internal(what: &'static str) -> Self {
+        debug_assert!(false, "internal error: {what}");
+        Error::Internal(what)
+    }
 }
 
 /// Result alias of this crate.

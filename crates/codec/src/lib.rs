@@ -43,23 +43,36 @@
 //! # }
 //! ```
 
-pub mod bytes;
+//! # Layout
+//!
+//! The shared per-segment coder lives in a private core (parameters derived
+//! from the header, prediction, the residual configuration, segment coding
+//! and decoding, symbol streams); the batch path ([`Encoder`], [`Decoder`],
+//! [`container`]) and the streaming path ([`stream`]) each build on it and
+//! not on each other. [`kernels`] exposes the core's building blocks for
+//! benchmarks and for embedding one step elsewhere.
+
+mod batch;
+mod bytes;
 pub mod cache;
 pub mod container;
-pub mod decoder;
-pub mod encoder;
+mod core;
 pub mod error;
-pub mod joint;
+pub mod kernels;
+mod limits;
 pub mod settings;
 pub mod stream;
-pub mod streams;
-pub mod tally;
 pub mod train;
 
+pub use crate::core::params::ClipInfo;
+pub use crate::core::report::{JointReport, JointStats};
+pub use crate::core::symbols::database_map;
+pub use crate::core::tally::SymbolKind;
+pub use batch::decoder::{Decoded, Decoder};
+pub use batch::encoder::{Encoded, Encoder, Report};
 pub use cache::PrimitiveCache;
-pub use decoder::{Decoded, Decoder, JointStats};
-pub use encoder::{Encoded, Encoder, JointReport, Report};
 pub use error::{Error, Result};
+pub use limits::Limits;
 pub use settings::{BodyGroup, BodyMap, ResidualMode, Segmentation, Settings};
 pub use stream::{Frame, JointStatus, StreamDecoder, StreamEncoder};
 pub use train::{train_database, TrainingClip};
@@ -70,43 +83,6 @@ pub use mocap_primitives as primitives;
 pub use mocap_residual as residual;
 pub use mocap_segment as segment;
 
-/// Bounds a decoder applies to untrusted streams before allocating.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Limits {
-    /// Largest container accepted.
-    pub max_stream_bytes: u64,
-    /// Largest frame count.
-    pub max_frames: usize,
-    /// Largest frames x channels.
-    pub max_values: usize,
-    /// Largest joint count of an embedded skeleton.
-    pub max_joints: usize,
-    /// Largest embedded skeleton text (inflated).
-    pub max_skeleton_bytes: u64,
-    /// Largest `S_M`.
-    pub max_segment: usize,
-    /// Largest stream packet.
-    pub max_packet_bytes: usize,
-    /// Longest outage (frames) a stream decoder conceals frame by frame;
-    /// after a longer one it resumes at the new packet.
-    pub max_gap_frames: usize,
-}
-
-impl Default for Limits {
-    fn default() -> Self {
-        Limits {
-            max_stream_bytes: 1 << 30,
-            max_frames: 10_000_000,
-            max_values: 200_000_000,
-            max_joints: 4096,
-            max_skeleton_bytes: 16 << 20,
-            max_segment: 1024,
-            max_packet_bytes: 1 << 20,
-            max_gap_frames: 4096,
-        }
-    }
-}
-
 /// The default primitive database, trained by `cargo xtask train-default-db`
 /// from the CMU clips 61_04, 02_02 and 05_20 with the default settings.
 pub const DEFAULT_DATABASE_BYTES: &[u8] = include_bytes!("../assets/default.mcdb");
@@ -115,6 +91,6 @@ pub const DEFAULT_DATABASE_BYTES: &[u8] = include_bytes!("../assets/default.mcdb
 pub fn default_database() -> Result<primitives::Database> {
     Ok(primitives::Database::from_bytes(
         DEFAULT_DATABASE_BYTES,
-        &primitives::Limits::default(),
+        &Limits::default().primitives,
     )?)
 }

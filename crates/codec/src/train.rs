@@ -5,8 +5,8 @@ use mocap_io::{Motion, Skeleton};
 use mocap_primitives::{train, Database, JointSpec, TrainConfig, TrainingSet};
 use mocap_segment::SegmentConfig;
 
+use crate::core::predict::PRIMITIVE_FRAMES;
 use crate::error::{Error, Result};
-use crate::joint::PRIMITIVE_FRAMES;
 use crate::settings::Settings;
 
 /// A training clip.

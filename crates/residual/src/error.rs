@@ -18,19 +18,6 @@ pub enum Error {
         index: usize,
     },
 
-    /// A number of decomposition levels exceeds [`max_levels`](crate::max_levels) for the
-    /// signal length. Only strict (decoding) entry points report this; the plain transforms
-    /// cap the level count instead.
-    #[error("{requested} levels requested but a length-{len} signal allows at most {max}")]
-    LevelsOutOfRange {
-        /// Levels asked for.
-        requested: usize,
-        /// Maximum allowed for this length.
-        max: usize,
-        /// Signal length (frames).
-        len: usize,
-    },
-
     /// Two sizes that must agree do not (buffer lengths, frames x channels, ...).
     #[error("length mismatch: expected {expected}, got {actual}")]
     LengthMismatch {
@@ -38,17 +25,6 @@ pub enum Error {
         expected: usize,
         /// Length actually supplied.
         actual: usize,
-    },
-
-    /// A quantization index lies outside the range its quantizer can produce (corrupt input).
-    #[error("quantization index {value} at position {index} is outside +-{max}")]
-    IndexOutOfRange {
-        /// Position in the index slice.
-        index: usize,
-        /// Offending value.
-        value: i32,
-        /// Largest magnitude allowed.
-        max: i32,
     },
 
     /// A numeric parameter is outside its documented domain.

@@ -1,7 +1,8 @@
-//! Lifting wavelets and error-bounded quantization of motion residuals.
+//! Lifting wavelets and error-bounded quantization of motion residuals: the
+//! residual stage exactly as the codec runs it.
 //!
-//! A motion segment that is not close enough to its database primitive is sent as a
-//! residual: `n` frames of `c` channels (3 for translations, 4 for quaternions). This crate
+//! A motion segment that its prediction does not reproduce closely enough is sent as a
+//! residual: `n` frames of `c` channels (3 for rotation vectors and translations). This crate
 //! turns such a residual into small integers whose decoded result stays within a caller's
 //! error bound, and back:
 //!
@@ -11,84 +12,79 @@
 //!    [`max_levels`]`(len) = ceil(log2(len))` levels. [`Workspace`] makes repeated calls
 //!    allocation-free. Multi-channel helpers ([`forward_frame_major`], ...) transform every
 //!    channel of a segment.
-//! 2. **Quantization** ([`quant`] module): a uniform quantizer with a dead zone
-//!    ([`quantize`], [`dequantize`]) and the paper's fixed path "zero the smallest 50%, then
-//!    10-bit uniform" ([`quantize_paper`], [`dequantize_paper`]).
-//! 3. **Step search** ([`search`] module): the coarsest step of a fixed geometric grid
-//!    ([`StepGrid`], 4 steps per octave) that a caller's decode-and-check closure accepts
-//!    ([`search_step`], [`search_step_joint`]), and the whole loop for a residual with a
-//!    per-frame check ([`encode_residual`] / [`decode_residual`]).
+//! 2. **Quantization** ([`quant`] module): a uniform quantizer with per-subband step weights
+//!    and a dead zone ([`quantize_weighted`]), and the paper's fixed rule "zero the smallest
+//!    50 %, then 10 bits" ([`quantize_paper`]).
+//! 3. **Step search** ([`search`] module): per dead-zone ratio, the coarsest step of a fixed
+//!    geometric grid ([`StepGrid`], 4 steps per octave) that a caller's check accepts, the
+//!    cheapest of those kept ([`search_step`]).
+//! 4. **The segment coder** ([`ResidualCoder`]): transform, weights, search against a
+//!    caller-supplied per-frame check, refinement that spends the slack the bound leaves, and
+//!    the matching decode. Its [`Default`] is the configuration the codec is measured with.
 //!
-//! Everything is deterministic: only IEEE-754 basic operations, fixed evaluation order and
-//! total orders are used, so the same input gives the same bits on every platform. No
-//! function panics; failures are reported as [`Error`].
+//! Only IEEE-754 basic operations, fixed evaluation order and total orders are used in the
+//! transform, the grid and the quantizer, so the same input gives the same bits on every
+//! platform. No function panics; failures are reported as [`Error`].
 //!
 //! # Example
 //!
 //! ```
-//! use mocap_residual::{
-//!     decode_residual, encode_residual, frame_max_abs_error, max_abs_per_frame,
-//!     ResidualConfig, StepGrid, Wavelet,
-//! };
+//! use mocap_residual::{ResidualCoder, StepGrid, Workspace};
 //!
-//! // 16 frames of a 4-channel (quaternion) residual, frame-major.
-//! let residual: Vec<f64> = (0..16 * 4).map(|i| 0.01 * (i as f64 * 0.3).sin()).collect();
-//!
-//! // Steps 1e-5 * 2^(k/4), k = 0..80; 4 wavelet levels as in the paper.
-//! let grid = StepGrid::new(1e-5, 80)?;
-//! let config = ResidualConfig::new(Wavelet::Cdf97, 4, grid);
+//! // 16 frames of a 3-channel residual, frame-major.
+//! let residual: Vec<f64> = (0..16 * 3).map(|i| 0.01 * (i as f64 * 0.3).sin()).collect();
+//! let coder = ResidualCoder::default(); // CDF 9/7, 4 levels, 3 channels
+//! let grid = StepGrid::new(1e-5, 64)?;
+//! let mut ws = Workspace::new();
 //!
 //! // Every decoded frame must be within 1e-3 of the original in every channel.
-//! let enc = encode_residual(&residual, 4, &config, max_abs_per_frame(1e-3))?
+//! let check = |f: usize, d: &[f64]| (0..3).all(|c| (residual[3 * f + c] - d[c]).abs() <= 1e-3);
+//! let choice = coder.code(&residual, 16, &grid, None, &mut ws, check)?
 //!     .expect("the smallest step is fine enough");
+//! let step = grid.step(choice.index).unwrap_or(1.0);
+//! let mut q = choice.quantized;
+//! coder.refine(&mut q, 16, step, check)?;
 //!
-//! // The decoder needs the indices, the channel count, the wavelet, levels and step.
-//! let decoded = decode_residual(&enc.quantized, 4, Wavelet::Cdf97, enc.levels, enc.step)?;
-//! for (orig, dec) in residual.chunks(4).zip(decoded.chunks(4)) {
-//!     assert!(frame_max_abs_error(orig, dec) <= 1e-3);
-//! }
+//! // The decoder needs the indices and the step index.
+//! let (mut weights, mut decoded) = (Vec::new(), Vec::new());
+//! coder.weights(16, &mut weights);
+//! coder.decode(&q, 16, step, &weights, &mut decoded, &mut ws)?;
+//! assert!((0..16).all(|f| check(f, &decoded[3 * f..3 * f + 3])));
 //! # Ok::<(), mocap_residual::Error>(())
 //! ```
 //!
 //! Lower-level use, one channel at a time:
 //!
 //! ```
-//! use mocap_residual::{forward_with, inverse_with, quantize, dequantize, Wavelet, Workspace};
+//! use mocap_residual::{forward_with, inverse_with, Wavelet, Workspace};
 //!
 //! let mut ws = Workspace::new();
 //! let x: Vec<f64> = (0..13).map(|i| (i as f64).sqrt()).collect();
 //! let mut c = x.clone();
 //! let levels = forward_with(&mut c, Wavelet::Cdf53, 4, &mut ws)?; // capped to 4 = max_levels(13)
-//! let q = quantize(&c, 0.01, 0.02)?;
-//! let mut y = dequantize(&q, 0.01)?;
-//! inverse_with(&mut y, Wavelet::Cdf53, levels, &mut ws)?;
-//! assert!(x.iter().zip(&y).all(|(a, b)| (a - b).abs() < 0.1));
+//! inverse_with(&mut c, Wavelet::Cdf53, levels, &mut ws)?;
+//! assert!(x.iter().zip(&c).all(|(a, b)| (a - b).abs() < 1e-12));
 //! # Ok::<(), mocap_residual::Error>(())
 //! ```
 
+pub mod coder;
 pub mod error;
+pub mod grid;
 pub mod multichannel;
 pub mod quant;
-pub mod residual;
 pub mod search;
 pub mod wavelet;
 
+pub use coder::{ResidualCoder, BAND_WEIGHTS, MAX_CODER_LEVELS};
 pub use error::{Error, Result};
+pub use grid::{StepGrid, MAX_GRID_STEPS};
 pub use multichannel::{
     forward_channel_major, forward_frame_major, inverse_channel_major, inverse_frame_major,
 };
 pub use quant::{
-    dequantize, dequantize_into, dequantize_paper, dequantize_ranked, quantize, quantize_into,
-    quantize_paper, quantize_ranked, ranked_max_index, ranked_step, MAX_INDEX, PAPER_BITS,
+    cost_estimate, dequantize_weighted, quantize_paper, quantize_weighted, MAX_INDEX, PAPER_BITS,
 };
-pub use residual::{
-    decode_residual, decode_residual_into, encode_residual, frame_max_abs_error, max_abs_per_frame,
-    EncodedResidual, ResidualConfig,
-};
-pub use search::{
-    search_step, search_step_joint, StepChoice, StepGrid, DEFAULT_ZERO_RATIOS, MAX_GRID_STEPS,
-    MAX_ZERO_RATIO,
-};
+pub use search::{search_step, StepChoice, ZERO_RATIOS};
 pub use wavelet::{
     effective_levels, forward, forward_with, inverse, inverse_with, max_levels, subbands, BandKind,
     Subband, Wavelet, Workspace,

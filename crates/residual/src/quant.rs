@@ -1,262 +1,99 @@
-//! Scalar quantization of wavelet coefficients.
+//! Weighted dead-zone quantization of wavelet coefficients, the paper's fixed
+//! coefficient rule, and the bit-cost estimate the step search compares with.
 //!
-//! Two quantizers are provided:
+//! Every coefficient `c` has a step multiplier `w` (its subband's weight, see
+//! [`ResidualCoder`](crate::ResidualCoder)); with `s = step * w`:
 //!
-//! * [`quantize`] / [`dequantize`]: uniform mid-tread quantizer with a caller-chosen `step`
-//!   and a dead zone `zero_threshold`. It is what the error-bounded step search
-//!   ([`search_step`](crate::search_step)) drives.
-//! * [`quantize_paper`] / [`dequantize_paper`] (and their general form
-//!   [`quantize_ranked`] / [`dequantize_ranked`]): the fixed path of the paper, "zero the
-//!   smallest 50% of the coefficients in absolute value, then quantize to 10 bits uniformly".
+//! ```text
+//! q = 0                 if |c| < ratio * s        (dead zone)
+//! q = round(c / s)      otherwise, clamped to +-1e9
+//! c' = q * step * w     (dequantization)
+//! ```
 //!
-//! All arithmetic is a single IEEE-754 division or multiplication per value followed by
-//! `round` (half away from zero), so results are identical on every platform.
+//! `ratio = 0.5` is plain rounding; larger ratios widen the zero bin.
 
-use crate::error::{check_finite, Error, Result};
+use crate::grid::StepGrid;
 
-/// Largest magnitude of an index produced by [`quantize`]: indices lie in
-/// `-MAX_INDEX..=MAX_INDEX` (`i32::MIN` is never produced, so negation and zig-zag mappings
-/// cannot overflow).
-pub const MAX_INDEX: i32 = i32::MAX;
+/// Largest quantized magnitude produced by [`quantize_weighted`] (keeps any
+/// input, however large, representable).
+pub const MAX_INDEX: i32 = 1_000_000_000;
 
-/// Bits of the paper's coefficient quantizer.
+/// Magnitude bits of the paper's rule (10-bit values: `|q| <= 511`).
 pub const PAPER_BITS: u32 = 10;
 
-/// Largest index magnitude of a `bits`-bit signed symmetric quantizer:
-/// `2^(bits-1) - 1` (511 for 10 bits), so indices fit in `bits` bits two's complement and
-/// zero is exactly representable.
-///
-/// # Errors
-/// [`Error::InvalidParameter`] unless `2 <= bits <= 31`.
-pub fn ranked_max_index(bits: u32) -> Result<i32> {
-    if !(2..=31).contains(&bits) {
-        return Err(Error::InvalidParameter {
-            name: "bits",
-            reason: "must be in 2..=31",
-        });
-    }
-    Ok(((1u32 << (bits - 1)) - 1) as i32)
-}
-
-fn check_step(step: f64) -> Result<()> {
-    if step.is_finite() && step > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::InvalidParameter {
-            name: "step",
-            reason: "must be finite and > 0",
-        })
-    }
-}
-
-fn check_len(expected: usize, actual: usize) -> Result<()> {
-    if expected == actual {
-        Ok(())
-    } else {
-        Err(Error::LengthMismatch { expected, actual })
-    }
-}
-
-/// Uniform quantization with a dead zone.
-///
-/// For each coefficient `c`: `0` if `|c| < zero_threshold`, otherwise
-/// `round(c / step)` (half away from zero) clamped to `-MAX_INDEX..=MAX_INDEX`.
-/// A `zero_threshold` at or below `step / 2` has no effect beyond ordinary rounding.
-/// Reconstruction ([`dequantize`]) is `q * step`, so for every unclamped, non-zeroed
-/// coefficient the error is at most `step / 2`, and for zeroed ones it is `|c| <
-/// zero_threshold`.
-///
-/// Empty input is allowed (nothing to do).
-///
-/// # Errors
-/// [`Error::InvalidParameter`] if `step` is not finite and positive or `zero_threshold` is
-/// not finite and `>= 0`; [`Error::LengthMismatch`] if `out.len() != coeffs.len()`;
-/// [`Error::NonFinite`] if a coefficient is NaN or infinite. On error `out` is unchanged.
-pub fn quantize_into(
+/// Quantizes `coeffs` with per-coefficient step multipliers `weights` and a
+/// dead zone of `ratio * step * weight` (see the [module docs](self)).
+/// `out` is cleared and refilled; extra coefficients or weights are ignored.
+pub fn quantize_weighted(
     coeffs: &[f64],
+    weights: &[f64],
     step: f64,
-    zero_threshold: f64,
-    out: &mut [i32],
-) -> Result<()> {
-    check_step(step)?;
-    if !(zero_threshold.is_finite() && zero_threshold >= 0.0) {
-        return Err(Error::InvalidParameter {
-            name: "zero_threshold",
-            reason: "must be finite and >= 0",
-        });
-    }
-    check_len(coeffs.len(), out.len())?;
-    check_finite(coeffs)?;
-    let max = f64::from(MAX_INDEX);
-    for (q, &c) in out.iter_mut().zip(coeffs) {
-        *q = if c.abs() < zero_threshold {
+    ratio: f64,
+    out: &mut Vec<i32>,
+) {
+    out.clear();
+    out.extend(coeffs.iter().zip(weights).map(|(c, w)| {
+        let s = step * w;
+        if c.abs() < ratio * s {
             0
         } else {
-            // c/step may overflow to +-inf for tiny steps; the clamp maps that to the range.
-            (c / step).round().clamp(-max, max) as i32
-        };
-    }
-    Ok(())
-}
-
-/// [`quantize_into`] returning a new vector.
-///
-/// # Errors
-/// As [`quantize_into`].
-pub fn quantize(coeffs: &[f64], step: f64, zero_threshold: f64) -> Result<Vec<i32>> {
-    let mut out = vec![0; coeffs.len()];
-    quantize_into(coeffs, step, zero_threshold, &mut out)?;
-    Ok(out)
-}
-
-/// Dequantization for [`quantize_into`]: `out[i] = q[i] * step`.
-///
-/// # Errors
-/// [`Error::InvalidParameter`] for a non-finite or non-positive `step`,
-/// [`Error::LengthMismatch`] if `out.len() != q.len()`, [`Error::IndexOutOfRange`] for
-/// `i32::MIN` (never produced by the quantizer), [`Error::NonFinite`] if a product
-/// overflows (only possible for steps near `f64::MAX`).
-pub fn dequantize_into(q: &[i32], step: f64, out: &mut [f64]) -> Result<()> {
-    check_step(step)?;
-    check_len(q.len(), out.len())?;
-    for (index, (o, &v)) in out.iter_mut().zip(q).enumerate() {
-        if v < -MAX_INDEX {
-            return Err(Error::IndexOutOfRange {
-                index,
-                value: v,
-                max: MAX_INDEX,
-            });
+            (c / s)
+                .round()
+                .clamp(-f64::from(MAX_INDEX), f64::from(MAX_INDEX)) as i32
         }
-        let r = f64::from(v) * step;
-        if !r.is_finite() {
-            return Err(Error::NonFinite { index });
-        }
-        *o = r;
-    }
-    Ok(())
+    }));
 }
 
-/// [`dequantize_into`] returning a new vector.
-///
-/// # Errors
-/// As [`dequantize_into`].
-pub fn dequantize(q: &[i32], step: f64) -> Result<Vec<f64>> {
-    let mut out = vec![0.0; q.len()];
-    dequantize_into(q, step, &mut out)?;
-    Ok(out)
+/// Dequantizes: `out[i] = q[i] * step * weights[i]` (cleared and refilled).
+pub fn dequantize_weighted(q: &[i32], weights: &[f64], step: f64, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend(q.iter().zip(weights).map(|(v, w)| f64::from(*v) * step * w));
 }
 
-/// Quantizer step of the ranked quantizer: `max_abs / ranked_max_index(bits)`
-/// (`max_abs / 511` for the paper's 10 bits). Computed with one IEEE division, so encoder and
-/// decoder derive the same value from the transmitted `max_abs`.
-///
-/// # Errors
-/// As [`ranked_max_index`]; [`Error::InvalidParameter`] if `max_abs` is not finite and `>= 0`.
-pub fn ranked_step(max_abs: f64, bits: u32) -> Result<f64> {
-    let m = ranked_max_index(bits)?;
-    if !(max_abs.is_finite() && max_abs >= 0.0) {
-        return Err(Error::InvalidParameter {
-            name: "max_abs",
-            reason: "must be finite and >= 0",
-        });
-    }
-    Ok(max_abs / f64::from(m))
+/// Rough bit cost of quantized coefficients, to compare candidates: 0.4 bit
+/// per zero, `2 + 2 log2(|v| + 1)` per nonzero value (a sign, an
+/// Elias-gamma-like magnitude). Only its order matters.
+pub fn cost_estimate(q: &[i32]) -> f64 {
+    q.iter()
+        .map(|&v| {
+            if v == 0 {
+                0.4
+            } else {
+                2.0 + 2.0 * f64::from(v.unsigned_abs() + 1).log2()
+            }
+        })
+        .sum()
 }
 
-/// Zeroes the `zero_count` smallest coefficients in absolute value, then quantizes the
-/// rest uniformly to `bits` bits. Returns `max_abs`, which the decoder needs (see
-/// [`dequantize_ranked`]).
-///
-/// Exact rule:
-/// 1. `max_abs = max |c|` over **all** coefficients of the slice (0 for an empty slice).
-/// 2. Coefficients are ranked by `(|c|, position)` ascending (ties: lower position first),
-///    and the first `min(zero_count, len)` of them are set to index 0.
-/// 3. `step = ranked_step(max_abs, bits) = max_abs / (2^(bits-1) - 1)`; every other
-///    coefficient becomes `round(c / step)` (half away from zero), clamped to
-///    `+-(2^(bits-1) - 1)`. If `max_abs == 0` all indices are 0.
-///
-/// Each kept coefficient is then reconstructed within `step / 2` (up to rounding).
-/// Allocates one `usize` per coefficient for the ranking.
-///
-/// # Errors
-/// As [`ranked_max_index`]; [`Error::LengthMismatch`] if `out.len() != coeffs.len()`;
-/// [`Error::NonFinite`] for a NaN/infinite coefficient.
-pub fn quantize_ranked(
-    coeffs: &[f64],
-    zero_count: usize,
-    bits: u32,
-    out: &mut [i32],
-) -> Result<f64> {
-    let m = ranked_max_index(bits)?;
-    check_len(coeffs.len(), out.len())?;
-    check_finite(coeffs)?;
-    let max_abs = coeffs.iter().fold(0.0f64, |a, c| a.max(c.abs()));
-    let step = ranked_step(max_abs, bits)?;
-    let mf = f64::from(m);
-    for (q, &c) in out.iter_mut().zip(coeffs) {
-        *q = if step > 0.0 {
-            (c / step).round().clamp(-mf, mf) as i32
-        } else {
-            0
-        };
+/// The paper's coefficient rule: zero the smallest half of the coefficients
+/// (by magnitude; ties: the earlier first), quantize the rest uniformly to
+/// [`PAPER_BITS`] bits with the smallest grid step for which
+/// `max |c| / w / step <= 511`. Fills `out` and returns the grid index of the
+/// step. There is no error bound.
+pub fn quantize_paper(coeffs: &[f64], weights: &[f64], grid: &StepGrid, out: &mut Vec<i32>) -> u32 {
+    let max_abs = coeffs
+        .iter()
+        .zip(weights)
+        .fold(0.0f64, |a, (c, w)| a.max(c.abs() / w));
+    let top = (1i32 << (PAPER_BITS - 1)) - 1;
+    let want = max_abs / f64::from(top);
+    let mut k = 0;
+    while k + 1 < grid.len() && grid.step(k).unwrap_or(f64::MAX) < want {
+        k += 1;
     }
+    let step = grid.step(k).unwrap_or(1.0);
     let mut order: Vec<usize> = (0..coeffs.len()).collect();
-    // Keys (|c|, position) are distinct, so the unstable sort has a unique result.
-    order.sort_unstable_by(|&a, &b| {
-        let ca = coeffs.get(a).map_or(0.0, |c| c.abs());
-        let cb = coeffs.get(b).map_or(0.0, |c| c.abs());
-        ca.total_cmp(&cb).then(a.cmp(&b))
-    });
-    for &i in order.iter().take(zero_count) {
-        if let Some(q) = out.get_mut(i) {
-            *q = 0;
+    order.sort_by(|&a, &b| coeffs[a].abs().total_cmp(&coeffs[b].abs()).then(a.cmp(&b)));
+    quantize_weighted(coeffs, weights, step, 0.0, out);
+    for v in out.iter_mut() {
+        *v = (*v).clamp(-top, top);
+    }
+    for &i in order.iter().take(coeffs.len() / 2) {
+        if let Some(v) = out.get_mut(i) {
+            *v = 0;
         }
     }
-    Ok(max_abs)
-}
-
-/// Dequantization for [`quantize_ranked`]: `out[i] = q[i] * ranked_step(max_abs, bits)`.
-///
-/// # Errors
-/// As [`ranked_step`]; [`Error::LengthMismatch`] if `out.len() != q.len()`;
-/// [`Error::IndexOutOfRange`] if some `|q[i]| > 2^(bits-1) - 1`.
-pub fn dequantize_ranked(q: &[i32], max_abs: f64, bits: u32, out: &mut [f64]) -> Result<()> {
-    let m = ranked_max_index(bits)?;
-    let step = ranked_step(max_abs, bits)?;
-    check_len(q.len(), out.len())?;
-    if let Some((index, &value)) = q.iter().enumerate().find(|(_, v)| !(-m..=m).contains(*v)) {
-        return Err(Error::IndexOutOfRange {
-            index,
-            value,
-            max: m,
-        });
-    }
-    for (o, &v) in out.iter_mut().zip(q) {
-        // |v| <= m and step = max_abs / m, so the product stays below max_abs: finite.
-        *o = f64::from(v) * step;
-    }
-    Ok(())
-}
-
-/// The paper's coefficient path: zero the smallest 50% of the coefficients in absolute value
-/// (`floor(len / 2)` of them), then quantize to [`PAPER_BITS`] = 10 bits uniformly over
-/// `[-max_abs, max_abs]` (indices in `-511..=511`). Returns `max_abs`, which must be sent
-/// with the indices.
-///
-/// Same as `quantize_ranked(coeffs, coeffs.len() / 2, 10, out)`.
-///
-/// # Errors
-/// As [`quantize_ranked`].
-pub fn quantize_paper(coeffs: &[f64], out: &mut [i32]) -> Result<f64> {
-    quantize_ranked(coeffs, coeffs.len() / 2, PAPER_BITS, out)
-}
-
-/// Dequantization for [`quantize_paper`]: `dequantize_ranked(q, max_abs, 10, out)`.
-///
-/// # Errors
-/// As [`dequantize_ranked`].
-pub fn dequantize_paper(q: &[i32], max_abs: f64, out: &mut [f64]) -> Result<()> {
-    dequantize_ranked(q, max_abs, PAPER_BITS, out)
+    k
 }
 
 #[cfg(test)]
@@ -264,207 +101,61 @@ mod tests {
     use super::*;
 
     #[test]
-    fn uniform_basic_rounding_and_dead_zone() {
-        let c = [0.0, 0.49, 0.5, -0.5, 1.49, -2.6, 10.0, 0.9];
-        assert_eq!(
-            quantize(&c, 1.0, 0.0).unwrap(),
-            vec![0, 0, 1, -1, 1, -3, 10, 1]
-        );
-        // Dead zone: strictly below the threshold goes to zero, at the threshold it does not.
-        assert_eq!(
-            quantize(&c, 1.0, 1.49).unwrap(),
-            vec![0, 0, 0, 0, 1, -3, 10, 0]
-        );
-        assert_eq!(
-            quantize(&c, 0.5, 0.0).unwrap(),
-            vec![0, 1, 1, -1, 3, -5, 20, 2]
-        );
-        assert_eq!(quantize(&[], 1.0, 0.0).unwrap(), Vec::<i32>::new());
+    fn dead_zone_and_rounding() {
+        let mut q = Vec::new();
+        quantize_weighted(&[0.4, 0.6, -1.4, -1.6, 2.0], &[1.0; 5], 1.0, 0.5, &mut q);
+        assert_eq!(q, [0, 1, -1, -2, 2]);
+        quantize_weighted(&[0.4, 0.6, -1.4, -1.6, 2.0], &[1.0; 5], 1.0, 0.7, &mut q);
+        assert_eq!(q, [0, 0, -1, -2, 2]);
+        // Weights scale the step.
+        quantize_weighted(&[3.0, 3.0], &[1.0, 3.0], 1.0, 0.5, &mut q);
+        assert_eq!(q, [3, 1]);
+        quantize_weighted(&[1e300, -1e300], &[1.0; 2], 1e-300, 0.5, &mut q);
+        assert_eq!(q, [MAX_INDEX, -MAX_INDEX]);
+        let mut d = Vec::new();
+        dequantize_weighted(&[3, 1], &[1.0, 3.0], 0.5, &mut d);
+        assert_eq!(d, [1.5, 1.5]);
     }
 
     #[test]
-    fn uniform_clamps() {
-        let q = quantize(&[1e300, -1e300, 3.0e9], 1e-300, 0.0).unwrap();
-        assert_eq!(q, vec![MAX_INDEX, -MAX_INDEX, MAX_INDEX]);
-        let q = quantize(&[3.0e9, -3.0e9], 1.0, 0.0).unwrap();
-        assert_eq!(q, vec![MAX_INDEX, -MAX_INDEX]);
-    }
-
-    #[test]
-    fn uniform_error_bound() {
-        let step = 0.037;
-        let c: Vec<f64> = (0..500).map(|i| ((i as f64) * 0.731).sin() * 5.0).collect();
-        let q = quantize(&c, step, 0.0).unwrap();
-        let r = dequantize(&q, step).unwrap();
-        for (a, b) in c.iter().zip(&r) {
-            assert!((a - b).abs() <= step / 2.0 + 1e-15);
-        }
-        let t = 0.1;
-        let q = quantize(&c, step, t).unwrap();
-        let r = dequantize(&q, step).unwrap();
-        for ((a, b), &qi) in c.iter().zip(&r).zip(&q) {
-            if qi == 0 {
-                assert!(a.abs() < t.max(step / 2.0 + 1e-15));
-            } else {
-                assert!((a - b).abs() <= step / 2.0 + 1e-15);
-            }
+    fn rounding_error_is_half_a_step() {
+        let c: Vec<f64> = (0..200)
+            .map(|i| ((i * 37) % 101) as f64 * 0.013 - 0.6)
+            .collect();
+        let w: Vec<f64> = (0..200).map(|i| [1.0, 3.0, 2.0, 1.5][i % 4]).collect();
+        let (mut q, mut d) = (Vec::new(), Vec::new());
+        quantize_weighted(&c, &w, 0.01, 0.5, &mut q);
+        dequantize_weighted(&q, &w, 0.01, &mut d);
+        for ((a, b), w) in c.iter().zip(&d).zip(&w) {
+            assert!((a - b).abs() <= 0.5 * 0.01 * w + 1e-15);
         }
     }
 
     #[test]
-    fn uniform_errors() {
-        let mut out = [0; 2];
-        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-            assert!(matches!(
-                quantize_into(&[1.0, 2.0], bad, 0.0, &mut out),
-                Err(Error::InvalidParameter { name: "step", .. })
-            ));
-            assert!(matches!(
-                dequantize(&[1], bad),
-                Err(Error::InvalidParameter { name: "step", .. })
-            ));
-        }
-        for bad in [-1e-9, f64::NAN, f64::INFINITY] {
-            assert!(matches!(
-                quantize_into(&[1.0, 2.0], 1.0, bad, &mut out),
-                Err(Error::InvalidParameter {
-                    name: "zero_threshold",
-                    ..
-                })
-            ));
-        }
-        assert_eq!(
-            quantize_into(&[1.0], 1.0, 0.0, &mut out),
-            Err(Error::LengthMismatch {
-                expected: 1,
-                actual: 2
-            })
-        );
-        out = [7, 7];
-        assert_eq!(
-            quantize_into(&[1.0, f64::NAN], 1.0, 0.0, &mut out),
-            Err(Error::NonFinite { index: 1 })
-        );
-        assert_eq!(out, [7, 7]);
-        assert_eq!(
-            dequantize(&[0, i32::MIN], 1.0),
-            Err(Error::IndexOutOfRange {
-                index: 1,
-                value: i32::MIN,
-                max: MAX_INDEX
-            })
-        );
-        assert_eq!(
-            dequantize(&[0, 3], 1e308),
-            Err(Error::NonFinite { index: 1 })
-        );
-        let mut o = [0.0; 3];
-        assert_eq!(
-            dequantize_into(&[1, 2], 1.0, &mut o),
-            Err(Error::LengthMismatch {
-                expected: 2,
-                actual: 3
-            })
-        );
-    }
-
-    #[test]
-    fn ranked_max_index_values() {
-        assert_eq!(ranked_max_index(10).unwrap(), 511);
-        assert_eq!(ranked_max_index(2).unwrap(), 1);
-        assert_eq!(ranked_max_index(31).unwrap(), (1 << 30) - 1);
-        assert!(ranked_max_index(1).is_err());
-        assert!(ranked_max_index(32).is_err());
+    fn cost_orders_by_magnitude_and_count() {
+        assert!(cost_estimate(&[0, 0, 0]) < cost_estimate(&[0, 1, 0]));
+        assert!(cost_estimate(&[0, 1, 0]) < cost_estimate(&[0, 5, 0]));
+        assert_eq!(cost_estimate(&[1]), cost_estimate(&[-1]));
+        assert_eq!(cost_estimate(&[]), 0.0);
     }
 
     #[test]
     fn paper_zeroes_half_and_uses_ten_bits() {
-        let c = [0.1, -4.0, 0.3, 2.0, -0.2, 1.0, 0.05];
-        let mut q = [0; 7];
-        let max_abs = quantize_paper(&c, &mut q).unwrap();
-        assert_eq!(max_abs, 4.0);
-        // floor(7/2) = 3 smallest: 0.05, 0.1, -0.2.
-        let step = 4.0 / 511.0;
-        let expect = |v: f64| (v / step).round() as i32;
-        assert_eq!(q, [0, -511, expect(0.3), expect(2.0), 0, expect(1.0), 0]);
-        let mut r = [0.0; 7];
-        dequantize_paper(&q, max_abs, &mut r).unwrap();
-        for (i, (&a, &b)) in c.iter().zip(&r).enumerate() {
-            if q[i] != 0 {
-                assert!((a - b).abs() <= step / 2.0 + 1e-15);
-            } else {
-                assert_eq!(b, 0.0);
-            }
-        }
-        assert_eq!(r[1], -4.0);
-    }
-
-    #[test]
-    fn paper_ties_are_deterministic() {
-        // All equal magnitudes: the lower positions are zeroed first.
-        let c = [1.0, -1.0, 1.0, -1.0, 1.0];
-        let mut q = [0; 5];
-        quantize_paper(&c, &mut q).unwrap();
-        assert_eq!(q, [0, 0, 511, -511, 511]);
-    }
-
-    #[test]
-    fn paper_degenerate_inputs() {
-        let mut q = [5; 4];
-        assert_eq!(quantize_paper(&[0.0; 4], &mut q).unwrap(), 0.0);
-        assert_eq!(q, [0; 4]);
-        let mut r = [1.0; 4];
-        dequantize_paper(&q, 0.0, &mut r).unwrap();
-        assert_eq!(r, [0.0; 4]);
-        let mut q1 = [0];
-        // One coefficient: floor(1/2) = 0 are zeroed.
-        assert_eq!(quantize_paper(&[-3.0], &mut q1).unwrap(), 3.0);
-        assert_eq!(q1, [-511]);
-        let mut e: [i32; 0] = [];
-        assert_eq!(quantize_paper(&[], &mut e).unwrap(), 0.0);
-        // zero_count larger than the slice zeroes everything.
-        let mut q2 = [0; 3];
-        quantize_ranked(&[1.0, 2.0, 3.0], 10, 8, &mut q2).unwrap();
-        assert_eq!(q2, [0; 3]);
-    }
-
-    #[test]
-    fn paper_errors() {
-        let mut q = [0; 2];
-        assert_eq!(
-            quantize_paper(&[1.0, f64::INFINITY], &mut q),
-            Err(Error::NonFinite { index: 1 })
-        );
-        assert_eq!(
-            quantize_paper(&[1.0], &mut q),
-            Err(Error::LengthMismatch {
-                expected: 1,
-                actual: 2
-            })
-        );
-        let mut r = [0.0; 2];
-        assert_eq!(
-            dequantize_paper(&[1, 512], 1.0, &mut r),
-            Err(Error::IndexOutOfRange {
-                index: 1,
-                value: 512,
-                max: 511
-            })
-        );
-        assert!(matches!(
-            dequantize_paper(&[1, 2], f64::NAN, &mut r),
-            Err(Error::InvalidParameter {
-                name: "max_abs",
-                ..
-            })
-        ));
-        assert!(matches!(
-            dequantize_paper(&[1, 2], -1.0, &mut r),
-            Err(Error::InvalidParameter {
-                name: "max_abs",
-                ..
-            })
-        ));
-        assert!(quantize_ranked(&[1.0, 2.0], 1, 0, &mut q).is_err());
+        let grid = StepGrid::new(1e-4, 64).unwrap();
+        let c: Vec<f64> = (0..20).map(|i| (i as f64 - 9.5) * 0.01).collect();
+        let mut q = Vec::new();
+        let k = quantize_paper(&c, &[1.0; 20], &grid, &mut q);
+        assert_eq!(q.iter().filter(|v| **v == 0).count(), 10);
+        assert!(q.iter().all(|v| v.abs() <= 511));
+        let step = grid.step(k).unwrap();
+        assert!(0.095 / step <= 511.0);
+        assert!(k == 0 || 0.095 / grid.step(k - 1).unwrap() > 511.0);
+        // The largest magnitudes survive; ties go to the earlier index.
+        assert_ne!(q[0], 0);
+        assert_ne!(q[19], 0);
+        let mut q2 = Vec::new();
+        quantize_paper(&[0.1, 0.1, 0.1, 0.1], &[1.0; 4], &grid, &mut q2);
+        assert_eq!(&q2[..2], &[0, 0]);
+        assert!(q2[2] != 0 && q2[3] != 0);
     }
 }

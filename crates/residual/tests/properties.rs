@@ -1,10 +1,9 @@
 //! Property tests (bounded case counts).
 
 use mocap_residual::{
-    decode_residual, dequantize, dequantize_paper, effective_levels, encode_residual, forward,
-    forward_frame_major, frame_max_abs_error, inverse, inverse_frame_major, max_abs_per_frame,
-    max_levels, quantize, quantize_paper, search_step, search_step_joint, subbands, ResidualConfig,
-    StepGrid, Wavelet, Workspace, DEFAULT_ZERO_RATIOS,
+    dequantize_weighted, effective_levels, forward, forward_frame_major, inverse,
+    inverse_frame_major, max_levels, quantize_paper, quantize_weighted, search_step, subbands,
+    ResidualCoder, StepGrid, Wavelet, Workspace, ZERO_RATIOS,
 };
 use proptest::prelude::*;
 
@@ -74,127 +73,83 @@ proptest! {
     }
 
     #[test]
-    fn uniform_quantizer_error_bound(
+    fn weighted_quantizer_error_bound(
         c in prop::collection::vec(-50.0f64..50.0, 0..=100),
         step in 1e-4f64..10.0,
         ratio in 0.0f64..3.0,
     ) {
-        let t = ratio * step;
-        let q = quantize(&c, step, t).unwrap();
-        let r = dequantize(&q, step).unwrap();
-        for ((&ci, &qi), &ri) in c.iter().zip(&q).zip(&r) {
-            if ci.abs() < t {
+        let w: Vec<f64> = (0..c.len()).map(|i| [1.0, 3.0, 2.0, 1.5][i % 4]).collect();
+        let (mut q, mut r) = (Vec::new(), Vec::new());
+        quantize_weighted(&c, &w, step, ratio, &mut q);
+        dequantize_weighted(&q, &w, step, &mut r);
+        for (((&ci, &qi), &ri), &wi) in c.iter().zip(&q).zip(&r).zip(&w) {
+            if ci.abs() < ratio * step * wi {
                 prop_assert_eq!(qi, 0);
             } else {
-                prop_assert!((ci - ri).abs() <= step * 0.5 * (1.0 + 1e-12));
+                prop_assert!((ci - ri).abs() <= step * wi * 0.5 * (1.0 + 1e-12));
             }
         }
     }
 
     #[test]
-    fn paper_quantizer_properties(c in prop::collection::vec(-5.0f64..5.0, 1..=100)) {
-        let mut q = vec![0; c.len()];
-        let max_abs = quantize_paper(&c, &mut q).unwrap();
-        prop_assert_eq!(max_abs, c.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+    fn paper_rule_properties(c in prop::collection::vec(-5.0f64..5.0, 1..=100)) {
+        let grid = StepGrid::new(1e-5, 128).unwrap();
+        let mut q = Vec::new();
+        let k = quantize_paper(&c, &vec![1.0; c.len()], &grid, &mut q);
+        prop_assert!(k < grid.len());
         prop_assert!(q.iter().all(|v| v.abs() <= 511));
         prop_assert!(q.iter().filter(|&&v| v == 0).count() >= c.len() / 2);
-        let mut r = vec![0.0; c.len()];
-        dequantize_paper(&q, max_abs, &mut r).unwrap();
-        let step = max_abs / 511.0;
-        // Every kept coefficient is within half a step; every zeroed one is no larger than
-        // any kept one (ranking by magnitude).
-        let mut min_kept = f64::INFINITY;
-        let mut max_zeroed = 0.0f64;
-        for ((&ci, &qi), &ri) in c.iter().zip(&q).zip(&r) {
-            if qi != 0 {
-                prop_assert!((ci - ri).abs() <= step * 0.5 * (1.0 + 1e-12));
-                min_kept = min_kept.min(ci.abs());
-            } else if (ci / step).round() != 0.0 {
-                max_zeroed = max_zeroed.max(ci.abs());
-            }
-        }
-        prop_assert!(max_zeroed <= min_kept);
     }
 
     #[test]
-    fn search_finds_largest_step_below_limit(
-        len in 1u32..=200,
-        min_step in 1e-4f64..1.0,
-        limit_exp in -2.0f64..60.0,
-        ratio in 0.0f64..2.0,
+    fn search_result_passes_and_the_next_step_does_not(
+        c in prop::collection::vec(-1.0f64..1.0, 1..=64),
+        tol in 1e-3f64..0.1,
+        hint in prop::option::of(0u32..80),
     ) {
-        let grid = StepGrid::new(min_step, len).unwrap();
-        let limit = min_step * 2f64.powf(limit_exp / 4.0);
-        let mut log = Vec::new();
-        let r = search_step(&[1.0, -2.0], &grid, ratio, |_, s| {
-            log.push(s);
-            s <= limit
-        })
-        .unwrap();
-        let oracle = (0..len).rev().find(|&k| grid.step(k).unwrap() <= limit);
-        prop_assert_eq!(r.as_ref().map(|c| c.index), oracle);
-        let max_calls = 2 + (32 - (len - 1).leading_zeros());
-        prop_assert!(log.len() as u32 <= max_calls);
-        if let Some(c) = r {
-            prop_assert_eq!(log.last().copied(), Some(c.step));
-            prop_assert_eq!(c.calls as usize, log.len());
+        let grid = StepGrid::new(1e-4, 64).unwrap();
+        let w = vec![1.0; c.len()];
+        let ok = |q: &[i32], s: f64| {
+            c.iter().zip(q).all(|(a, v)| (a - f64::from(*v) * s).abs() <= tol)
+        };
+        let r = search_step(&c, &w, &grid, &[0.5], hint, ok);
+        let r = r.expect("the finest step rounds within 5e-5");
+        prop_assert!(ok(&r.quantized, grid.step(r.index).unwrap()));
+        if let Some(next) = grid.step(r.index + 1) {
+            let mut q = Vec::new();
+            quantize_weighted(&c, &w, next, 0.5, &mut q);
+            prop_assert!(!ok(&q, next));
         }
+        let all = search_step(&c, &w, &grid, &ZERO_RATIOS, hint, ok).unwrap();
+        prop_assert!(ok(&all.quantized, grid.step(all.index).unwrap()));
     }
 
     #[test]
-    fn joint_search_matches_brute_force(
-        c in prop::collection::vec(-4.0f64..4.0, 1..=16),
-        need in 1usize..=8,
-        cap in 0.01f64..8.0,
-    ) {
-        // Criterion monotone in the step for every ratio: enough non-zeros and a step cap.
-        let ok = |q: &[i32], s: f64| q.iter().filter(|&&v| v != 0).count() >= need && s <= cap;
-        let grid = StepGrid::new(1.0 / 128.0, 48).unwrap();
-        let mut last = None;
-        let got = search_step_joint(&c, &grid, &DEFAULT_ZERO_RATIOS, |q, s| {
-            last = Some((q.to_vec(), s));
-            ok(q, s)
-        })
-        .unwrap();
-        let mut best: Option<(u32, f64)> = None;
-        for &r in &DEFAULT_ZERO_RATIOS {
-            for k in 0..grid.len() {
-                let s = grid.step(k).unwrap();
-                let q = quantize(&c, s, r * s).unwrap();
-                if ok(&q, s) && best.map_or(true, |(bk, br)| k > bk || (k == bk && r > br)) {
-                    best = Some((k, r));
-                }
-            }
-        }
-        prop_assert_eq!(got.as_ref().map(|g| (g.index, g.zero_ratio)), best);
-        if let Some(g) = got {
-            prop_assert_eq!(last, Some((g.quantized.clone(), g.step)));
-        }
-    }
-
-    #[test]
-    fn encoded_residual_meets_bound(
+    fn coded_segments_meet_the_per_frame_bound(
         frames in 1usize..=40,
-        channels in 3usize..=4,
-        amp in 1e-3f64..1.0,
-        tol in 1e-4f64..1e-1,
         seed in 0u32..1000,
-        w in wavelet(),
+        tol in 1e-3f64..0.05,
+        refine in any::<bool>(),
     ) {
-        let x: Vec<f64> = (0..frames * channels)
-            .map(|i| amp * ((i as f64 * 0.37 + f64::from(seed)).sin() + 0.2 * (i as f64).cos()))
+        let coder = ResidualCoder::default();
+        let res: Vec<f64> = (0..frames * 3)
+            .map(|i| 0.1 * ((i as f64 + f64::from(seed)) * 0.61).sin())
             .collect();
-        let grid = StepGrid::new(1e-6, 100).unwrap();
-        let cfg = ResidualConfig::new(w, 4, grid);
-        let enc = encode_residual(&x, channels, &cfg, max_abs_per_frame(tol)).unwrap();
-        // The smallest step, 1e-6, is always fine enough for these tolerances.
-        prop_assert!(enc.is_some());
-        let enc = enc.unwrap();
-        let dec = decode_residual(&enc.quantized, channels, w, enc.levels, enc.step).unwrap();
-        for (o, d) in x.chunks(channels).zip(dec.chunks(channels)) {
-            prop_assert!(frame_max_abs_error(o, d) <= tol);
+        let grid = StepGrid::new(tol / 64.0, 64).unwrap();
+        let check = |f: usize, d: &[f64]| (0..3).all(|c| (res[3 * f + c] - d[c]).abs() <= tol);
+        let mut ws = Workspace::new();
+        let choice = coder.code(&res, frames, &grid, None, &mut ws, check).unwrap().unwrap();
+        let step = grid.step(choice.index).unwrap();
+        let mut q = choice.quantized.clone();
+        if refine {
+            coder.refine(&mut q, frames, step, check).unwrap();
         }
-        let again = encode_residual(&x, channels, &cfg, max_abs_per_frame(tol)).unwrap();
-        prop_assert_eq!(Some(enc), again);
+        let mut w = Vec::new();
+        coder.weights(frames, &mut w);
+        let mut dec = Vec::new();
+        coder.decode(&q, frames, step, &w, &mut dec, &mut ws).unwrap();
+        for f in 0..frames {
+            prop_assert!(check(f, &dec[3 * f..3 * f + 3]));
+        }
     }
 }

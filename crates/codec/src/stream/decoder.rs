@@ -9,20 +9,19 @@ use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 
+use crate::batch::decoder::resolve_database;
 use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
-use crate::decoder::{
-    decode_rotation_segment, decode_translation_segment, resolve_database, JointCtx, JointStats,
-    SegScratch,
-};
-use crate::encoder::{last_two, last_two_v};
+use crate::core::decode::{SegScratch, SegmentDecoder};
+use crate::core::params::ClipParams;
+use crate::core::report::JointStats;
+use crate::core::symbols::{register_static, Symbols};
+use crate::core::{keep_tail, last_two};
 use crate::error::{Error, Result};
-use crate::joint::grid_for;
-use crate::settings::is_intra;
-use crate::streams::{database_map, register_static, Streams};
 use crate::Limits;
 
 use super::encoder::joint_groups;
+use super::loss::{conceal_group, emit, ensure_period, mark_lost_through, max_gap_periods};
 use super::models::{default_stream_models, StreamModels};
 use super::packet::{self, PacketKind, SegmentBody};
 
@@ -109,7 +108,7 @@ pub enum Accepted {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum GroupState {
+pub(super) enum GroupState {
     Waiting,
     Decoded,
     /// Lost; concealed once the group's next packet (or the end) is known.
@@ -118,49 +117,49 @@ enum GroupState {
 }
 
 #[derive(Debug)]
-struct PeriodBuf {
-    period: usize,
+pub(super) struct PeriodBuf {
+    pub(super) period: usize,
     /// Frame count, once any packet of the period told it.
-    frames: Option<usize>,
-    groups: Vec<GroupState>,
-    rot: Vec<Vec<DQuat>>,
-    trans: Vec<Vec<DVec3>>,
-    status: Vec<JointStatus>,
+    pub(super) frames: Option<usize>,
+    pub(super) groups: Vec<GroupState>,
+    pub(super) rot: Vec<Vec<DQuat>>,
+    pub(super) trans: Vec<Vec<DVec3>>,
+    pub(super) status: Vec<JointStatus>,
 }
 
 #[derive(Debug)]
-struct Active<'d> {
-    header: Header,
-    header_body: Vec<u8>,
-    skeleton: Skeleton,
-    layout: MixedLayout,
-    streams: Streams,
-    joints: Vec<JointCtx<'d>>,
-    has_trans: Vec<bool>,
-    groups: Vec<Range<usize>>,
+pub(super) struct Active<'d> {
+    pub(super) header: Header,
+    pub(super) header_body: Vec<u8>,
+    pub(super) skeleton: Skeleton,
+    pub(super) layout: MixedLayout,
+    pub(super) symbols: Symbols,
+    /// Per-joint constants derived from the header.
+    pub(super) clip: ClipParams<'d>,
+    pub(super) cache: Option<&'d PrimitiveCache>,
+    pub(super) groups: Vec<Range<usize>>,
     /// (period, group) expected next.
-    next: (usize, usize),
-    pending: VecDeque<PeriodBuf>,
+    pub(super) next: (usize, usize),
+    pub(super) pending: VecDeque<PeriodBuf>,
     /// Period of `pending[0]`.
-    base: usize,
+    pub(super) base: usize,
     /// Per joint: last two finalized frames (the prediction state).
-    last_rot: Vec<Vec<DQuat>>,
-    last_trans: Vec<Vec<DVec3>>,
+    pub(super) last_rot: Vec<Vec<DQuat>>,
+    pub(super) last_trans: Vec<Vec<DVec3>>,
     /// Per joint: predicted from concealed frames since the last intra segment.
-    tainted: Vec<bool>,
-    end_frames: Option<usize>,
+    pub(super) tainted: Vec<bool>,
+    pub(super) end_frames: Option<usize>,
     /// The header came after the stream's start (a repeated one).
-    late_join: bool,
+    pub(super) late_join: bool,
     /// A segment packet has been seen.
-    started: bool,
+    pub(super) started: bool,
     /// Newest period decoded.
-    newest: usize,
+    pub(super) newest: usize,
     /// The short (last) period once seen, and its frame count.
-    short_period: Option<usize>,
-    short_frames: usize,
-    stats: Vec<JointStats>,
-    sc: SegScratch,
-    trans_grid: mocap_residual::StepGrid,
+    pub(super) short_period: Option<usize>,
+    pub(super) short_frames: usize,
+    pub(super) stats: Vec<JointStats>,
+    pub(super) sc: SegScratch,
 }
 
 /// Decodes a stream packet by packet and hands out frames in order as soon as
@@ -335,7 +334,7 @@ impl<'d> StreamDecoder<'d> {
         if let Some(a) = &self.st {
             n += std::mem::size_of::<Active<'_>>() + a.header_body.capacity();
             n += a.skeleton.joints.len() * 256; // joints: names, channels, ASF fields
-            n += a.joints.len() * std::mem::size_of::<JointCtx<'_>>();
+            n += a.clip.joints.len() * std::mem::size_of::<crate::core::params::JointParams>();
             n += a.pending.iter().map(period).sum::<usize>();
             n += a.last_rot.len() * 2 * q + a.last_trans.len() * 2 * v;
         }
@@ -347,7 +346,7 @@ impl<'d> StreamDecoder<'d> {
     /// decoder ready for the next one; frames of lost packets are concealed.
     pub fn push_packet(&mut self, bytes: &[u8]) -> Result<Accepted> {
         if self.finished {
-            return Err(Error::Mismatch("packet after finish".into()));
+            return Err(Error::Misuse("packet after finish"));
         }
         let raw = match packet::parse(bytes, self.limits.max_packet_bytes) {
             Ok(p) => p,
@@ -458,29 +457,22 @@ impl<'d> StreamDecoder<'d> {
         }
         let skel = parsed.skeleton;
         let db = resolve_database(h.database, self.db)?;
-        let map = database_map(&skel, db);
+        let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
-        let streams = register_static(&mut layout, &self.models, db, &map)?;
-        let mut joints = Vec::with_capacity(skel.joints.len());
+        let symbols = register_static(&mut layout, &self.models, db, &clip.db_map)?;
         let cache = self
             .cache
             .filter(|c| db.is_some_and(|d| c.serves(d)) && c.len() == h.s_m);
-        for (j, m) in map.iter().enumerate() {
-            let mut jc = JointCtx::new(&skel, j, &h, db, *m)?;
-            jc.cache = cache;
-            joints.push(jc);
-        }
         let groups = joint_groups(&skel, per_packet);
         let n = skel.joints.len();
         self.st = Some(Active {
-            trans_grid: grid_for(h.t_pos)?,
-            has_trans: skel.joints.iter().map(|j| j.has_translation()).collect(),
             header: h,
             header_body: body.to_vec(),
             skeleton: skel,
             layout,
-            streams,
-            joints,
+            symbols,
+            clip,
+            cache,
             groups,
             next: (0, 0),
             pending: VecDeque::new(),
@@ -531,219 +523,14 @@ impl<'d> StreamDecoder<'d> {
             return Ok(Accepted::Ignored);
         };
         let b = SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?;
-        let s_m = a.header.s_m;
-        if b.first_frame % s_m != 0 || b.frames == 0 || b.frames > s_m {
-            return Err(Error::Malformed(format!(
-                "segment packet frames {}+{} do not fit S_M = {s_m}",
-                b.first_frame, b.frames
-            )));
-        }
-        let range = b.first_joint..b.first_joint + b.joints;
-        let g =
-            a.groups.iter().position(|r| *r == range).ok_or_else(|| {
-                Error::Malformed(format!("joints {range:?} are not a packet group"))
-            })?;
-        let p = b.first_frame / s_m;
-        if (p, g) < a.next {
-            self.events.push_back(Event::Late {
-                frame: b.first_frame,
-            });
+        let Some((p, g)) = validate_segment(a, &b, &mut self.events)? else {
             return Ok(Accepted::Ignored);
-        }
-        if let Some(end) = a.end_frames {
-            // The end packet fixes every period's frame count.
-            if b.first_frame >= end || b.frames != s_m.min(end - b.first_frame) {
-                return Err(Error::Malformed(format!(
-                    "segment of frames {}+{} in a stream of {end} frames",
-                    b.first_frame, b.frames
-                )));
-            }
-        }
-        // Only the last period may be short, and a period has one frame count.
-        if let Some(q) = a.short_period {
-            if p > q || (p == q && b.frames != a.short_frames) {
-                return Err(Error::Malformed(format!(
-                    "segment of period {p} after the short last period {q}"
-                )));
-            }
-        }
-        if b.frames < s_m && p < a.newest {
-            return Err(Error::Malformed(format!(
-                "short segment in period {p} before period {}",
-                a.newest
-            )));
-        }
-        if let Some(f) = p
-            .checked_sub(a.base)
-            .and_then(|i| a.pending.get(i))
-            .and_then(|pb| pb.frames)
-        {
-            if f != b.frames {
-                return Err(Error::Malformed(format!(
-                    "period {p} has {f} and {} frames in two packets",
-                    b.frames
-                )));
-            }
-        }
-        // Decode before touching any state: a packet that fails (damaged
-        // payload with a valid CRC, forged fields) must leave the decoder as
-        // it was. The prediction state is what it will be once the periods
-        // before this one are final: a lost previous period is held.
-        let intra = is_intra(a.header.intra_period, p);
-        let prev_final = p == 0
-            || p - 1 < a.base
-            || p.checked_sub(1 + a.base)
-                .and_then(|i| a.pending.get(i))
-                .is_some_and(|q| {
-                    matches!(
-                        q.groups.get(g),
-                        Some(GroupState::Decoded | GroupState::Concealed)
-                    )
-                });
-        let late_start = !a.started && a.late_join;
-        let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &entropy_limits(s_m))?;
-        let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
-        let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
-        let mut stats: Vec<JointStats> = Vec::with_capacity(range.len());
-        for j in range.clone() {
-            let jc = a
-                .joints
-                .get(j)
-                .ok_or_else(|| Error::Malformed("joint index".into()))?;
-            let mut st = JointStats::default();
-            let mut r = Vec::new();
-            if let Some(rj) = &jc.rot {
-                let last = &a.last_rot[j];
-                let pr = if intra {
-                    (DQuat::IDENTITY, DQuat::IDENTITY)
-                } else if prev_final && !late_start {
-                    last_two(last)
-                } else {
-                    let q = last.last().copied().unwrap_or(DQuat::IDENTITY);
-                    (q, q)
-                };
-                r.reserve_exact(b.frames);
-                decode_rotation_segment(
-                    &mut dec, &a.streams, jc, rj, b.frames, pr, &mut a.sc, &mut st, &mut r,
-                )?;
-            }
-            let mut t = Vec::new();
-            if a.has_trans[j] {
-                let last = &a.last_trans[j];
-                let pr = if intra {
-                    (DVec3::ZERO, DVec3::ZERO)
-                } else if prev_final && !late_start {
-                    last_two_v(last)
-                } else {
-                    let v = last.last().copied().unwrap_or(DVec3::ZERO);
-                    (v, v)
-                };
-                t.reserve_exact(b.frames);
-                decode_translation_segment(
-                    &mut dec,
-                    &a.streams,
-                    &a.trans_grid,
-                    b.frames,
-                    pr,
-                    &mut a.sc,
-                    &mut st,
-                    &mut t,
-                )?;
-            }
-            rot.push(r);
-            trans.push(t);
-            stats.push(st);
-        }
-        dec.finish()?;
-
-        // The packet is good: now account for what was lost before it.
-        if !a.started {
-            // A receiver that joined late starts at the first packet it sees.
-            a.started = true;
-            if a.late_join {
-                a.base = p;
-                a.next = (p, 0);
-                if !intra {
-                    a.tainted.iter_mut().for_each(|t| *t = true);
-                }
-            }
-        }
-        let have = a.base + a.pending.len();
-        if p > have + max_gap_periods(&self.limits, s_m, &a.groups) {
-            // A long outage: release what is pending (held), resume here.
-            if have > 0 {
-                let last = (have - 1, a.groups.len() - 1);
-                mark_lost_through(a, last, &mut self.events)?;
-            }
-            for g in 0..a.groups.len() {
-                conceal_group(a, g, None)?;
-            }
-            emit(a, &mut self.ready, true);
-            self.events.push_back(Event::Lost {
-                frames: have * s_m..p * s_m,
-                joints: 0..a.skeleton.joints.len(),
-            });
-            a.base = p;
-            a.next = (p, 0);
-            a.tainted.iter_mut().for_each(|t| *t = true);
-        }
-        // Everything between the expected packet and this one was lost.
-        if (p, g) > a.next {
-            let before = if g == 0 {
-                (p - 1, a.groups.len() - 1)
-            } else {
-                (p, g - 1)
-            };
-            mark_lost_through(a, before, &mut self.events)?;
-        }
-        ensure_period(a, p)?;
-        let idx = p - a.base;
-        let prev_lost = idx > 0
-            && a.pending
-                .get(idx - 1)
-                .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
-        if prev_lost {
-            // Intra: interpolate the lost frames towards this packet's first;
-            // otherwise hold them (what the prediction above assumed).
-            let first: Vec<(Option<DQuat>, Option<DVec3>)> = rot
-                .iter()
-                .zip(&trans)
-                .map(|(r, t)| (r.first().copied(), t.first().copied()))
-                .collect();
-            conceal_group(a, g, intra.then_some(&first[..]))?;
-        }
-        let pb = a
-            .pending
-            .get_mut(idx)
-            .ok_or_else(|| Error::Malformed("period buffer".into()))?;
-        pb.frames = Some(b.frames);
-        for (k, j) in range.clone().enumerate() {
-            let status = if intra || !a.tainted[j] {
-                a.tainted[j] = false;
-                JointStatus::Decoded
-            } else {
-                JointStatus::Drifted
-            };
-            pb.status[j] = status;
-            let r = std::mem::take(&mut rot[k]);
-            let t = std::mem::take(&mut trans[k]);
-            super::keep_tail(&mut a.last_rot[j], &r);
-            super::keep_tail(&mut a.last_trans[j], &t);
-            pb.rot[j] = r;
-            pb.trans[j] = t;
-            a.stats[j].add(&stats[k]);
-        }
-        pb.groups[g] = GroupState::Decoded;
-        a.newest = a.newest.max(p);
-        if b.frames < s_m {
-            a.short_period = Some(p);
-            a.short_frames = b.frames;
-        }
-        a.next = if g + 1 < a.groups.len() {
-            (p, g + 1)
-        } else {
-            (p + 1, 0)
         };
+        let decoded = decode_segment(a, &b, p, g, &self.limits)?;
+        // The packet is good: now account for what was lost before it, then
+        // commit it.
+        account_losses(a, p, g, &self.limits, &mut self.events, &mut self.ready)?;
+        commit_segment(a, &b, p, g, decoded)?;
         emit(a, &mut self.ready, false);
         Ok(Accepted::Segment)
     }
@@ -900,197 +687,283 @@ pub struct StreamDecoded {
     pub joints: Vec<JointStats>,
 }
 
-fn entropy_limits(s_m: usize) -> mocap_entropy::Limits {
-    mocap_entropy::Limits {
-        max_symbols: 1 << 24,
-        max_payload_bytes: (s_m as u64) << 16,
-        ..mocap_entropy::Limits::default()
-    }
-}
-
-/// Adds empty period buffers up to period `p`.
-fn ensure_period(a: &mut Active<'_>, p: usize) -> Result<()> {
-    let n = a.skeleton.joints.len();
-    // Callers bound `p` to a few periods past the pending ones (see
-    // `max_gap_periods`), so a forged frame number cannot allocate much.
-    while a.base + a.pending.len() <= p {
-        let period = a.base + a.pending.len();
-        a.pending.push_back(PeriodBuf {
-            period,
-            frames: None,
-            groups: vec![GroupState::Waiting; a.groups.len()],
-            rot: vec![Vec::new(); n],
-            trans: vec![Vec::new(); n],
-            status: vec![JointStatus::Decoded; n],
-        });
-    }
-    Ok(())
-}
-
-/// Periods a lost group may hold back before it is concealed by holding.
-const MAX_PENDING_PERIODS: usize = 4;
-
-/// Joint-frames a decoder conceals at most in one outage (about 1 MB of
-/// rotations): bounds the state a single forged packet can cause, whatever
-/// the skeleton size.
-const MAX_CONCEALED_JOINT_FRAMES: usize = 32_768;
-
-/// Longest run of missing periods concealed frame by frame; after a longer
-/// outage the decoder resumes at the new period (frame indices jump).
-fn max_gap_periods(limits: &Limits, s_m: usize, groups: &[Range<usize>]) -> usize {
-    let joints: usize = groups.iter().map(|g| g.len()).sum::<usize>().max(1);
-    let frames = limits
-        .max_gap_frames
-        .min(MAX_CONCEALED_JOINT_FRAMES / joints);
-    (frames / s_m.max(1)).max(1)
-}
-
-/// Marks every (period, group) from the expected one through `last` as lost.
-fn mark_lost_through(
-    a: &mut Active<'_>,
-    last: (usize, usize),
+/// Checks a segment packet against the stream so far: its frames fit `S_M`
+/// and every earlier packet, its joints are a packet group. Returns its
+/// (period, group), or `None` for a late packet (reported, ignored).
+fn validate_segment(
+    a: &Active<'_>,
+    b: &SegmentBody<'_>,
     events: &mut VecDeque<Event>,
-) -> Result<()> {
-    if last < a.next {
-        return Ok(());
-    }
-    // A long outage: conceal by holding without keeping every period.
-    ensure_period(a, last.0)?;
-    let groups = a.groups.len();
-    let mut cur = a.next;
-    while cur <= last {
-        let (p, g) = cur;
-        if let Some(pb) = a.pending.get_mut(p - a.base) {
-            if pb.groups[g] == GroupState::Waiting {
-                pb.groups[g] = GroupState::Lost;
-                let s_m = a.header.s_m;
-                let frames = pb.frames.unwrap_or(s_m);
-                events.push_back(Event::Lost {
-                    frames: p * s_m..p * s_m + frames,
-                    joints: a.groups[g].clone(),
-                });
-            }
-        }
-        cur = if g + 1 < groups {
-            (p, g + 1)
-        } else {
-            (p + 1, 0)
-        };
-    }
-    a.next = cur;
-    // Lost groups far behind the newest period are concealed by holding now
-    // so frames keep flowing.
-    let newest = a.base + a.pending.len();
-    for g in 0..groups {
-        let oldest_lost = a
-            .pending
-            .iter()
-            .find(|pb| pb.groups[g] == GroupState::Lost)
-            .map(|pb| pb.period);
-        if let Some(q) = oldest_lost {
-            if newest - q > MAX_PENDING_PERIODS {
-                conceal_group(a, g, None)?;
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Conceals every lost period of group `g` still pending, in order: towards
-/// `next` (per group joint: the first rotation / translation of the packet
-/// that follows) by interpolation, or by holding when `next` is `None`.
-fn conceal_group(
-    a: &mut Active<'_>,
-    g: usize,
-    next: Option<&[(Option<DQuat>, Option<DVec3>)]>,
-) -> Result<()> {
-    let range = a.groups.get(g).cloned().unwrap_or(0..0);
+) -> Result<Option<(usize, usize)>> {
     let s_m = a.header.s_m;
-    let lost: Vec<usize> = a
-        .pending
-        .iter()
-        .enumerate()
-        .filter(|(_, pb)| pb.groups.get(g) == Some(&GroupState::Lost))
-        .map(|(i, _)| i)
-        .collect();
-    if lost.is_empty() {
-        return Ok(());
+    if b.first_frame % s_m != 0 || b.frames == 0 || b.frames > s_m {
+        return Err(Error::Malformed(format!(
+            "segment packet frames {}+{} do not fit S_M = {s_m}",
+            b.first_frame, b.frames
+        )));
     }
-    // Frames to fill, across the run of lost periods (they are consecutive
-    // for this group: later ones only exist when nothing arrived between).
-    let total: usize = lost
+    let range = b.first_joint..b.first_joint + b.joints;
+    let g = a
+        .groups
         .iter()
-        .map(|&i| a.pending[i].frames.unwrap_or(s_m))
-        .sum();
-    let mut done = 0usize;
-    for &i in &lost {
-        let frames = a.pending[i].frames.unwrap_or(s_m);
-        for (k, j) in range.clone().enumerate() {
-            let target = next.and_then(|n| n.get(k)).copied();
-            let has_rot = a.joints.get(j).is_some_and(|jc| jc.rot.is_some());
-            if !has_rot && !a.has_trans[j] {
-                continue; // no channels: nothing to conceal
-            }
-            let mut r = Vec::new();
-            if has_rot {
-                let from = a.last_rot[j].last().copied().unwrap_or(DQuat::IDENTITY);
-                for f in 0..frames {
-                    let q = match target.and_then(|t| t.0) {
-                        Some(to) => {
-                            let t = (done + f + 1) as f64 / (total + 1) as f64;
-                            let to = if to.dot(from) < 0.0 { -to } else { to };
-                            from.slerp(to, t).normalize()
-                        }
-                        None => from,
-                    };
-                    r.push(q);
-                }
-            }
-            let mut t = Vec::new();
-            if a.has_trans[j] {
-                let from = a.last_trans[j].last().copied().unwrap_or(DVec3::ZERO);
-                for f in 0..frames {
-                    let v = match target.and_then(|t| t.1) {
-                        Some(to) => {
-                            let w = (done + f + 1) as f64 / (total + 1) as f64;
-                            from.lerp(to, w)
-                        }
-                        None => from,
-                    };
-                    t.push(v);
-                }
-            }
-            super::keep_tail(&mut a.last_rot[j], &r);
-            super::keep_tail(&mut a.last_trans[j], &t);
-            let pb = &mut a.pending[i];
-            pb.rot[j] = r;
-            pb.trans[j] = t;
-            pb.status[j] = JointStatus::Concealed;
-            a.tainted[j] = true;
+        .position(|r| *r == range)
+        .ok_or_else(|| Error::Malformed(format!("joints {range:?} are not a packet group")))?;
+    let p = b.first_frame / s_m;
+    if (p, g) < a.next {
+        events.push_back(Event::Late {
+            frame: b.first_frame,
+        });
+        return Ok(None);
+    }
+    if let Some(end) = a.end_frames {
+        // The end packet fixes every period's frame count.
+        if b.first_frame >= end || b.frames != s_m.min(end - b.first_frame) {
+            return Err(Error::Malformed(format!(
+                "segment of frames {}+{} in a stream of {end} frames",
+                b.first_frame, b.frames
+            )));
         }
-        a.pending[i].groups[g] = GroupState::Concealed;
-        done += frames;
+    }
+    // Only the last period may be short, and a period has one frame count.
+    if let Some(q) = a.short_period {
+        if p > q || (p == q && b.frames != a.short_frames) {
+            return Err(Error::Malformed(format!(
+                "segment of period {p} after the short last period {q}"
+            )));
+        }
+    }
+    if b.frames < s_m && p < a.newest {
+        return Err(Error::Malformed(format!(
+            "short segment in period {p} before period {}",
+            a.newest
+        )));
+    }
+    if let Some(f) = p
+        .checked_sub(a.base)
+        .and_then(|i| a.pending.get(i))
+        .and_then(|pb| pb.frames)
+    {
+        if f != b.frames {
+            return Err(Error::Malformed(format!(
+                "period {p} has {f} and {} frames in two packets",
+                b.frames
+            )));
+        }
+    }
+    Ok(Some((p, g)))
+}
+
+/// What one segment packet decoded to, before it is committed.
+struct DecodedSegment {
+    /// Per joint of the group: rotations, translations, counts.
+    rot: Vec<Vec<DQuat>>,
+    trans: Vec<Vec<DVec3>>,
+    stats: Vec<JointStats>,
+    intra: bool,
+}
+
+/// Decodes a validated segment packet without touching any state: a packet
+/// that fails (damaged payload with a valid CRC, forged fields) must leave
+/// the decoder as it was. The prediction state is what it will be once the
+/// periods before this one are final: a lost previous period is held.
+fn decode_segment(
+    a: &mut Active<'_>,
+    b: &SegmentBody<'_>,
+    p: usize,
+    g: usize,
+    limits: &Limits,
+) -> Result<DecodedSegment> {
+    let s_m = a.header.s_m;
+    let range = b.first_joint..b.first_joint + b.joints;
+    let intra = a.clip.is_intra(p);
+    let prev_final = p == 0
+        || p - 1 < a.base
+        || p.checked_sub(1 + a.base)
+            .and_then(|i| a.pending.get(i))
+            .is_some_and(|q| {
+                matches!(
+                    q.groups.get(g),
+                    Some(GroupState::Decoded | GroupState::Concealed)
+                )
+            });
+    let late_start = !a.started && a.late_join;
+    let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &limits.packet_entropy(s_m))?;
+    let seg = SegmentDecoder {
+        clip: &a.clip,
+        cache: a.cache,
+        symbols: &a.symbols,
+    };
+    let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
+    let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
+    let mut stats: Vec<JointStats> = Vec::with_capacity(range.len());
+    for j in range.clone() {
+        let jp = seg
+            .clip
+            .joints
+            .get(j)
+            .ok_or_else(|| Error::Malformed("joint index".into()))?;
+        let mut st = JointStats::default();
+        let mut r = Vec::new();
+        if jp.rot.is_some() {
+            let last = &a.last_rot[j];
+            let pr = if intra {
+                (DQuat::IDENTITY, DQuat::IDENTITY)
+            } else if prev_final && !late_start {
+                last_two(last, DQuat::IDENTITY)
+            } else {
+                let q = last.last().copied().unwrap_or(DQuat::IDENTITY);
+                (q, q)
+            };
+            r.reserve_exact(b.frames);
+            seg.rotation(&mut dec, j, b.frames, pr, &mut a.sc, &mut st, &mut r)?;
+        }
+        let mut t = Vec::new();
+        if jp.translation {
+            let last = &a.last_trans[j];
+            let pr = if intra {
+                (DVec3::ZERO, DVec3::ZERO)
+            } else if prev_final && !late_start {
+                last_two(last, DVec3::ZERO)
+            } else {
+                let v = last.last().copied().unwrap_or(DVec3::ZERO);
+                (v, v)
+            };
+            t.reserve_exact(b.frames);
+            seg.translation(&mut dec, b.frames, pr, &mut a.sc, &mut st, &mut t)?;
+        }
+        rot.push(r);
+        trans.push(t);
+        stats.push(st);
+    }
+
+    dec.finish()?;
+    Ok(DecodedSegment {
+        rot,
+        trans,
+        stats,
+        intra,
+    })
+}
+
+/// Accounts for what was lost before packet (period `p`, group `g`): a late
+/// join starts here, a long outage releases what is pending and resumes
+/// here, skipped (period, group) slots are marked lost.
+fn account_losses(
+    a: &mut Active<'_>,
+    p: usize,
+    g: usize,
+    limits: &Limits,
+    events: &mut VecDeque<Event>,
+    ready: &mut VecDeque<PeriodBuf>,
+) -> Result<()> {
+    let s_m = a.header.s_m;
+    let intra = a.clip.is_intra(p);
+    if !a.started {
+        // A receiver that joined late starts at the first packet it sees.
+        a.started = true;
+        if a.late_join {
+            a.base = p;
+            a.next = (p, 0);
+            if !intra {
+                a.tainted.iter_mut().for_each(|t| *t = true);
+            }
+        }
+    }
+    let have = a.base + a.pending.len();
+    if p > have + max_gap_periods(limits, s_m, &a.groups) {
+        // A long outage: release what is pending (held), resume here.
+        if have > 0 {
+            let last = (have - 1, a.groups.len() - 1);
+            mark_lost_through(a, last, events)?;
+        }
+        for g in 0..a.groups.len() {
+            conceal_group(a, g, None)?;
+        }
+        emit(a, ready, true);
+        events.push_back(Event::Lost {
+            frames: have * s_m..p * s_m,
+            joints: 0..a.skeleton.joints.len(),
+        });
+        a.base = p;
+        a.next = (p, 0);
+        a.tainted.iter_mut().for_each(|t| *t = true);
+    }
+    // Everything between the expected packet and this one was lost.
+    if (p, g) > a.next {
+        let before = if g == 0 {
+            (p - 1, a.groups.len() - 1)
+        } else {
+            (p, g - 1)
+        };
+        mark_lost_through(a, before, events)?;
     }
     Ok(())
 }
 
-/// Releases complete periods from the front (with `all`, incomplete ones
-/// are dropped).
-fn emit(a: &mut Active<'_>, ready: &mut VecDeque<PeriodBuf>, all: bool) {
-    while let Some(pb) = a.pending.front() {
-        let complete = pb
-            .groups
+/// Commits a decoded packet: conceals the group's lost previous period
+/// towards it, stores its frames and the prediction state, advances.
+fn commit_segment(
+    a: &mut Active<'_>,
+    b: &SegmentBody<'_>,
+    p: usize,
+    g: usize,
+    decoded: DecodedSegment,
+) -> Result<()> {
+    let s_m = a.header.s_m;
+    let range = b.first_joint..b.first_joint + b.joints;
+    let DecodedSegment {
+        mut rot,
+        mut trans,
+        stats,
+        intra,
+    } = decoded;
+    ensure_period(a, p)?;
+    let idx = p - a.base;
+    let prev_lost = idx > 0
+        && a.pending
+            .get(idx - 1)
+            .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
+    if prev_lost {
+        // Intra: interpolate the lost frames towards this packet's first;
+        // otherwise hold them (what the prediction above assumed).
+        let first: Vec<(Option<DQuat>, Option<DVec3>)> = rot
             .iter()
-            .all(|g| matches!(g, GroupState::Decoded | GroupState::Concealed));
-        if !complete && !all {
-            break;
-        }
-        let Some(pb) = a.pending.pop_front() else {
-            break;
-        };
-        a.base += 1;
-        if complete {
-            ready.push_back(pb);
-        }
+            .zip(&trans)
+            .map(|(r, t)| (r.first().copied(), t.first().copied()))
+            .collect();
+        conceal_group(a, g, intra.then_some(&first[..]))?;
     }
+    let pb = a
+        .pending
+        .get_mut(idx)
+        .ok_or_else(|| Error::Malformed("period buffer".into()))?;
+    pb.frames = Some(b.frames);
+    for (k, j) in range.clone().enumerate() {
+        let status = if intra || !a.tainted[j] {
+            a.tainted[j] = false;
+            JointStatus::Decoded
+        } else {
+            JointStatus::Drifted
+        };
+        pb.status[j] = status;
+        let r = std::mem::take(&mut rot[k]);
+        let t = std::mem::take(&mut trans[k]);
+        keep_tail(&mut a.last_rot[j], &r);
+        keep_tail(&mut a.last_trans[j], &t);
+        pb.rot[j] = r;
+        pb.trans[j] = t;
+        a.stats[j].add(&stats[k]);
+    }
+    pb.groups[g] = GroupState::Decoded;
+    a.newest = a.newest.max(p);
+    if b.frames < s_m {
+        a.short_period = Some(p);
+        a.short_frames = b.frames;
+    }
+    a.next = if g + 1 < a.groups.len() {
+        (p, g + 1)
+    } else {
+        (p + 1, 0)
+    };
+    Ok(())
 }

@@ -3,61 +3,20 @@
 use glam::{DQuat, DVec3};
 use mocap_entropy::{MixedEncoder, MixedLayout};
 use mocap_io::tracks::FrameConverter;
-use mocap_io::{AngleUnit, Motion, Skeleton};
+use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
-use mocap_residual::StepGrid;
 
-use crate::container::{self, Header};
-use crate::encoder::{
-    check_motion_header, encode_rotation_segment, encode_translation_segment, last_two, last_two_v,
-    JointReport, RotCtx, Scratch, Sink, MARGIN,
-};
+use crate::container;
+use crate::core::encode::{Scratch, SegmentEncoder, Sink};
+use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
+use crate::core::report::JointReport;
+use crate::core::symbols::{register_static, Symbols};
+use crate::core::{keep_tail, last_two};
 use crate::error::{Error, Result};
-use crate::joint::{grid_for, Dofs};
-use crate::settings::{BodyGroup, Segmentation, Settings};
-use crate::streams::{database_map, register_static, Streams};
+use crate::settings::{Segmentation, Settings};
 
 use super::models::{default_stream_models, Recorder, StreamModels};
 use super::packet::{self, Packet, PacketKind, SegmentBody};
-
-/// Frame rate and the metadata the decoded file should carry.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StreamInfo {
-    /// Frames per second.
-    pub fps: f64,
-    /// Seconds per frame as the source states it.
-    pub frame_time: f64,
-    /// Angle unit of the pushed values.
-    pub angle: AngleUnit,
-    /// First AMC frame number.
-    pub first_frame_number: u64,
-    /// AMC header lines.
-    pub amc_header: Vec<String>,
-}
-
-impl StreamInfo {
-    /// The metadata of a motion (its frames are not used).
-    pub fn of(m: &Motion) -> Self {
-        StreamInfo {
-            fps: m.fps,
-            frame_time: m.frame_time,
-            angle: m.angle,
-            first_frame_number: m.first_frame_number,
-            amc_header: m.amc_header.clone(),
-        }
-    }
-
-    /// Plain metadata: `fps`, degrees, AMC frame numbers from 1.
-    pub fn with_fps(fps: f64) -> Self {
-        StreamInfo {
-            fps,
-            frame_time: 1.0 / fps,
-            angle: AngleUnit::Degrees,
-            first_frame_number: 1,
-            amc_header: Vec::new(),
-        }
-    }
-}
 
 /// How a stream is cut into packets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,14 +41,12 @@ impl Default for StreamConfig {
     }
 }
 
-/// Per-joint constants and state.
+/// Metadata of a stream: the same as a clip's.
+pub type StreamInfo = ClipInfo;
+
+/// Per-joint state (the constants are in the clip parameters).
 #[derive(Debug)]
 struct JointEnc {
-    dofs: Option<Dofs>,
-    has_trans: bool,
-    threshold: f64,
-    grid: StepGrid,
-    db_joint: Option<usize>,
     /// Input frames of the open period.
     rot_in: Vec<DQuat>,
     trans_in: Vec<DVec3>,
@@ -113,11 +70,13 @@ pub struct StreamEncoder<'d> {
     conv: FrameConverter,
     channels: usize,
     joints: Vec<JointEnc>,
+    /// Per-joint constants, as the decoder derives them from the header.
+    clip: ClipParams<'d>,
     /// Joint groups: skeleton joint index ranges.
     groups: Vec<std::ops::Range<usize>>,
     header_body: Vec<u8>,
     layout: MixedLayout,
-    streams: Streams,
+    symbols: Symbols,
     scratch: Scratch,
     out: Vec<Packet>,
     seq: u64,
@@ -125,9 +84,7 @@ pub struct StreamEncoder<'d> {
     frames: usize,
     /// Frames in the open period.
     open: usize,
-    t_pos: f64,
-    /// Quantizer grid of translation residuals.
-    trans_grid: StepGrid,
+    /// Centimetres per skeleton unit (reports).
     cm: f64,
     recorder: Option<Recorder>,
     payload_bytes: usize,
@@ -172,90 +129,48 @@ impl<'d> StreamEncoder<'d> {
             ));
         }
         skeleton.validate()?;
-        let mut probe = Motion::new(skeleton.channel_count(), info.fps, info.angle);
-        probe.frame_time = info.frame_time;
-        probe.amc_header.clone_from(&info.amc_header);
-        check_motion_header(&probe)?;
+        info.check()?;
         let db = if settings.use_database { db } else { None };
-        let map = database_map(skeleton, db);
-        let cm = settings
-            .cm_per_unit
-            .or_else(|| skeleton.units.cm_per_unit())
-            .unwrap_or(1.0);
-        let t_pos = settings.t_pos_cm / cm;
-        let groups: Vec<BodyGroup> = skeleton
+        let header = encoder_header(&settings, skeleton, db, &info, 0);
+        let clip = ClipParams::new(&header, skeleton, db)?;
+        let conv = FrameConverter::new(skeleton, info.angle);
+        let joints = clip
             .joints
             .iter()
-            .enumerate()
-            .map(|(i, j)| settings.body_map.group(i, &j.name))
-            .collect();
-        let conv = FrameConverter::new(skeleton, info.angle);
-        let mut joints = Vec::with_capacity(skeleton.joints.len());
-        for (j, joint) in skeleton.joints.iter().enumerate() {
-            let threshold = settings.threshold(groups[j]);
-            joints.push(JointEnc {
-                dofs: conv
-                    .has_rotation(j)
-                    .then(|| Dofs::new(joint.rotation_axes(), skeleton.convention)),
-                has_trans: conv.has_translation(j),
-                threshold,
-                grid: grid_for(threshold)?,
-                db_joint: map[j],
+            .map(|jp| JointEnc {
                 rot_in: Vec::with_capacity(settings.s_m),
                 trans_in: Vec::new(),
                 rot_out: Vec::with_capacity(2),
                 trans_out: Vec::new(),
                 last_step: None,
                 last_tstep: None,
-                report: JointReport::new(&joint.name, groups[j], threshold),
-            });
-        }
+                report: JointReport::new(&jp.name, jp.group, jp.threshold),
+            })
+            .collect();
         let group_ranges = joint_groups(skeleton, config.joints_per_packet);
-        let header = Header {
-            t_l: settings.t_l,
-            t_u_ratio: settings.t_u_ratio,
-            t_pos,
-            s_m: settings.s_m,
-            s_min: settings.s_min,
-            residual: settings.residual,
-            segmentation: settings.segmentation,
-            intra_period: settings.intra_period,
-            database: db.map_or(0, Database::fingerprint),
-            fps: info.fps,
-            frame_time: info.frame_time,
-            frames: 0,
-            angle: info.angle,
-            first_frame_number: info.first_frame_number,
-            skeleton_fingerprint: 0,
-            skeleton_embedded: settings.embed_skeleton,
-            skeleton_bytes: 0,
-            amc_header: info.amc_header.clone(),
-            groups,
-        };
         let (container, _) = container::write(&header, skeleton, &[])?;
         let header_body = super::write_header_body(&container, models.fingerprint(), &config);
         let mut layout = MixedLayout::new();
-        let streams = register_static(&mut layout, models, db, &map)?;
+        let symbols = register_static(&mut layout, models, db, &clip.db_map)?;
         Ok(StreamEncoder {
             db,
             cache: None,
+            cm: cm_per_unit(&settings, skeleton),
             settings,
             config,
             conv,
             channels: skeleton.channel_count(),
             joints,
+            clip,
             groups: group_ranges,
             header_body,
             layout,
-            streams,
+            symbols,
             scratch: Scratch::default(),
             out: Vec::new(),
             seq: 0,
             frames: 0,
             open: 0,
-            t_pos,
-            trans_grid: grid_for(t_pos)?,
-            cm,
             recorder: None,
             payload_bytes: 0,
             finished: false,
@@ -357,7 +272,7 @@ impl<'d> StreamEncoder<'d> {
     /// a header packet when one is due).
     pub fn push_frame(&mut self, values: &[f64]) -> Result<std::vec::Drain<'_, Packet>> {
         if self.finished {
-            return Err(Error::Mismatch("push after finish".into()));
+            return Err(Error::Misuse("push after finish"));
         }
         if values.len() != self.channels {
             return Err(Error::Mismatch(format!(
@@ -397,7 +312,7 @@ impl<'d> StreamEncoder<'d> {
     /// the end packet.
     pub fn finish(&mut self) -> Result<Vec<Packet>> {
         if self.finished {
-            return Err(Error::Mismatch("finish called twice".into()));
+            return Err(Error::Misuse("finish called twice"));
         }
         if self.open > 0 {
             self.close_period()?;
@@ -427,12 +342,8 @@ impl<'d> StreamEncoder<'d> {
         let intra = self.settings.is_intra(period);
         let groups = std::mem::take(&mut self.groups);
         for g in &groups {
-            let mut sink = Sink {
-                enc: MixedEncoder::with_layout(self.layout.clone()),
-                tally: None,
-                rec: self.recorder.take(),
-                joint: 0,
-            };
+            let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+            sink.rec = self.recorder.take();
             for j in g.clone() {
                 self.encode_joint(j, len, intra, &mut sink)?;
             }
@@ -458,44 +369,28 @@ impl<'d> StreamEncoder<'d> {
     }
 
     fn encode_joint(&mut self, j: usize, len: usize, intra: bool, sink: &mut Sink) -> Result<()> {
-        let db = self.db;
-        let cache = self.cache;
-        let residual = self.settings.residual;
-        let (t_pos, cm, trans_grid) = (self.t_pos, self.cm, self.trans_grid);
-        let sc = &mut self.scratch;
-        let streams = &self.streams;
-        let je = self
+        let coder = SegmentEncoder {
+            clip: &self.clip,
+            cache: self.cache,
+            symbols: &self.symbols,
+        };
+        let jp = coder
+            .clip
             .joints
-            .get_mut(j)
-            .ok_or_else(|| Error::Mismatch(format!("joint {j}")))?;
+            .get(j)
+            .ok_or_else(|| Error::internal("joint group beyond the skeleton"))?;
+        let sc = &mut self.scratch;
+        let je = &mut self.joints[j];
         sink.joint = j;
-        if let Some(dofs) = &je.dofs {
-            let ctx = RotCtx {
-                dofs,
-                send_lengths: false,
-                bound: je.threshold - MARGIN,
-                db_joint: je.db_joint.and_then(|k| Some((db?, k))),
-                cache,
-                residual,
-                grid: je.grid,
-            };
-            let (prev, prev2) = if intra {
+        if jp.rot.is_some() {
+            let prev = if intra {
                 (DQuat::IDENTITY, DQuat::IDENTITY)
             } else {
-                last_two(&je.rot_out)
+                last_two(&je.rot_out, DQuat::IDENTITY)
             };
             sc.last_step = je.last_step;
-            encode_rotation_segment(
-                &ctx,
-                streams,
-                j,
-                &je.rot_in[..len.min(je.rot_in.len())],
-                prev,
-                prev2,
-                sink,
-                sc,
-                &mut je.report,
-            )?;
+            let seg = &je.rot_in[..len.min(je.rot_in.len())];
+            coder.rotation(j, seg, prev, sink, sc, &mut je.report)?;
             je.last_step = sc.last_step;
             for (a, b) in je.rot_in.iter().zip(&sc.out) {
                 je.report.max_distance = je
@@ -503,38 +398,27 @@ impl<'d> StreamEncoder<'d> {
                     .max_distance
                     .max(mocap_io::rotation::distance(*a, *b));
             }
-            super::keep_tail(&mut je.rot_out, &sc.out);
+            keep_tail(&mut je.rot_out, &sc.out);
             je.rot_in.clear();
         }
-        if je.has_trans {
-            let (prev, prev2) = if intra {
+        if jp.translation {
+            let prev = if intra {
                 (DVec3::ZERO, DVec3::ZERO)
             } else {
-                last_two_v(&je.trans_out)
+                last_two(&je.trans_out, DVec3::ZERO)
             };
             sc.last_tstep = je.last_tstep;
-            let mut out = Vec::with_capacity(len);
-            encode_translation_segment(
-                &je.trans_in[..len.min(je.trans_in.len())],
-                prev,
-                prev2,
-                t_pos - MARGIN * t_pos,
-                &trans_grid,
-                residual,
-                streams,
-                sink,
-                sc,
-                &mut out,
-            )?;
+            coder.translation(&je.trans_in[..len.min(je.trans_in.len())], prev, sink, sc)?;
             je.last_tstep = sc.last_tstep;
+            let cm = self.cm;
             let worst = je
                 .trans_in
                 .iter()
-                .zip(&out)
+                .zip(&sc.tout)
                 .map(|(a, b)| (*a - *b).length() * cm)
                 .fold(je.report.max_translation_cm.unwrap_or(0.0), f64::max);
             je.report.max_translation_cm = Some(worst);
-            super::keep_tail(&mut je.trans_out, &out);
+            keep_tail(&mut je.trans_out, &sc.tout);
             je.trans_in.clear();
         }
         Ok(())

@@ -57,6 +57,7 @@
 
 pub mod decoder;
 pub mod encoder;
+mod loss;
 pub mod models;
 pub mod packet;
 
@@ -67,16 +68,6 @@ pub use packet::{Packet, PacketKind, PacketReader};
 
 use crate::bytes::{ByteReader, ByteWriter};
 use crate::error::Result;
-
-/// Keeps in `keep` the last two items of `keep` followed by `new`: the
-/// prediction state (last two decoded frames) of a track, on both sides.
-pub(crate) fn keep_tail<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
-    keep.extend_from_slice(&new[new.len().saturating_sub(2)..]);
-    let n = keep.len();
-    if n > 2 {
-        keep.drain(..n - 2);
-    }
-}
 
 /// Largest container header a header packet may carry (the skeleton is
 /// bounded separately by the decoder's limits).

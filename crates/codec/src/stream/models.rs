@@ -18,8 +18,9 @@ use std::collections::BTreeMap;
 
 use mocap_entropy::{CategoricalModel, CtxChannel, CtxModelSet, CtxTrainer, ModelId};
 
+use crate::core::predict::{MODES, TMODES};
+use crate::core::residual::{CLASSES, GRID_LEN};
 use crate::error::{Error, Result};
-use crate::joint::{CLASSES, GRID_LEN, MODES, TMODES};
 
 /// Magic bytes of serialized stream models.
 pub const MAGIC: [u8; 4] = *b"MCSM";
@@ -146,7 +147,7 @@ pub fn default_stream_models() -> Result<StreamModels> {
 
 /// Symbol statistics gathered while encoding, to train [`StreamModels`].
 ///
-/// Keys are the ids of the packet layout ([`crate::streams::register_static`]):
+/// Keys are the ids of the packet layout (`register_static` of the core symbols):
 /// models 0..4 are mode, step, tmode, tstep; context channels 0 and 1 are
 /// rotation and translation coefficients. Primitive ids keep the database's
 /// own frequencies and are not recorded.

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 
 /// What a symbol encodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Kind {
+pub enum SymbolKind {
     /// Segment lengths.
     Length,
     /// Rotation segment modes.
@@ -28,28 +28,28 @@ pub enum Kind {
     TranslationCoeffs,
 }
 
-impl Kind {
+impl SymbolKind {
     /// All kinds in report order.
-    pub const ALL: [Kind; 7] = [
-        Kind::Length,
-        Kind::Mode,
-        Kind::Primitive,
-        Kind::Step,
-        Kind::RotationCoeffs,
-        Kind::TranslationSide,
-        Kind::TranslationCoeffs,
+    pub const ALL: [SymbolKind; 7] = [
+        SymbolKind::Length,
+        SymbolKind::Mode,
+        SymbolKind::Primitive,
+        SymbolKind::Step,
+        SymbolKind::RotationCoeffs,
+        SymbolKind::TranslationSide,
+        SymbolKind::TranslationCoeffs,
     ];
 
     /// Short label.
     pub fn label(self) -> &'static str {
         match self {
-            Kind::Length => "segment lengths",
-            Kind::Mode => "segment modes",
-            Kind::Primitive => "primitive ids",
-            Kind::Step => "rotation steps",
-            Kind::RotationCoeffs => "rotation coefficients",
-            Kind::TranslationSide => "translation modes/steps",
-            Kind::TranslationCoeffs => "translation coefficients",
+            SymbolKind::Length => "segment lengths",
+            SymbolKind::Mode => "segment modes",
+            SymbolKind::Primitive => "primitive ids",
+            SymbolKind::Step => "rotation steps",
+            SymbolKind::RotationCoeffs => "rotation coefficients",
+            SymbolKind::TranslationSide => "translation modes/steps",
+            SymbolKind::TranslationCoeffs => "translation coefficients",
         }
     }
 }
@@ -58,7 +58,7 @@ impl Kind {
 type Key = (u8, u32);
 
 /// One costed symbol: joint, kind, model key, symbol, extra raw bits.
-type Record = (u32, Kind, Key, i64, f64);
+type Record = (u32, SymbolKind, Key, i64, f64);
 
 /// Collects symbols with their joint and model.
 #[derive(Debug, Default, Clone)]
@@ -81,17 +81,17 @@ fn bucket(v: i64) -> (i64, f64) {
 
 impl Tally {
     /// Records one categorical symbol under model `model` (any stable key).
-    pub fn symbol(&mut self, joint: usize, kind: Kind, model: u32, symbol: u32) {
+    pub fn symbol(&mut self, joint: usize, kind: SymbolKind, model: u32, symbol: u32) {
         self.add(joint, kind, (0, model), i64::from(symbol), 0.0);
     }
 
-    fn add(&mut self, joint: usize, kind: Kind, key: Key, s: i64, extra: f64) {
+    fn add(&mut self, joint: usize, kind: SymbolKind, key: Key, s: i64, extra: f64) {
         *self.hist.entry(key).or_default().entry(s).or_default() += 1;
         self.records.push((joint as u32, kind, key, s, extra));
     }
 
     /// Records a block of coefficients on channel `channel`.
-    pub fn coeffs(&mut self, joint: usize, kind: Kind, channel: u32, values: &[i32]) {
+    pub fn coeffs(&mut self, joint: usize, kind: SymbolKind, channel: u32, values: &[i32]) {
         let mut run = 0i64;
         for &v in values {
             if v == 0 {
@@ -125,7 +125,7 @@ impl Tally {
                 .unwrap_or(1);
             let n = totals.get(key).copied().unwrap_or(1);
             let bits = -((c as f64) / (n as f64)).log2() + extra;
-            let ki = Kind::ALL.iter().position(|k| k == kind).unwrap_or(0);
+            let ki = SymbolKind::ALL.iter().position(|k| k == kind).unwrap_or(0);
             if let Some(row) = out.get_mut(*j as usize) {
                 row[ki] += bits;
             }

@@ -1,5 +1,5 @@
-//! The models and channels of the one mixed entropy stream of a clip, in the
-//! fixed registration order both sides use.
+//! The symbol streams of a clip: the models and channels of its mixed
+//! entropy stream, in the fixed registration order both sides use.
 
 use mocap_entropy::{
     CategoricalModel, CtxChannel, CtxModelSet, MixedEncoder, MixedLayout, ModelId,
@@ -7,8 +7,9 @@ use mocap_entropy::{
 use mocap_io::Skeleton;
 use mocap_primitives::Database;
 
+use crate::core::predict::{MODES, TMODES};
+use crate::core::residual::{CLASSES, GRID_LEN};
 use crate::error::Result;
-use crate::joint::{CLASSES, GRID_LEN, MODES, TMODES};
 
 /// Something models and channels can be registered with.
 pub trait Registry {
@@ -54,7 +55,7 @@ impl Registry for MixedLayout {
 
 /// Handles of every model and channel.
 #[derive(Debug, Clone)]
-pub struct Streams {
+pub struct Symbols {
     /// Segment lengths (1..=s_m); only with zero-crossing segmentation.
     pub len: Option<ModelId>,
     /// Rotation segment modes.
@@ -68,7 +69,7 @@ pub struct Streams {
     /// Primitive ids per skeleton joint (database frequencies).
     pub prim: Vec<Option<ModelId>>,
     /// Rotation residual coefficients, context-coded by subband (see
-    /// [`crate::joint::coeff_classes`]).
+    /// [`ResidualCoder::classes`](mocap_residual::ResidualCoder::classes)).
     pub rot: CtxChannel,
     /// Translation residual coefficients, likewise.
     pub trans: CtxChannel,
@@ -96,7 +97,7 @@ pub fn register<R: Registry>(
     s_m: usize,
     db: Option<&Database>,
     map: &[Option<usize>],
-) -> Result<Streams> {
+) -> Result<Symbols> {
     let len = Some(r.data(s_m as u32 + 1)?);
     let mode = r.data(MODES)?;
     let step = r.data(GRID_LEN)?;
@@ -114,7 +115,7 @@ pub fn register_static<R: Registry>(
     models: &crate::stream::StreamModels,
     db: Option<&Database>,
     map: &[Option<usize>],
-) -> Result<Streams> {
+) -> Result<Symbols> {
     let mode = r.external(models.mode.clone());
     let step = r.external(models.step.clone());
     let tmode = r.external(models.tmode.clone());
@@ -132,7 +133,7 @@ fn finish_register<R: Registry>(
     [mode, step, tmode, tstep]: [ModelId; 4],
     rot: CtxChannel,
     trans: CtxChannel,
-) -> Result<Streams> {
+) -> Result<Symbols> {
     let mut prim = Vec::with_capacity(map.len());
     for m in map {
         let id = match (db, m) {
@@ -147,7 +148,7 @@ fn finish_register<R: Registry>(
         };
         prim.push(id);
     }
-    Ok(Streams {
+    Ok(Symbols {
         len,
         mode,
         step,

@@ -1,0 +1,197 @@
+//! The batch decoder: a container back into a clip.
+
+use glam::{DQuat, DVec3};
+use mocap_entropy::{MixedDecoder, MixedLayout};
+use mocap_io::tracks::Tracks;
+use mocap_io::{Motion, Skeleton};
+use mocap_primitives::Database;
+
+use crate::cache::PrimitiveCache;
+use crate::container::{self, Header};
+use crate::core::decode::{SegScratch, SegmentDecoder};
+use crate::core::last_two;
+use crate::core::params::ClipParams;
+use crate::core::report::JointStats;
+use crate::core::symbols::register;
+use crate::error::{Error, Result};
+use crate::settings::Segmentation;
+use crate::Limits;
+
+/// A decoded clip.
+#[derive(Debug, Clone)]
+pub struct Decoded {
+    /// The container header.
+    pub header: Header,
+    /// The skeleton.
+    pub skeleton: Skeleton,
+    /// Rotation and translation tracks as decoded.
+    pub tracks: Tracks,
+    /// The motion in the skeleton's own DOFs.
+    pub motion: Motion,
+    /// What each joint's stream held, in skeleton joint order.
+    pub joints: Vec<JointStats>,
+}
+
+/// Decodes containers written by [`Encoder`](crate::Encoder).
+#[derive(Debug, Clone)]
+pub struct Decoder<'a> {
+    db: Option<&'a Database>,
+    limits: Limits,
+}
+
+impl<'a> Decoder<'a> {
+    /// A decoder with the database streams may refer to.
+    pub fn new(db: Option<&'a Database>) -> Self {
+        Decoder {
+            db,
+            limits: Limits::default(),
+        }
+    }
+
+    /// Sets the limits applied to untrusted streams.
+    #[must_use]
+    pub fn with_limits(mut self, limits: Limits) -> Self {
+        self.limits = limits;
+        self
+    }
+
+    /// Decodes a container. `skeleton` is needed only for streams that do
+    /// not embed theirs.
+    pub fn decode(&self, bytes: &[u8], skeleton: Option<&Skeleton>) -> Result<Decoded> {
+        let parsed = container::read(bytes, skeleton, &self.limits)?;
+        let h = parsed.header;
+        let skel = parsed.skeleton;
+        let db = resolve_database(h.database, self.db)?;
+        let n = h.frames;
+        let values = n.saturating_mul(skel.channel_count());
+        if values > self.limits.max_values {
+            return Err(Error::LimitExceeded {
+                what: "frames x channels",
+                limit: self.limits.max_values as u64,
+                found: values as u64,
+            });
+        }
+        let clip = ClipParams::new(&h, &skel, db)?;
+        let mut layout = MixedLayout::new();
+        let symbols = register(&mut layout, h.s_m, db, &clip.db_map)?;
+        let entropy_limits = self.limits.container_entropy(values);
+        let mut dec = MixedDecoder::new(parsed.payload, &layout, &entropy_limits)?;
+        let mut tracks = Tracks {
+            frames: n,
+            fps: h.fps,
+            rotations: vec![Vec::new(); skel.joints.len()],
+            translations: vec![Vec::new(); skel.joints.len()],
+        };
+        // Filled lazily, dropped with this call.
+        let cache = db.map(|d| PrimitiveCache::new(d, h.s_m));
+        let seg = SegmentDecoder {
+            clip: &clip,
+            cache: cache.as_ref(),
+            symbols: &symbols,
+        };
+        let mut sc = SegScratch::default();
+        let mut stats = vec![JointStats::default(); skel.joints.len()];
+        for (j, jp) in clip.joints.iter().enumerate() {
+            if jp.rot.is_some() {
+                let track = &mut tracks.rotations[j];
+                decode_rotations(&seg, &mut dec, j, n, &mut sc, &mut stats[j], track)?;
+            }
+            if jp.translation {
+                let track = &mut tracks.translations[j];
+                decode_translations(&seg, &mut dec, n, &mut sc, &mut stats[j], track)?;
+            }
+        }
+        dec.finish()?;
+        let motion = h.motion(&skel, &tracks, 0)?;
+        Ok(Decoded {
+            header: h,
+            skeleton: skel,
+            tracks,
+            motion,
+            joints: stats,
+        })
+    }
+}
+
+/// Decodes every rotation segment of joint `j` (`n` frames in all).
+fn decode_rotations(
+    seg: &SegmentDecoder<'_, '_>,
+    dec: &mut MixedDecoder<'_>,
+    j: usize,
+    n: usize,
+    sc: &mut SegScratch,
+    stats: &mut JointStats,
+    track: &mut Vec<DQuat>,
+) -> Result<()> {
+    track.reserve_exact(n);
+    let mut si = 0;
+    while track.len() < n {
+        let len = match seg.clip.segmentation {
+            Segmentation::ZeroCrossing => {
+                let m = seg
+                    .symbols
+                    .len
+                    .ok_or_else(|| Error::Malformed("segment lengths without a model".into()))?;
+                dec.next(m)? as usize
+            }
+            Segmentation::Fixed => seg.clip.s_m.min(n - track.len()),
+        };
+        if len == 0 || len > n - track.len() {
+            return Err(Error::Malformed(format!(
+                "segment of {len} frames at frame {} of joint `{}`",
+                track.len(),
+                seg.clip.joints[j].name
+            )));
+        }
+        let prev = if seg.clip.is_intra(si) {
+            (DQuat::IDENTITY, DQuat::IDENTITY)
+        } else {
+            last_two(track, DQuat::IDENTITY)
+        };
+        seg.rotation(dec, j, len, prev, sc, stats, track)?;
+        si += 1;
+    }
+    Ok(())
+}
+
+/// Decodes a translation track of `n` frames in runs of `S_M`.
+fn decode_translations(
+    seg: &SegmentDecoder<'_, '_>,
+    dec: &mut MixedDecoder<'_>,
+    n: usize,
+    sc: &mut SegScratch,
+    stats: &mut JointStats,
+    track: &mut Vec<DVec3>,
+) -> Result<()> {
+    let s_m = seg.clip.s_m;
+    track.reserve_exact(n);
+    while track.len() < n {
+        let len = s_m.min(n - track.len());
+        let prev = if seg.clip.is_intra(track.len() / s_m) {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            last_two(track, DVec3::ZERO)
+        };
+        seg.translation(dec, len, prev, sc, stats, track)?;
+    }
+    Ok(())
+}
+
+/// The decoder's database if it is the one a stream names (fingerprint 0:
+/// none needed).
+pub(crate) fn resolve_database(wanted: u64, have: Option<&Database>) -> Result<Option<&Database>> {
+    if wanted == 0 {
+        return Ok(None);
+    }
+    match have {
+        Some(db) if db.fingerprint() == wanted => Ok(Some(db)),
+        Some(db) => Err(Error::DatabaseMismatch {
+            expected: wanted,
+            found: format!("{:016x}", db.fingerprint()),
+        }),
+        None => Err(Error::DatabaseMismatch {
+            expected: wanted,
+            found: "none".into(),
+        }),
+    }
+}

@@ -1,0 +1,263 @@
+//! The batch encoder: a whole clip into one container.
+
+use glam::{DQuat, DVec3};
+use mocap_entropy::MixedEncoder;
+use mocap_io::rotation::distance;
+use mocap_io::tracks::Tracks;
+use mocap_io::{Motion, Skeleton};
+use mocap_primitives::Database;
+use mocap_segment::SegmentConfig;
+
+use crate::cache::PrimitiveCache;
+use crate::container;
+use crate::core::encode::{Scratch, SegmentEncoder, Sink};
+use crate::core::last_two;
+use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
+use crate::core::report::JointReport;
+use crate::core::symbols::register;
+use crate::core::tally::Tally;
+use crate::error::Result;
+use crate::settings::{BodyGroup, Segmentation, Settings};
+
+/// Figures of an encoding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    /// Frames coded.
+    pub frames: usize,
+    /// Raw size: DOF values x 4 bytes x frames.
+    pub raw_bytes: u64,
+    /// Whole container.
+    pub total_bytes: usize,
+    /// Entropy-coded motion payload.
+    pub payload_bytes: usize,
+    /// Embedded skeleton (deflated text plus its lengths), 0 when not embedded.
+    pub skeleton_bytes: usize,
+    /// Per joint.
+    pub joints: Vec<JointReport>,
+    /// Largest lower-body rotation error.
+    pub max_distance_lower: f64,
+    /// Largest upper-body rotation error.
+    pub max_distance_upper: f64,
+    /// Largest translation error (cm).
+    pub max_translation_cm: f64,
+}
+
+impl Report {
+    /// Raw size over the motion payload.
+    pub fn payload_ratio(&self) -> f64 {
+        self.raw_bytes as f64 / self.payload_bytes.max(1) as f64
+    }
+    /// Raw size over the whole container.
+    pub fn total_ratio(&self) -> f64 {
+        self.raw_bytes as f64 / self.total_bytes.max(1) as f64
+    }
+}
+
+/// An encoded clip.
+#[derive(Debug, Clone)]
+pub struct Encoded {
+    /// The container bytes.
+    pub bytes: Vec<u8>,
+    /// What was measured while encoding.
+    pub report: Report,
+    /// The decoded tracks, exactly as the decoder will reproduce them.
+    pub decoded: Tracks,
+}
+
+/// Encodes clips with fixed settings and an optional primitive database.
+#[derive(Debug, Clone)]
+pub struct Encoder<'a> {
+    db: Option<&'a Database>,
+    settings: Settings,
+}
+
+impl<'a> Encoder<'a> {
+    /// An encoder. `db` is used when `settings.use_database` is set.
+    pub fn new(db: Option<&'a Database>, settings: Settings) -> Result<Self> {
+        settings.validate()?;
+        Ok(Encoder { db, settings })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Encodes a whole clip.
+    pub fn encode(&self, skel: &Skeleton, motion: &Motion) -> Result<Encoded> {
+        let st = &self.settings;
+        let info = ClipInfo::of(motion);
+        info.check()?;
+        let tracks = Tracks::from_motion(skel, motion)?;
+        let db = if st.use_database { self.db } else { None };
+        let header = encoder_header(st, skel, db, &info, tracks.frames);
+        let clip = ClipParams::new(&header, skel, db)?;
+        let mut enc = MixedEncoder::new();
+        let symbols = register(&mut enc, st.s_m, db, &clip.db_map)?;
+        let mut sink = Sink::new(enc);
+        sink.tally = Some(Tally::default());
+        // Filled lazily, dropped with this call.
+        let cache = db.map(|d| PrimitiveCache::new(d, st.s_m));
+        let coder = SegmentEncoder {
+            clip: &clip,
+            cache: cache.as_ref(),
+            symbols: &symbols,
+        };
+        let mut decoded = Tracks {
+            frames: tracks.frames,
+            fps: tracks.fps,
+            rotations: vec![Vec::new(); skel.joints.len()],
+            translations: vec![Vec::new(); skel.joints.len()],
+        };
+        let mut reports = Vec::with_capacity(skel.joints.len());
+        let mut sc = Scratch::default();
+        let cm = cm_per_unit(st, skel);
+        for (j, jp) in clip.joints.iter().enumerate() {
+            sink.joint = j;
+            sc.last_step = None;
+            sc.last_tstep = None;
+            let mut rep = JointReport::new(&jp.name, jp.group, jp.threshold);
+            let track = &tracks.rotations[j];
+            if jp.rot.is_some() && !track.is_empty() {
+                let out = &mut decoded.rotations[j];
+                encode_rotations(&coder, st, j, track, &mut sink, &mut sc, &mut rep, out)?;
+            }
+            let ttrack = &tracks.translations[j];
+            if jp.translation && !ttrack.is_empty() {
+                let out = &mut decoded.translations[j];
+                encode_translations(&coder, ttrack, &mut sink, &mut sc, out)?;
+                let worst = ttrack
+                    .iter()
+                    .zip(out.iter())
+                    .map(|(a, b)| (*a - *b).length())
+                    .fold(0.0, f64::max);
+                rep.max_translation_cm = Some(worst * cm);
+            }
+            reports.push(rep);
+        }
+        let est = sink
+            .tally
+            .as_ref()
+            .map(|t| t.bits(skel.joints.len()))
+            .unwrap_or_default();
+        for (r, b) in reports.iter_mut().zip(&est) {
+            r.estimated_bits = *b;
+        }
+        let payload = sink.enc.finish()?;
+        let (bytes, skeleton_bytes) = container::write(&header, skel, &payload)?;
+        let report = Report::new(
+            motion,
+            tracks.frames,
+            &bytes,
+            &payload,
+            skeleton_bytes,
+            reports,
+        );
+        Ok(Encoded {
+            bytes,
+            report,
+            decoded,
+        })
+    }
+}
+
+/// Codes every rotation segment of joint `j`, appending the decoded frames
+/// to `out` and the largest error to the report.
+#[allow(clippy::too_many_arguments)]
+fn encode_rotations(
+    coder: &SegmentEncoder<'_, '_>,
+    st: &Settings,
+    j: usize,
+    track: &[DQuat],
+    sink: &mut Sink,
+    sc: &mut Scratch,
+    rep: &mut JointReport,
+    out: &mut Vec<DQuat>,
+) -> Result<()> {
+    let segs: Vec<mocap_segment::Segment> = match st.segmentation {
+        Segmentation::Fixed => mocap_segment::fixed(track.len(), st.s_m)?.collect(),
+        Segmentation::ZeroCrossing => {
+            let cfg = SegmentConfig {
+                s_min: st.s_min,
+                s_max: st.s_m,
+                ..SegmentConfig::default()
+            };
+            mocap_segment::segment(track, &cfg)?
+        }
+    };
+    out.reserve_exact(track.len());
+    for (si, s) in segs.into_iter().enumerate() {
+        let prev = if coder.clip.is_intra(si) {
+            (DQuat::IDENTITY, DQuat::IDENTITY)
+        } else {
+            last_two(out, DQuat::IDENTITY)
+        };
+        coder.rotation(j, &track[s.start..s.end], prev, sink, sc, rep)?;
+        out.extend_from_slice(&sc.out);
+    }
+    for (a, b) in track.iter().zip(out.iter()) {
+        rep.max_distance = rep.max_distance.max(distance(*a, *b));
+    }
+    Ok(())
+}
+
+/// Codes a translation track in runs of `S_M`, appending the decoded frames.
+fn encode_translations(
+    coder: &SegmentEncoder<'_, '_>,
+    track: &[DVec3],
+    sink: &mut Sink,
+    sc: &mut Scratch,
+    out: &mut Vec<DVec3>,
+) -> Result<()> {
+    let s_m = coder.clip.s_m;
+    let mut start = 0;
+    while start < track.len() {
+        let end = (start + s_m).min(track.len());
+        let prev = if coder.clip.is_intra(start / s_m) {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            last_two(out, DVec3::ZERO)
+        };
+        coder.translation(&track[start..end], prev, sink, sc)?;
+        out.extend_from_slice(&sc.tout);
+        start = end;
+    }
+    Ok(())
+}
+
+impl Report {
+    fn new(
+        motion: &Motion,
+        frames: usize,
+        bytes: &[u8],
+        payload: &[u8],
+        skeleton_bytes: usize,
+        joints: Vec<JointReport>,
+    ) -> Self {
+        let mut report = Report {
+            frames,
+            raw_bytes: motion.raw_bytes(),
+            total_bytes: bytes.len(),
+            payload_bytes: payload.len(),
+            skeleton_bytes,
+            joints,
+            max_distance_lower: 0.0,
+            max_distance_upper: 0.0,
+            max_translation_cm: 0.0,
+        };
+        for r in &report.joints {
+            match r.group {
+                BodyGroup::Lower => {
+                    report.max_distance_lower = report.max_distance_lower.max(r.max_distance)
+                }
+                BodyGroup::Upper => {
+                    report.max_distance_upper = report.max_distance_upper.max(r.max_distance)
+                }
+            }
+            if let Some(t) = r.max_translation_cm {
+                report.max_translation_cm = report.max_translation_cm.max(t);
+            }
+        }
+        report
+    }
+}

@@ -1,0 +1,467 @@
+//! Coding one segment of one joint, shared by the batch and the stream
+//! encoder: prediction candidates, the bounded residual search against the
+//! decoded, DOF-projected result, refinement, symbols, and the
+//! reconstruction the decoder will reproduce.
+
+use glam::{DQuat, DVec3};
+use mocap_entropy::{CtxChannel, MixedEncoder, ModelId};
+use mocap_io::rotation::distance;
+use mocap_residual::{cost_estimate, StepChoice, Workspace};
+
+use crate::cache::PrimitiveCache;
+use crate::core::params::{ClipParams, RotParams};
+use crate::core::predict::{
+    apply_rotation, log, predict_rotation_with, predict_translation, Dofs, Predictor,
+    PRIMITIVE_FRAMES,
+};
+use crate::core::report::JointReport;
+use crate::core::symbols::Symbols;
+use crate::core::tally::{SymbolKind, Tally};
+use crate::error::{Error, Result};
+use crate::settings::{ResidualMode, Segmentation};
+
+/// Predictors whose residual is fully coded to compare their cost.
+const CODED_CANDIDATES: usize = 4;
+
+/// Estimated cost of a primitive id, added when comparing predictors.
+const PRIMITIVE_BITS: f64 = 4.0;
+
+/// The entropy encoder plus what observes the symbols going into it.
+pub(crate) struct Sink {
+    pub(crate) enc: MixedEncoder,
+    /// Bit estimates for reports (batch only).
+    pub(crate) tally: Option<Tally>,
+    /// Symbol statistics for training stream models.
+    pub(crate) rec: Option<crate::stream::models::Recorder>,
+    /// Joint the symbols belong to (for the tally).
+    pub(crate) joint: usize,
+}
+
+impl Sink {
+    /// A sink around `enc` that observes nothing.
+    pub(crate) fn new(enc: MixedEncoder) -> Self {
+        Sink {
+            enc,
+            tally: None,
+            rec: None,
+            joint: 0,
+        }
+    }
+
+    fn push(&mut self, kind: SymbolKind, model: ModelId, symbol: u32) -> Result<()> {
+        if let Some(t) = &mut self.tally {
+            t.symbol(self.joint, kind, u32::from(model.0), symbol);
+        }
+        if let Some(r) = &mut self.rec {
+            r.symbol(model, symbol);
+        }
+        Ok(self.enc.push(model, symbol)?)
+    }
+
+    fn coeffs(
+        &mut self,
+        kind: SymbolKind,
+        ch: CtxChannel,
+        values: &[i32],
+        classes: &[u8],
+    ) -> Result<()> {
+        if let Some(t) = &mut self.tally {
+            t.coeffs(self.joint, kind, u32::from(ch.0), values);
+        }
+        if let Some(r) = &mut self.rec {
+            r.block(ch, values, classes)?;
+        }
+        Ok(self.enc.push_coeffs_ctx(ch, values, classes)?)
+    }
+}
+
+/// Reusable buffers of the per-segment work, and the per-joint search hints.
+#[derive(Debug, Default)]
+pub(crate) struct Scratch {
+    pred: Vec<DQuat>,
+    norm: Vec<DQuat>,
+    /// The decoded rotation segment after a call.
+    pub(crate) out: Vec<DQuat>,
+    /// The decoded translation segment after a call.
+    pub(crate) tout: Vec<DVec3>,
+    res: Vec<f64>,
+    dec: Vec<f64>,
+    weights: Vec<f64>,
+    classes: Vec<u8>,
+    tpred: Vec<DVec3>,
+    ws: Workspace,
+    /// Step index of the joint's previous rotation residual (search hint).
+    pub(crate) last_step: Option<u32>,
+    /// Same for translation residuals.
+    pub(crate) last_tstep: Option<u32>,
+}
+
+/// A predictor that missed the bound, with its prediction.
+struct Candidate {
+    predictor: Predictor,
+    pred: Vec<DQuat>,
+}
+
+/// A candidate whose residual met the bound.
+struct CodedCandidate {
+    /// Estimated bits (coefficients and side information).
+    cost: f64,
+    /// Index into the candidates.
+    candidate: usize,
+    choice: StepChoice,
+}
+
+/// Codes segments of a clip: its constants, the primitive cache, the symbol
+/// handles.
+pub(crate) struct SegmentEncoder<'a, 'd> {
+    pub(crate) clip: &'a ClipParams<'d>,
+    pub(crate) cache: Option<&'a PrimitiveCache>,
+    pub(crate) symbols: &'a Symbols,
+}
+
+impl SegmentEncoder<'_, '_> {
+    /// Codes rotation segment `seg` of joint `j` predicted from the last
+    /// two decoded frames; leaves the decoded segment in `sc.out`.
+    pub(crate) fn rotation(
+        &self,
+        j: usize,
+        seg: &[DQuat],
+        (prev, prev2): (DQuat, DQuat),
+        sink: &mut Sink,
+        sc: &mut Scratch,
+        rep: &mut JointReport,
+    ) -> Result<()> {
+        let rot = self.clip.joints[j]
+            .rot
+            .as_ref()
+            .ok_or_else(|| Error::Mismatch(format!("joint {j} has no rotation DOFs")))?;
+        let len = seg.len();
+        if self.clip.segmentation == Segmentation::ZeroCrossing {
+            let m = self
+                .symbols
+                .len
+                .ok_or_else(|| Error::internal("no length model"))?;
+            sink.push(SymbolKind::Length, m, len as u32)?;
+        }
+        rep.segments += 1;
+        let cands = self.candidates(rot, seg, prev != prev2, sc)?;
+        let mut tried: Vec<Candidate> = Vec::with_capacity(cands.len());
+        for c in cands {
+            self.predict(rot, c, (prev, prev2), len, &mut sc.pred)?;
+            if max_error(&sc.pred, seg, &rot.dofs, rot.bound) <= rot.bound {
+                sink.push(SymbolKind::Mode, self.symbols.mode, c.mode(false))?;
+                self.push_primitive(sink, j, c, rep)?;
+                sc.out.clear();
+                sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+                return Ok(());
+            }
+            tried.push(Candidate {
+                predictor: c,
+                pred: sc.pred.clone(),
+            });
+        }
+        let best = self.code_candidates(rot, seg, &tried, sc)?.ok_or_else(|| {
+            Error::BoundNotMet(format!(
+                "joint `{}`: rotation bound {} unreachable",
+                rep.name, rot.bound
+            ))
+        })?;
+        let Candidate { predictor, pred } = &tried[best.candidate];
+        sink.push(SymbolKind::Mode, self.symbols.mode, predictor.mode(true))?;
+        self.push_primitive(sink, j, *predictor, rep)?;
+        rep.residual_segments += 1;
+        let StepChoice {
+            index,
+            quantized: mut q,
+        } = best.choice;
+        let step = rot.grid.step(index).unwrap_or(1.0);
+        if self.clip.residual == ResidualMode::Bounded {
+            self.clip.coder.refine(&mut q, len, step, |f, r| {
+                rotation_frame_ok(&rot.dofs, pred, seg, rot.bound, f, r)
+            })?;
+        }
+        sink.push(SymbolKind::Step, self.symbols.step, index)?;
+        sc.last_step = Some(index);
+        self.clip.coder.classes(len, &mut sc.classes);
+        sink.coeffs(
+            SymbolKind::RotationCoeffs,
+            self.symbols.rot,
+            &q,
+            &sc.classes,
+        )?;
+        rep.coefficients += q.len();
+        rep.nonzero += q.iter().filter(|v| **v != 0).count();
+        self.clip.coder.weights(len, &mut sc.weights);
+        self.clip
+            .coder
+            .decode(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
+        apply_rotation(pred, &sc.dec, &rot.dofs, &mut sc.out);
+        Ok(())
+    }
+
+    /// Candidate predictors, cheapest first: hold, extrapolate (when the
+    /// history moves), the closest primitive absolute and anchored.
+    fn candidates(
+        &self,
+        rot: &RotParams,
+        seg: &[DQuat],
+        moving: bool,
+        sc: &mut Scratch,
+    ) -> Result<Vec<Predictor>> {
+        let mut cands = vec![Predictor::Hold];
+        if moving {
+            cands.push(Predictor::Extrapolate);
+        }
+        if let Some((db, k)) = self.clip.db_joint(rot) {
+            mocap_segment::resample(seg, PRIMITIVE_FRAMES, &mut sc.norm)?;
+            let (id, _) = db.best_match(k, &sc.norm)?;
+            cands.push(Predictor::Primitive(id as u32));
+            cands.push(Predictor::Anchored(id as u32));
+        }
+        Ok(cands)
+    }
+
+    /// The prediction of predictor `c` for `len` frames.
+    fn predict(
+        &self,
+        rot: &RotParams,
+        c: Predictor,
+        (prev, prev2): (DQuat, DQuat),
+        len: usize,
+        out: &mut Vec<DQuat>,
+    ) -> Result<()> {
+        let (prim, resampled) = match (c, self.clip.db_joint(rot)) {
+            (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) => {
+                let resampled = match self.cache {
+                    Some(cache) if cache.len() == len => cache.get(db, k, id as usize)?,
+                    _ => None,
+                };
+                (db.primitive(k, id as usize), resampled)
+            }
+            _ => (None, None),
+        };
+        predict_rotation_with(c, prev, prev2, prim, resampled, len, out)
+    }
+
+    /// Codes the residual of the most promising candidates (lowest residual
+    /// energy) and returns the cheapest that meets the bound.
+    fn code_candidates(
+        &self,
+        rot: &RotParams,
+        seg: &[DQuat],
+        tried: &[Candidate],
+        sc: &mut Scratch,
+    ) -> Result<Option<CodedCandidate>> {
+        let len = seg.len();
+        let mut by_energy: Vec<(f64, usize)> = tried
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let e: f64 = c
+                    .pred
+                    .iter()
+                    .zip(seg)
+                    .map(|(p, q)| log(p.inverse() * *q).length_squared())
+                    .sum();
+                (e, i)
+            })
+            .collect();
+        by_energy.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let keep: Vec<usize> = by_energy
+            .iter()
+            .take(CODED_CANDIDATES)
+            .map(|x| x.1)
+            .collect();
+        let mut best: Option<CodedCandidate> = None;
+        for (ti, c) in tried.iter().enumerate() {
+            if !keep.contains(&ti) {
+                continue;
+            }
+            sc.res.clear();
+            for (p, q) in c.pred.iter().zip(seg) {
+                let r = log(p.inverse() * *q);
+                sc.res.extend_from_slice(&[r.x, r.y, r.z]);
+            }
+            let choice = match self.clip.residual {
+                ResidualMode::Paper => Some(
+                    self.clip
+                        .coder
+                        .code_paper(&sc.res, len, &rot.grid, &mut sc.ws)?,
+                ),
+                ResidualMode::Bounded => self.clip.coder.code(
+                    &sc.res,
+                    len,
+                    &rot.grid,
+                    sc.last_step,
+                    &mut sc.ws,
+                    |f, r| rotation_frame_ok(&rot.dofs, &c.pred, seg, rot.bound, f, r),
+                )?,
+            };
+            if let Some(choice) = choice {
+                let side = if matches!(
+                    c.predictor,
+                    Predictor::Primitive(_) | Predictor::Anchored(_)
+                ) {
+                    PRIMITIVE_BITS
+                } else {
+                    0.0
+                };
+                let cost = cost_estimate(&choice.quantized) + side;
+                if best.as_ref().map_or(true, |b| cost < b.cost) {
+                    best = Some(CodedCandidate {
+                        cost,
+                        candidate: ti,
+                        choice,
+                    });
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    fn push_primitive(
+        &self,
+        sink: &mut Sink,
+        joint: usize,
+        c: Predictor,
+        rep: &mut JointReport,
+    ) -> Result<()> {
+        if let Predictor::Primitive(id) | Predictor::Anchored(id) = c {
+            let m = self
+                .symbols
+                .prim
+                .get(joint)
+                .copied()
+                .flatten()
+                .ok_or_else(|| {
+                    Error::internal("primitive predictor on a joint without primitives")
+                })?;
+            sink.push(SymbolKind::Primitive, m, id)?;
+            rep.primitive_segments += 1;
+        }
+        Ok(())
+    }
+
+    /// Codes translation segment `seg` predicted from the last two decoded
+    /// frames; leaves the decoded segment in `sc.tout`.
+    pub(crate) fn translation(
+        &self,
+        seg: &[DVec3],
+        (prev, prev2): (DVec3, DVec3),
+        sink: &mut Sink,
+        sc: &mut Scratch,
+    ) -> Result<()> {
+        let len = seg.len();
+        let bound = self.clip.trans_bound;
+        let grid = &self.clip.trans_grid;
+        let coder = &self.clip.coder;
+        let symbols = self.symbols;
+        sc.tout.clear();
+        let mut best: Option<(Predictor, f64)> = None;
+        let cands: &[Predictor] = if prev == prev2 {
+            &[Predictor::Hold]
+        } else {
+            &[Predictor::Hold, Predictor::Extrapolate]
+        };
+        for &c in cands {
+            predict_translation(c, prev, prev2, len, &mut sc.tpred);
+            let worst = sc
+                .tpred
+                .iter()
+                .zip(seg)
+                .map(|(p, x)| (*p - *x).length())
+                .fold(0.0, f64::max);
+            if worst <= bound {
+                sink.push(SymbolKind::TranslationSide, symbols.tmode, c.mode(false))?;
+                sc.tout.extend_from_slice(&sc.tpred);
+                return Ok(());
+            }
+            let energy: f64 = sc
+                .tpred
+                .iter()
+                .zip(seg)
+                .map(|(p, x)| (*p - *x).length_squared())
+                .sum();
+            if best.map_or(true, |(_, e)| energy < e) {
+                best = Some((c, energy));
+            }
+        }
+        let (c, _) = best.ok_or_else(|| Error::internal("no translation predictor"))?;
+        predict_translation(c, prev, prev2, len, &mut sc.tpred);
+        sink.push(SymbolKind::TranslationSide, symbols.tmode, c.mode(true))?;
+        sc.res.clear();
+        for (p, x) in sc.tpred.iter().zip(seg) {
+            let r = *x - *p;
+            sc.res.extend_from_slice(&[r.x, r.y, r.z]);
+        }
+        let tpred = &sc.tpred;
+        let choice = match self.clip.residual {
+            ResidualMode::Paper => Some(coder.code_paper(&sc.res, len, grid, &mut sc.ws)?),
+            ResidualMode::Bounded => {
+                coder.code(&sc.res, len, grid, sc.last_tstep, &mut sc.ws, |f, r| {
+                    translation_frame_ok(tpred, seg, bound, f, r)
+                })?
+            }
+        };
+        let StepChoice {
+            index,
+            quantized: mut q,
+        } = choice
+            .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
+        let step = grid.step(index).unwrap_or(1.0);
+        if self.clip.residual == ResidualMode::Bounded {
+            coder.refine(&mut q, len, step, |f, r| {
+                translation_frame_ok(tpred, seg, bound, f, r)
+            })?;
+        }
+        sink.push(SymbolKind::TranslationSide, symbols.tstep, index)?;
+        sc.last_tstep = Some(index);
+        coder.classes(len, &mut sc.classes);
+        sink.coeffs(
+            SymbolKind::TranslationCoeffs,
+            symbols.trans,
+            &q,
+            &sc.classes,
+        )?;
+        coder.weights(len, &mut sc.weights);
+        coder.decode(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
+        for (i, p) in sc.tpred.iter().enumerate() {
+            sc.tout
+                .push(*p + DVec3::new(sc.dec[3 * i], sc.dec[3 * i + 1], sc.dec[3 * i + 2]));
+        }
+        Ok(())
+    }
+}
+
+/// The largest DOF-projected error of a prediction (stops early once far
+/// over the bound: only the comparison matters then).
+fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
+    let mut worst = 0.0f64;
+    for (p, q) in pred.iter().zip(orig) {
+        let d = distance(dofs.project(*p), *q);
+        worst = worst.max(d);
+        if worst > bound * 64.0 {
+            break;
+        }
+    }
+    worst
+}
+
+/// Whether decoded rotation residual `r` (3 values) on frame `f` keeps the
+/// DOF-projected rotation within `bound` of the input.
+fn rotation_frame_ok(
+    dofs: &Dofs,
+    pred: &[DQuat],
+    seg: &[DQuat],
+    bound: f64,
+    f: usize,
+    r: &[f64],
+) -> bool {
+    let r = DVec3::new(r[0], r[1], r[2]);
+    distance(dofs.project(pred[f] * crate::core::predict::exp(r)), seg[f]) <= bound
+}
+
+/// Whether decoded translation residual `r` on frame `f` is within `bound`.
+fn translation_frame_ok(pred: &[DVec3], seg: &[DVec3], bound: f64, f: usize, r: &[f64]) -> bool {
+    (pred[f] + DVec3::new(r[0], r[1], r[2]) - seg[f]).length() <= bound
+}

@@ -1,0 +1,209 @@
+//! Segment prediction from what the decoder already has, rotation vectors,
+//! and the projection onto a joint's DOFs: shared by every encoder and
+//! decoder so both compute bit-identical results.
+
+use glam::{DQuat, DVec3};
+use mocap_io::{Axis, Convention};
+
+use crate::error::Result;
+
+/// Frames of a normalized primitive.
+pub const PRIMITIVE_FRAMES: usize = 16;
+
+/// Residual mode symbols: predictor and whether a residual follows.
+pub const MODES: u32 = 8;
+/// Translation mode symbols.
+pub const TMODES: u32 = 4;
+
+/// How a segment is predicted before any residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Predictor {
+    /// Every frame equals the last decoded frame.
+    Hold,
+    /// The last decoded frame-to-frame change continued at half rate (damped:
+    /// measured slightly better than the full rate on the CMU clips).
+    Extrapolate,
+    /// A database primitive, stretched to the segment length.
+    Primitive(u32),
+    /// A database primitive's motion relative to its first frame, applied
+    /// from the last decoded frame (continuity instead of absolute pose).
+    Anchored(u32),
+}
+
+impl Predictor {
+    /// Mode symbol for this predictor with or without a residual.
+    pub fn mode(self, residual: bool) -> u32 {
+        let base = match self {
+            Predictor::Hold => 0,
+            Predictor::Extrapolate => 2,
+            Predictor::Primitive(_) => 4,
+            Predictor::Anchored(_) => 6,
+        };
+        base + u32::from(residual)
+    }
+}
+
+/// Rotation vector (axis * angle) of a unit quaternion, shortest arc.
+pub fn log(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let v = DVec3::new(q.x, q.y, q.z);
+    let s = v.length();
+    if s < 1e-300 {
+        return v * 2.0;
+    }
+    let angle = 2.0 * s.atan2(q.w);
+    v * (angle / s)
+}
+
+/// Unit quaternion of a rotation vector.
+pub fn exp(v: DVec3) -> DQuat {
+    let a = v.length();
+    if a < 1e-300 {
+        return DQuat::IDENTITY;
+    }
+    let (s, c) = (a * 0.5).sin_cos();
+    let k = s / a;
+    DQuat::from_xyzw(v.x * k, v.y * k, v.z * k, c)
+}
+
+/// A joint's rotation DOFs: decoded rotations are projected onto them so the
+/// checked error is the error of what the output file will hold.
+#[derive(Debug, Clone)]
+pub struct Dofs {
+    axes: Vec<Axis>,
+    convention: Convention,
+}
+
+impl Dofs {
+    /// DOFs with these rotation axes (file order) under a convention.
+    pub fn new(axes: Vec<Axis>, convention: Convention) -> Self {
+        Dofs { axes, convention }
+    }
+
+    /// The rotation the joint's own DOFs can hold closest to `q`.
+    pub fn project(&self, q: DQuat) -> DQuat {
+        mocap_io::rotation::project_to_axes(q, &self.axes, self.convention)
+    }
+}
+
+/// Fills `out` with the rotation prediction of a segment of `len` frames.
+#[cfg(test)]
+pub fn predict_rotation(
+    p: Predictor,
+    prev: DQuat,
+    prev2: DQuat,
+    primitive: Option<&[DQuat]>,
+    len: usize,
+    out: &mut Vec<DQuat>,
+) -> Result<()> {
+    predict_rotation_with(p, prev, prev2, primitive, None, len, out)
+}
+
+/// [`predict_rotation`] with the primitive already resampled to `len`
+/// frames (from a [`PrimitiveCache`](crate::cache::PrimitiveCache)); the
+/// result is the same.
+pub fn predict_rotation_with(
+    p: Predictor,
+    prev: DQuat,
+    prev2: DQuat,
+    primitive: Option<&[DQuat]>,
+    resampled: Option<&[DQuat]>,
+    len: usize,
+    out: &mut Vec<DQuat>,
+) -> Result<()> {
+    out.clear();
+    match p {
+        Predictor::Hold => out.extend(std::iter::repeat(prev).take(len)),
+        Predictor::Extrapolate => {
+            let w = log(prev2.inverse() * prev);
+            for i in 0..len {
+                out.push((prev * exp(w * (0.5 * (i + 1) as f64))).normalize());
+            }
+        }
+        Predictor::Primitive(_) | Predictor::Anchored(_) => {
+            let Some(prim) = primitive else {
+                // Callers resolve the primitive (and reject unknown ids) first.
+                debug_assert!(false, "primitive predictor without a primitive");
+                out.extend(std::iter::repeat(prev).take(len));
+                return Ok(());
+            };
+            match resampled {
+                Some(r) if r.len() == len => out.extend_from_slice(r),
+                _ => mocap_segment::resample(prim, len, out)?,
+            }
+            if let (Predictor::Anchored(_), Some(&first)) = (p, prim.first()) {
+                let base = prev * first.inverse();
+                for q in out.iter_mut() {
+                    *q = (base * *q).normalize();
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Fills `out` with the translation prediction of a segment.
+pub fn predict_translation(
+    p: Predictor,
+    prev: DVec3,
+    prev2: DVec3,
+    len: usize,
+    out: &mut Vec<DVec3>,
+) {
+    out.clear();
+    match p {
+        Predictor::Extrapolate => {
+            let d = prev - prev2;
+            out.extend((0..len).map(|i| prev + d * (i + 1) as f64));
+        }
+        _ => out.extend(std::iter::repeat(prev).take(len)),
+    }
+}
+
+/// Applies a decoded rotation residual to a prediction and projects to DOFs.
+pub fn apply_rotation(pred: &[DQuat], res: &[f64], dofs: &Dofs, out: &mut Vec<DQuat>) {
+    out.clear();
+    for (i, p) in pred.iter().enumerate() {
+        let r = DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]);
+        out.push(dofs.project(*p * exp(r)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_exp_inverse() {
+        for v in [
+            DVec3::ZERO,
+            DVec3::new(0.1, -0.2, 0.3),
+            DVec3::new(3.0, 0.0, 0.0),
+        ] {
+            let q = exp(v);
+            assert!((log(q) - v).length() < 1e-12, "{v:?}");
+        }
+        let q = DQuat::from_xyzw(0.0, 0.6, 0.0, -0.8);
+        assert!(mocap_io::rotation::distance(exp(log(q)), q) < 1e-12);
+    }
+
+    #[test]
+    fn projection_onto_one_dof() {
+        let d = Dofs::new(vec![Axis::X], Convention::Acclaim);
+        let q = mocap_io::rotation::axis_quat(Axis::X, 0.5)
+            * mocap_io::rotation::axis_quat(Axis::Y, 0.1);
+        let p = d.project(q);
+        assert!(p.y.abs() < 1e-15 && p.z.abs() < 1e-15);
+    }
+
+    #[test]
+    fn extrapolation_continues_half_rate() {
+        let a = mocap_io::rotation::axis_quat(Axis::Z, 0.1);
+        let b = mocap_io::rotation::axis_quat(Axis::Z, 0.2);
+        let mut out = Vec::new();
+        predict_rotation(Predictor::Extrapolate, b, a, None, 3, &mut out).unwrap();
+        // Damped: half of the 0.1 step per frame, three frames on.
+        let want = mocap_io::rotation::axis_quat(Axis::Z, 0.35);
+        assert!(mocap_io::rotation::distance(out[2], want) < 1e-12);
+    }
+}

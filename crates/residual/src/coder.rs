@@ -1,0 +1,472 @@
+//! The residual coder of one segment: wavelet transform along the frames,
+//! per-subband step weights, the bounded step search or the paper's rule, a
+//! refinement that spends the slack the bound leaves, and the matching decode.
+//!
+//! A residual is `len` frames of `channels` values, frame-major. The caller
+//! supplies the error bound as a per-frame check `check(frame, decoded)` on the
+//! fully decoded residual of that frame, so this stage stays free of what the
+//! values mean (rotation vectors, translations, ...).
+
+use crate::error::{Error, Result};
+use crate::grid::StepGrid;
+use crate::multichannel::{forward_frame_major, inverse_frame_major};
+use crate::quant::{dequantize_weighted, quantize_paper};
+use crate::search::{search_step, StepChoice, ZERO_RATIOS};
+use crate::wavelet::{effective_levels, inverse_with, subbands, BandKind, Wavelet, Workspace};
+
+/// Step multiplier per subband of the measured configuration: index 0 the
+/// approximation, `k` the detail band of level `k` (1 = finest). Finer detail
+/// bands tolerate a coarser step under a per-frame error bound.
+pub const BAND_WEIGHTS: [f64; 5] = [1.0, 3.0, 2.0, 1.5, 1.0];
+
+/// Largest number of wavelet levels a coder accepts.
+pub const MAX_CODER_LEVELS: usize = 32;
+
+/// Refinement passes: the first tries to zero each coefficient, the others to
+/// move each a unit towards zero.
+const REFINE_PASSES: usize = 3;
+
+/// How one segment's residual is coded (see the [module docs](self)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResidualCoder {
+    wavelet: Wavelet,
+    levels: usize,
+    channels: usize,
+    band_weights: Vec<f64>,
+    zero_ratios: Vec<f64>,
+}
+
+impl Default for ResidualCoder {
+    /// The configuration the codec's results are measured with: CDF 9/7,
+    /// 4 levels, 3 channels, [`BAND_WEIGHTS`], [`ZERO_RATIOS`].
+    fn default() -> Self {
+        ResidualCoder {
+            wavelet: Wavelet::Cdf97,
+            levels: 4,
+            channels: 3,
+            band_weights: BAND_WEIGHTS.to_vec(),
+            zero_ratios: ZERO_RATIOS.to_vec(),
+        }
+    }
+}
+
+impl ResidualCoder {
+    /// A coder with unit band weights and plain rounding (ratio 0.5).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for 0 channels or levels above [`MAX_CODER_LEVELS`].
+    pub fn new(wavelet: Wavelet, levels: usize, channels: usize) -> Result<Self> {
+        if channels == 0 {
+            return Err(Error::InvalidParameter {
+                name: "channels",
+                reason: "must be at least 1",
+            });
+        }
+        if levels > MAX_CODER_LEVELS {
+            return Err(Error::InvalidParameter {
+                name: "levels",
+                reason: "must be at most MAX_CODER_LEVELS",
+            });
+        }
+        Ok(ResidualCoder {
+            wavelet,
+            levels,
+            channels,
+            band_weights: vec![1.0; levels + 1],
+            zero_ratios: vec![0.5],
+        })
+    }
+
+    /// This coder with step multipliers per subband (`levels + 1` values:
+    /// the approximation, then detail levels from the finest).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a wrong count or a weight that is not
+    /// finite and positive.
+    pub fn with_band_weights(mut self, weights: &[f64]) -> Result<Self> {
+        if weights.len() != self.levels + 1 {
+            return Err(Error::InvalidParameter {
+                name: "band_weights",
+                reason: "needs levels + 1 values",
+            });
+        }
+        if !weights.iter().all(|w| w.is_finite() && *w > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "band_weights",
+                reason: "must be finite and > 0",
+            });
+        }
+        self.band_weights = weights.to_vec();
+        Ok(self)
+    }
+
+    /// This coder with the dead-zone ratios the search tries, in order.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an empty list or a ratio outside `0..=64`.
+    pub fn with_zero_ratios(mut self, ratios: &[f64]) -> Result<Self> {
+        if ratios.is_empty() || !ratios.iter().all(|r| (0.0..=64.0).contains(r)) {
+            return Err(Error::InvalidParameter {
+                name: "zero_ratios",
+                reason: "must be a non-empty list of values in 0..=64",
+            });
+        }
+        self.zero_ratios = ratios.to_vec();
+        Ok(self)
+    }
+
+    /// The wavelet.
+    pub fn wavelet(&self) -> Wavelet {
+        self.wavelet
+    }
+
+    /// Levels requested (capped per segment by [`effective_levels`]).
+    pub fn levels(&self) -> usize {
+        self.levels
+    }
+
+    /// Values per frame.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Context classes of [`classes`](Self::classes): the approximation and
+    /// one per detail level.
+    pub fn class_count(&self) -> u8 {
+        self.levels as u8 + 1
+    }
+
+    /// Step multiplier of every coefficient of a `len`-frame segment
+    /// (frame-major, like the coefficients).
+    pub fn weights(&self, len: usize, out: &mut Vec<f64>) {
+        let ch = self.channels;
+        out.clear();
+        out.resize(len * ch, 1.0);
+        for b in subbands(len, self.levels) {
+            let w = match b.kind {
+                BandKind::Approx => self.band_weights[0],
+                _ => self.band_weights[b.level.min(self.levels)],
+            };
+            for f in b.range {
+                for c in 0..ch {
+                    if let Some(o) = out.get_mut(f * ch + c) {
+                        *o = w;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Context class of every coefficient of a `len`-frame segment
+    /// (frame-major): 0 for the approximation band, then the detail bands
+    /// from coarse to fine (`class_count() - level`), equal for the channels
+    /// of a frame. An entropy coder conditions on it.
+    pub fn classes(&self, len: usize, out: &mut Vec<u8>) {
+        let ch = self.channels;
+        out.clear();
+        out.resize(len * ch, 0);
+        for b in subbands(len, self.levels) {
+            let class = match b.kind {
+                BandKind::Approx => 0,
+                _ => self
+                    .class_count()
+                    .saturating_sub(b.level.min(self.levels) as u8),
+            };
+            for f in b.range {
+                for c in 0..ch {
+                    if let Some(o) = out.get_mut(f * ch + c) {
+                        *o = class;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Decodes quantized coefficients of `len` frames into the residual
+    /// `res` (frame-major); `weights` comes from [`weights`](Self::weights).
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] when `q` or `weights` do not hold
+    /// `len * channels` values.
+    pub fn decode(
+        &self,
+        q: &[i32],
+        len: usize,
+        step: f64,
+        weights: &[f64],
+        res: &mut Vec<f64>,
+        ws: &mut Workspace,
+    ) -> Result<()> {
+        let n = len * self.channels;
+        for actual in [q.len(), weights.len()] {
+            if actual != n {
+                return Err(Error::LengthMismatch {
+                    expected: n,
+                    actual,
+                });
+            }
+        }
+        dequantize_weighted(q, weights, step, res);
+        let levels = effective_levels(len, self.levels);
+        inverse_frame_major(res, self.channels, self.wavelet, levels, ws)?;
+        Ok(())
+    }
+
+    /// Codes one residual segment: wavelet transform, then the bounded step
+    /// search (every fully decoded frame must pass `check(frame, decoded)`),
+    /// warm-started from `hint` (the previous segment's step index).
+    /// `None` when no grid step passes.
+    ///
+    /// # Errors
+    /// From the transform: a residual whose length is not `len * channels`.
+    pub fn code(
+        &self,
+        res: &[f64],
+        len: usize,
+        grid: &StepGrid,
+        hint: Option<u32>,
+        ws: &mut Workspace,
+        mut check: impl FnMut(usize, &[f64]) -> bool,
+    ) -> Result<Option<StepChoice>> {
+        let (c, w) = self.transform(res, len, ws)?;
+        let ch = self.channels;
+        let mut dec = Vec::with_capacity(res.len());
+        let mut ws2 = Workspace::new();
+        // The frame that failed last is tried first: failures tend to recur
+        // on the same frame, and the outcome (all frames pass) does not
+        // depend on the order.
+        let mut last_fail = 0usize;
+        Ok(search_step(
+            &c,
+            &w,
+            grid,
+            &self.zero_ratios,
+            hint,
+            |q, step| {
+                if self.decode(q, len, step, &w, &mut dec, &mut ws2).is_err() {
+                    return false;
+                }
+                let first = last_fail.min(len.saturating_sub(1));
+                if len > 0 && !check(first, &dec[ch * first..ch * first + ch]) {
+                    return false;
+                }
+                for t in (0..len).filter(|&t| t != first) {
+                    if !check(t, &dec[ch * t..ch * t + ch]) {
+                        last_fail = t;
+                        return false;
+                    }
+                }
+                true
+            },
+        ))
+    }
+
+    /// Codes one residual segment by the paper's fixed rule
+    /// ([`quantize_paper`]); no error bound.
+    ///
+    /// # Errors
+    /// As [`code`](Self::code).
+    pub fn code_paper(
+        &self,
+        res: &[f64],
+        len: usize,
+        grid: &StepGrid,
+        ws: &mut Workspace,
+    ) -> Result<StepChoice> {
+        let (c, w) = self.transform(res, len, ws)?;
+        let mut quantized = Vec::new();
+        let index = quantize_paper(&c, &w, grid, &mut quantized);
+        Ok(StepChoice { index, quantized })
+    }
+
+    fn transform(
+        &self,
+        res: &[f64],
+        len: usize,
+        ws: &mut Workspace,
+    ) -> Result<(Vec<f64>, Vec<f64>)> {
+        let mut c = res.to_vec();
+        let levels = effective_levels(len, self.levels);
+        forward_frame_major(&mut c, self.channels, self.wavelet, levels, ws)?;
+        let mut w = Vec::new();
+        self.weights(len, &mut w);
+        Ok((c, w))
+    }
+
+    /// Spends the slack the bound leaves after the step search: tries to zero
+    /// each nonzero coefficient (smallest magnitude first), then to move each
+    /// remaining one a unit towards zero (twice), keeping every change after
+    /// which every decoded frame still passes `check(frame, decoded)`.
+    /// Deterministic. The result is verified with a full decode; should that
+    /// ever disagree, the unrefined coefficients are kept.
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] when `q` does not hold `len * channels` values.
+    pub fn refine(
+        &self,
+        q: &mut [i32],
+        len: usize,
+        step: f64,
+        mut check: impl FnMut(usize, &[f64]) -> bool,
+    ) -> Result<()> {
+        let ch = self.channels;
+        if q.len() != len * ch {
+            return Err(Error::LengthMismatch {
+                expected: len * ch,
+                actual: q.len(),
+            });
+        }
+        let mut w = Vec::new();
+        self.weights(len, &mut w);
+        let mut ws = Workspace::new();
+        let levels = effective_levels(len, self.levels);
+        // Synthesis vector of every coefficient position (the transform is
+        // linear and per channel): one coefficient change moves the decoded
+        // residual of its channel by a known vector, and only the frames in
+        // that vector's support need checking again.
+        let mut basis = vec![0.0; len * len];
+        for (f, row) in basis.chunks_mut(len.max(1)).enumerate() {
+            row[f] = 1.0;
+            inverse_with(row, self.wavelet, levels, &mut ws)?;
+        }
+        let original = q.to_vec();
+        let mut dec = Vec::with_capacity(q.len());
+        self.decode(q, len, step, &w, &mut dec, &mut ws)?;
+        let mut order: Vec<usize> = (0..q.len()).filter(|&i| q[i] != 0).collect();
+        order.sort_by_key(|&i| (q[i].unsigned_abs(), i));
+        let mut saved = vec![0.0; len];
+        for pass in 0..REFINE_PASSES {
+            for &i in &order {
+                let old = q[i];
+                if old == 0 {
+                    continue;
+                }
+                let new = if pass == 0 { 0 } else { old - old.signum() };
+                let (f, c) = (i / ch, i % ch);
+                let delta = f64::from(new - old) * step * w[i];
+                let row = &basis[f * len..(f + 1) * len];
+                let mut ok = true;
+                for (t, b) in row.iter().enumerate() {
+                    saved[t] = dec[ch * t + c];
+                    if *b != 0.0 {
+                        dec[ch * t + c] += delta * b;
+                    }
+                }
+                for (t, b) in row.iter().enumerate() {
+                    if *b != 0.0 && !check(t, &dec[ch * t..ch * t + ch]) {
+                        ok = false;
+                        break;
+                    }
+                }
+                if ok {
+                    q[i] = new;
+                } else {
+                    for (t, v) in saved.iter().enumerate() {
+                        dec[ch * t + c] = *v;
+                    }
+                }
+            }
+        }
+        // The incremental sums differ from the decoder's by rounding only (far
+        // below any useful bound margin); verify with the decoder's arithmetic.
+        self.decode(q, len, step, &w, &mut dec, &mut ws)?;
+        if !(0..len).all(|t| check(t, &dec[ch * t..ch * t + ch])) {
+            q.copy_from_slice(&original);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refinement_keeps_the_bound_and_only_shrinks() {
+        let coder = ResidualCoder::default();
+        let len = 32;
+        let res: Vec<f64> = (0..len * 3)
+            .map(|i| 0.05 * ((i as f64) * 0.37).sin() + 0.01 * ((i * i) as f64 * 0.11).cos())
+            .collect();
+        let grid = StepGrid::new(0.01 / 64.0, 64).unwrap();
+        let bound = 0.004;
+        let frame_ok = |f: usize, r: &[f64]| (0..3).all(|c| (res[3 * f + c] - r[c]).abs() <= bound);
+        let mut ws = Workspace::new();
+        let c0 = coder
+            .code(&res, len, &grid, None, &mut ws, frame_ok)
+            .unwrap()
+            .unwrap();
+        let step = grid.step(c0.index).unwrap();
+        let mut q = c0.quantized.clone();
+        coder.refine(&mut q, len, step, frame_ok).unwrap();
+        assert!(q
+            .iter()
+            .zip(&c0.quantized)
+            .all(|(a, b)| a.unsigned_abs() <= b.unsigned_abs()));
+        let nz = |v: &[i32]| v.iter().filter(|x| **x != 0).count();
+        assert!(nz(&q) < nz(&c0.quantized));
+        let mut w = Vec::new();
+        coder.weights(len, &mut w);
+        let mut dec = Vec::new();
+        coder.decode(&q, len, step, &w, &mut dec, &mut ws).unwrap();
+        assert!(res.iter().zip(&dec).all(|(a, b)| (a - b).abs() <= bound));
+        // A warm-started search finds the same step as a cold one here.
+        let c2 = coder
+            .code(&res, len, &grid, Some(c0.index + 5), &mut ws, frame_ok)
+            .unwrap()
+            .unwrap();
+        assert_eq!(c2.index, c0.index);
+    }
+
+    #[test]
+    fn weights_and_classes_follow_the_subbands() {
+        let coder = ResidualCoder::default();
+        let (mut w, mut k) = (Vec::new(), Vec::new());
+        coder.weights(32, &mut w);
+        coder.classes(32, &mut k);
+        assert_eq!(w.len(), 96);
+        // Mallat layout: 2 approximation frames, then levels 4, 3, 2, 1.
+        assert_eq!(&w[..6], &[1.0; 6]);
+        assert_eq!(&k[..6], &[0; 6]);
+        assert_eq!(w[95], 3.0);
+        assert_eq!(k[95], 4);
+        assert_eq!(k[6], 1);
+        // Short segments cap the levels.
+        coder.classes(1, &mut k);
+        assert_eq!(k, [0, 0, 0]);
+    }
+
+    #[test]
+    fn parameters_are_checked() {
+        assert!(ResidualCoder::new(Wavelet::Cdf53, 2, 0).is_err());
+        assert!(ResidualCoder::new(Wavelet::Cdf53, 99, 1).is_err());
+        let c = ResidualCoder::new(Wavelet::Cdf53, 2, 1).unwrap();
+        assert!(c.clone().with_band_weights(&[1.0, 2.0]).is_err());
+        assert!(c.clone().with_band_weights(&[1.0, 2.0, -1.0]).is_err());
+        assert!(c.clone().with_zero_ratios(&[]).is_err());
+        let c = c.with_band_weights(&[1.0, 2.0, 3.0]).unwrap();
+        let mut ws = Workspace::new();
+        let mut out = Vec::new();
+        let e = c.decode(&[1, 2], 3, 0.1, &[1.0; 3], &mut out, &mut ws);
+        assert!(matches!(e, Err(Error::LengthMismatch { .. })));
+        assert!(c.refine(&mut [1, 2], 3, 0.1, |_, _| true).is_err());
+    }
+
+    #[test]
+    fn paper_rule_is_unbounded_but_reversible() {
+        let coder = ResidualCoder::new(Wavelet::Cdf97, 4, 1).unwrap();
+        let res: Vec<f64> = (0..20).map(|i| (i as f64 * 0.3).sin()).collect();
+        let grid = StepGrid::new(1e-4, 64).unwrap();
+        let mut ws = Workspace::new();
+        let c = coder.code_paper(&res, 20, &grid, &mut ws).unwrap();
+        assert!(c.quantized.iter().filter(|v| **v == 0).count() >= 10);
+        let mut w = Vec::new();
+        coder.weights(20, &mut w);
+        let mut dec = Vec::new();
+        let step = grid.step(c.index).unwrap();
+        coder
+            .decode(&c.quantized, 20, step, &w, &mut dec, &mut ws)
+            .unwrap();
+        assert!(res.iter().zip(&dec).all(|(a, b)| (a - b).abs() < 0.5));
+    }
+}
