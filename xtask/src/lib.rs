@@ -59,8 +59,8 @@ pub fn data_dir(arg: Option<PathBuf>) -> Result<PathBuf> {
         }
         return Ok(d);
     }
-    match mocap_io::data::locate(&workspace_root()).map_err(anyhow::Error::msg)? {
-        mocap_io::data::DataDir::Found(p) => Ok(p),
-        mocap_io::data::DataDir::Absent(why) => bail!("no motion data: {why}; pass --data DIR"),
+    match mocap_test_support::locate(&workspace_root()).map_err(anyhow::Error::msg)? {
+        mocap_test_support::DataDir::Found(p) => Ok(p),
+        mocap_test_support::DataDir::Absent(why) => bail!("no motion data: {why}; pass --data DIR"),
     }
 }

@@ -10,7 +10,7 @@ use xtask::{ratio, report};
 
 #[test]
 fn ratio_table_matches_snapshots() {
-    let Some(data) = mocap_io::data::for_tests(&xtask::workspace_root()) else {
+    let Some(data) = mocap_test_support::for_tests(&xtask::workspace_root()) else {
         return;
     };
     let manifest = Manifest::load(&manifest::default_path()).expect("manifest");

@@ -307,7 +307,7 @@ fn every_command_has_help() {
 #[test]
 fn shared_clip_roundtrip() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let Some(data) = mocap_io::data::for_tests(&root) else {
+    let Some(data) = mocap_test_support::for_tests(&root) else {
         return;
     };
     let clip = data.join("cmu/asf-amc/02/02_02.amc");

@@ -556,7 +556,7 @@ fn new_commands_have_help() {
 #[test]
 fn shared_clip_stream_with_loss() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let Some(data) = mocap_io::data::for_tests(&root) else {
+    let Some(data) = mocap_test_support::for_tests(&root) else {
         return;
     };
     let src = data.join("cmu/asf-amc/61/61_04.amc");

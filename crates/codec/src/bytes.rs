@@ -1,98 +1,56 @@
 //! Little-endian byte writer and bounds-checked reader for the container.
+//!
+//! Both are the shared ones of [`mocap_core::bytes`]; the reader is wrapped
+//! only to name the field being read in this crate's [`Error`].
+
+use mocap_core::bytes::ReadError;
 
 use crate::error::{Error, Result};
 
-/// Appends primitive values to a byte buffer.
-#[derive(Debug, Default, Clone)]
-pub struct ByteWriter {
-    /// The bytes written so far.
-    pub buf: Vec<u8>,
-}
-
-impl ByteWriter {
-    /// Writes one byte.
-    pub fn u8(&mut self, v: u8) {
-        self.buf.push(v);
-    }
-    /// Writes a little-endian u32.
-    pub fn u32(&mut self, v: u32) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes a little-endian u64.
-    pub fn u64(&mut self, v: u64) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes an f64 by its bits.
-    pub fn f64(&mut self, v: f64) {
-        self.u64(v.to_bits());
-    }
-    /// Writes an unsigned LEB128 varint.
-    pub fn varint(&mut self, mut v: u64) {
-        loop {
-            let b = (v & 0x7f) as u8;
-            v >>= 7;
-            if v == 0 {
-                self.buf.push(b);
-                return;
-            }
-            self.buf.push(b | 0x80);
-        }
-    }
-    /// Writes a varint length then the bytes.
-    pub fn bytes(&mut self, b: &[u8]) {
-        self.varint(b.len() as u64);
-        self.buf.extend_from_slice(b);
-    }
-}
+pub use mocap_core::bytes::ByteWriter;
 
 /// Reads primitive values from a byte slice, never past its end.
 #[derive(Debug, Clone)]
-pub struct ByteReader<'a> {
-    data: &'a [u8],
-    pos: usize,
+pub struct ByteReader<'a>(mocap_core::bytes::ByteReader<'a>);
+
+/// `e`, met while reading `what`, as this crate's error.
+fn error(what: &str, e: ReadError) -> Error {
+    match e {
+        ReadError::Truncated { .. } => Error::Truncated(format!("{what}: {e}")),
+        ReadError::VarintOverflow | ReadError::VarintOverlong | ReadError::VarintTooLong => {
+            Error::Malformed(format!("{what}: {e}"))
+        }
+    }
 }
 
 impl<'a> ByteReader<'a> {
     /// A reader over `data`.
     pub fn new(data: &'a [u8]) -> Self {
-        ByteReader { data, pos: 0 }
+        ByteReader(mocap_core::bytes::ByteReader::new(data))
     }
     /// Current offset.
     pub fn pos(&self) -> usize {
-        self.pos
+        self.0.position()
     }
     /// Bytes left.
     pub fn remaining(&self) -> usize {
-        self.data.len() - self.pos
+        self.0.remaining()
     }
     /// Takes `n` bytes.
     pub fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
-        if n > self.remaining() {
-            return Err(Error::Truncated(format!(
-                "{what}: need {n} bytes at offset {}, {} left",
-                self.pos,
-                self.remaining()
-            )));
-        }
-        let s = &self.data[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
+        self.0.take(n).map_err(|e| error(what, e))
     }
     /// Reads one byte.
     pub fn u8(&mut self, what: &str) -> Result<u8> {
-        Ok(self.take(1, what)?[0])
+        self.0.u8().map_err(|e| error(what, e))
     }
     /// Reads a little-endian u32.
     pub fn u32(&mut self, what: &str) -> Result<u32> {
-        let b = self.take(4, what)?;
-        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        self.0.u32_le().map_err(|e| error(what, e))
     }
     /// Reads a little-endian u64.
     pub fn u64(&mut self, what: &str) -> Result<u64> {
-        let b = self.take(8, what)?;
-        let mut a = [0u8; 8];
-        a.copy_from_slice(b);
-        Ok(u64::from_le_bytes(a))
+        self.0.u64_le().map_err(|e| error(what, e))
     }
     /// Reads an f64 that must be finite.
     pub fn f64(&mut self, what: &str) -> Result<f64> {
@@ -105,24 +63,7 @@ impl<'a> ByteReader<'a> {
     }
     /// Reads a canonical LEB128 varint of at most 64 bits.
     pub fn varint(&mut self, what: &str) -> Result<u64> {
-        let mut v = 0u64;
-        for i in 0..10 {
-            let b = self.u8(what)?;
-            let chunk = u64::from(b & 0x7f);
-            if i == 9 && chunk > 1 {
-                return Err(Error::Malformed(format!(
-                    "{what}: varint overflows 64 bits"
-                )));
-            }
-            v |= chunk << (7 * i);
-            if b & 0x80 == 0 {
-                if i > 0 && b == 0 {
-                    return Err(Error::Malformed(format!("{what}: overlong varint")));
-                }
-                return Ok(v);
-            }
-        }
-        Err(Error::Malformed(format!("{what}: varint too long")))
+        self.0.varint().map_err(|e| error(what, e))
     }
     /// Reads a varint bounded by `limit`.
     pub fn bounded(&mut self, what: &'static str, limit: u64) -> Result<u64> {
@@ -172,5 +113,40 @@ mod tests {
             r.bounded("i", 4),
             Err(Error::LimitExceeded { .. })
         ));
+    }
+
+    #[test]
+    fn messages_name_the_field() {
+        let msg = |e: Error| match e {
+            Error::Truncated(m) | Error::Malformed(m) => m,
+            other => panic!("{other:?}"),
+        };
+        let mut r = ByteReader::new(&[1, 2]);
+        r.u8("x").unwrap();
+        assert_eq!(
+            msg(r.u32("len").unwrap_err()),
+            "len: need 4 bytes at offset 1, 1 left"
+        );
+        assert_eq!(
+            msg(ByteReader::new(&[0x80, 0x00]).varint("v").unwrap_err()),
+            "v: overlong varint"
+        );
+        let mut overflow = vec![0xff; 9];
+        overflow.push(0x02);
+        assert_eq!(
+            msg(ByteReader::new(&overflow).varint("v").unwrap_err()),
+            "v: varint overflows 64 bits"
+        );
+        let mut long = vec![0x80; 9];
+        long.push(0x81);
+        assert_eq!(
+            msg(ByteReader::new(&long).varint("v").unwrap_err()),
+            "v: varint too long"
+        );
+        let nan = f64::NAN.to_bits().to_le_bytes();
+        assert_eq!(
+            msg(ByteReader::new(&nan).f64("f").unwrap_err()),
+            "f: non-finite value"
+        );
     }
 }

@@ -99,15 +99,9 @@ impl Header {
     }
 }
 
-/// 64-bit FNV-1a, a stable fingerprint over bytes.
-pub fn fnv1a(data: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in data {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
-}
+/// 64-bit FNV-1a, a stable fingerprint over bytes (the skeleton text and the
+/// stream models are fingerprinted with it).
+pub use mocap_core::hash::fnv1a;
 
 /// The canonical text of a skeleton (what is embedded and fingerprinted).
 pub fn skeleton_text(s: &Skeleton) -> Result<(u8, String)> {

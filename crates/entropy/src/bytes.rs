@@ -1,72 +1,56 @@
 //! Little helpers for the byte-level header: LEB128 varints and a bounds-checked reader.
+//!
+//! Both are the shared ones of [`mocap_core::bytes`]; the reader is wrapped only to report
+//! failures as this crate's [`Error`] with the name of the field being read.
+
+use mocap_core::bytes::{ByteReader, ReadError};
 
 use crate::{Error, Result};
 
-/// Appends `value` as an unsigned LEB128 varint (7 bits per byte, low group first).
-pub(crate) fn write_varint(out: &mut Vec<u8>, mut value: u64) {
-    while value >= 0x80 {
-        out.push((value as u8 & 0x7f) | 0x80);
-        value >>= 7;
-    }
-    out.push(value as u8);
-}
+pub(crate) use mocap_core::bytes::write_varint;
 
 /// Bounds-checked cursor over untrusted bytes.
-pub(crate) struct Reader<'a> {
-    buf: &'a [u8],
-    pos: usize,
+pub(crate) struct Reader<'a>(ByteReader<'a>);
+
+/// `e`, met while reading `what`, as this crate's error.
+fn error(what: &'static str, e: ReadError) -> Error {
+    match e {
+        ReadError::Truncated { .. } => Error::Truncated(what),
+        ReadError::VarintOverflow => Error::Malformed("varint overflows 64 bits"),
+        ReadError::VarintOverlong => Error::Malformed("non-canonical varint"),
+        ReadError::VarintTooLong => Error::Malformed("varint longer than 10 bytes"),
+    }
 }
 
 impl<'a> Reader<'a> {
     pub(crate) fn new(buf: &'a [u8]) -> Self {
-        Self { buf, pos: 0 }
+        Self(ByteReader::new(buf))
     }
 
     pub(crate) fn position(&self) -> usize {
-        self.pos
+        self.0.position()
     }
 
     pub(crate) fn remaining(&self) -> usize {
-        self.buf.len().saturating_sub(self.pos)
+        self.0.remaining()
     }
 
     pub(crate) fn u8(&mut self, what: &'static str) -> Result<u8> {
-        let byte = *self.buf.get(self.pos).ok_or(Error::Truncated(what))?;
-        self.pos += 1;
-        Ok(byte)
+        self.0.u8().map_err(|e| error(what, e))
     }
 
     pub(crate) fn bytes(&mut self, len: usize, what: &'static str) -> Result<&'a [u8]> {
-        let end = self.pos.checked_add(len).ok_or(Error::Truncated(what))?;
-        let slice = self.buf.get(self.pos..end).ok_or(Error::Truncated(what))?;
-        self.pos = end;
-        Ok(slice)
+        self.0.take(len).map_err(|e| error(what, e))
     }
 
     pub(crate) fn u32_le(&mut self, what: &'static str) -> Result<u32> {
-        let b = self.bytes(4, what)?;
-        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        self.0.u32_le().map_err(|e| error(what, e))
     }
 
     /// Reads a canonical LEB128 varint; overlong encodings and values above `u64::MAX` are
     /// rejected so that every value has exactly one byte representation.
     pub(crate) fn varint(&mut self, what: &'static str) -> Result<u64> {
-        let mut value: u64 = 0;
-        for i in 0..10u32 {
-            let byte = self.u8(what)?;
-            let group = u64::from(byte & 0x7f);
-            if i == 9 && group > 1 {
-                return Err(Error::Malformed("varint overflows 64 bits"));
-            }
-            value |= group << (7 * i);
-            if byte & 0x80 == 0 {
-                if byte == 0 && i > 0 {
-                    return Err(Error::Malformed("non-canonical varint"));
-                }
-                return Ok(value);
-            }
-        }
-        Err(Error::Malformed("varint longer than 10 bytes"))
+        self.0.varint().map_err(|e| error(what, e))
     }
 }
 

@@ -83,7 +83,6 @@
 //! ```
 
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::Path;
 
 use glam::DVec3;
@@ -105,32 +104,21 @@ pub fn read(path: &Path, limits: &Limits) -> Result<Skeleton> {
     parse_str(text, limits).map_err(|e| e.with_path(path))
 }
 
-/// Reads a whole file, refusing files larger than `limits.max_bytes`.
+/// Reads a whole file, refusing files larger than `limits.max_bytes` (every
+/// reader of this crate, ASF, AMC and BVH, goes through here).
 pub(crate) fn read_limited(path: &Path, limits: &Limits) -> Result<Vec<u8>> {
-    let io = |source| Error::Io {
-        path: Some(path.to_path_buf()),
-        source,
-    };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let too_big = |found: u64| Error::LimitExceeded {
-        what: "input bytes",
-        limit: limits.max_bytes,
-        found,
-    };
-    if let Ok(meta) = file.metadata() {
-        if meta.len() > limits.max_bytes {
-            return Err(too_big(meta.len()));
-        }
-    }
-    let mut bytes = Vec::new();
-    // The size check above can race with a growing file; `take` bounds the read.
-    file.take(limits.max_bytes.saturating_add(1))
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    if bytes.len() as u64 > limits.max_bytes {
-        return Err(too_big(bytes.len() as u64));
-    }
-    Ok(bytes)
+    use mocap_core::io::ReadLimitedError;
+    mocap_core::io::read_limited(path, limits.max_bytes).map_err(|e| match e {
+        ReadLimitedError::Io(source) => Error::Io {
+            path: Some(path.to_path_buf()),
+            source,
+        },
+        ReadLimitedError::TooLarge { limit, found } => Error::LimitExceeded {
+            what: "input bytes",
+            limit,
+            found,
+        },
+    })
 }
 
 /// Content lines (not blank, not comments) with one line of look-ahead, and

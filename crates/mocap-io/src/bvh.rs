@@ -90,7 +90,6 @@
 //! ```
 
 use std::collections::BTreeSet;
-use std::io::Read;
 use std::path::Path;
 
 use glam::{DQuat, DVec3};
@@ -129,7 +128,7 @@ pub struct Bvh {
 /// `limits.max_bytes`. Parse and I/O errors carry the path.
 pub fn read(path: impl AsRef<Path>, limits: &Limits) -> Result<Bvh> {
     let path = path.as_ref();
-    let bytes = read_bytes(path, limits.max_bytes)?;
+    let bytes = crate::asf::read_limited(path, limits)?;
     let text = text::decode_utf8(&bytes, FORMAT).map_err(|e| e.with_path(path))?;
     parse_str(text, limits).map_err(|e| e.with_path(path))
 }
@@ -241,38 +240,6 @@ pub fn write(skeleton: &Skeleton, motion: &Motion) -> Result<String> {
 
 // ---------------------------------------------------------------------------
 // Reading
-
-fn read_bytes(path: &Path, max_bytes: u64) -> Result<Vec<u8>> {
-    let io = |source| Error::Io {
-        path: Some(path.to_path_buf()),
-        source,
-    };
-    let file = std::fs::File::open(path).map_err(io)?;
-    let mut buf = Vec::new();
-    if let Ok(meta) = file.metadata() {
-        if meta.len() > max_bytes {
-            return Err(too_many_bytes(max_bytes, meta.len()));
-        }
-        buf.reserve(usize::try_from(meta.len()).unwrap_or(0));
-    }
-    // The file may grow after the size check: never read past the limit.
-    file.take(max_bytes.saturating_add(1))
-        .read_to_end(&mut buf)
-        .map_err(io)?;
-    let len = buf.len() as u64;
-    if len > max_bytes {
-        return Err(too_many_bytes(max_bytes, len));
-    }
-    Ok(buf)
-}
-
-fn too_many_bytes(limit: u64, found: u64) -> Error {
-    Error::LimitExceeded {
-        what: "input bytes",
-        limit,
-        found,
-    }
-}
 
 /// Hands out tokens across lines for the hierarchy, and whole lines for the
 /// motion section.

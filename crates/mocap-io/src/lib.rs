@@ -11,7 +11,6 @@ pub mod asf;
 pub mod bvh;
 pub mod clip;
 pub mod convert;
-pub mod data;
 pub mod error;
 pub mod fk;
 pub mod model;

@@ -42,11 +42,7 @@ pub fn euler_to_quat(axes: &[Axis], angles: &[f64], convention: Convention) -> D
 
 /// The paper's sign-invariant distance between unit quaternions:
 /// `min(|q1 - q2|, |q1 + q2|)` in R^4.
-pub fn distance(q1: DQuat, q2: DQuat) -> f64 {
-    let a = DVec4::from(q1);
-    let b = DVec4::from(q2);
-    (a - b).length().min((a + b).length())
-}
+pub use mocap_core::quat::distance;
 
 /// Rotation angle between two unit quaternions, in radians (0..=pi).
 pub fn angle_between(q1: DQuat, q2: DQuat) -> f64 {

@@ -849,7 +849,7 @@ fn cmu_fps(subject: &str) -> f64 {
 
 #[test]
 fn shared_asf_files_parse_and_round_trip() {
-    let Some(data) = mocap_io::data::for_tests(workspace().as_path()) else {
+    let Some(data) = mocap_test_support::for_tests(workspace().as_path()) else {
         return;
     };
     let dir = data.join("cmu/asf-amc");
@@ -893,7 +893,7 @@ fn shared_asf_files_parse_and_round_trip() {
 
 #[test]
 fn shared_amc_files_parse_and_round_trip() {
-    let Some(data) = mocap_io::data::for_tests(workspace().as_path()) else {
+    let Some(data) = mocap_test_support::for_tests(workspace().as_path()) else {
         return;
     };
     let dir = data.join("cmu/asf-amc");
@@ -924,7 +924,7 @@ fn shared_amc_files_parse_and_round_trip() {
 
 #[test]
 fn shared_first_frame_values() {
-    let Some(data) = mocap_io::data::for_tests(workspace().as_path()) else {
+    let Some(data) = mocap_test_support::for_tests(workspace().as_path()) else {
         return;
     };
     let dir = data.join("cmu/asf-amc/02");

@@ -1000,7 +1000,7 @@ type Outcome = (String, mocap_io::Result<Bvh>);
 fn shared() -> Option<&'static [Outcome]> {
     static ALL: OnceLock<Option<Vec<Outcome>>> = OnceLock::new();
     ALL.get_or_init(|| {
-        let data = mocap_io::data::for_tests(workspace().as_path())?;
+        let data = mocap_test_support::for_tests(workspace().as_path())?;
         let mut files = Vec::new();
         collect_bvh(&data.join("cmu/bvh"), &mut files);
         collect_bvh(&data.join("other-bvh"), &mut files);

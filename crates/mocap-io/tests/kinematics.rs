@@ -9,7 +9,7 @@ use mocap_io::tracks::Tracks;
 use mocap_io::{amc, asf, bvh, clip, convert, Limits, Motion, Skeleton};
 
 fn data() -> Option<PathBuf> {
-    mocap_io::data::for_tests(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."))
+    mocap_test_support::for_tests(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."))
 }
 
 fn amc_clips(d: &Path) -> Vec<(PathBuf, PathBuf)> {

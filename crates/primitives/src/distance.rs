@@ -50,10 +50,9 @@ pub(crate) fn segment_dist2(a: &[DQuat], b: &[DQuat]) -> f64 {
     segment_dist2_bounded(a, b, f64::INFINITY)
 }
 
-/// Sign-invariant distance of two quaternions: `min(|a - b|, |a + b|)` in R^4.
-///
-/// For unit quaternions it lies in `[0, sqrt(2)]` and is 0 exactly when they are the same
-/// rotation.
+/// Sign-invariant distance of two quaternions: `min(|a - b|, |a + b|)` in R^4, the same
+/// function as every other stage uses. For finite inputs it has the bits of
+/// `quat_dist2(a, b).sqrt()`, the squared form this crate searches with.
 ///
 /// ```
 /// use glam::DQuat;
@@ -61,10 +60,7 @@ pub(crate) fn segment_dist2(a: &[DQuat], b: &[DQuat]) -> f64 {
 /// let q = DQuat::from_rotation_z(0.3);
 /// assert_eq!(quat_distance(q, -q), 0.0);
 /// ```
-#[must_use]
-pub fn quat_distance(a: DQuat, b: DQuat) -> f64 {
-    quat_dist2(a, b).sqrt()
-}
+pub use mocap_core::quat::distance as quat_distance;
 
 /// The paper's segment distance: the maximum over frames of [`quat_distance`].
 ///
@@ -133,6 +129,33 @@ mod tests {
         assert_eq!(quat_distance(a, b), quat_distance(a, -b));
         assert_eq!(quat_distance(a, b), quat_distance(-a, b));
         assert_eq!(quat_distance(a, -a), 0.0);
+    }
+
+    #[test]
+    fn distance_has_the_bits_of_the_squared_form() {
+        // The public distance is the shared one; the searches here use the squared form. Both
+        // must order candidates alike, so on finite inputs (unit or not) the bits agree.
+        let mut s = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        for i in 0..5000 {
+            let mut a = DQuat::from_xyzw(next(), next(), next(), next());
+            let b = DQuat::from_xyzw(next(), next(), next(), next());
+            if i % 2 == 0 {
+                a = a.normalize();
+            }
+            let want = quat_dist2(a, b).sqrt();
+            assert_eq!(quat_distance(a, b).to_bits(), want.to_bits());
+            let b = b.normalize();
+            assert_eq!(
+                quat_distance(a, b).to_bits(),
+                quat_dist2(a, b).sqrt().to_bits()
+            );
+        }
     }
 
     #[test]

@@ -45,11 +45,7 @@ pub fn angular_speed(a: DQuat, b: DQuat) -> f64 {
 
 /// The project's sign-invariant distance between unit quaternions:
 /// `min(|q1 - q2|, |q1 + q2|)` in R^4 (`q` and `-q` are the same rotation).
-pub fn distance(q1: DQuat, q2: DQuat) -> f64 {
-    let a = DVec4::from(q1);
-    let b = DVec4::from(q2);
-    (a - b).length().min((a + b).length())
-}
+pub use mocap_core::quat::distance;
 
 /// Spherical linear interpolation from `a` (`u = 0`) to `b` (`u = 1`)
 /// along the short arc: when `a . b < 0`, `-b` is used, so the result at

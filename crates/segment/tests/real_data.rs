@@ -39,7 +39,7 @@ fn load(data: &Path, subject: &str, trial: &str, fps: f64, name: &'static str) -
 
 fn clips() -> Option<Vec<Clip>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let data = mocap_io::data::for_tests(root.as_path())?;
+    let data = mocap_test_support::for_tests(root.as_path())?;
     Some(vec![
         load(&data, "61", "61_04", 60.0, "61_04"),
         load(&data, "02", "02_02", 120.0, "02_02"),

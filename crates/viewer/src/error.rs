@@ -53,21 +53,28 @@ pub enum Error {
 /// Result alias of this crate.
 pub type Result<T> = std::result::Result<T, Error>;
 
-/// Reads a whole file, refusing files larger than `limit` bytes.
+/// Reads a whole text file, refusing files larger than `limit` bytes.
 pub(crate) fn read_bounded(path: &std::path::Path, limit: u64) -> Result<String> {
+    use mocap_core::io::ReadLimitedError;
     let file_err = |source| Error::File {
         path: path.to_path_buf(),
         source,
     };
-    let meta = std::fs::metadata(path).map_err(file_err)?;
-    if meta.len() > limit {
-        return Err(Error::LimitExceeded {
+    let bytes = mocap_core::io::read_limited(path, limit).map_err(|e| match e {
+        ReadLimitedError::Io(source) => file_err(source),
+        ReadLimitedError::TooLarge { limit, found } => Error::LimitExceeded {
             what: "file size",
             limit,
-            found: meta.len(),
-        });
-    }
-    std::fs::read_to_string(path).map_err(file_err)
+            found,
+        },
+    })?;
+    // The error `std::fs::read_to_string` gives for the same input.
+    String::from_utf8(bytes).map_err(|_| {
+        file_err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        ))
+    })
 }
 
 /// Writes a whole file.

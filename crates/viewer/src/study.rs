@@ -162,16 +162,6 @@ struct StudyData<'a> {
     clips: &'a [PackedStudyClip],
 }
 
-/// FNV-1a, 64 bits: a stable fingerprint.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// Builds the study page: every clip cut to the excerpt, encoded and
 /// decoded at every level of the staircase grid.
 pub fn study_page(clips: &[StudyClip], opts: &StudyOptions) -> Result<StudyPage> {
@@ -271,7 +261,10 @@ pub fn study_page(clips: &[StudyClip], opts: &StudyOptions) -> Result<StudyPage>
             levels,
         });
     }
-    let study_id = format!("{:016x}", fnv1a(serde_json::to_string(&packed)?.as_bytes()));
+    let study_id = format!(
+        "{:016x}",
+        mocap_core::hash::fnv1a(serde_json::to_string(&packed)?.as_bytes())
+    );
     let data = StudyData {
         kind: "study",
         title: &opts.title,

@@ -12,7 +12,7 @@ pub fn workspace() -> PathBuf {
 /// CMU 61_04 from the shared data (`MOCAP_DATA`, else `../shared/mocap`), or
 /// the bundled fixture without it: (description, skeleton, motion).
 pub fn load() -> (String, Skeleton, Motion) {
-    if let Ok(mocap_io::data::DataDir::Found(d)) = mocap_io::data::locate(&workspace()) {
+    if let Ok(mocap_test_support::DataDir::Found(d)) = mocap_test_support::locate(&workspace()) {
         let p = d.join("cmu/asf-amc/61/61_04.amc");
         if let Ok(c) = clip::load(&p, None, Some(60.0), &Limits::default()) {
             return (

@@ -20,7 +20,7 @@ pub fn workspace() -> PathBuf {
 
 /// The shared data directory, or `None` (the test then returns early).
 pub fn data() -> Option<PathBuf> {
-    mocap_io::data::for_tests(&workspace())
+    mocap_test_support::for_tests(&workspace())
 }
 
 /// The embedded default database, parsed once.

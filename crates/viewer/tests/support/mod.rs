@@ -49,7 +49,7 @@ pub fn tiny() -> Clip {
 
 /// A shared CMU clip, or `None` (skipped) without the data.
 pub fn cmu(subject: &str, trial: &str) -> Option<Clip> {
-    let data = mocap_io::data::for_tests(&workspace())?;
+    let data = mocap_test_support::for_tests(&workspace())?;
     let p = data.join(format!("cmu/asf-amc/{subject}/{subject}_{trial}.amc"));
     Some(clip::load(&p, None, None, &mocap_io::Limits::default()).unwrap())
 }

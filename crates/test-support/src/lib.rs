@@ -59,3 +59,44 @@ pub fn for_tests(workspace_root: &Path) -> Option<PathBuf> {
         Err(e) => panic!("{e}"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One test for every case, since they all set the same process-wide
+    /// variable.
+    #[test]
+    fn policy() {
+        let saved = std::env::var_os("MOCAP_DATA");
+        let root = std::env::temp_dir().join(format!("mocap-test-support-{}", std::process::id()));
+        let ws = root.join("ws");
+        std::fs::create_dir_all(ws.join("clips")).unwrap();
+
+        std::env::remove_var("MOCAP_DATA");
+        assert!(matches!(locate(&ws), Ok(DataDir::Absent(_))));
+        assert_eq!(for_tests(&ws), None);
+        std::env::set_var("MOCAP_DATA", "");
+        assert!(matches!(locate(&ws), Ok(DataDir::Absent(_))));
+
+        std::fs::create_dir_all(root.join("shared/mocap")).unwrap();
+        std::env::remove_var("MOCAP_DATA");
+        assert_eq!(locate(&ws), Ok(DataDir::Found(ws.join("../shared/mocap"))));
+
+        std::env::set_var("MOCAP_DATA", "clips-of-a-unique-name-here-none");
+        assert!(locate(&ws).is_err());
+        // Relative: the current directory first, then the workspace root.
+        std::env::set_var("MOCAP_DATA", "clips");
+        assert_eq!(locate(&ws), Ok(DataDir::Found(ws.join("clips"))));
+        std::env::set_var("MOCAP_DATA", root.join("missing"));
+        assert!(locate(&ws).is_err());
+        std::env::set_var("MOCAP_DATA", root.join("ws/clips"));
+        assert_eq!(locate(&ws), Ok(DataDir::Found(root.join("ws/clips"))));
+
+        match saved {
+            Some(v) => std::env::set_var("MOCAP_DATA", v),
+            None => std::env::remove_var("MOCAP_DATA"),
+        }
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}
