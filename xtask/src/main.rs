@@ -14,53 +14,65 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
 use xtask::manifest::Manifest;
 use xtask::{data_dir, plots, ratio, report, train, workspace_root};
 
-const USAGE: &str = "usage: cargo xtask train-default-db [--data DIR] [-o PATH]\n       \
-                     cargo xtask ratio-table [--data DIR] [--runs N] [--threads N] [--manifest PATH]";
-
-struct Args(Vec<String>);
-
-impl Args {
-    fn value(&self, name: &str) -> Result<Option<&str>> {
-        match self.0.iter().position(|a| a == name) {
-            None => Ok(None),
-            Some(i) => match self.0.get(i + 1) {
-                Some(v) => Ok(Some(v.as_str())),
-                None => bail!("{name} needs a value\n{USAGE}"),
-            },
-        }
-    }
-    fn path(&self, name: &str) -> Result<Option<PathBuf>> {
-        Ok(self.value(name)?.map(PathBuf::from))
-    }
-    fn number(&self, name: &str, default: usize) -> Result<usize> {
-        match self.value(name)? {
-            None => Ok(default),
-            Some(v) => v
-                .parse()
-                .with_context(|| format!("{name} {v}: not a number")),
-        }
-    }
-    fn check(&self, known: &[&str]) -> Result<()> {
-        let mut it = self.0.iter();
-        while let Some(a) = it.next() {
-            if !known.contains(&a.as_str()) {
-                bail!("unknown argument `{a}`\n{USAGE}");
-            }
-            it.next();
-        }
-        Ok(())
-    }
+/// `cargo xtask <task>`.
+#[derive(Parser)]
+#[command(
+    name = "xtask",
+    bin_name = "cargo xtask",
+    about = "Project automation tasks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    task: Task,
 }
 
-fn train_default_db(args: &Args) -> Result<()> {
-    args.check(&["--data", "-o"])?;
-    let data = data_dir(args.path("--data")?)?;
+/// The tasks.
+#[derive(Subcommand)]
+enum Task {
+    /// Train the default primitive database and the stream models beside it.
+    TrainDefaultDb(TrainArgs),
+    /// Reproduce the paper's tables, baselines and plots into `docs/`.
+    RatioTable(RatioArgs),
+}
+
+/// Options of `train-default-db`.
+#[derive(Args)]
+struct TrainArgs {
+    /// Motion data directory (default: `MOCAP_DATA`, else `../shared/mocap`).
+    #[arg(long, value_name = "DIR")]
+    data: Option<PathBuf>,
+    /// Database file to write (default `crates/codec/assets/default.mcdb`);
+    /// the stream models go beside it with extension `.mcsm`.
+    #[arg(short, long, value_name = "PATH")]
+    output: Option<PathBuf>,
+}
+
+/// Options of `ratio-table`.
+#[derive(Args)]
+struct RatioArgs {
+    /// Motion data directory (default: `MOCAP_DATA`, else `../shared/mocap`).
+    #[arg(long, value_name = "DIR")]
+    data: Option<PathBuf>,
+    /// Timed runs per median; 0 skips timing.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    runs: usize,
+    /// Threads the clips run on when `--runs 0` (timed runs stay on one).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    threads: usize,
+    /// Clip manifest (default `xtask/clips.toml`).
+    #[arg(long, value_name = "PATH")]
+    manifest: Option<PathBuf>,
+}
+
+fn train_default_db(args: TrainArgs) -> Result<()> {
+    let data = data_dir(args.data)?;
     let out = args
-        .path("-o")?
+        .output
         .unwrap_or_else(|| workspace_root().join("crates/codec/assets/default.mcdb"));
     let db = train::train_default_db(&data)?;
     let bytes = db.to_bytes();
@@ -91,14 +103,10 @@ fn train_default_db(args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn ratio_table(args: &Args) -> Result<()> {
-    args.check(&["--data", "--runs", "--threads", "--manifest"])?;
-    let runs = args.number("--runs", 5)?;
-    let threads = args.number("--threads", 2)?;
-    let data = data_dir(args.path("--data")?)?;
-    let manifest_path = args
-        .path("--manifest")?
-        .unwrap_or_else(xtask::manifest::default_path);
+fn ratio_table(args: RatioArgs) -> Result<()> {
+    let (runs, threads) = (args.runs, args.threads);
+    let data = data_dir(args.data)?;
+    let manifest_path = args.manifest.unwrap_or_else(xtask::manifest::default_path);
     let manifest = Manifest::load(&manifest_path)?;
     let root = workspace_root();
     let opts = ratio::Options {
@@ -142,12 +150,8 @@ fn ratio_table(args: &Args) -> Result<()> {
 }
 
 fn main() -> Result<()> {
-    let mut args = std::env::args().skip(1);
-    let task = args.next().unwrap_or_default();
-    let rest = Args(args.collect());
-    match task.as_str() {
-        "train-default-db" => train_default_db(&rest),
-        "ratio-table" => ratio_table(&rest),
-        _ => bail!("{USAGE}"),
+    match Cli::parse().task {
+        Task::TrainDefaultDb(a) => train_default_db(a),
+        Task::RatioTable(a) => ratio_table(a),
     }
 }

@@ -13,8 +13,8 @@ use mocap_codec::stream::{
 };
 use mocap_codec::{PrimitiveCache, Settings};
 
+use crate::codec_args::{CodecArgs, Target};
 use crate::common::{self, num, ratio};
-use crate::DbArgs;
 
 /// Largest `--streams`.
 const MAX_STREAMS: usize = 10_000;
@@ -30,17 +30,6 @@ pub(crate) struct BenchArgs {
     /// Frame rate of an AMC input (default 120; 60 for CMU subjects 60, 61, 79, 88).
     #[arg(long)]
     fps: Option<f64>,
-    #[command(flatten)]
-    db: DbArgs,
-    /// Lower-body threshold t_L (quaternion distance).
-    #[arg(long, default_value_t = Settings::default().t_l)]
-    tl: f64,
-    /// Longest segment S_M in frames (the delay bound).
-    #[arg(long, default_value_t = Settings::default().s_m)]
-    sm: usize,
-    /// Intra period (1: every segment coded on its own).
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    intra_period: usize,
     /// Joints (with channels) per segment packet; 0 = all.
     #[arg(long, value_name = "N", default_value_t = 0)]
     joints_per_packet: usize,
@@ -55,6 +44,9 @@ pub(crate) struct BenchArgs {
     /// of back to back; the run then takes the clip's duration.
     #[arg(long)]
     realtime: bool,
+    // Last: its help heading would also cover any option declared after it.
+    #[command(flatten)]
+    codec: CodecArgs,
 }
 
 /// One stream: its encoder, decoder and figures.
@@ -129,15 +121,9 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
     }
     let c = common::load(&a.input, a.asf.as_deref(), a.fps)?;
     let (skel, motion) = (&c.skeleton, &c.motion);
-    let chosen = common::choose_database(&a.db)?;
+    let chosen = common::choose_database(&a.codec.db)?;
     let (db, db_line) = common::fitted_database(&chosen, skel, &a.input)?;
-    let settings = Settings {
-        t_l: a.tl,
-        use_database: db.is_some(),
-        ..Settings::default()
-    }
-    .with_s_m(a.sm)
-    .with_intra_period(a.intra_period);
+    let settings = a.codec.settings(Target::Stream)?;
     let models = default_stream_models().context("cannot load the stream models")?;
     let frames = motion.frame_count();
     let fps = motion.fps;

@@ -15,8 +15,9 @@ use mocap_codec::tally::Kind;
 use mocap_codec::{Encoder, Report, ResidualMode, Settings};
 use mocap_io::clip;
 
+use crate::codec_args::{CodecArgs, Target};
 use crate::common::{self, bits_per_frame, num, percent, ratio};
-use crate::{packets, DbArgs};
+use crate::packets;
 
 /// Options of `mocap encode`.
 #[derive(Args, Debug)]
@@ -32,30 +33,6 @@ pub(crate) struct EncodeArgs {
     /// Frame rate of an AMC input (default 120; 60 for CMU subjects 60, 61, 79, 88).
     #[arg(long)]
     fps: Option<f64>,
-    #[command(flatten)]
-    db: DbArgs,
-    /// Lower-body threshold t_L (quaternion distance).
-    #[arg(long, default_value_t = Settings::default().t_l)]
-    tl: f64,
-    /// Upper-body threshold as a multiple of t_L.
-    #[arg(long, default_value_t = Settings::default().t_u_ratio)]
-    tu_ratio: f64,
-    /// Translation error bound in centimetres.
-    #[arg(long, default_value_t = Settings::default().t_pos_cm)]
-    tpos_cm: f64,
-    /// Longest segment S_M in frames (the delay bound).
-    #[arg(long, default_value_t = Settings::default().s_m)]
-    sm: usize,
-    /// Centimetres per skeleton length unit (default: from the ASF units; 1 for BVH).
-    #[arg(long)]
-    cm_per_unit: Option<f64>,
-    /// Use the paper's fixed residual rule (zero the smallest half, 10-bit
-    /// quantizer) instead of the bounded search; the error bound no longer holds.
-    #[arg(long)]
-    paper_residual: bool,
-    /// Store only the skeleton's fingerprint; decoding then needs `--asf`.
-    #[arg(long)]
-    no_skeleton: bool,
     /// Also print where the bits go: per joint (segments, share of segments
     /// with a residual and with a primitive predictor, estimated bits per
     /// frame and share) and per kind of symbol. Bits are the encoder's
@@ -67,11 +44,6 @@ pub(crate) struct EncodeArgs {
     /// packets, concatenated) instead of a container.
     #[arg(long)]
     stream: bool,
-    /// Code every N-th segment of a track without reference to earlier ones
-    /// (1: every segment, so a lost packet costs only its own frames; 0: only
-    /// the first). Default 1 with `--stream`, else 0.
-    #[arg(long, value_name = "N")]
-    intra_period: Option<usize>,
     /// Joints (with channels) per segment packet; 0 = all joints in one
     /// packet per period.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
@@ -83,31 +55,22 @@ pub(crate) struct EncodeArgs {
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
     stream_id: u32,
+    // Last: its help heading would also cover any option declared after it.
+    #[command(flatten)]
+    codec: CodecArgs,
 }
 
 pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
     let c = common::load(&a.input, a.asf.as_deref(), a.fps)?;
     let (skel, motion) = (&c.skeleton, &c.motion);
-    let (cm, cm_origin) = common::cm_per_unit(a.cm_per_unit, skel)?;
-    let chosen = common::choose_database(&a.db)?;
+    let (cm, cm_origin) = common::cm_per_unit(a.codec.cm_per_unit, skel)?;
+    let chosen = common::choose_database(&a.codec.db)?;
     let (db, db_line) = common::fitted_database(&chosen, skel, &a.input)?;
-    let intra_period = a.intra_period.unwrap_or(usize::from(a.stream));
-    let settings = Settings {
-        t_l: a.tl,
-        t_u_ratio: a.tu_ratio,
-        t_pos_cm: a.tpos_cm,
-        cm_per_unit: a.cm_per_unit,
-        residual: if a.paper_residual {
-            ResidualMode::Paper
-        } else {
-            ResidualMode::Bounded
-        },
-        use_database: db.is_some(),
-        embed_skeleton: !a.no_skeleton,
-        ..Settings::default()
-    }
-    .with_s_m(a.sm)
-    .with_intra_period(intra_period);
+    let settings = a.codec.settings(if a.stream {
+        Target::Stream
+    } else {
+        Target::Container
+    })?;
     let scale = Scale {
         cm,
         origin: cm_origin,

@@ -4,6 +4,7 @@
 //! codec, and compare a decoded clip with its original.
 
 mod bench;
+mod codec_args;
 mod common;
 mod compare;
 mod decode;
@@ -232,5 +233,77 @@ fn main() -> ExitCode {
             eprintln!("error: {}", one_line(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::{Args, Command, CommandFactory};
+
+    use super::Cli;
+    use crate::codec_args::{CodecArgs, SegmentArgs};
+
+    /// What a user sees of an option: its name, default and help.
+    fn describe(cmd: &Command, id: &str) -> (Option<String>, Vec<String>, String) {
+        let arg = cmd
+            .get_arguments()
+            .find(|a| a.get_id() == id)
+            .unwrap_or_else(|| panic!("`{}` has no option `{id}`", cmd.get_name()));
+        (
+            arg.get_long().map(str::to_string),
+            arg.get_default_values()
+                .iter()
+                .map(|v| v.to_string_lossy().into_owned())
+                .collect(),
+            arg.get_help().map(|h| h.to_string()).unwrap_or_default(),
+        )
+    }
+
+    fn ids(cmd: &Command) -> Vec<String> {
+        cmd.get_arguments()
+            .map(|a| a.get_id().to_string())
+            .collect()
+    }
+
+    #[test]
+    fn command_line_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    /// Every command that encodes offers every codec option, spelled,
+    /// defaulted and explained as `CodecArgs` defines it, so `encode` and
+    /// `stream-bench` in particular cannot drift apart.
+    #[test]
+    fn encoding_commands_expose_the_same_codec_options() {
+        let codec = CodecArgs::augment_args(Command::new("codec"));
+        let cli = Cli::command();
+        let sub = |name: &str| cli.find_subcommand(name).unwrap().clone();
+        let (encode, bench) = (sub("encode"), sub("stream-bench"));
+        for id in ids(&codec) {
+            let want = describe(&codec, &id);
+            for cmd in [&encode, &bench, &sub("view")] {
+                assert_eq!(describe(cmd, &id), want, "{} --{id}", cmd.get_name());
+            }
+        }
+        for long in [
+            "tl",
+            "tu-ratio",
+            "tpos-cm",
+            "sm",
+            "db",
+            "no-db",
+            "intra-period",
+        ] {
+            for cmd in [&encode, &bench] {
+                assert!(
+                    cmd.get_arguments().any(|a| a.get_long() == Some(long)),
+                    "{} lacks --{long}",
+                    cmd.get_name()
+                );
+            }
+        }
+        // `train` segments as the encoder will: the same `--sm`.
+        let segment = SegmentArgs::augment_args(Command::new("segment"));
+        assert_eq!(describe(&sub("train"), "sm"), describe(&segment, "sm"));
     }
 }

@@ -7,6 +7,7 @@ use clap::Args;
 use mocap_codec::primitives::TrainConfig;
 use mocap_codec::{train_database, Settings, TrainingClip};
 
+use crate::codec_args::SegmentArgs;
 use crate::common::{self, Progress};
 
 /// Options of `mocap train`.
@@ -32,9 +33,8 @@ pub(crate) struct TrainArgs {
     /// min(5, K_MAX) up to K_MAX).
     #[arg(long, default_value_t = 25)]
     k_max: usize,
-    /// Longest segment S_M in frames, as the encoder will segment.
-    #[arg(long, default_value_t = 32)]
-    sm: usize,
+    #[command(flatten)]
+    segment: SegmentArgs,
 }
 
 pub(crate) fn run(a: &TrainArgs) -> Result<()> {
@@ -42,7 +42,7 @@ pub(crate) fn run(a: &TrainArgs) -> Result<()> {
     if a.k_max == 0 {
         bail!("--k-max must be at least 1");
     }
-    let settings = Settings::default().with_s_m(a.sm);
+    let settings = Settings::default().with_s_m(a.segment.sm);
     settings.validate().context("bad --sm")?;
     let mut loaded = Vec::with_capacity(a.clips.len());
     let mut progress = Progress::new("loading clip", a.clips.len());
@@ -111,7 +111,7 @@ pub(crate) fn run(a: &TrainArgs) -> Result<()> {
     println!(
         "trained on {} clips ({frames} frames), S_M {}, seed {}, K {}..={}",
         loaded.len(),
-        a.sm,
+        a.segment.sm,
         a.seed,
         config.k_min,
         config.k_max

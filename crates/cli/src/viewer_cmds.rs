@@ -5,11 +5,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
+use mocap_codec::primitives::Database;
+use mocap_codec::Settings;
 use mocap_io::clip::{self, Clip};
 use mocap_viewer::jnd::Model;
 use mocap_viewer::staircase::Config;
 use mocap_viewer::study::{self, StudyClip, StudyOptions};
 use mocap_viewer::{Layout, Limits, PlotOptions, ViewOptions};
+
+use crate::codec_args::{CodecArgs, Target};
+use crate::common;
 
 /// How `.amc` inputs find their skeleton and frame rate.
 #[derive(Args, Clone)]
@@ -32,12 +37,16 @@ fn load(path: &Path, l: &LoadArgs) -> Result<Clip> {
         .with_context(|| format!("cannot load {}", path.display()))
 }
 
-/// B of a comparison: a clip file, or an .mcz stream of A.
-fn load_b(a: &Clip, path: &Path, l: &LoadArgs) -> Result<Clip> {
-    if path.extension().and_then(|e| e.to_str()) == Some("mcz") {
+fn is_mcz(path: &Path) -> bool {
+    path.extension().and_then(|e| e.to_str()) == Some("mcz")
+}
+
+/// B of a comparison: a clip file, or an .mcz stream of A decoded with `db`.
+fn load_b(a: &Clip, path: &Path, l: &LoadArgs, db: Option<&Database>) -> Result<Clip> {
+    if is_mcz(path) {
         let bytes =
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-        return Ok(mocap_viewer::codec::decode(a, &bytes)?);
+        return Ok(mocap_viewer::codec::decode_with(a, db, &bytes)?);
     }
     load(path, l)
 }
@@ -59,28 +68,48 @@ pub struct ViewCmd {
     /// Output HTML file.
     #[arg(short, long)]
     pub out: PathBuf,
-    /// Instead of B: compare A with itself encoded and decoded at this t_L.
-    #[arg(long, conflicts_with = "b")]
+    /// Instead of B: compare A with itself encoded (with the codec options)
+    /// and decoded at this t_L. Error colours are scaled to `--tl` and
+    /// `--tu-ratio` (red at t_L lower body, t_U upper body).
+    #[arg(long, value_name = "T_L", conflicts_with = "b")]
     pub encode: Option<f64>,
-    /// t_L the error colours are scaled to (red at t_L lower body, 2 t_L upper body).
-    #[arg(long, default_value_t = 0.01)]
-    pub tl: f64,
     /// Start with B drawn over A instead of side by side.
     #[arg(long)]
     pub overlay: bool,
     #[command(flatten)]
     pub load: LoadArgs,
+    // Last: its help heading would also cover any option declared after it.
+    #[command(flatten)]
+    pub(crate) codec: CodecArgs,
 }
 
 /// Runs `mocap view`.
 pub fn run_view(c: &ViewCmd) -> Result<()> {
     let a = load(&c.a, &c.load)?;
+    // The database is loaded only when something is encoded or decoded.
+    let needs_db = c.encode.is_some() || c.b.as_deref().is_some_and(is_mcz);
+    let chosen = if needs_db {
+        Some(common::choose_database(&c.codec.db)?)
+    } else {
+        None
+    };
+    let chosen_db = chosen.as_ref().and_then(|ch| ch.db.as_ref());
     let (b, label_b) = match (&c.b, c.encode) {
-        (Some(p), _) => (Some(load_b(&a, p, &c.load)?), stem(p)),
-        (None, Some(t)) => (
-            Some(mocap_viewer::codec::roundtrip(&a, t, 2.0)?.0),
-            format!("decoded, t_L = {t}"),
-        ),
+        (Some(p), _) => (Some(load_b(&a, p, &c.load, chosen_db)?), stem(p)),
+        (None, Some(t)) => {
+            let db = match &chosen {
+                Some(ch) => common::fitted_database(ch, &a.skeleton, &c.a)?.0,
+                None => None,
+            };
+            let settings = Settings {
+                t_l: t,
+                ..c.codec.settings(Target::Container)?
+            };
+            (
+                Some(mocap_viewer::codec::roundtrip_with(&a, db, settings)?.0),
+                format!("decoded, t_L = {t}"),
+            )
+        }
         (None, None) => (None, String::new()),
     };
     let opts = ViewOptions {
@@ -89,7 +118,8 @@ pub fn run_view(c: &ViewCmd) -> Result<()> {
             None => stem(&c.a),
         },
         labels: [stem(&c.a), label_b],
-        t_l: c.tl,
+        t_l: c.codec.tl,
+        t_u_ratio: c.codec.tu_ratio,
         layout: if c.overlay {
             Layout::Overlay
         } else {
@@ -113,9 +143,12 @@ pub struct PlotCmd {
     /// Output figure (.svg).
     #[arg(short, long)]
     pub out: PathBuf,
-    /// Draw t_L and t_U = 2 t_L as reference lines.
+    /// Draw t_L and t_U = RATIO x t_L (`--tu-ratio`) as reference lines.
     #[arg(long)]
     pub tl: Option<f64>,
+    /// t_U as a multiple of t_L for the reference lines.
+    #[arg(long, value_name = "RATIO", default_value_t = Settings::default().t_u_ratio)]
+    pub tu_ratio: f64,
     #[command(flatten)]
     pub load: LoadArgs,
 }
@@ -123,7 +156,12 @@ pub struct PlotCmd {
 /// Runs `mocap plot`.
 pub fn run_plot(c: &PlotCmd) -> Result<()> {
     let a = load(&c.a, &c.load)?;
-    let b = load_b(&a, &c.b, &c.load)?;
+    let db = if is_mcz(&c.b) {
+        Some(common::builtin_database()?)
+    } else {
+        None
+    };
+    let b = load_b(&a, &c.b, &c.load, db.as_ref())?;
     let opts = PlotOptions {
         title: format!(
             "{} vs {}: per-joint error over time",
@@ -131,6 +169,7 @@ pub fn run_plot(c: &PlotCmd) -> Result<()> {
             stem(&c.b)
         ),
         t_l: c.tl,
+        t_u_ratio: c.tu_ratio,
         ..PlotOptions::default()
     };
     mocap_viewer::plot_errors_with(&a, &b, &c.out, &opts)?;

@@ -424,6 +424,33 @@ fn stream_bench_prints_its_figures() {
     assert!(e.contains("--streams"), "{e}");
 }
 
+/// `stream-bench` takes the same threshold options as `encode` and codes
+/// with them: its parameters line shows them, and its stream is exactly the
+/// size of the packet file `encode --stream` writes with the same options.
+#[test]
+fn stream_bench_applies_the_threshold_options() {
+    let s = Scratch::new("stream-bench-thresholds");
+    let clip = synthetic_clip(&s, 120);
+    let mcs = s.path("t.mcs");
+    let opts = ["--tu-ratio", "3.5", "--tpos-cm", "0.75", "--tl", "0.02"];
+    encode(&clip, &mcs, &[&["--stream"][..], &opts[..]].concat());
+    let written = std::fs::metadata(&mcs).unwrap().len();
+    let bench = |extra: &[&str]| {
+        let mut args = vec!["stream-bench", &clip.0, "--asf", &clip.1, "--fps", "30"];
+        args.extend_from_slice(extra);
+        ok(&args)
+    };
+    let out = bench(&opts);
+    for want in ["t_L 0.02", "t_U 3.5 x t_L", "t_pos 0.75 cm"] {
+        assert!(out.contains(want), "{want}:\n{out}");
+    }
+    let per_stream = |out: &str| value_after(out, "stream:", "packets,");
+    assert_eq!(per_stream(&out), written as f64, "{out}");
+    let default = bench(&["--tl", "0.02"]);
+    assert!(default.contains("t_U 2 x t_L, t_pos 0.1 cm"), "{default}");
+    assert_ne!(per_stream(&default), per_stream(&out), "{default}\n{out}");
+}
+
 #[test]
 fn packet_file_errors_are_one_line() {
     let s = Scratch::new("stream-errors");

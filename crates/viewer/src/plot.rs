@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use mocap_codec::Settings;
 use mocap_io::clip::Clip;
 use plotters::prelude::*;
 
@@ -19,7 +20,7 @@ pub struct PlotOptions {
     pub size: (u32, u32),
     /// Reference `t_L` drawn as a line (with `t_U = t_u_ratio * t_L`).
     pub t_l: Option<f64>,
-    /// `t_U / t_L`.
+    /// `t_U / t_L` (default: the codec's, [`Settings::t_u_ratio`]).
     pub t_u_ratio: f64,
     /// Bounds on the input.
     pub limits: Limits,
@@ -31,7 +32,7 @@ impl Default for PlotOptions {
             title: "per-joint error over time".into(),
             size: (1200, 800),
             t_l: None,
-            t_u_ratio: 2.0,
+            t_u_ratio: Settings::default().t_u_ratio,
             limits: Limits::default(),
         }
     }

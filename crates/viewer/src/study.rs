@@ -42,7 +42,8 @@ pub struct StudyOptions {
     /// Length of the excerpt, in seconds (`None`: to the end). Each clip is
     /// embedded once per level, so long excerpts make large pages.
     pub max_seconds: Option<f64>,
-    /// `t_U / t_L` of the distorted versions (paper: 2).
+    /// `t_U / t_L` of the distorted versions (default: the codec's,
+    /// [`Settings::t_u_ratio`], which is the paper's 2).
     pub t_u_ratio: f64,
     /// Page title.
     pub title: String,
@@ -58,7 +59,7 @@ impl Default for StudyOptions {
             config: Config::paper(),
             start_seconds: 0.0,
             max_seconds: Some(8.0),
-            t_u_ratio: 2.0,
+            t_u_ratio: Settings::default().t_u_ratio,
             title: "Which motion looks more natural?".into(),
             use_database: true,
             limits: Limits::default(),

@@ -1,5 +1,6 @@
 //! The side-by-side viewer page.
 
+use mocap_codec::Settings;
 use mocap_io::clip::Clip;
 use serde::Serialize;
 
@@ -29,7 +30,7 @@ pub struct ViewOptions {
     pub labels: [String; 2],
     /// `t_L` the error colours are scaled to (red at the joint's threshold).
     pub t_l: f64,
-    /// `t_U / t_L`.
+    /// `t_U / t_L` (default: the codec's, [`Settings::t_u_ratio`]).
     pub t_u_ratio: f64,
     /// Initial layout (the page can switch).
     pub layout: Layout,
@@ -42,8 +43,8 @@ impl Default for ViewOptions {
         ViewOptions {
             title: "mocap view".into(),
             labels: ["A".into(), "B".into()],
-            t_l: 0.01,
-            t_u_ratio: 2.0,
+            t_l: Settings::default().t_l,
+            t_u_ratio: Settings::default().t_u_ratio,
             layout: Layout::Side,
             limits: Limits::default(),
         }

@@ -1,0 +1,94 @@
+//! The codec options, defined once for every command that encodes, and the
+//! one function that turns them into [`Settings`]: a command cannot miss an
+//! option or fill a field differently from another.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use mocap_codec::{ResidualMode, Settings};
+
+use crate::DbArgs;
+
+/// Segment length: shared by the encoders and by `train`, which must
+/// segment its clips as the encoder will.
+#[derive(Args, Clone, Debug)]
+pub(crate) struct SegmentArgs {
+    /// Longest segment S_M in frames (the delay bound).
+    #[arg(long, value_name = "FRAMES", default_value_t = Settings::default().s_m)]
+    pub sm: usize,
+}
+
+/// Options of every command that encodes (`encode`, `stream-bench`,
+/// `view --encode`).
+#[derive(Args, Clone, Debug)]
+#[command(next_help_heading = "Codec options")]
+pub(crate) struct CodecArgs {
+    #[command(flatten)]
+    pub db: DbArgs,
+    /// Lower-body threshold t_L (quaternion distance).
+    #[arg(long, value_name = "T_L", default_value_t = Settings::default().t_l)]
+    pub tl: f64,
+    /// Upper-body threshold t_U as a multiple of t_L.
+    #[arg(long, value_name = "RATIO", default_value_t = Settings::default().t_u_ratio)]
+    pub tu_ratio: f64,
+    /// Translation error bound in centimetres.
+    #[arg(long, value_name = "CM", default_value_t = Settings::default().t_pos_cm)]
+    pub tpos_cm: f64,
+    #[command(flatten)]
+    pub segment: SegmentArgs,
+    /// Centimetres per skeleton length unit (default: from the ASF units; 1 for BVH).
+    #[arg(long, value_name = "CM")]
+    pub cm_per_unit: Option<f64>,
+    /// Use the paper's fixed residual rule (zero the smallest half, 10-bit
+    /// quantizer) instead of the bounded search; the error bound no longer holds.
+    #[arg(long)]
+    pub paper_residual: bool,
+    /// Store only the skeleton's fingerprint; decoding then needs `--asf`.
+    #[arg(long)]
+    pub no_skeleton: bool,
+    /// Code every N-th segment of a track without reference to earlier ones
+    /// (1: every segment, so a lost packet costs only its own frames; 0: only
+    /// the first). Default 1 for a stream (`encode --stream`,
+    /// `stream-bench`), else 0.
+    #[arg(long, value_name = "N")]
+    pub intra_period: Option<usize>,
+}
+
+/// What an encoding produces: the two have different loss needs, hence
+/// different default intra periods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Target {
+    /// An `.mcz` container, read whole: only the first segment is intra.
+    Container,
+    /// A packet stream, which may lose packets: every segment is intra.
+    Stream,
+}
+
+impl CodecArgs {
+    /// The codec settings these options select, checked. `use_database` is
+    /// off only for `--no-db`; which database is used (if any fits the
+    /// skeleton) is the caller's choice through [`crate::common::choose_database`].
+    pub(crate) fn settings(&self, target: Target) -> Result<Settings> {
+        let default_intra = match target {
+            Target::Container => 0,
+            Target::Stream => 1,
+        };
+        let s = Settings {
+            t_l: self.tl,
+            t_u_ratio: self.tu_ratio,
+            t_pos_cm: self.tpos_cm,
+            cm_per_unit: self.cm_per_unit,
+            residual: if self.paper_residual {
+                ResidualMode::Paper
+            } else {
+                ResidualMode::Bounded
+            },
+            use_database: !self.db.no_db,
+            embed_skeleton: !self.no_skeleton,
+            ..Settings::default()
+        }
+        .with_s_m(self.segment.sm)
+        .with_intra_period(self.intra_period.unwrap_or(default_intra));
+        s.validate().context("bad codec options")?;
+        Ok(s)
+    }
+}
