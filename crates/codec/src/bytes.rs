@@ -18,7 +18,7 @@ fn error(what: &str, e: ReadError) -> Error {
     match e {
         ReadError::Truncated { .. } => Error::Truncated(format!("{what}: {e}")),
         ReadError::VarintOverflow | ReadError::VarintOverlong | ReadError::VarintTooLong => {
-            Error::Malformed(format!("{what}: {e}"))
+            Error::malformed_at("bad field", format!("{what}: {e}"))
         }
     }
 }
@@ -58,7 +58,10 @@ impl<'a> ByteReader<'a> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(Error::Malformed(format!("{what}: non-finite value")))
+            Err(Error::malformed_at(
+                "non-finite value",
+                format!("{what}: non-finite value"),
+            ))
         }
     }
     /// Reads a canonical LEB128 varint of at most 64 bits.
@@ -80,7 +83,9 @@ impl<'a> ByteReader<'a> {
     /// Reads a length-prefixed byte string of at most `limit` bytes.
     pub fn bytes(&mut self, what: &'static str, limit: u64) -> Result<&'a [u8]> {
         let n = self.bounded(what, limit)?;
-        let n = usize::try_from(n).map_err(|_| Error::Malformed(format!("{what}: length")))?;
+        let n = usize::try_from(n).map_err(|_| {
+            Error::malformed_at("length does not fit memory", format!("{what}: length"))
+        })?;
         self.take(n, what)
     }
 }
@@ -107,7 +112,7 @@ mod tests {
         assert_eq!(r.bytes("f", 10).unwrap(), b"abc");
         assert!(matches!(r.u8("g"), Err(Error::Truncated(_))));
         let mut r = ByteReader::new(&[0x80, 0x00]);
-        assert!(matches!(r.varint("h"), Err(Error::Malformed(_))));
+        assert!(matches!(r.varint("h"), Err(Error::Malformed { .. })));
         let mut r = ByteReader::new(&[5]);
         assert!(matches!(
             r.bounded("i", 4),
@@ -118,7 +123,7 @@ mod tests {
     #[test]
     fn messages_name_the_field() {
         let msg = |e: Error| match e {
-            Error::Truncated(m) | Error::Malformed(m) => m,
+            Error::Truncated(m) | Error::Malformed { detail: m, .. } => m,
             other => panic!("{other:?}"),
         };
         let mut r = ByteReader::new(&[1, 2]);

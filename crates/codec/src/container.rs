@@ -208,9 +208,7 @@ pub fn read<'a>(
         });
     }
     if bytes.len() < MAGIC.len() || bytes[..4] != MAGIC {
-        return Err(Error::Malformed(
-            "not a mocap-codec stream (bad magic)".into(),
-        ));
+        return Err(Error::malformed("not a mocap-codec stream (bad magic)"));
     }
     if bytes.len() < 10 {
         return Err(Error::Truncated(
@@ -241,17 +239,17 @@ pub fn read<'a>(
     let t_u_ratio = r.f64("t_u_ratio")?;
     let t_pos = r.f64("t_pos")?;
     if !(t_l > 0.0 && t_u_ratio > 0.0 && t_pos > 0.0) {
-        return Err(Error::Malformed("non-positive thresholds".into()));
+        return Err(Error::malformed("non-positive thresholds"));
     }
     let s_m = r.bounded("s_m", limits.max_segment as u64)? as usize;
     let s_min = r.bounded("s_min", s_m as u64)? as usize;
     if s_m < 1 || s_min < 1 {
-        return Err(Error::Malformed("segment bounds".into()));
+        return Err(Error::malformed("segment bounds"));
     }
     let intra_period = if flags & 8 != 0 {
         let p = r.bounded("intra period", crate::settings::MAX_INTRA_PERIOD as u64)?;
         if p == 0 {
-            return Err(Error::Malformed("intra period flag with period 0".into()));
+            return Err(Error::malformed("intra period flag with period 0"));
         }
         p as usize
     } else {
@@ -261,18 +259,26 @@ pub fn read<'a>(
     let fps = r.f64("fps")?;
     let frame_time = r.f64("frame time")?;
     if !(fps > 0.0 && frame_time > 0.0) {
-        return Err(Error::Malformed("non-positive frame rate".into()));
+        return Err(Error::malformed("non-positive frame rate"));
     }
     let frames = r.bounded("frames", limits.max_frames as u64)? as usize;
     let angle = match r.u8("angle unit")? {
         0 => AngleUnit::Degrees,
         1 => AngleUnit::Radians,
-        a => return Err(Error::Malformed(format!("angle unit {a}"))),
+        a => {
+            return Err(Error::malformed_at(
+                "unknown angle unit",
+                format!("angle unit {a}"),
+            ))
+        }
     };
     let first_frame_number = r.varint("first frame number")?;
     let kind = r.u8("skeleton kind")?;
     if kind > 1 {
-        return Err(Error::Malformed(format!("skeleton kind {kind}")));
+        return Err(Error::malformed_at(
+            "unknown skeleton kind",
+            format!("skeleton kind {kind}"),
+        ));
     }
     let embedded = flags & 1 != 0;
     let io_limits = mocap_io::Limits {
@@ -284,14 +290,18 @@ pub fn read<'a>(
     let (skeleton, fingerprint) = if embedded {
         let raw_len = r.bounded("skeleton text length", limits.max_skeleton_bytes)? as usize;
         let z = r.bytes("skeleton", limits.max_skeleton_bytes)?;
-        let text = miniz_oxide::inflate::decompress_to_vec_with_limit(z, raw_len)
-            .map_err(|e| Error::Malformed(format!("skeleton does not inflate: {e:?}")))?;
+        let text = miniz_oxide::inflate::decompress_to_vec_with_limit(z, raw_len).map_err(|e| {
+            Error::malformed_at(
+                "embedded skeleton does not inflate",
+                format!("skeleton does not inflate: {e:?}"),
+            )
+        })?;
         if text.len() != raw_len {
-            return Err(Error::Malformed("skeleton length mismatch".into()));
+            return Err(Error::malformed("skeleton length mismatch"));
         }
         let fp = fnv1a(&text);
         let text = std::str::from_utf8(&text)
-            .map_err(|_| Error::Malformed("skeleton text is not UTF-8".into()))?;
+            .map_err(|_| Error::malformed("skeleton text is not UTF-8"))?;
         let s = if kind == 0 {
             mocap_io::asf::parse_str(text, &io_limits)?
         } else {
@@ -312,8 +322,8 @@ pub fn read<'a>(
     let mut amc_header = Vec::with_capacity(lines.min(64));
     for _ in 0..lines {
         let b = r.bytes("AMC header line", MAX_HEADER_LINE_BYTES as u64)?;
-        let s = std::str::from_utf8(b)
-            .map_err(|_| Error::Malformed("AMC header line is not UTF-8".into()))?;
+        let s =
+            std::str::from_utf8(b).map_err(|_| Error::malformed("AMC header line is not UTF-8"))?;
         amc_header.push(s.to_string());
     }
     let nj = skeleton.joints.len();
@@ -329,10 +339,10 @@ pub fn read<'a>(
         .collect();
     let payload = r.bytes("payload", limits.max_stream_bytes)?;
     if r.remaining() != 0 {
-        return Err(Error::Malformed(format!(
-            "{} bytes after the payload",
-            r.remaining()
-        )));
+        return Err(Error::malformed_at(
+            "bytes after the payload",
+            format!("{} bytes after the payload", r.remaining()),
+        ));
     }
     Ok(Parsed {
         header: Header {

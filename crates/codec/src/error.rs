@@ -8,9 +8,15 @@
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// The stream is not a valid container.
-    #[error("malformed stream: {0}")]
-    Malformed(String),
+    /// The stream is not a valid container or packet sequence: `what` names
+    /// the rule it breaks, `detail` the values found (may be empty).
+    #[error("malformed stream: {what}{}", if detail.is_empty() { String::new() } else { format!(" ({detail})") })]
+    Malformed {
+        /// Which rule the input breaks.
+        what: &'static str,
+        /// The offending values.
+        detail: String,
+    },
     /// The stream ends early.
     #[error("truncated stream: {0}")]
     Truncated(String),
@@ -81,6 +87,22 @@ pub enum Error {
 }
 
 impl Error {
+    /// An [`Error::Malformed`] without detail.
+    pub(crate) fn malformed(what: &'static str) -> Self {
+        Error::Malformed {
+            what,
+            detail: String::new(),
+        }
+    }
+
+    /// An [`Error::Malformed`] with the values found.
+    pub(crate) fn malformed_at(what: &'static str, detail: impl Into<String>) -> Self {
+        Error::Malformed {
+            what,
+            detail: detail.into(),
+        }
+    }
+
     /// An [`Error::Internal`]; panics in debug builds, where a broken
     /// invariant should stop the tests.
     pub(crate) fn internal(what: &'static str) -> Self {

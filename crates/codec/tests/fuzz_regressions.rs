@@ -39,7 +39,7 @@ fn first_frame_number_overflows() {
         "4d4f435a01017b14ae47e17a843f00000000000000409a9999999999b93f20100000000000000000\
          d12551f701003e409f4abcf20f11a13f3000babababababababababa678727cc",
     ));
-    assert!(matches!(r, Err(Error::Malformed(_))), "{r:?}");
+    assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
 }
 
 /// An embedded skeleton whose deflate data is corrupt.
@@ -49,7 +49,7 @@ fn embedded_skeleton_does_not_inflate() {
         "4d4f435a01017b15ae47e17a643f0000000000000040894422914824923f20103be6064da103a374\
          0000000000005e40111111111111813f30000100320a037db43ffdc959b79fb1a937f627",
     ));
-    assert!(matches!(r, Err(Error::Malformed(_))), "{r:?}");
+    assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
 }
 
 /// A real stream (a short BVH clip) with payload bytes changed: found failing

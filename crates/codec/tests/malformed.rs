@@ -151,7 +151,7 @@ fn appended_bytes_are_an_error() {
         assert!(
             matches!(
                 decode(&name, &dec, &longer, None),
-                Err(Error::Malformed(_) | Error::Truncated(_))
+                Err(Error::Malformed { .. } | Error::Truncated(_))
             ),
             "{name} + 1 byte, CRC fixed"
         );
@@ -173,7 +173,7 @@ fn every_single_bit_flip_is_an_error() {
                 // The magic and version are checked before the CRC; every
                 // later byte, the CRC itself included, is covered by it.
                 match i {
-                    0..=3 => assert!(matches!(r, Err(Error::Malformed(_))), "{what}: {r:?}"),
+                    0..=3 => assert!(matches!(r, Err(Error::Malformed { .. })), "{what}: {r:?}"),
                     4 => assert!(matches!(r, Err(Error::Unsupported(_))), "{what}: {r:?}"),
                     _ => assert!(matches!(r, Err(Error::Checksum { .. })), "{what}: {r:?}"),
                 }

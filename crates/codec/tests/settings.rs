@@ -465,7 +465,7 @@ fn encoder_output_always_decodes() {
                 Err(e) => assert!(
                     !matches!(
                         e,
-                        Error::Malformed(_) | Error::Truncated(_) | Error::Checksum { .. }
+                        Error::Malformed { .. } | Error::Truncated(_) | Error::Checksum { .. }
                     ),
                     "{what} (embed {embed}): caller input reported as a stream error: {e}"
                 ),

@@ -110,7 +110,7 @@ fn oversized_and_foreign_packets_are_typed_errors() {
     let mut dec = StreamDecoder::new(Some(db())).unwrap();
     let mut h = header_bytes(&p);
     h.push(0);
-    assert!(matches!(dec.push_packet(&h), Err(Error::Malformed(_))));
+    assert!(matches!(dec.push_packet(&h), Err(Error::Malformed { .. })));
     // ... and the decoder goes on.
     dec.push_packet(&header_bytes(&p)).unwrap();
 }
@@ -341,16 +341,16 @@ fn end_packets_must_agree_with_the_segments() {
     }
     assert!(matches!(
         dec.push_packet(&end(80)),
-        Err(Error::Malformed(_))
+        Err(Error::Malformed { .. })
     ));
     assert!(matches!(
         dec.push_packet(&end(64)),
-        Err(Error::Malformed(_))
+        Err(Error::Malformed { .. })
     ));
     dec.push_packet(&end(70)).unwrap();
     assert!(matches!(
         dec.push_packet(&end(71)),
-        Err(Error::Malformed(_))
+        Err(Error::Malformed { .. })
     ));
     dec.finish().unwrap();
     let mut n = 0;

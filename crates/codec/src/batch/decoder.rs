@@ -131,17 +131,20 @@ fn decode_rotations(
                 let m = seg
                     .symbols
                     .len
-                    .ok_or_else(|| Error::Malformed("segment lengths without a model".into()))?;
+                    .ok_or_else(|| Error::malformed("segment lengths without a model"))?;
                 dec.next(m)? as usize
             }
             Segmentation::Fixed => seg.clip.s_m.min(n - track.len()),
         };
         if len == 0 || len > n - track.len() {
-            return Err(Error::Malformed(format!(
-                "segment of {len} frames at frame {} of joint `{}`",
-                track.len(),
-                seg.clip.joints[j].name
-            )));
+            return Err(Error::malformed_at(
+                "segment length outside the track",
+                format!(
+                    "segment of {len} frames at frame {} of joint `{}`",
+                    track.len(),
+                    seg.clip.joints[j].name
+                ),
+            ));
         }
         let prev = if seg.clip.is_intra(si) {
             (DQuat::IDENTITY, DQuat::IDENTITY)

@@ -52,9 +52,10 @@ impl SegmentDecoder<'_, '_> {
             None => (&String::new(), None),
         };
         let rot: &RotParams = rot.ok_or_else(|| {
-            Error::Malformed(format!(
-                "rotation segment of a joint without rotation DOFs: joint {j}"
-            ))
+            Error::malformed_at(
+                "rotation segment of a joint without rotation DOFs",
+                format!("rotation segment of a joint without rotation DOFs: joint {j}"),
+            )
         })?;
         let mode = dec.next(self.symbols.mode)?;
         let kind = match mode / 2 {
@@ -62,9 +63,12 @@ impl SegmentDecoder<'_, '_> {
             1 => Predictor::Extrapolate,
             _ => {
                 let m = self.symbols.prim.get(j).copied().flatten().ok_or_else(|| {
-                    Error::Malformed(format!(
-                        "primitive predictor on a joint without primitives: joint `{name}`"
-                    ))
+                    Error::malformed_at(
+                        "primitive predictor on a joint without primitives",
+                        format!(
+                            "primitive predictor on a joint without primitives: joint `{name}`"
+                        ),
+                    )
                 })?;
                 let id = dec.next(m)?;
                 if mode / 2 == 2 {
@@ -78,9 +82,10 @@ impl SegmentDecoder<'_, '_> {
         let prim = match (kind, db_joint) {
             (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) => {
                 Some(db.primitive(k, id as usize).ok_or_else(|| {
-                    Error::Malformed(format!(
-                        "primitive id out of range: id {id} on joint `{name}`"
-                    ))
+                    Error::malformed_at(
+                        "primitive id out of range",
+                        format!("primitive id out of range: id {id} on joint `{name}`"),
+                    )
                 })?)
             }
             _ => None,
@@ -102,7 +107,10 @@ impl SegmentDecoder<'_, '_> {
             st.residual_segments += 1;
             let k = dec.next(self.symbols.step)?;
             let step = rot.grid.step(k).ok_or_else(|| {
-                Error::Malformed(format!("step index outside the grid: index {k}"))
+                Error::malformed_at(
+                    "step index outside the grid",
+                    format!("step index outside the grid: index {k}"),
+                )
             })?;
             self.coefficients(dec, self.symbols.rot, len, step, sc)?;
             st.nonzero += sc.q.iter().filter(|v| **v != 0).count();
@@ -154,7 +162,10 @@ impl SegmentDecoder<'_, '_> {
             st.translation_segments.1 += 1;
             let k = dec.next(self.symbols.tstep)?;
             let step = self.clip.trans_grid.step(k).ok_or_else(|| {
-                Error::Malformed(format!("step index outside the grid: index {k}"))
+                Error::malformed_at(
+                    "step index outside the grid",
+                    format!("step index outside the grid: index {k}"),
+                )
             })?;
             self.coefficients(dec, self.symbols.trans, len, step, sc)?;
             for (i, p) in sc.tpred.iter().enumerate() {

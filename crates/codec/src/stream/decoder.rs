@@ -356,7 +356,10 @@ impl<'d> StreamDecoder<'d> {
             }
         };
         if raw.len != bytes.len() {
-            let e = Error::Malformed(format!("{} bytes after the packet", bytes.len() - raw.len));
+            let e = Error::malformed_at(
+                "bytes after the packet",
+                format!("{} bytes after the packet", bytes.len() - raw.len),
+            );
             self.events.push_back(Event::Rejected(e.to_string()));
             return Err(e);
         }
@@ -453,7 +456,7 @@ impl<'d> StreamDecoder<'d> {
         let parsed = container::read(container_bytes, self.skeleton.as_ref(), &self.limits)?;
         let h = parsed.header;
         if h.segmentation != crate::Segmentation::Fixed || h.frames != 0 {
-            return Err(Error::Malformed("stream header of a clip container".into()));
+            return Err(Error::malformed("stream header of a clip container"));
         }
         let skel = parsed.skeleton;
         let db = resolve_database(h.database, self.db)?;
@@ -503,15 +506,19 @@ impl<'d> StreamDecoder<'d> {
         });
         let exact = a.short_period.is_some();
         if (a.started && total < covered) || (exact && total != covered) {
-            return Err(Error::Malformed(format!(
-                "end packet says {total} frames, segments cover {covered}"
-            )));
+            return Err(Error::malformed_at(
+                "end packet frame count disagrees with the segments",
+                format!("end packet says {total} frames, segments cover {covered}"),
+            ));
         }
         if a.end_frames.is_some_and(|e| e != total) {
-            return Err(Error::Malformed(format!(
-                "end packet says {total} frames, an earlier one {}",
-                a.end_frames.unwrap_or(0)
-            )));
+            return Err(Error::malformed_at(
+                "end packets disagree on the frame count",
+                format!(
+                    "end packet says {total} frames, an earlier one {}",
+                    a.end_frames.unwrap_or(0)
+                ),
+            ));
         }
         a.end_frames = Some(total);
         Ok(Accepted::End)
@@ -586,7 +593,7 @@ impl<'d> StreamDecoder<'d> {
         let a = self
             .st
             .take()
-            .ok_or_else(|| Error::Malformed("no stream header in the packets".into()))?;
+            .ok_or_else(|| Error::malformed("no stream header in the packets"))?;
         let n = a.skeleton.joints.len();
         let first = frames.first().map_or(0, |f| f.index);
         let first = if a.late_join { first } else { 0 };
@@ -614,7 +621,7 @@ impl<'d> StreamDecoder<'d> {
         let mut filled: Vec<Frame> = Vec::with_capacity(end.saturating_sub(first));
         for f in frames {
             if f.index < first + filled.len() {
-                return Err(Error::Malformed("frames out of order".into()));
+                return Err(Error::malformed("frames out of order"));
             }
             while first + filled.len() < f.index {
                 let h = held(first + filled.len(), filled.last());
@@ -697,17 +704,21 @@ fn validate_segment(
 ) -> Result<Option<(usize, usize)>> {
     let s_m = a.header.s_m;
     if b.first_frame % s_m != 0 || b.frames == 0 || b.frames > s_m {
-        return Err(Error::Malformed(format!(
-            "segment packet frames {}+{} do not fit S_M = {s_m}",
-            b.first_frame, b.frames
-        )));
+        return Err(Error::malformed_at(
+            "segment packet frames do not fit S_M",
+            format!(
+                "segment packet frames {}+{} do not fit S_M = {s_m}",
+                b.first_frame, b.frames
+            ),
+        ));
     }
     let range = b.first_joint..b.first_joint + b.joints;
-    let g = a
-        .groups
-        .iter()
-        .position(|r| *r == range)
-        .ok_or_else(|| Error::Malformed(format!("joints {range:?} are not a packet group")))?;
+    let g = a.groups.iter().position(|r| *r == range).ok_or_else(|| {
+        Error::malformed_at(
+            "segment joints are not a packet group",
+            format!("joints {range:?} are not a packet group"),
+        )
+    })?;
     let p = b.first_frame / s_m;
     if (p, g) < a.next {
         events.push_back(Event::Late {
@@ -718,25 +729,29 @@ fn validate_segment(
     if let Some(end) = a.end_frames {
         // The end packet fixes every period's frame count.
         if b.first_frame >= end || b.frames != s_m.min(end - b.first_frame) {
-            return Err(Error::Malformed(format!(
-                "segment of frames {}+{} in a stream of {end} frames",
-                b.first_frame, b.frames
-            )));
+            return Err(Error::malformed_at(
+                "segment beyond the end packet frame count",
+                format!(
+                    "segment of frames {}+{} in a stream of {end} frames",
+                    b.first_frame, b.frames
+                ),
+            ));
         }
     }
     // Only the last period may be short, and a period has one frame count.
     if let Some(q) = a.short_period {
         if p > q || (p == q && b.frames != a.short_frames) {
-            return Err(Error::Malformed(format!(
-                "segment of period {p} after the short last period {q}"
-            )));
+            return Err(Error::malformed_at(
+                "segment after the short last period",
+                format!("segment of period {p} after the short last period {q}"),
+            ));
         }
     }
     if b.frames < s_m && p < a.newest {
-        return Err(Error::Malformed(format!(
-            "short segment in period {p} before period {}",
-            a.newest
-        )));
+        return Err(Error::malformed_at(
+            "short segment before the last period",
+            format!("short segment in period {p} before period {}", a.newest),
+        ));
     }
     if let Some(f) = p
         .checked_sub(a.base)
@@ -744,10 +759,10 @@ fn validate_segment(
         .and_then(|pb| pb.frames)
     {
         if f != b.frames {
-            return Err(Error::Malformed(format!(
-                "period {p} has {f} and {} frames in two packets",
-                b.frames
-            )));
+            return Err(Error::malformed_at(
+                "packets of one period disagree on its frames",
+                format!("period {p} has {f} and {} frames in two packets", b.frames),
+            ));
         }
     }
     Ok(Some((p, g)))
@@ -801,7 +816,7 @@ fn decode_segment(
             .clip
             .joints
             .get(j)
-            .ok_or_else(|| Error::Malformed("joint index".into()))?;
+            .ok_or_else(|| Error::malformed("joint index"))?;
         let mut st = JointStats::default();
         let mut r = Vec::new();
         if jp.rot.is_some() {
@@ -936,7 +951,7 @@ fn commit_segment(
     let pb = a
         .pending
         .get_mut(idx)
-        .ok_or_else(|| Error::Malformed("period buffer".into()))?;
+        .ok_or_else(|| Error::malformed("period buffer"))?;
     pb.frames = Some(b.frames);
     for (k, j) in range.clone().enumerate() {
         let status = if intra || !a.tainted[j] {

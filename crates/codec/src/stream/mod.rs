@@ -67,7 +67,7 @@ pub use models::{default_stream_models, train_stream_models, StreamModels};
 pub use packet::{Packet, PacketKind, PacketReader};
 
 use crate::bytes::{ByteReader, ByteWriter};
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// Largest container header a header packet may carry (the skeleton is
 /// bounded separately by the decoder's limits).
@@ -112,9 +112,7 @@ pub fn parse_end_body(body: &[u8], max_frames: usize) -> Result<usize> {
     let mut r = ByteReader::new(body);
     let n = r.bounded("frame count", max_frames as u64)? as usize;
     if r.remaining() != 0 {
-        return Err(crate::Error::Malformed(
-            "bytes after the end packet's frame count".into(),
-        ));
+        return Err(Error::malformed("bytes after the end packet's frame count"));
     }
     Ok(n)
 }
@@ -127,10 +125,10 @@ pub(crate) fn read_header_body(body: &[u8]) -> Result<(&[u8], u64, usize)> {
     let m = r.u64("stream models fingerprint")?;
     let per = r.bounded("joints per packet", 1 << 16)? as usize;
     if r.remaining() != 0 {
-        return Err(crate::Error::Malformed(format!(
-            "{} bytes after the stream header",
-            r.remaining()
-        )));
+        return Err(Error::malformed_at(
+            "bytes after the stream header",
+            format!("{} bytes after the stream header", r.remaining()),
+        ));
     }
     Ok((c, m, per))
 }

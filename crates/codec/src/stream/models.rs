@@ -79,7 +79,7 @@ impl StreamModels {
     /// Parses the serialized form; the whole input must be used.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         if bytes.len() < 5 || bytes[..4] != MAGIC {
-            return Err(Error::Malformed("not stream models (bad magic)".into()));
+            return Err(Error::malformed("not stream models (bad magic)"));
         }
         if bytes[4] != VERSION {
             return Err(Error::Unsupported(format!(
@@ -93,10 +93,13 @@ impl StreamModels {
             let rest = bytes.get(*pos..).unwrap_or(&[]);
             let (m, used) = CategoricalModel::read_from(rest, &limits)?;
             if m.alphabet_size() != want {
-                return Err(Error::Malformed(format!(
-                    "stream model alphabet {} (expected {want})",
-                    m.alphabet_size()
-                )));
+                return Err(Error::malformed_at(
+                    "stream model of the wrong alphabet",
+                    format!(
+                        "stream model alphabet {} (expected {want})",
+                        m.alphabet_size()
+                    ),
+                ));
             }
             *pos += used;
             Ok(m)
@@ -109,8 +112,8 @@ impl StreamModels {
             let rest = bytes.get(*pos..).unwrap_or(&[]);
             let (m, used) = CtxModelSet::read_from(rest, &limits)?;
             if m.classes() != CLASSES || m.stride() != 3 {
-                return Err(Error::Malformed(
-                    "stream coefficient models of another shape".into(),
+                return Err(Error::malformed(
+                    "stream coefficient models of another shape",
                 ));
             }
             *pos += used;
@@ -119,10 +122,10 @@ impl StreamModels {
         let rot = ctx(&mut pos)?;
         let trans = ctx(&mut pos)?;
         if pos != bytes.len() {
-            return Err(Error::Malformed(format!(
-                "{} bytes after the stream models",
-                bytes.len() - pos
-            )));
+            return Err(Error::malformed_at(
+                "bytes after the stream models",
+                format!("{} bytes after the stream models", bytes.len() - pos),
+            ));
         }
         Ok(StreamModels {
             mode,

@@ -105,7 +105,7 @@ pub fn write(kind: PacketKind, stream_id: u32, seq: u64, body: &[u8]) -> Vec<u8>
 pub fn parse(bytes: &[u8], max_bytes: usize) -> Result<RawPacket<'_>> {
     let mut r = ByteReader::new(bytes);
     if r.take(2, "packet sync")? != SYNC {
-        return Err(Error::Malformed("no packet sync bytes".into()));
+        return Err(Error::malformed("no packet sync bytes"));
     }
     let code = r.u8("packet kind")?;
     let kind = match code {
