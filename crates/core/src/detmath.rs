@@ -1,1 +1,227 @@
-//! (filled in by the split)
+//! Transcendental functions with the same bits on every platform.
+//!
+//! `f64::sin`, `f64::atan2`, `f64::exp`, ... call the platform's C library,
+//! whose results may differ in the last bit between systems (glibc, musl,
+//! macOS, MSVC) or versions. Every value that decides what the encoder writes,
+//! or what the decoder reconstructs, goes through this module instead, so a
+//! clip encodes to the same bytes and decodes to the same values everywhere.
+//!
+//! The functions are those of the pure-Rust [`libm`] crate (a port of musl's
+//! math library): plain IEEE-754 arithmetic in a fixed order. Rust never
+//! contracts `a * b + c` into a fused multiply-add on its own, and the only
+//! hardware paths `libm` takes (`sqrt`, `fma`, `floor`, `ceil`, `trunc`,
+//! `rint`) are correctly rounded, so software and hardware give the same bits.
+//! Accuracy is within 1 ulp of the exact result (musl's bound).
+//!
+//! Basic arithmetic, `sqrt`, `abs`, `floor`, `round`, `mul_add`, `powi(2)`
+//! and `to_radians`/`to_degrees` (a multiplication by a constant) are
+//! already exact or fixed by IEEE-754 and need no wrapper.
+//!
+//! The one exception is a 32-bit x86 target without SSE2, where `f64`
+//! arithmetic itself runs on the x87 unit with extended intermediates; no
+//! library can make those bits match.
+
+/// Sine of `x` (radians).
+#[inline]
+pub fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+
+/// Cosine of `x` (radians).
+#[inline]
+pub fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+
+/// `(sin x, cos x)` with one argument reduction; the same bits as
+/// [`sin`] and [`cos`] called separately.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+
+/// Arctangent of `x`, in `[-pi/2, pi/2]`.
+#[inline]
+pub fn atan(x: f64) -> f64 {
+    libm::atan(x)
+}
+
+/// Four-quadrant arctangent of `y / x`, in `[-pi, pi]` (the signs of both
+/// arguments pick the quadrant, as for `f64::atan2`).
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+
+/// Arcsine of `x`, in `[-pi/2, pi/2]`; NaN outside `[-1, 1]`.
+#[inline]
+pub fn asin(x: f64) -> f64 {
+    libm::asin(x)
+}
+
+/// Arccosine of `x`, in `[0, pi]`; NaN outside `[-1, 1]`.
+#[inline]
+pub fn acos(x: f64) -> f64 {
+    libm::acos(x)
+}
+
+/// `e^x`.
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    libm::exp(x)
+}
+
+/// `2^x`; exact for integer `x` in the normal range.
+#[inline]
+pub fn exp2(x: f64) -> f64 {
+    libm::exp2(x)
+}
+
+/// Natural logarithm of `x`.
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    libm::log(x)
+}
+
+/// Base-2 logarithm of `x`; exact for powers of two.
+#[inline]
+pub fn log2(x: f64) -> f64 {
+    libm::log2(x)
+}
+
+/// `x^y`; exact where the result is representable (e.g. small integer powers
+/// of two).
+#[inline]
+pub fn powf(x: f64, y: f64) -> f64 {
+    libm::pow(x, y)
+}
+
+/// `sqrt(x^2 + y^2)` without intermediate overflow or underflow.
+#[inline]
+pub fn hypot(x: f64, y: f64) -> f64 {
+    libm::hypot(x, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, PI, TAU};
+
+    /// Distance in units in the last place (0 for equal values, counting
+    /// across zero for values of opposite sign).
+    fn ulps(a: f64, b: f64) -> u64 {
+        if a == b {
+            return 0;
+        }
+        // Map the sign-magnitude bit patterns onto a monotone integer line.
+        let key = |v: f64| {
+            let i = v.to_bits() as i64;
+            if i < 0 {
+                i64::MIN - i
+            } else {
+                i
+            }
+        };
+        key(a).abs_diff(key(b))
+    }
+
+    /// `n + 1` evenly spaced points in `[lo, hi]`.
+    fn grid(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
+        (0..=n).map(move |i| lo + (hi - lo) * i as f64 / n as f64)
+    }
+
+    /// Both libraries are within 1 ulp of the exact value, so within 2 of
+    /// each other.
+    const TOL: u64 = 2;
+
+    #[test]
+    fn trig_matches_std() {
+        // Euler angles of mocap files (degrees up to a few turns) halved,
+        // and SLERP angles.
+        for x in grid(-4.0 * TAU, 4.0 * TAU, 40_000).chain([0.0, -0.0, 1e-300, 1e-9, PI]) {
+            assert!(ulps(sin(x), x.sin()) <= TOL, "sin {x}");
+            assert!(ulps(cos(x), x.cos()) <= TOL, "cos {x}");
+            let (s, c) = sin_cos(x);
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (sin(x).to_bits(), cos(x).to_bits())
+            );
+        }
+    }
+
+    #[test]
+    fn inverse_trig_matches_std() {
+        for a in grid(-PI, PI, 20_000) {
+            for r in [1e-12, 0.3, 1.0, 7.0] {
+                let (y, x) = (r * a.sin(), r * a.cos());
+                assert!(ulps(atan2(y, x), y.atan2(x)) <= TOL, "atan2 {y} {x}");
+            }
+            assert!(ulps(atan(a), a.atan()) <= TOL, "atan {a}");
+        }
+        for x in grid(-1.0, 1.0, 20_000) {
+            assert!(ulps(asin(x), x.asin()) <= TOL, "asin {x}");
+            assert!(ulps(acos(x), x.acos()) <= TOL, "acos {x}");
+        }
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+        assert_eq!(atan2(1.0, 0.0), FRAC_PI_2);
+        assert_eq!(acos(1.0), 0.0);
+        assert!(acos(1.0 + 1e-15).is_nan());
+        assert!(atan2(f64::NAN, 1.0).is_nan());
+    }
+
+    #[test]
+    fn exp_log_matches_std() {
+        for x in grid(-40.0, 40.0, 20_000) {
+            assert!(ulps(exp(x), x.exp()) <= TOL, "exp {x}");
+            assert!(ulps(exp2(x), x.exp2()) <= TOL, "exp2 {x}");
+        }
+        for x in grid(1e-6, 1e6, 20_000).chain(grid(0.5, 2.0, 2_000)) {
+            assert!(ulps(ln(x), x.ln()) <= TOL, "ln {x}");
+            assert!(ulps(log2(x), x.log2()) <= TOL, "log2 {x}");
+            assert!(ulps(powf(x, 0.37), x.powf(0.37)) <= TOL, "powf {x}");
+            assert!(
+                ulps(hypot(x, 0.7 * x), x.hypot(0.7 * x)) <= TOL,
+                "hypot {x}"
+            );
+        }
+        for e in -1000..1000 {
+            let p = f64::from(e);
+            assert_eq!(exp2(p), 2f64.powi(e));
+            assert_eq!(log2(2f64.powi(e)), p);
+            assert_eq!(powf(2.0, p / 4.0 * 4.0), 2f64.powi(e));
+        }
+        assert_eq!(hypot(3.0, 4.0), 5.0);
+        assert_eq!(hypot(1e300, 1e300), 1e300 * std::f64::consts::SQRT_2);
+    }
+
+    /// The bits themselves, pinned: a platform or dependency update that
+    /// changed any result in the last place fails here before it changes
+    /// an encoded byte.
+    #[test]
+    fn bits_are_pinned() {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut mix = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for x in grid(-10.0, 10.0, 4_001) {
+            let (s, c) = sin_cos(x);
+            mix(s);
+            mix(c);
+            mix(atan2(x, 1.5));
+            mix(atan(x));
+            mix(exp(x));
+            mix(exp2(x));
+            mix(hypot(x, 0.3));
+            let u = x / 10.0;
+            mix(asin(u));
+            mix(acos(u));
+            let p = x.abs() + 1e-3;
+            mix(ln(p));
+            mix(log2(p));
+            mix(powf(p, 0.37));
+        }
+        assert_eq!(h, 0x25ae_4b7a_e57a_5503, "fold of all results: {h:#018x}");
+    }
+}

@@ -9,14 +9,18 @@
 //! the same rotation (the two Tait-Bryan branches, 2*pi wraps, and the
 //! one-parameter family at gimbal lock) the one closest to the hint is
 //! returned, so values -> quaternion -> values reproduces the input.
+//!
+//! Trigonometry goes through [`mocap_core::detmath`], so every conversion
+//! has the same bits on every platform (these values reach the bitstream).
 
 use glam::{DMat3, DQuat, DVec3, DVec4};
+use mocap_core::detmath;
 
 use crate::model::{Axis, Convention};
 
 /// Rotation by `angle` radians about a coordinate axis.
 pub fn axis_quat(axis: Axis, angle: f64) -> DQuat {
-    let (s, c) = (angle * 0.5).sin_cos();
+    let (s, c) = detmath::sin_cos(angle * 0.5);
     match axis {
         Axis::X => DQuat::from_xyzw(s, 0.0, 0.0, c),
         Axis::Y => DQuat::from_xyzw(0.0, s, 0.0, c),
@@ -51,7 +55,7 @@ pub fn distance(q1: DQuat, q2: DQuat) -> f64 {
 /// Rotation angle between two unit quaternions, in radians (0..=pi).
 pub fn angle_between(q1: DQuat, q2: DQuat) -> f64 {
     let d = DVec4::from(q1).dot(DVec4::from(q2)).abs().min(1.0);
-    2.0 * d.acos()
+    2.0 * detmath::acos(d)
 }
 
 /// Returns `x + 2*pi*k` closest to `h`.
@@ -84,13 +88,13 @@ fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
         let n = mat(axis_quat(ax[0], -a) * q);
         [
             a,
-            (s * n[i][k]).atan2(n[k][k]),
-            (s * n[j][i]).atan2(n[j][j]),
+            detmath::atan2(s * n[i][k], n[k][k]),
+            detmath::atan2(s * n[j][i], n[j][j]),
         ]
     };
     let m = mat(q);
-    let a0 = (-s * m[j][k]).atan2(m[k][k]);
-    let cos_b = m[j][k].hypot(m[k][k]);
+    let a0 = detmath::atan2(-s * m[j][k], m[k][k]);
+    let cos_b = detmath::hypot(m[j][k], m[k][k]);
     // The other Tait-Bryan branch is (a + pi, pi - b, c + pi): the same rotation.
     let v1 = rest(a0);
     let v2 = [v1[0] + pi, pi - v1[1], v1[2] + pi];
@@ -206,8 +210,8 @@ pub fn project_to_axes(q: DQuat, axes: &[Axis], convention: Convention) -> DQuat
 /// Best fit of `q ~ R_p(x) R_r(y)` (product order) as angles.
 fn fit2(q: DQuat, p: Axis, r: Axis, hint: Option<[f64; 2]>) -> [f64; 2] {
     let (u, v) = fit2_uv(q, p, r);
-    let x = 2.0 * u[1].atan2(u[0]);
-    let y = 2.0 * v[1].atan2(v[0]);
+    let x = 2.0 * detmath::atan2(u[1], u[0]);
+    let y = 2.0 * detmath::atan2(v[1], v[0]);
     match hint {
         // Each angle is free up to 2*pi for the rotation it makes.
         Some(h) => [wrap_to(x, h[0]), wrap_to(y, h[1])],
@@ -260,7 +264,7 @@ pub fn quat_to_euler(
         1 => {
             let ax = prod[0].unit();
             let v = DVec3::new(q.x, q.y, q.z).dot(ax);
-            let th = 2.0 * v.atan2(q.w);
+            let th = 2.0 * detmath::atan2(v, q.w);
             res[0] = match hint {
                 Some(_) => wrap_to(th, hprod[0]),
                 None => wrap_to(th, 0.0),

@@ -17,8 +17,8 @@
 //! off 1 by more than [`NORM_TOLERANCE`], is an [`Error`] naming its index;
 //! nothing panics on any input. Results are bit-reproducible across runs
 //! and platforms: the arithmetic is IEEE-754 basic operations and `sqrt` in
-//! a fixed order, with `sin` and `atan2` evaluated by fixed polynomials
-//! rather than the platform's `libm`.
+//! a fixed order, with `sin` and `atan2` from [`mocap_core::detmath`]
+//! rather than the platform's C library.
 //!
 //! ```
 //! use glam::DQuat;
@@ -47,7 +47,6 @@
 //! # Ok::<(), mocap_segment::Error>(())
 //! ```
 
-mod detmath;
 mod error;
 mod quat;
 mod resample;

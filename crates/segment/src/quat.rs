@@ -3,8 +3,8 @@
 
 use glam::{DQuat, DVec4};
 
-use crate::detmath::{atan2_quadrant, sin_quadrant};
 use crate::error::{Error, Result};
+use mocap_core::detmath::{atan2, sin};
 
 /// Largest accepted deviation of an input quaternion's norm from 1.
 ///
@@ -36,11 +36,11 @@ pub fn check_unit(q: DQuat, index: usize) -> Result<()> {
 /// (`a^-1 * b` for unit `a`): unlike `2 * acos|a.b|` it keeps full precision
 /// for the small angles between consecutive mocap frames, where `acos` near
 /// 1 loses half the digits. It is invariant to the scale of `a` and `b`.
-/// `atan2` is evaluated by a fixed polynomial, so the result has the same
+/// `atan2` is [`mocap_core::detmath::atan2`], so the result has the same
 /// bits on every platform.
 pub fn angular_speed(a: DQuat, b: DQuat) -> f64 {
     let d = a.conjugate() * b;
-    2.0 * atan2_quadrant(d.xyz().length(), d.w.abs())
+    2.0 * atan2(d.xyz().length(), d.w.abs())
 }
 
 /// The project's sign-invariant distance between unit quaternions:
@@ -58,9 +58,9 @@ pub fn distance(q1: DQuat, q2: DQuat) -> f64 {
 ///
 /// The angle is taken as `2 * atan2(|a - b|, |a + b|)`, accurate at any
 /// size; below 1e-6 rad the normalized linear blend is used instead.
-/// `sin` and `atan2` are fixed polynomials, so the result has the same bits
-/// on every platform. Inputs are expected to be unit quaternions; NaN
-/// inputs give a NaN result, never a panic.
+/// `sin` and `atan2` come from [`mocap_core::detmath`], so the result has
+/// the same bits on every platform. Inputs are expected to be unit
+/// quaternions; NaN inputs give a NaN result, never a panic.
 pub fn slerp(a: DQuat, b: DQuat, u: f64) -> DQuat {
     let u = u.clamp(0.0, 1.0);
     let av = DVec4::from(a);
@@ -69,12 +69,12 @@ pub fn slerp(a: DQuat, b: DQuat, u: f64) -> DQuat {
         bv = -bv;
     }
     // In [0, pi/2] since a . b >= 0.
-    let theta = 2.0 * atan2_quadrant((av - bv).length(), (av + bv).length());
+    let theta = 2.0 * atan2((av - bv).length(), (av + bv).length());
     let v = if theta < NLERP_BELOW {
         av * (1.0 - u) + bv * u
     } else {
-        let s = sin_quadrant(theta);
-        av * (sin_quadrant((1.0 - u) * theta) / s) + bv * (sin_quadrant(u * theta) / s)
+        let s = sin(theta);
+        av * (sin((1.0 - u) * theta) / s) + bv * (sin(u * theta) / s)
     };
     DQuat::from_vec4(normalized(v))
 }
