@@ -10,8 +10,9 @@ use glam::DVec3;
 use mocap_codec::{
     BodyGroup, BodyMap, Decoder, Encoded, Encoder, ResidualMode, Segmentation, Settings,
 };
+use mocap_io::smoothness::{self, Smoothness};
 use mocap_io::tracks::Tracks;
-use mocap_io::{clip, fk, rotation, Limits, Motion, Skeleton};
+use mocap_io::{clip, rotation, Limits, Motion, Skeleton};
 use mocap_primitives::Database;
 use mocap_segment::{Segment, SegmentConfig};
 
@@ -77,10 +78,26 @@ impl Loaded {
 
 fn points_cm(skel: &Skeleton, motion: &Motion) -> Result<Vec<Vec<DVec3>>> {
     let cm = skel.units.cm_per_unit().unwrap_or(1.0);
-    Ok(fk::poses(skel, motion)?
-        .iter()
-        .map(|p| p.points().into_iter().map(|x| x * cm).collect())
-        .collect())
+    Ok(smoothness::points(skel, motion, cm)?)
+}
+
+/// World points of decoded tracks in cm, on the original's skeleton.
+pub fn tracks_points_cm(clip: &Loaded, tracks: &Tracks) -> Result<Vec<Vec<DVec3>>> {
+    Ok(smoothness::points_of_tracks(
+        &clip.skeleton,
+        tracks,
+        clip.cm_per_unit(),
+    )?)
+}
+
+/// Where a setup's segment seams lie for the smoothness split: the fixed
+/// grid of `S_M` frames, or none (0) for zero-crossing segmentation, whose
+/// cuts differ per joint and are not on that grid.
+pub fn seam_grid(settings: &Settings) -> usize {
+    match settings.segmentation {
+        Segmentation::Fixed => settings.s_m,
+        Segmentation::ZeroCrossing => 0,
+    }
 }
 
 /// Which codec path a row measures.
@@ -185,10 +202,19 @@ pub struct Errors {
     pub max_pos_cm: f64,
     /// Mean joint position error, cm.
     pub mean_pos_cm: f64,
+    /// Acceleration and error-jump figures of the same points, cm.
+    pub smooth: Smoothness,
 }
 
-/// Compares a motion read back from disk with the original clip.
-pub fn errors(orig: &Loaded, skel: &Skeleton, motion: &Motion, map: &BodyMap) -> Result<Errors> {
+/// Compares a motion read back from disk with the original clip; seams of
+/// the smoothness figures every `s_m` frames (0: none, see [`seam_grid`]).
+pub fn errors(
+    orig: &Loaded,
+    skel: &Skeleton,
+    motion: &Motion,
+    map: &BodyMap,
+    s_m: usize,
+) -> Result<Errors> {
     ensure!(
         motion.frame_count() == orig.frames(),
         "{}: decoded {} frames, original {}",
@@ -241,6 +267,7 @@ pub fn errors(orig: &Loaded, skel: &Skeleton, motion: &Motion, map: &BodyMap) ->
         }
     }
     e.mean_pos_cm = if n == 0 { 0.0 } else { sum / n as f64 };
+    e.smooth = smoothness::measure(&orig.points_cm, &pts, s_m)?;
     Ok(e)
 }
 
@@ -354,7 +381,13 @@ pub fn measure(
     );
     let stem = format!("{}_{}", clip.entry.name, setup.slug());
     let (skel, motion) = round_trip(scratch, &stem, &dec.skeleton, &dec.motion, clip.entry.fps)?;
-    let errors = errors(clip, &skel, &motion, &settings.body_map)?;
+    let errors = errors(
+        clip,
+        &skel,
+        &motion,
+        &settings.body_map,
+        seam_grid(&settings),
+    )?;
     let per_frame = |d: Duration| d.as_secs_f64() * 1e6 / clip.frames().max(1) as f64;
     let timing = match (te, td) {
         (Some(e), Some(d)) => Some(Timing {

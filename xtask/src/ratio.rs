@@ -335,7 +335,13 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
             &motion,
             clip.entry.fps,
         )?;
-        let errors = measure::errors(clip, &skel, &back, &settings.body_map)?;
+        let errors = measure::errors(
+            clip,
+            &skel,
+            &back,
+            &settings.body_map,
+            measure::seam_grid(&settings),
+        )?;
         PrimRow {
             setup: base,
             segments: p.segments,
@@ -350,8 +356,8 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     };
     let amc_text = std::fs::read(&clip.path)?;
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
-    let (table1, _) = memo.get(base)?;
-    let stream = crate::streaming::measure(clip, db, m.table1_t_l, table1.payload_bytes)?;
+    let (_, table1) = memo.get(base)?;
+    let stream = crate::streaming::measure(clip, db, m.table1_t_l, table1)?;
     Ok(ClipResults {
         frames: clip.frames(),
         fps: clip.entry.fps,

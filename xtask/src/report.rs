@@ -4,6 +4,8 @@
 use std::fmt::Write as _;
 
 use crate::manifest::{ClipEntry, Role};
+use mocap_io::smoothness::Smoothness;
+
 use crate::measure::{Errors, Row};
 use crate::ratio::{ClipOutcome, ClipResults, RatioTable};
 
@@ -58,7 +60,7 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// Columns every measured row shows, after its leading label columns.
-const ROW_COLUMNS: [&str; 18] = [
+const ROW_COLUMNS: [&str; 23] = [
     "frames",
     "fps",
     "raw B (DOF x 4 B)",
@@ -74,6 +76,11 @@ const ROW_COLUMNS: [&str; 18] = [
     "max angle (deg)",
     "max pos (cm)",
     "mean pos (cm)",
+    "accel p99 ratio",
+    "jump p99 (cm)",
+    "jump p99 seams / inside (cm)",
+    "jump max (cm)",
+    "seam/inside",
     "encode us/frame",
     "decode us/frame",
     "DB B",
@@ -87,6 +94,47 @@ fn error_cells(e: &Errors) -> Vec<String> {
         format!("{:.3}", e.max_pos_cm),
         format!("{:.4}", e.mean_pos_cm),
     ]
+    .into_iter()
+    .chain(smooth_cells(&e.smooth))
+    .collect()
+}
+
+/// `seam_inside_ratio`, or `-` without seams (zero-crossing rows).
+fn seam_inside(s: &Smoothness) -> String {
+    if s.jump.seams.count == 0 {
+        "-".into()
+    } else {
+        format!("{:.2}", s.seam_inside_ratio())
+    }
+}
+
+/// accel p99 ratio, jump p99, jump p99 at seams / inside, jump max, seam/inside.
+fn smooth_cells(s: &Smoothness) -> Vec<String> {
+    let split = if s.jump.seams.count == 0 {
+        "-".into()
+    } else {
+        format!("{:.4} / {:.4}", s.jump.seams.p99, s.jump.inside.p99)
+    };
+    vec![
+        format!("{:.3}", s.accel.all.ratio()),
+        format!("{:.4}", s.jump.all.p99),
+        split,
+        format!("{:.4}", s.jump.all.max),
+        seam_inside(s),
+    ]
+}
+
+/// The four smoothness columns of the streaming tables.
+fn stream_smooth_cells(s: Option<&Smoothness>) -> Vec<String> {
+    match s {
+        Some(s) => vec![
+            format!("{:.3}", s.accel.all.ratio()),
+            format!("{:.4}", s.jump.all.p99),
+            format!("{:.4}", s.jump.all.max),
+            seam_inside(s),
+        ],
+        None => vec!["-".into(); 4],
+    }
 }
 
 fn row_cells(c: &ClipResults, r: &Row, paper: Option<f64>) -> Vec<String> {
@@ -501,6 +549,10 @@ fn stream_table(t: &RatioTable) -> String {
             "CR payload",
             "batch payload B",
             "payload vs batch",
+            "accel p99 ratio",
+            "jump p99 (cm)",
+            "jump max (cm)",
+            "seam/inside",
         ],
         2,
     );
@@ -513,13 +565,17 @@ fn stream_table(t: &RatioTable) -> String {
             "max d concealed",
             "mean d concealed",
             "decoded frames exact",
+            "accel p99 ratio",
+            "jump p99 (cm)",
+            "jump max (cm)",
+            "seam/inside",
         ],
         1,
     );
     for c in &t.clips {
         let Some(r) = &c.results else { continue };
         for z in &r.stream.sizes {
-            tab.push(vec![
+            let mut cells = vec![
                 c.entry.name.clone(),
                 z.intra_period.to_string(),
                 r.raw_bytes.to_string(),
@@ -535,10 +591,12 @@ fn stream_table(t: &RatioTable) -> String {
                     "{:+.1} %",
                     100.0 * (z.payload as f64 / z.batch_payload.max(1) as f64 - 1.0)
                 ),
-            ]);
+            ];
+            cells.extend(stream_smooth_cells(Some(&z.smooth)));
+            tab.push(cells);
         }
         let l = &r.stream.loss;
-        loss.push(vec![
+        let mut cells = vec![
             c.entry.name.clone(),
             l.sent.to_string(),
             l.dropped.to_string(),
@@ -546,7 +604,9 @@ fn stream_table(t: &RatioTable) -> String {
             format!("{:.4}", l.max_error),
             format!("{:.4}", l.mean_error),
             if l.decoded_exact { "yes" } else { "NO" }.into(),
-        ]);
+        ];
+        cells.extend(stream_smooth_cells(l.smooth.as_ref()));
+        loss.push(cells);
     }
     format!(
         "### Streaming\n\n\
@@ -559,13 +619,33 @@ fn stream_table(t: &RatioTable) -> String {
          settings. Stream decoding equals batch decoding bit for bit (tested on every clip).\n\n{}\n\
          Loss: {} % of the segment packets dropped at random (seed {:#x}), intra period 1, {} joints \
          per packet; concealed joint-frames interpolated or held; d = quaternion distance to the \
-         original on the concealed joint-frames only.\n\n{}\n",
+         original on the concealed joint-frames only; the smoothness columns are of the whole \
+         decoding with concealment, against the original.\n\n{}\n",
         mocap_codec::Settings::default().s_m,
         tab.render(),
         crate::streaming::LOSS * 100.0,
         crate::streaming::LOSS_SEED,
         crate::streaming::LOSS_JOINTS_PER_PACKET,
         loss.render()
+    )
+}
+
+/// The definition of the smoothness columns (`mocap_io::smoothness`).
+fn smoothness_note() -> String {
+    format!(
+        "Smoothness columns (`mocap_io::smoothness`, on the same world points as the position \
+         errors, in cm; e = decoded - original per point). accel p99 ratio: the p99 over all \
+         (point, frame) of the acceleration |p(t+1) - 2 p(t) + p(t-1)| of the decoded motion, \
+         divided by the same p99 of the original (1 = as smooth as the original). jump: \
+         |e(t+1) - e(t)| over all (point, transition t -> t+1); p99 and max. Seams: frame t is \
+         a segment start when t > 0 is a multiple of S_M (fixed runs); a jump t -> t+1 is at a \
+         seam when t + 1 is a segment start, an acceleration at t when t or t + 1 is one; \
+         `jump p99 seams / inside` splits the p99 accordingly. seam/inside: per transition, the \
+         largest jump over points; its mean over seam transitions divided by its mean over \
+         inside transitions (1 = seams no worse than the rest). Zero-crossing rows have no \
+         fixed seam grid (their cuts differ per joint), so their seam columns are `-`. \
+         Percentiles are nearest-rank: the ceil({q} n)-th smallest of n values.\n\n",
+        q = mocap_io::smoothness::Q
     )
 }
 
@@ -582,6 +662,7 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
          errors are measured on the decoded motion written to disk as ASF/AMC and parsed back, \
          against the original file. DB B is the size of the database the stream refers to.\n\n",
     );
+    s.push_str(&smoothness_note());
     let d = mocap_codec::Settings::default();
     let _ = write!(
         s,
@@ -637,8 +718,37 @@ pub fn splice(existing: Option<&str>, generated: &str) -> String {
 
 fn det_errors(e: &Errors) -> String {
     format!(
-        "dL {:.4} dU {:.4} ang {:.4} pos {:.4} mean {:.4}",
-        e.max_d_lower, e.max_d_upper, e.max_angle_deg, e.max_pos_cm, e.mean_pos_cm
+        "dL {:.4} dU {:.4} ang {:.4} pos {:.4} mean {:.4} | {}",
+        e.max_d_lower,
+        e.max_d_upper,
+        e.max_angle_deg,
+        e.max_pos_cm,
+        e.mean_pos_cm,
+        det_smooth(&e.smooth)
+    )
+}
+
+fn det_smooth(s: &Smoothness) -> String {
+    let a = &s.accel.all;
+    let j = &s.jump;
+    // Without seams (zero-crossing rows) the seam figures are undefined.
+    let (seams, ratio) = if j.seams.count == 0 {
+        ("-".to_string(), "-".to_string())
+    } else {
+        (
+            format!("{:.4}", j.seams.p99),
+            format!("{:.4}", s.seam_inside_ratio()),
+        )
+    };
+    format!(
+        "acc {:.4} ({:.4} -> {:.4}) jump p99 {:.4} seams {seams} inside {:.4} max {:.4} \
+         seam/inside {ratio}",
+        a.ratio(),
+        a.original_p99,
+        a.decoded_p99,
+        j.all.p99,
+        j.inside.p99,
+        j.all.max,
     )
 }
 
@@ -728,24 +838,28 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
         for z in &r.stream.sizes {
             let _ = writeln!(
                 st,
-                "{} intra {} | packets {} | cr total {:.1} | cr payload {:.1} | batch cr {:.1}",
+                "{} intra {} | packets {} | cr total {:.1} | cr payload {:.1} | batch cr {:.1} | {}",
                 e.name,
                 z.intra_period,
                 z.packets,
                 ratio(r.raw_bytes, z.total()),
                 ratio(r.raw_bytes, z.payload),
-                ratio(r.raw_bytes, z.batch_payload)
+                ratio(r.raw_bytes, z.batch_payload),
+                det_smooth(&z.smooth)
             );
         }
         let l = &r.stream.loss;
         let _ = writeln!(
             st,
-            "{} loss | dropped {}/{} | concealed {:.2} % | decoded exact {}",
+            "{} loss | dropped {}/{} | concealed {:.2} % | decoded exact {} | {}",
             e.name,
             l.dropped,
             l.sent,
             100.0 * l.concealed_share,
-            l.decoded_exact
+            l.decoded_exact,
+            l.smooth
+                .as_ref()
+                .map_or_else(|| "-".to_string(), det_smooth)
         );
         let p = &r.primitives_only;
         let _ = writeln!(

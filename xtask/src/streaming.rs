@@ -6,11 +6,13 @@ use anyhow::Result;
 use mocap_codec::stream::{
     JointStatus, Packet, PacketKind, StreamConfig, StreamDecoder, StreamEncoder, StreamInfo,
 };
-use mocap_codec::Settings;
+use mocap_codec::{Encoded, Settings};
 use mocap_io::rotation::distance;
+use mocap_io::smoothness::{self, Smoothness};
+use mocap_io::tracks::Tracks;
 use mocap_primitives::Database;
 
-use crate::measure::Loaded;
+use crate::measure::{tracks_points_cm, Loaded};
 
 /// Loss rate and seed of the concealment figures.
 pub const LOSS: f64 = 0.05;
@@ -34,6 +36,9 @@ pub struct StreamSizes {
     pub headers: usize,
     /// Batch payload of the same settings.
     pub batch_payload: usize,
+    /// Smoothness of the decoded stream (equal to the batch decoding of the
+    /// same settings) against the original, seams every `S_M` frames.
+    pub smooth: Smoothness,
 }
 
 impl StreamSizes {
@@ -59,6 +64,9 @@ pub struct LossFigures {
     pub mean_error: f64,
     /// Whether every joint-frame marked decoded equals the batch decoding.
     pub decoded_exact: bool,
+    /// Smoothness of the decoding with concealment against the original
+    /// (`None` when the decoding does not cover every frame).
+    pub smooth: Option<Smoothness>,
 }
 
 /// Streaming figures of a clip.
@@ -90,10 +98,15 @@ fn packets(
     .encode_motion(&clip.motion)?)
 }
 
-/// Measures a clip at `t_l`; `batch_payload` is the batch payload of the
-/// default settings at `t_l` (intra period 0), which the caller has already
-/// measured.
-pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch_payload: usize) -> Result<StreamRow> {
+/// Smoothness of decoded tracks against the clip, seams every `s_m` frames.
+fn smooth(clip: &Loaded, tracks: &Tracks, s_m: usize) -> Result<Smoothness> {
+    let pts = tracks_points_cm(clip, tracks)?;
+    Ok(smoothness::measure(&clip.points_cm, &pts, s_m)?)
+}
+
+/// Measures a clip at `t_l`; `batch` is the batch encoding of the default
+/// settings at `t_l` (intra period 0), which the caller has already made.
+pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Result<StreamRow> {
     let mut sizes = Vec::new();
     let mut batch_tracks = None;
     for intra in [1, 0] {
@@ -106,6 +119,7 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch_payload: usize) -> 
             framing: 0,
             headers: 0,
             batch_payload: 0,
+            smooth: Smoothness::default(),
         };
         for q in &p {
             if q.kind == PacketKind::Segment {
@@ -121,11 +135,15 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch_payload: usize) -> 
                 row.headers += q.bytes.len();
             }
         }
+        // Stream decoding equals batch decoding bit for bit, so the batch
+        // tracks stand for the stream's.
         row.batch_payload = if intra == 0 {
-            batch_payload
+            row.smooth = smooth(clip, &batch.decoded, s.s_m)?;
+            batch.report.payload_bytes
         } else {
             let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
                 .encode(&clip.skeleton, &clip.motion)?;
+            row.smooth = smooth(clip, &enc.decoded, s.s_m)?;
             batch_tracks = Some(enc.decoded);
             enc.report.payload_bytes
         };
@@ -175,6 +193,11 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch_payload: usize) -> 
         }
     }
     exact &= d.tracks.frames == clip.motion.frame_count();
+    let loss_smooth = if d.tracks.frames == clip.frames() {
+        Some(smooth(clip, &d.tracks, s.s_m)?)
+    } else {
+        None
+    };
     Ok(StreamRow {
         t_l,
         sizes,
@@ -185,6 +208,7 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch_payload: usize) -> 
             max_error: worst,
             mean_error: sum / affected.max(1) as f64,
             decoded_exact: exact,
+            smooth: loss_smooth,
         },
     })
 }

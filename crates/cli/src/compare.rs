@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use glam::DQuat;
-use mocap_codec::settings::{BodyGroup, BodyMap};
+use glam::{DQuat, DVec3};
+use mocap_codec::settings::{BodyGroup, BodyMap, Settings};
 use mocap_io::fk::{pose_from_values, Pose};
 use mocap_io::rotation::{angle_between, distance};
+use mocap_io::smoothness::{self, Smoothness};
 use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
 
@@ -34,6 +35,10 @@ pub(crate) struct CompareArgs {
     /// the ASF units of either clip; 1 when neither states one).
     #[arg(long)]
     cm_per_unit: Option<f64>,
+    /// Segment length S_M in frames that places the segment seams of the
+    /// smoothness figures (fixed runs; 0: no seams).
+    #[arg(long, default_value_t = Settings::default().s_m)]
+    sm: usize,
 }
 
 /// A joint of the original and its counterpart in the other clip.
@@ -150,12 +155,18 @@ fn rotation_errors(
     Ok(out)
 }
 
-/// Max (with joint and frame) and mean joint-origin distance in centimetres.
+/// Max (with joint and frame) and mean joint-origin distance in centimetres,
+/// and the world points both clips share, per frame, for the smoothness
+/// figures.
 struct PositionError {
     max_cm: f64,
     max_joint: usize,
     max_frame: usize,
     mean_cm: f64,
+    /// Matched origins, then the tips both clips have, in cm.
+    points_a: Vec<Vec<DVec3>>,
+    /// The same points of the other clip.
+    points_b: Vec<Vec<DVec3>>,
 }
 
 fn position_errors(
@@ -171,6 +182,8 @@ fn position_errors(
         max_joint: 0,
         max_frame: 0,
         mean_cm: 0.0,
+        points_a: Vec::with_capacity(ma.frame_count()),
+        points_b: Vec::with_capacity(ma.frame_count()),
     };
     let mut sum = 0.0;
     let mut n = 0usize;
@@ -180,6 +193,21 @@ fn position_errors(
         };
         pose_from_values(sa, fa, ma.angle, &mut pa).context("original")?;
         pose_from_values(sb, fb, mb.angle, &mut pb).context("other clip")?;
+        let (mut xa, mut xb) = (Vec::new(), Vec::new());
+        for p in pairs {
+            if let (Some(oa), Some(ob)) = (pa.origins.get(p.a), pb.origins.get(p.b)) {
+                xa.push(*oa * ca);
+                xb.push(*ob * cb);
+            }
+        }
+        for p in pairs {
+            if let (Some(Some(ta)), Some(Some(tb))) = (pa.tips.get(p.a), pb.tips.get(p.b)) {
+                xa.push(*ta * ca);
+                xb.push(*tb * cb);
+            }
+        }
+        e.points_a.push(xa);
+        e.points_b.push(xb);
         for p in pairs {
             let (Some(oa), Some(ob)) = (pa.origins.get(p.a), pb.origins.get(p.b)) else {
                 continue;
@@ -244,6 +272,8 @@ pub(crate) fn run(a: &CompareArgs) -> Result<()> {
     let rot = rotation_errors(sa, &ca.motion, sb, &cb.motion, &pairs)?;
     let (cma, cmb, scale_note) = scales(a.cm_per_unit, sa, sb)?;
     let pos = position_errors((sa, &ca.motion, cma), (sb, &cb.motion, cmb), &pairs)?;
+    let smooth =
+        smoothness::measure(&pos.points_a, &pos.points_b, a.sm).context("smoothness figures")?;
 
     println!("frames:      {fa}");
     println!(
@@ -290,5 +320,46 @@ pub(crate) fn run(a: &CompareArgs) -> Result<()> {
         pos.mean_cm,
         pairs.len()
     );
+    let points = pos.points_a.first().map_or(0, Vec::len);
+    print_smoothness(&smooth, points);
     Ok(())
+}
+
+/// The smoothness figures: acceleration against the original and error
+/// jumps, overall and split at the segment seams.
+fn print_smoothness(s: &Smoothness, points: usize) {
+    let seams = if s.s_m == 0 {
+        "no seams".to_string()
+    } else {
+        format!("seams every S_M = {} frames", s.s_m)
+    };
+    println!("smoothness:    {points} joint origins and tips, {seams}; p99 nearest-rank");
+    for (label, a) in [
+        ("all", &s.accel.all),
+        ("seams", &s.accel.seams),
+        ("inside", &s.accel.inside),
+    ] {
+        println!(
+            "accel p99 {label:<6}  ratio {:.4} (decoded {:.6} / original {:.6} cm/frame^2)",
+            a.ratio(),
+            a.decoded_p99,
+            a.original_p99
+        );
+    }
+    for (label, j) in [
+        ("all", &s.jump.all),
+        ("seams", &s.jump.seams),
+        ("inside", &s.jump.inside),
+    ] {
+        println!(
+            "error jump {label:<6} p99 {:.6} cm, max {:.6} cm ({} point-transitions)",
+            j.p99, j.max, j.count
+        );
+    }
+    println!(
+        "seam/inside:   {:.4} (mean largest jump per transition: seams {:.6} cm, inside {:.6} cm)",
+        s.seam_inside_ratio(),
+        s.mean_largest_jump_seams,
+        s.mean_largest_jump_inside
+    );
 }

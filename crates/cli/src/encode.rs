@@ -12,8 +12,10 @@ use mocap_codec::stream::{
     StreamInfo,
 };
 use mocap_codec::tally::Kind;
-use mocap_codec::{Encoder, Report, ResidualMode, Settings};
+use mocap_codec::{Encoder, Report, ResidualMode, Settings, StreamDecoder};
 use mocap_io::clip;
+use mocap_io::smoothness;
+use mocap_io::tracks::Tracks;
 
 use crate::common::{self, bits_per_frame, num, percent, ratio};
 use crate::{packets, DbArgs};
@@ -156,6 +158,7 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
         translation,
         &scale,
     );
+    print_smoothness(&c, &enc.decoded, &settings, &scale)?;
     if a.report {
         print_report(r);
     }
@@ -359,7 +362,48 @@ fn run_stream(
         translation,
         scale,
     );
+    // Measured on what a receiver decodes from the packets just written;
+    // without an embedded skeleton they do not decode on their own.
+    match StreamDecoder::new(db).and_then(|d| d.decode_all(&bytes)) {
+        Ok(decoded) => print_smoothness(c, &decoded.tracks, &settings, scale)?,
+        Err(e) => println!("smoothness: not measured (the packets do not decode alone: {e})"),
+    }
     println!("wrote {}", a.output.display());
+    Ok(())
+}
+
+/// Acceleration and error-jump figures of the decoded tracks against the
+/// original (world joint origins and tips in cm), seams every S_M frames.
+fn print_smoothness(
+    c: &clip::Clip,
+    decoded: &Tracks,
+    settings: &Settings,
+    scale: &Scale,
+) -> Result<()> {
+    let original = smoothness::points(&c.skeleton, &c.motion, scale.cm)?;
+    let points = smoothness::points_of_tracks(&c.skeleton, decoded, scale.cm)?;
+    let s = smoothness::measure(&original, &points, settings.s_m)
+        .context("cannot measure the decoded motion")?;
+    let a = &s.accel.all;
+    println!(
+        "accel p99:   ratio {:.4} (decoded {:.4} / original {:.4} cm/frame^2; seams {:.4}, inside {:.4})",
+        a.ratio(),
+        a.decoded_p99,
+        a.original_p99,
+        s.accel.seams.ratio(),
+        s.accel.inside.ratio()
+    );
+    let j = &s.jump;
+    println!(
+        "error jump:  p99 {:.4} cm (seams {:.4} / inside {:.4}), max {:.4} cm; seam/inside {:.3} \
+         (mean largest jump per frame, seams every {} frames)",
+        j.all.p99,
+        j.seams.p99,
+        j.inside.p99,
+        j.all.max,
+        s.seam_inside_ratio(),
+        settings.s_m
+    );
     Ok(())
 }
 

@@ -5,7 +5,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{amc, asf, bvh, fails, mocap, ok, value, Scratch};
+use common::{amc, asf, bvh, fails, mocap, ok, synthetic_clip, value, value_after, Scratch};
 
 fn encode_tiny_amc(s: &Scratch, name: &str, extra: &[&str]) -> (String, String) {
     let out = s.path(name);
@@ -300,6 +300,53 @@ fn every_command_has_help() {
         let out = ok(&[cmd, "--help"]);
         assert!(out.contains("Usage: mocap"), "{cmd}: {out}");
     }
+}
+
+/// The smoothness figures: encode measures its decoded tracks, compare the
+/// decoded file, and they agree; a clip against itself is as smooth as itself.
+#[test]
+fn smoothness_figures_agree_between_encode_and_compare() {
+    let s = Scratch::new("smoothness");
+    let (clip, skel) = synthetic_clip(&s, 200);
+    let mcz = s.path("c.mcz");
+    let enc = ok(&["encode", &clip, "--asf", &skel, "--fps", "30", "-o", &mcz]);
+    let enc_ratio = value_after(&enc, "accel p99:", "ratio");
+    let enc_jump = value_after(&enc, "error jump:", "p99");
+    assert!(enc_ratio > 0.0 && enc_jump >= 0.0, "{enc}");
+    let out = s.path("d.amc");
+    ok(&["decode", &mcz, "-o", &out]);
+    let cmp = ok(&["compare", &clip, &out, "--asf", &skel, "--fps", "30"]);
+    assert!(cmp.contains("seams every S_M = 32 frames"), "{cmp}");
+    // The written file rounds the decoded values; the figures barely move.
+    let cmp_ratio = value_after(&cmp, "accel p99 all", "ratio");
+    assert!(
+        (cmp_ratio - enc_ratio).abs() < 1e-2 * enc_ratio,
+        "{enc}\n{cmp}"
+    );
+    let cmp_jump = value_after(&cmp, "error jump all", "p99");
+    assert!(
+        (cmp_jump - enc_jump).abs() < 1e-3 + 1e-2 * enc_jump,
+        "{enc}\n{cmp}"
+    );
+    // 200 frames: transitions into frames 32, 64, .., 192 are seams.
+    let points = value(&cmp, "smoothness:");
+    assert!(points > 0.0, "{cmp}");
+    assert_eq!(
+        value_after(&cmp, "error jump seams", "cm ("),
+        6.0 * points,
+        "{cmp}"
+    );
+    assert_eq!(
+        value_after(&cmp, "error jump all", "cm ("),
+        199.0 * points,
+        "{cmp}"
+    );
+    let same = ok(&[
+        "compare", &clip, &clip, "--asf", &skel, "--asf2", &skel, "--fps", "30", "--sm", "0",
+    ]);
+    assert_eq!(value_after(&same, "accel p99 all", "ratio"), 1.0, "{same}");
+    assert_eq!(value_after(&same, "error jump all", "p99"), 0.0, "{same}");
+    assert!(same.contains("no seams"), "{same}");
 }
 
 /// On a shared CMU clip (skipped without the data): the default database

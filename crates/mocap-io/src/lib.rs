@@ -16,6 +16,7 @@ pub mod error;
 pub mod fk;
 pub mod model;
 pub mod rotation;
+pub mod smoothness;
 pub mod text;
 pub mod tracks;
 

@@ -1,13 +1,17 @@
 //! Per-joint, per-frame error between two clips of one skeleton: the
-//! codec's own measure (quaternion distance of each joint's rotation) and
-//! the world-position error in centimetres.
+//! codec's own measure (quaternion distance of each joint's rotation), the
+//! world-position error in centimetres, and how suddenly that error changes
+//! from frame to frame ([`mocap_io::smoothness`]).
 
+use glam::DVec3;
+use mocap_codec::Settings;
 use mocap_io::clip::Clip;
 use mocap_io::rotation::distance;
+use mocap_io::smoothness::{self, Smoothness};
 use mocap_io::tracks::Tracks;
 
 use crate::error::{Error, Result};
-use crate::scene::{pose_clip, Figure};
+use crate::scene::{cm_per_unit, pose_clip, Figure};
 use crate::Limits;
 
 /// Errors of clip B against clip A.
@@ -26,6 +30,11 @@ pub struct Comparison {
     /// `position_cm[joint][frame]`: distance of the joint's origin (or its
     /// tip, whichever moved more) in centimetres.
     pub position_cm: Vec<Vec<f64>>,
+    /// `jump_cm[frame]`: the largest error jump `|e(f) - e(f-1)|` over every
+    /// joint origin and tip (cm, `e` = B - A); 0 at frame 0.
+    pub jump_cm: Vec<f64>,
+    /// Acceleration and error-jump figures, seams every `smooth.s_m` frames.
+    pub smooth: Smoothness,
 }
 
 impl Comparison {
@@ -82,8 +91,32 @@ pub fn same_structure(a: &Clip, b: &Clip) -> Result<()> {
     Ok(())
 }
 
-/// Compares B against A.
+/// Compares B against A, with seams of the smoothness figures every
+/// `Settings::default().s_m` frames.
 pub fn compare(a: &Clip, b: &Clip, limits: &Limits) -> Result<Comparison> {
+    compare_with_seams(a, b, limits, Settings::default().s_m)
+}
+
+/// Every joint origin and tip of the first `frames` frames in cm, as the
+/// codec's position errors count them, so the figures here match `mocap
+/// compare`, `mocap encode` and the ratio table.
+fn all_points(clip: &Clip, frames: usize) -> Result<Vec<Vec<DVec3>>> {
+    let mut p = smoothness::points(&clip.skeleton, &clip.motion, cm_per_unit(&clip.skeleton))?;
+    p.truncate(frames);
+    Ok(p)
+}
+
+/// The figure's points of the first `frames` frames, frame-major.
+fn frame_points(pos: &crate::scene::Positions, frames: usize) -> Vec<Vec<DVec3>> {
+    pos.values
+        .chunks(pos.points.max(1))
+        .take(frames)
+        .map(<[DVec3]>::to_vec)
+        .collect()
+}
+
+/// [`compare`] with seams every `s_m` frames (fixed runs; 0: none).
+pub fn compare_with_seams(a: &Clip, b: &Clip, limits: &Limits, s_m: usize) -> Result<Comparison> {
     same_structure(a, b)?;
     let ta = Tracks::from_motion(&a.skeleton, &a.motion)?;
     let tb = Tracks::from_motion(&b.skeleton, &b.motion)?;
@@ -118,11 +151,23 @@ pub fn compare(a: &Clip, b: &Clip, limits: &Limits) -> Result<Comparison> {
             }
         }
     }
+    let (mut xa, mut xb) = (all_points(a, frames)?, all_points(b, frames)?);
+    if xa.first().map(Vec::len) != xb.first().map(Vec::len) {
+        // Tips differ (only names, parents and channels must agree): fall
+        // back to the figure's points, which both clips have.
+        (xa, xb) = (frame_points(&pa, frames), frame_points(&pb, frames));
+    }
+    let smooth = smoothness::measure(&xa, &xb, s_m)?;
+    let mut jump_cm = vec![0.0];
+    jump_cm.extend(smoothness::largest_jumps(&xa, &xb)?);
+    jump_cm.truncate(frames);
     Ok(Comparison {
         frames,
         fps: a.motion.fps,
         figure: fig,
         rotation,
         position_cm,
+        jump_cm,
+        smooth,
     })
 }

@@ -36,7 +36,7 @@ pub mod staircase;
 pub mod study;
 pub mod viewer;
 
-pub use compare::{compare, Comparison};
+pub use compare::{compare, compare_with_seams, Comparison};
 pub use error::{Error, Result};
 pub use plot::{plot_errors, plot_errors_with, PlotOptions};
 pub use viewer::{view_page, Layout, ViewOptions};

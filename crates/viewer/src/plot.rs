@@ -6,7 +6,7 @@ use std::path::Path;
 use mocap_io::clip::Clip;
 use plotters::prelude::*;
 
-use crate::compare::{compare, Comparison};
+use crate::compare::{compare_with_seams, Comparison};
 use crate::error::{write_file, Error, Result};
 use crate::Limits;
 
@@ -21,6 +21,9 @@ pub struct PlotOptions {
     pub t_l: Option<f64>,
     /// `t_U / t_L`.
     pub t_u_ratio: f64,
+    /// Segment length S_M in frames: the seams marked on the error-jump
+    /// panel (fixed runs; 0: none).
+    pub s_m: usize,
     /// Bounds on the input.
     pub limits: Limits,
 }
@@ -29,9 +32,10 @@ impl Default for PlotOptions {
     fn default() -> Self {
         PlotOptions {
             title: "per-joint error over time".into(),
-            size: (1200, 800),
+            size: (1200, 1050),
             t_l: None,
             t_u_ratio: 2.0,
+            s_m: mocap_codec::Settings::default().s_m,
             limits: Limits::default(),
         }
     }
@@ -102,12 +106,23 @@ pub fn errors_svg(cmp: &Comparison, opts: &PlotOptions) -> Result<String> {
     let lower_c = RGBColor(31, 119, 180);
     let upper_c = RGBColor(255, 127, 14);
     let pos_c = RGBColor(214, 39, 40);
+    let jump_c = RGBColor(44, 160, 44);
+    let seam_c = RGBColor(148, 103, 189);
+    let jump_max = Comparison::peak(&cmp.jump_cm).max(1e-3) * 1.1;
+    let sm = &cmp.smooth;
+    // Seam frames: jump_cm[f] is the jump into frame f, a seam when f starts
+    // a segment.
+    let seams: Vec<usize> = if sm.s_m == 0 {
+        Vec::new()
+    } else {
+        (sm.s_m..cmp.frames).step_by(sm.s_m).collect()
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(perr)?;
         let root = root.titled(&opts.title, ("sans-serif", 22)).map_err(perr)?;
-        let panels = root.split_evenly((2, 1));
+        let panels = root.split_evenly((3, 1));
         let mut rot = ChartBuilder::on(&panels[0])
             .margin(12)
             .x_label_area_size(36)
@@ -188,6 +203,62 @@ pub fn errors_svg(cmp: &Comparison, opts: &PlotOptions) -> Result<String> {
             .border_style(BLACK)
             .draw()
             .map_err(perr)?;
+
+        let mut jc = ChartBuilder::on(&panels[2])
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0f64..dur, 0f64..jump_max)
+            .map_err(perr)?;
+        jc.configure_mesh()
+            .x_desc("time (s)")
+            .y_desc("error jump (cm)")
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(perr)?;
+        // Seam lines only while they stay apart; the seam dots always show.
+        if !seams.is_empty() && seams.len() <= buckets / 4 {
+            jc.draw_series(seams.iter().map(|&f| {
+                let t = f as f64 / fps;
+                PathElement::new(vec![(t, 0.0), (t, jump_max)], seam_c.mix(0.2))
+            }))
+            .map_err(perr)?;
+        }
+        let j = &sm.jump;
+        jc.draw_series(LineSeries::new(
+            envelope(&cmp.jump_cm, fps, buckets),
+            jump_c.stroke_width(2),
+        ))
+        .map_err(perr)?
+        .label(format!(
+            "|e(t) - e(t-1)|, max over joints: p99 {:.4} cm, max {:.4} cm; accel p99 ratio {:.3}",
+            j.all.p99,
+            j.all.max,
+            sm.accel.all.ratio()
+        ))
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], jump_c.stroke_width(2)));
+        if !seams.is_empty() {
+            let dots = seams.iter().filter_map(|&f| {
+                let v = *cmp.jump_cm.get(f)?;
+                Some(Circle::new((f as f64 / fps, v), 2, seam_c.filled()))
+            });
+            jc.draw_series(dots)
+                .map_err(perr)?
+                .label(format!(
+                    "at seams (every {} frames): p99 {:.4} cm, inside p99 {:.4} cm; \
+                     seam/inside {:.2}",
+                    sm.s_m,
+                    j.seams.p99,
+                    j.inside.p99,
+                    sm.seam_inside_ratio()
+                ))
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, seam_c.filled()));
+        }
+        jc.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(perr)?;
         root.present().map_err(perr)?;
     }
     Ok(svg)
@@ -206,7 +277,7 @@ pub fn plot_errors_with(a: &Clip, b: &Clip, path: &Path, opts: &PlotOptions) -> 
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("svg") => {
-            let cmp = compare(a, b, &opts.limits)?;
+            let cmp = compare_with_seams(a, b, &opts.limits, opts.s_m)?;
             write_file(path, errors_svg(&cmp, opts)?.as_bytes())
         }
         _ => Err(Error::InvalidArgument(format!(

@@ -14,6 +14,9 @@ fn compare_measures_what_the_codec_bounds() {
     let same = compare(&a, &a, &Limits::default()).unwrap();
     assert_eq!(Comparison::peak(&same.max_rotation(true)), 0.0);
     assert_eq!(Comparison::peak(&same.max_position_cm()), 0.0);
+    assert_eq!(Comparison::peak(&same.jump_cm), 0.0);
+    assert_eq!(same.jump_cm.len(), same.frames);
+    assert_eq!(same.smooth.accel.all.ratio(), 1.0);
     let t_l = 0.01;
     let b = support::roundtrip(&a, t_l);
     let c = compare(&a, &b, &Limits::default()).unwrap();
@@ -101,6 +104,7 @@ fn error_figure_is_svg() {
     assert!(svg.starts_with("<svg"));
     assert!(svg.contains("time (s)") && svg.contains("position error (cm)"));
     assert!(svg.matches("<polyline").count() >= 4, "joint and max lines");
+    assert!(svg.contains("error jump (cm)") && svg.contains("accel p99 ratio"));
     assert!(plot_errors(&a, &b, &support::artifacts().join("errors.pdf")).is_err());
 }
 
