@@ -61,7 +61,7 @@ fn sha256(bytes: &[u8]) -> String {
 /// Encodes `c` in batch and stream form, decodes the container, and hashes
 /// all three outputs.
 fn entry(c: &Loaded) -> Entry {
-    let map = mocap_codec::streams::database_map(&c.skeleton, Some(db()));
+    let map = mocap_codec::database_map(&c.skeleton, Some(db()));
     let db = map.iter().any(Option::is_some).then(db);
     let settings = Settings {
         use_database: db.is_some(),

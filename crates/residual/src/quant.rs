@@ -59,7 +59,7 @@ pub fn cost_estimate(q: &[i32]) -> f64 {
             if v == 0 {
                 0.4
             } else {
-                2.0 + 2.0 * f64::from(v.unsigned_abs() + 1).log2()
+                2.0 + 2.0 * mocap_core::detmath::log2(f64::from(v.unsigned_abs() + 1))
             }
         })
         .sum()

@@ -3,6 +3,7 @@
 //! decoder so both compute bit-identical results.
 
 use glam::{DQuat, DVec3};
+use mocap_core::detmath;
 use mocap_io::{Axis, Convention};
 
 use crate::error::Result;
@@ -51,7 +52,7 @@ pub fn log(q: DQuat) -> DVec3 {
     if s < 1e-300 {
         return v * 2.0;
     }
-    let angle = 2.0 * s.atan2(q.w);
+    let angle = 2.0 * detmath::atan2(s, q.w);
     v * (angle / s)
 }
 
@@ -61,7 +62,7 @@ pub fn exp(v: DVec3) -> DQuat {
     if a < 1e-300 {
         return DQuat::IDENTITY;
     }
-    let (s, c) = (a * 0.5).sin_cos();
+    let (s, c) = detmath::sin_cos(a * 0.5);
     let k = s / a;
     DQuat::from_xyzw(v.x * k, v.y * k, v.z * k, c)
 }

@@ -124,7 +124,7 @@ impl Tally {
                 .copied()
                 .unwrap_or(1);
             let n = totals.get(key).copied().unwrap_or(1);
-            let bits = -((c as f64) / (n as f64)).log2() + extra;
+            let bits = -mocap_core::detmath::log2((c as f64) / (n as f64)) + extra;
             let ki = SymbolKind::ALL.iter().position(|k| k == kind).unwrap_or(0);
             if let Some(row) = out.get_mut(*j as usize) {
                 row[ki] += bits;
