@@ -29,8 +29,8 @@ use divan::counter::ItemsCount;
 use divan::{black_box, Bencher};
 use glam::{DQuat, DVec3};
 use mocap_codec::joint::{
-    code_residual, exp, grid_for, log, refine_residual, Dofs, Predictor, GRID_LEN, MODES,
-    PRIMITIVE_FRAMES,
+    code_residual, coeff_classes, exp, grid_for, log, refine_residual, Dofs, Predictor, CLASSES,
+    GRID_LEN, MODES, PRIMITIVE_FRAMES,
 };
 use mocap_codec::streams::database_map;
 use mocap_codec::{Decoder, Encoder, Segmentation, Settings};
@@ -240,8 +240,9 @@ fn residual_search(b: Bencher) {
 }
 
 /// Stage: the entropy coder over the residual stage's symbols: one data
-/// model for lengths, a mode and a step model per joint, one coefficient
-/// channel, as the codec lays out its stream.
+/// model for lengths, a mode and a step model per joint, one context channel
+/// for the coefficients (subband classes, 3 interleaved signals), as the
+/// codec lays out its stream.
 #[divan::bench(sample_count = 20)]
 fn entropy(b: Bencher) {
     let f = &*FIXTURE;
@@ -257,13 +258,16 @@ fn entropy(b: Bencher) {
             mode.push(enc.add_data_model(MODES).expect("model"));
             step.push(enc.add_data_model(GRID_LEN).expect("model"));
         }
-        let rot = enc.add_coeff_channel();
+        let rot = enc.add_ctx_channel_strided(CLASSES, 3).expect("channel");
+        let mut classes = Vec::new();
         for c in &f.coded {
             enc.push(len, c.len).expect("length");
             enc.push(mode[c.joint], Predictor::Hold.mode(true))
                 .expect("mode");
             enc.push(step[c.joint], c.step).expect("step");
-            enc.push_coeffs(rot, &c.q).expect("coefficients");
+            coeff_classes(c.len as usize, &mut classes);
+            enc.push_coeffs_ctx(rot, &c.q, &classes)
+                .expect("coefficients");
         }
         black_box(enc.finish().expect("finish"))
     });

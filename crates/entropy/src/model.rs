@@ -173,16 +173,6 @@ pub(crate) fn read_count_table(
     Ok(counts)
 }
 
-/// Chooses what a self-describing stream stores as its model: raw counts while they are
-/// small (cheaper to write), otherwise the normalized table, which renormalizes to itself.
-pub(crate) fn counts_to_store(counts: &[u64], total: u64) -> Result<Vec<u64>> {
-    if total <= u64::from(TOTAL) {
-        Ok(counts.to_vec())
-    } else {
-        Ok(normalize(counts)?.into_iter().map(u64::from).collect())
-    }
-}
-
 const NOT_USED: u32 = u32::MAX;
 
 /// A normalized model plus the lookup tables and `constriction` model needed to code with it.

@@ -6,10 +6,10 @@ use core::fmt;
 use std::sync::Arc;
 
 use crate::bytes::Reader;
-use crate::coefficients::MAG_TOKENS;
 use crate::context::{GT_FLAGS, MAG_CONTEXTS, SIGN_CONTEXTS, SIG_PER_CLASS};
 use crate::mixed::{check_classes, ctx_symbols, CtxModels, CtxSpec, Table};
 use crate::model::{normalize, CodingModel, TOTAL};
+use crate::tokens::MAG_TOKENS;
 use crate::{Error, Limits, Result};
 
 /// Version byte at the start of a serialized [`CtxModelSet`].
@@ -94,7 +94,9 @@ impl CtxTrainer {
                 Table::Gt(c) => gt.get_mut(usize::from(c)).and_then(|t| t.get_mut(s)),
                 Table::Mag => mag.get_mut(s),
                 Table::Sign(c) => sign.get_mut(usize::from(c)).and_then(|t| t.get_mut(s)),
-                Table::Model | Table::Run | Table::Value | Table::CtxBlock => None,
+                Table::Model | Table::CtxBlock => None,
+                #[cfg(feature = "reference-coders")]
+                Table::Run | Table::Value => None,
             };
             if let Some(n) = slot {
                 *n = n.saturating_add(1);

@@ -2,29 +2,8 @@
 
 use mocap_entropy::{CategoricalEncoder, CategoricalModel, CoefficientEncoder};
 
-struct XorShift(u64);
-
-impl XorShift {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    /// Draws from a distribution given by integer weights.
-    fn pick(&mut self, weights: &[u64]) -> usize {
-        let total: u64 = weights.iter().sum();
-        let mut x = self.next() % total;
-        for (i, &w) in weights.iter().enumerate() {
-            if x < w {
-                return i;
-            }
-            x -= w;
-        }
-        weights.len() - 1
-    }
-}
+mod common;
+use common::XorShift;
 
 /// Empirical (order-0) entropy of `symbols` in bits.
 fn empirical_entropy_bits<T: Ord + Copy>(symbols: &[T]) -> f64 {

@@ -8,35 +8,8 @@ use mocap_entropy::{
 };
 use proptest::prelude::*;
 
-struct XorShift(u64);
-
-impl XorShift {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n.max(1)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Roughly standard normal (sum of uniforms).
-    fn normal(&mut self) -> f64 {
-        (0..4).map(|_| self.unit()).sum::<f64>() * 3f64.sqrt() - 2.0 * 3f64.sqrt()
-    }
-
-    /// Geometric-ish small value: 0 most often.
-    fn small(&mut self) -> u32 {
-        (self.next().trailing_zeros() / 2).min(31)
-    }
-}
+mod common;
+use common::XorShift;
 
 /// Subband class of every value of a frame-major block of `frames` frames and 3 channels
 /// after a 4-level Mallat decomposition: 0 the approximation, then 1 (coarsest detail) to

@@ -9,39 +9,8 @@ use mocap_entropy::{
 };
 use proptest::prelude::*;
 
-struct XorShift(u64);
-
-impl XorShift {
-    fn new(seed: u64) -> Self {
-        Self(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1)
-    }
-
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n.max(1)
-    }
-
-    /// Uniform in (0, 1].
-    fn unit(&mut self) -> f64 {
-        ((self.next() >> 11) + 1) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Laplacian with the given mean magnitude, rounded to an integer.
-    fn laplace(&mut self, scale: f64) -> i32 {
-        let m = (-self.unit().ln() * scale).round() as i32;
-        if self.below(2) == 0 {
-            m
-        } else {
-            -m
-        }
-    }
-}
+mod common;
+use common::XorShift;
 
 /// Subband class of every value of a frame-major block of `frames` frames and 3 signals:
 /// `[approx | detail_3 | detail_2 | detail_1]` (class 0 the approximation, 3 the finest).
@@ -555,11 +524,14 @@ fn data_and_external_ctx_channels_share_a_stream() {
     let lens = enc.add_data_model(64).unwrap();
     let data = enc.add_ctx_channel_strided(4, 3).unwrap();
     let ext = enc.add_external_ctx_channel(trained.clone()).unwrap();
+    // A run/value channel in the same stream, where the reference coders are built.
+    #[cfg(feature = "reference-coders")]
     let rv = enc.add_coeff_channel();
     for (i, (v, c)) in blocks.iter().enumerate() {
         enc.push(lens, i as u32).unwrap();
         enc.push_coeffs_ctx(if i % 2 == 0 { data } else { ext }, v, c)
             .unwrap();
+        #[cfg(feature = "reference-coders")]
         enc.push_coeffs(rv, &v[..5]).unwrap();
     }
     assert!(!enc.layout().supports_bare());
@@ -573,9 +545,12 @@ fn data_and_external_ctx_channels_share_a_stream() {
         dec.next_coeffs_ctx(if i % 2 == 0 { data } else { ext }, c, &mut out)
             .unwrap();
         assert_eq!(&out, v);
-        out.clear();
-        dec.next_coeffs(rv, 5, &mut out).unwrap();
-        assert_eq!(out, v[..5]);
+        #[cfg(feature = "reference-coders")]
+        {
+            out.clear();
+            dec.next_coeffs(rv, 5, &mut out).unwrap();
+            assert_eq!(out, v[..5]);
+        }
     }
     dec.finish().unwrap();
     // Hostile truncations of the mixed stream are errors.
@@ -587,6 +562,7 @@ fn data_and_external_ctx_channels_share_a_stream() {
                     for (i, (_, c)) in blocks.iter().enumerate() {
                         d.next(lens)?;
                         d.next_coeffs_ctx(if i % 2 == 0 { data } else { ext }, c, &mut out)?;
+                        #[cfg(feature = "reference-coders")]
                         d.next_coeffs(rv, 5, &mut out)?;
                     }
                     d.finish()
@@ -716,10 +692,11 @@ fn bare_framing_needs_external_models_only() {
         add(&mut enc);
         enc
     };
-    let cases: [&dyn Fn(&mut MixedEncoder); 3] = [
+    let cases: &[&dyn Fn(&mut MixedEncoder)] = &[
         &|e| {
             e.add_data_model(4).unwrap();
         },
+        #[cfg(feature = "reference-coders")]
         &|e| {
             e.add_coeff_channel();
         },
@@ -728,7 +705,7 @@ fn bare_framing_needs_external_models_only() {
         },
     ];
     for add in cases {
-        let enc = with(add);
+        let enc = with(*add);
         let layout = enc.layout().clone();
         assert!(!layout.supports_bare());
         let mut out = vec![9];

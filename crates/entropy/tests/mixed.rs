@@ -7,25 +7,8 @@ use mocap_entropy::{
 };
 use proptest::prelude::*;
 
-struct XorShift(u64);
-
-impl XorShift {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n.max(1)
-    }
-
-    /// Geometric-ish small value: 0 most often.
-    fn small(&mut self) -> u32 {
-        (self.next().trailing_zeros() / 2).min(31)
-    }
-}
+mod common;
+use common::XorShift;
 
 /// How one model or channel of a test layout is registered.
 #[derive(Debug, Clone)]

@@ -6,17 +6,8 @@ use mocap_entropy::{
 };
 use proptest::prelude::*;
 
-/// Small deterministic generator so strategies can describe skewed streams compactly.
-struct XorShift(u64);
-
-impl XorShift {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-}
+mod common;
+use common::XorShift;
 
 /// Symbols over `0..k`: uniform, geometric-skewed, or constant depending on `mode`.
 fn gen_symbols(k: u32, n: usize, mode: u8, seed: u64) -> Vec<u32> {

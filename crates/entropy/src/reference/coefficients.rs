@@ -3,65 +3,16 @@
 
 use crate::bytes::Reader;
 use crate::model::{
-    coder_exhausted, counts_to_store, pop_raw, push_raw, read_count_table, read_payload,
-    write_count_table, write_payload, Ans, CodingModel,
+    coder_exhausted, pop_raw, push_raw, read_count_table, read_payload, write_count_table,
+    write_payload, Ans, CodingModel,
 };
-use crate::{read_stream_header, write_stream_header, Error, Limits, Result, StreamKind};
+use crate::tokens::{uint_extra_bits, uint_join, uint_split, MAG_TOKENS};
+use crate::{Error, Limits, Result, StreamKind};
 
-/// Values below this are their own token in the hybrid integer code.
-const DIRECT: u32 = 16;
-const DIRECT_BITS: u32 = 4;
-/// Tokens of the hybrid code for any `u32`.
-pub(crate) const UINT_TOKENS: u32 = 72;
-/// Tokens needed for `u32` values below `2^31` (magnitude minus one).
-pub(crate) const MAG_TOKENS: u32 = 70;
-
-/// Size of the run-length token alphabet (run lengths are any `u32`).
-pub(crate) const RUN_ALPHABET: u32 = UINT_TOKENS;
-/// Size of the value token alphabet: positive magnitudes, then negative magnitudes.
-pub(crate) const VALUE_ALPHABET: u32 = 2 * MAG_TOKENS;
-
-/// A run of this length is followed by another run instead of a value, which lets runs of
-/// any `u64` length be split into `u32`-sized pieces.
-pub(crate) const RUN_CONTINUES: u32 = u32::MAX;
-
-/// Hybrid integer code: `v < 16` is token `v` with no extra bits; otherwise, with
-/// `n = floor(log2 v)`, the token is `16 + 2 (n - 4) + b` where `b` is the bit below the
-/// leading one, and the remaining `n - 1` low bits are raw extra bits.
-pub(crate) fn uint_split(v: u32) -> (u32, u32, u32) {
-    if v < DIRECT {
-        return (v, 0, 0);
-    }
-    let n = 31 - v.leading_zeros();
-    let b = (v >> (n - 1)) & 1;
-    let bits = n - 1;
-    (
-        DIRECT + ((n - DIRECT_BITS) << 1) + b,
-        bits,
-        v & ((1u32 << bits) - 1),
-    )
-}
-
-pub(crate) fn uint_extra_bits(token: u32) -> u32 {
-    if token < DIRECT {
-        0
-    } else {
-        DIRECT_BITS + ((token - DIRECT) >> 1) - 1
-    }
-}
-
-pub(crate) fn uint_join(token: u32, extra: u32) -> Option<u32> {
-    if token < DIRECT {
-        return Some(token);
-    }
-    let t = u64::from(token - DIRECT);
-    let n = u64::from(DIRECT_BITS) + (t >> 1);
-    if n > 31 {
-        return None;
-    }
-    let v = (1u64 << n) | ((t & 1) << (n - 1)) | u64::from(extra);
-    u32::try_from(v).ok()
-}
+use super::{
+    counts_to_store, read_stream_header, write_stream_header, RUN_ALPHABET, RUN_CONTINUES,
+    VALUE_ALPHABET,
+};
 
 /// One coded token with its raw extra bits.
 #[derive(Debug, Clone, Copy)]
@@ -92,6 +43,32 @@ impl Item {
 /// The stream alternates zero-run lengths and nonzero values, each coded as a token from its
 /// own model (built from the data and stored in the header) plus raw extra bits in the same
 /// ANS payload.
+///
+/// Reference code (feature `reference-coders`): the codec codes its coefficients on context
+/// channels of a mixed stream ([`MixedEncoder::push_coeffs_ctx`](crate::MixedEncoder::push_coeffs_ctx)).
+///
+/// ```
+/// use mocap_entropy::{CoefficientDecoder, CoefficientEncoder, Limits};
+///
+/// # fn main() -> mocap_entropy::Result<()> {
+/// // One coefficient stream for all residuals.
+/// let mut coeffs = CoefficientEncoder::new();
+/// coeffs.extend_from_slice(&[0, 0, 0, 5, -1, 0, i32::MIN, i32::MAX])?;
+/// coeffs.push_zeros(1_000_000)?;
+/// let coeff_bytes = coeffs.finish()?;
+///
+/// let mut dec = CoefficientDecoder::new(&coeff_bytes, &Limits::default())?;
+/// let mut values = Vec::new();
+/// dec.decode_n(8, &mut values)?;
+/// assert_eq!(values, [0, 0, 0, 5, -1, 0, i32::MIN, i32::MAX]);
+/// values.clear();
+/// dec.decode_n(1_000_000, &mut values)?;
+/// assert!(values.iter().all(|&v| v == 0));
+/// dec.finish()?;
+/// assert!(coeff_bytes.len() < 64);
+/// # Ok(())
+/// # }
+/// ```
 #[derive(Debug, Clone)]
 pub struct CoefficientEncoder {
     items: Vec<Item>,
@@ -436,28 +413,6 @@ impl CoefficientDecoder {
 mod tests {
     use super::*;
     use crate::Limits;
-
-    #[test]
-    fn hybrid_uint_round_trip_and_ranges() {
-        let mut probes: Vec<u32> = (0..=70).collect();
-        for n in 0..32 {
-            let p = 1u32 << n;
-            probes.extend([p, p - 1, p + 1, p | (p >> 1), p.wrapping_add(p - 1)]);
-        }
-        probes.push(u32::MAX);
-        for v in probes {
-            let (t, bits, extra) = uint_split(v);
-            assert!(t < UINT_TOKENS, "token {t} for {v}");
-            assert_eq!(uint_extra_bits(t), bits);
-            assert!(bits == 0 || extra >> bits == 0);
-            assert_eq!(uint_join(t, extra), Some(v));
-            if v < 1 << 31 {
-                assert!(t < MAG_TOKENS);
-            }
-        }
-        assert_eq!(uint_split(u32::MAX).0, UINT_TOKENS - 1);
-        assert_eq!(uint_split((1 << 31) - 1).0, MAG_TOKENS - 1);
-    }
 
     #[test]
     fn runs_longer_than_u32_are_split() {

@@ -1,0 +1,451 @@
+//! The encoder of a mixed stream: buffers every pushed item, then codes header and items
+//! in reverse at `finish`.
+
+use crate::bytes::write_varint;
+use crate::context::{GeometryCache, Layout, Positions};
+use crate::model::{write_bare_payload, write_payload, Ans, CodingModel, Raw};
+use crate::{CategoricalModel, CtxModelSet, Error, Result, StreamKind, FORMAT_VERSION};
+
+use super::ctx::{check_classes, ctx_symbols, ctx_symbols_at, CtxCounts, CtxModels, CtxSource};
+use super::header::{write_ctx_tables, write_table, Fields};
+use super::layout::{MixedLayout, Slot};
+#[cfg(feature = "reference-coders")]
+use super::run_value::{write_channel_tables, ChannelCounts, ChannelModels};
+use super::{CtxChannel, ModelId, Table};
+
+/// One buffered symbol: a categorical symbol or a coefficient token with its raw extra bits,
+/// or a placeholder for a whole context-channel block.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Item {
+    pub(super) table: Table,
+    pub(super) bits: u8,
+    pub(super) id: u16,
+    pub(super) symbol: u32,
+    pub(super) extra: u32,
+}
+
+/// Encoder for a mixed stream: register models and channels, push symbols and coefficient
+/// blocks in any interleaving, then [`finish`](Self::finish) once.
+///
+/// Everything is buffered and coded in reverse at the end (ANS is last-in first-out), so the
+/// decoder returns items in push order.
+#[derive(Debug, Clone)]
+pub struct MixedEncoder {
+    pub(super) layout: MixedLayout,
+    /// Symbol counts per data model (empty for external models and until first use).
+    counts: Vec<Vec<u64>>,
+    /// Token counts per run/value channel.
+    #[cfg(feature = "reference-coders")]
+    pub(super) channels: Vec<ChannelCounts>,
+    ctx: Vec<CtxCounts>,
+    pub(super) items: Vec<Item>,
+    /// Values and classes of the context-channel blocks, concatenated in push order, and
+    /// each block's length; a block's symbols are derived again at `finish`, which takes
+    /// far less memory than buffering one item per position.
+    ctx_values: Vec<i32>,
+    ctx_classes: Vec<u8>,
+    ctx_lens: Vec<usize>,
+    total: u64,
+}
+
+impl Default for MixedEncoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MixedEncoder {
+    /// An encoder with an empty layout.
+    pub fn new() -> Self {
+        Self::with_layout(MixedLayout::new())
+    }
+
+    /// An encoder for a prepared layout (more models and channels may still be added).
+    pub fn with_layout(layout: MixedLayout) -> Self {
+        let counts = vec![Vec::new(); layout.models.len()];
+        #[cfg(feature = "reference-coders")]
+        let channels = vec![ChannelCounts::default(); layout.channels];
+        let ctx = vec![CtxCounts::default(); layout.ctx.len()];
+        Self {
+            layout,
+            counts,
+            #[cfg(feature = "reference-coders")]
+            channels,
+            ctx,
+            items: Vec::new(),
+            ctx_values: Vec::new(),
+            ctx_classes: Vec::new(),
+            ctx_lens: Vec::new(),
+            total: 0,
+        }
+    }
+
+    /// The layout registered so far; a decoder needs an equal one.
+    pub fn layout(&self) -> &MixedLayout {
+        &self.layout
+    }
+
+    /// Registers a model known to both sides (see [`MixedLayout::add_external_model`]).
+    pub fn add_external_model(&mut self, model: CategoricalModel) -> ModelId {
+        let id = self.layout.add_external_model(model);
+        self.counts.resize_with(self.layout.models.len(), Vec::new);
+        id
+    }
+
+    /// Registers a model built from the data (see [`MixedLayout::add_data_model`]).
+    pub fn add_data_model(&mut self, alphabet_size: u32) -> Result<ModelId> {
+        let id = self.layout.add_data_model(alphabet_size)?;
+        self.counts.resize_with(self.layout.models.len(), Vec::new);
+        Ok(id)
+    }
+
+    /// Registers a context-coded coefficient channel (see [`MixedLayout::add_ctx_channel`]).
+    pub fn add_ctx_channel(&mut self, classes: u8) -> Result<CtxChannel> {
+        self.add_ctx_channel_strided(classes, 1)
+    }
+
+    /// Registers a context-coded coefficient channel of interleaved signals (see
+    /// [`MixedLayout::add_ctx_channel_strided`]).
+    pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
+        let id = self.layout.add_ctx_channel_strided(classes, stride)?;
+        self.ctx
+            .resize_with(self.layout.ctx.len(), CtxCounts::default);
+        Ok(id)
+    }
+
+    /// Registers a context-coded coefficient channel with trained models known to both
+    /// sides (see [`MixedLayout::add_external_ctx_channel`]).
+    pub fn add_external_ctx_channel(&mut self, models: CtxModelSet) -> Result<CtxChannel> {
+        let id = self.layout.add_external_ctx_channel(models)?;
+        self.ctx
+            .resize_with(self.layout.ctx.len(), CtxCounts::default);
+        Ok(id)
+    }
+
+    /// Number of symbols plus coefficient values pushed so far.
+    pub fn len(&self) -> u64 {
+        self.total
+    }
+
+    /// True if nothing was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    pub(super) fn grow(&mut self, n: u64) -> Result<()> {
+        self.total = self.total.checked_add(n).ok_or(Error::LimitExceeded {
+            what: "symbol count",
+            value: u64::MAX,
+            limit: u64::MAX,
+        })?;
+        Ok(())
+    }
+
+    /// Appends one symbol coded with `model`.
+    ///
+    /// Fails with [`Error::UnknownId`] for an unregistered model, [`Error::SymbolOutOfRange`]
+    /// outside the model's alphabet and [`Error::SymbolNotInModel`] for a zero-probability
+    /// symbol of an external model; nothing is pushed then.
+    pub fn push(&mut self, model: ModelId, symbol: u32) -> Result<()> {
+        self.layout.check()?;
+        let (alphabet_size, data) = match self.layout.slot(model)? {
+            Slot::External(m) => (m.alphabet_size(), false),
+            &Slot::Data(k) => (k, true),
+        };
+        if symbol >= alphabet_size {
+            return Err(Error::SymbolOutOfRange {
+                symbol,
+                alphabet_size,
+            });
+        }
+        if let Slot::External(m) = self.layout.slot(model)? {
+            if !m.coding().contains(symbol) {
+                return Err(Error::SymbolNotInModel(symbol));
+            }
+        }
+        self.grow(1)?;
+        if let (true, Some(counts)) = (data, self.counts.get_mut(usize::from(model.0))) {
+            if counts.is_empty() {
+                counts.resize(alphabet_size as usize, 0);
+            }
+            if let Some(c) = counts.get_mut(symbol as usize) {
+                *c += 1;
+            }
+        }
+        self.items.push(Item {
+            table: Table::Model,
+            bits: 0,
+            id: model.0,
+            symbol,
+            extra: 0,
+        });
+        Ok(())
+    }
+
+    /// Appends one block of coefficients on context channel `ch`, with the class of every
+    /// position (`classes.len() == values.len()`, each below the channel's class count); the
+    /// decoder must pass the same classes ([`MixedDecoder::next_coeffs_ctx`](crate::MixedDecoder::next_coeffs_ctx)). An empty block
+    /// codes nothing.
+    ///
+    /// Every position costs a significance flag modeled in its context (class, last step of
+    /// its class run, nonzero neighbours); a nonzero value adds one or two "magnitude above
+    /// 1 / 2" flags, for magnitudes above 2 a magnitude token with raw extra bits, and a sign,
+    /// the flags and the sign modeled in contexts of their neighbours.
+    ///
+    /// Fails with [`Error::UnknownId`], [`Error::LengthMismatch`] or
+    /// [`Error::ClassOutOfRange`] without pushing anything.
+    pub fn push_coeffs_ctx(
+        &mut self,
+        ch: CtxChannel,
+        values: &[i32],
+        classes: &[u8],
+    ) -> Result<()> {
+        self.layout.check()?;
+        let slot = self.layout.ctx_slot(ch)?;
+        let (spec, data) = (slot.spec, slot.external.is_none());
+        check_classes(spec, values.len(), classes)?;
+        let unknown = Error::UnknownId {
+            what: "context channel",
+            id: ch.0,
+        };
+        if usize::from(ch.0) >= self.ctx.len() {
+            return Err(unknown);
+        }
+        self.grow(values.len() as u64)?;
+        if values.is_empty() {
+            return Ok(());
+        }
+        let counts = self.ctx.get_mut(usize::from(ch.0)).ok_or(unknown)?;
+        // External channels code with fixed tables, so only data channels need counts.
+        if data {
+            ctx_symbols(values, classes, spec.stride, |table, symbol, _, _| {
+                counts.count(spec, table, symbol);
+            });
+        }
+        self.ctx_values.extend_from_slice(values);
+        self.ctx_classes.extend_from_slice(classes);
+        self.ctx_lens.push(values.len());
+        self.items.push(Item {
+            table: Table::CtxBlock,
+            bits: 0,
+            id: ch.0,
+            symbol: 0,
+            extra: 0,
+        });
+        Ok(())
+    }
+
+    /// Encodes the stream and returns its bytes.
+    pub fn finish(self) -> Result<Vec<u8>> {
+        let mut out = Vec::new();
+        self.finish_into(&mut out)?;
+        Ok(out)
+    }
+
+    /// Encodes the stream and appends its bytes to `out`.
+    pub fn finish_into(self, out: &mut Vec<u8>) -> Result<()> {
+        self.layout.check()?;
+        out.push(FORMAT_VERSION);
+        out.push(StreamKind::Mixed as u8);
+        if self.total == 0 {
+            // No payload words: nothing to decode, so no header is needed either.
+            write_varint(out, 0);
+            return Ok(());
+        }
+        let coder = self.encode(true)?;
+        write_payload(out, coder)
+    }
+
+    /// Encodes the stream in the bare framing and returns its bytes (see
+    /// [`finish_bare_into`](Self::finish_bare_into)).
+    pub fn finish_bare(self) -> Result<Vec<u8>> {
+        let mut out = Vec::new();
+        self.finish_bare_into(&mut out)?;
+        Ok(out)
+    }
+
+    /// Encodes the stream in the bare framing for tiny streams and appends its bytes to
+    /// `out`: no version byte, no kind byte and no layout fingerprint, so the decoder
+    /// ([`MixedDecoder::new_bare`](crate::MixedDecoder::new_bare)) cannot check that its layout is the encoder's; the caller
+    /// vouches for that (e.g. a packet whose enclosing stream pinned the models). What
+    /// remains is the symbol count and the ANS payload, with the unused high bytes of the
+    /// last payload word dropped (see the crate docs, "Bare mixed streams"): an empty
+    /// stream is 1 byte.
+    ///
+    /// Only layouts whose models and channels are all external qualify
+    /// ([`MixedLayout::supports_bare`]); otherwise this fails with [`Error::BareLayout`] and
+    /// appends nothing.
+    pub fn finish_bare_into(self, out: &mut Vec<u8>) -> Result<()> {
+        self.layout.check()?;
+        self.layout.check_bare()?;
+        let coder = if self.total == 0 {
+            Ans::new()
+        } else {
+            self.encode(false)?
+        };
+        write_bare_payload(out, coder)
+    }
+
+    /// Codes the header and every item of a non-empty stream; `framed` streams carry the
+    /// layout fingerprint when the layout has external models and code raw fields at 24-bit
+    /// precision, bare ones code them exactly.
+    fn encode(self, framed: bool) -> Result<Ans> {
+        let raw = if framed { Raw::Scaled } else { Raw::Exact };
+        let (header, models) = self.write_header(framed)?;
+        let mut coder = Ans::new();
+        // Context blocks are met last to first; `ctx_end` is the end of the current one.
+        let mut ctx_end = self.ctx_values.len();
+        let mut ctx_lens = self.ctx_lens.iter().rev();
+        let mut scratch = CtxScratch::default();
+        // Reverse order, and within an item the extra bits before the token, so that the
+        // decoder pops token, then extra bits, in push order.
+        for item in self.items.iter().rev() {
+            if item.table == Table::CtxBlock {
+                let i = usize::from(item.id);
+                let (slot, source) = self
+                    .layout
+                    .ctx
+                    .get(i)
+                    .zip(models.ctx.get(i))
+                    .ok_or(Error::Coder("context block without a channel"))?;
+                let len = ctx_lens
+                    .next()
+                    .copied()
+                    .ok_or(Error::Coder("context block without values"))?;
+                let start = ctx_end
+                    .checked_sub(len)
+                    .ok_or(Error::Coder("context block without values"))?;
+                let values = self.ctx_values.get(start..ctx_end).unwrap_or(&[]);
+                let classes = self.ctx_classes.get(start..ctx_end).unwrap_or(&[]);
+                ctx_end = start;
+                let (ctx_models, stride) = (source.models(), slot.spec.stride);
+                encode_ctx_block(
+                    &mut coder,
+                    raw,
+                    ctx_models,
+                    values,
+                    classes,
+                    stride,
+                    &mut scratch,
+                )?;
+                continue;
+            }
+            raw.push(&mut coder, item.extra, u32::from(item.bits))?;
+            let i = usize::from(item.id);
+            let model = match item.table {
+                Table::Model => match self.layout.models.get(i) {
+                    Some(Slot::External(m)) => Some(m.coding()),
+                    _ => models.data.get(i).and_then(Option::as_ref),
+                },
+                #[cfg(feature = "reference-coders")]
+                Table::Run => models.channels.get(i).and_then(|m| m.run.as_ref()),
+                #[cfg(feature = "reference-coders")]
+                Table::Value => models.channels.get(i).and_then(|m| m.value.as_ref()),
+                Table::Sig(_) | Table::Gt(_) | Table::Mag | Table::Sign(_) | Table::CtxBlock => {
+                    None
+                }
+            };
+            model
+                .ok_or(Error::Coder("pushed item without a model"))?
+                .encode(&mut coder, item.symbol)?;
+        }
+        // The header goes on top of the stack so the decoder reads it first.
+        for &(value, bits) in header.fields.iter().rev() {
+            raw.push(&mut coder, value, bits)?;
+        }
+        Ok(coder)
+    }
+
+    /// Builds the header fields in read order (symbol count, fingerprint, then the tables of
+    /// the data models and channels) and the models the items are coded with.
+    fn write_header(&self, framed: bool) -> Result<(Fields, Models)> {
+        let mut header = Fields::default();
+        header.put_eg0(self.total);
+        if framed && self.layout.has_external_models() {
+            header.put(u64::from(self.layout.fingerprint()), 32);
+        }
+        let mut data = Vec::with_capacity(self.counts.len());
+        for (slot, counts) in self.layout.models.iter().zip(&self.counts) {
+            data.push(match slot {
+                Slot::External(_) => None,
+                Slot::Data(_) => write_table(&mut header, counts)?,
+            });
+        }
+        #[cfg(feature = "reference-coders")]
+        let mut channels = Vec::with_capacity(self.channels.len());
+        #[cfg(feature = "reference-coders")]
+        for counts in &self.channels {
+            channels.push(write_channel_tables(&mut header, counts)?);
+        }
+        let mut ctx = Vec::with_capacity(self.ctx.len());
+        for (slot, counts) in self.layout.ctx.iter().zip(&self.ctx) {
+            ctx.push(match &slot.external {
+                Some(set) => CtxSource::External(set.clone()),
+                None => {
+                    CtxSource::Data(Box::new(write_ctx_tables(&mut header, slot.spec, counts)?))
+                }
+            });
+        }
+        let models = Models {
+            data,
+            #[cfg(feature = "reference-coders")]
+            channels,
+            ctx,
+        };
+        Ok((header, models))
+    }
+}
+
+/// The models a stream's items are coded with, as [`MixedEncoder::write_header`] stored them.
+struct Models {
+    /// Per categorical model: the data model's table (`None` for external or unused models).
+    data: Vec<Option<CodingModel>>,
+    /// Per run/value channel.
+    #[cfg(feature = "reference-coders")]
+    channels: Vec<ChannelModels>,
+    /// Per context channel.
+    ctx: Vec<CtxSource>,
+}
+
+/// Scratch space of [`encode_ctx_block`], reused across blocks.
+#[derive(Default)]
+struct CtxScratch {
+    /// The symbols of the current block in decoding order: table, symbol, extra bits, extra.
+    symbols: Vec<(Table, u32, u32, u32)>,
+    /// Geometry of the recent block layouts.
+    geometry: GeometryCache,
+}
+
+/// Codes one context-channel block of `values` with their `classes`: its symbols in reverse,
+/// each magnitude token's extra bits before the token.
+fn encode_ctx_block(
+    coder: &mut Ans,
+    raw: Raw,
+    models: &CtxModels,
+    values: &[i32],
+    classes: &[u8],
+    stride: u8,
+    scratch: &mut CtxScratch,
+) -> Result<()> {
+    let block = &mut scratch.symbols;
+    block.clear();
+    // At least one symbol per value.
+    block.reserve(values.len());
+    let emit = |table, symbol, bits, extra| block.push((table, symbol, bits, extra));
+    let walk = Positions::new(classes, stride);
+    match scratch.geometry.lookup(classes, stride) {
+        Layout::Known(known) => ctx_symbols_at(values, known.iter().copied(), emit),
+        Layout::Record(rec) => {
+            ctx_symbols_at(values, walk.inspect(|p| rec.push(*p)), emit);
+        }
+        Layout::Walk => ctx_symbols_at(values, walk, emit),
+    }
+    for &(table, symbol, bits, extra) in block.iter().rev() {
+        // Only magnitude tokens carry extra bits.
+        if bits > 0 {
+            raw.push(coder, extra, bits)?;
+        }
+        models.encode(coder, table, symbol)?;
+    }
+    Ok(())
+}
