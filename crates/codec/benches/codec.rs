@@ -30,7 +30,7 @@ use divan::{black_box, Bencher};
 use glam::{DQuat, DVec3};
 use mocap_codec::database_map;
 use mocap_codec::kernels::{
-    exp, grid_for, log, residual_coder, Dofs, Predictor, GRID_LEN, MODES, PRIMITIVE_FRAMES,
+    exp, grid_for, log, residual_coder, Dofs, Predictor, CLASSES, GRID_LEN, MODES, PRIMITIVE_FRAMES,
 };
 use mocap_codec::{Decoder, Encoder, Segmentation, Settings};
 use mocap_entropy::MixedEncoder;
@@ -245,8 +245,9 @@ fn residual_search(b: Bencher) {
 }
 
 /// Stage: the entropy coder over the residual stage's symbols: one data
-/// model for lengths, a mode and a step model per joint, one coefficient
-/// channel, as the codec lays out its stream.
+/// model for lengths, a mode and a step model per joint, one context channel
+/// for the coefficients (subband classes, 3 interleaved signals), as the
+/// codec lays out its stream.
 #[divan::bench(sample_count = 20)]
 fn entropy(b: Bencher) {
     let f = &*FIXTURE;
@@ -262,13 +263,17 @@ fn entropy(b: Bencher) {
             mode.push(enc.add_data_model(MODES).expect("model"));
             step.push(enc.add_data_model(GRID_LEN).expect("model"));
         }
-        let rot = enc.add_coeff_channel();
+        let rot = enc.add_ctx_channel_strided(CLASSES, 3).expect("channel");
+        let mut classes = Vec::new();
+        let coder = residual_coder();
         for c in &f.coded {
             enc.push(len, c.len).expect("length");
             enc.push(mode[c.joint], Predictor::Hold.mode(true))
                 .expect("mode");
             enc.push(step[c.joint], c.step).expect("step");
-            enc.push_coeffs(rot, &c.q).expect("coefficients");
+            coder.classes(c.len as usize, &mut classes);
+            enc.push_coeffs_ctx(rot, &c.q, &classes)
+                .expect("coefficients");
         }
         black_box(enc.finish().expect("finish"))
     });
