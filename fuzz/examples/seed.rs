@@ -106,13 +106,13 @@ fn container_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, db
         c.put(
             "container",
             &format!("{tag}-t{i}"),
-            &encode(skel, m, Settings::with_t_l(t_l), db),
+            &encode(skel, m, Settings::default().with_t_l(t_l), db),
         );
     }
-    let mut zc = Settings::with_t_l(0.01).with_s_m(16);
-    zc.segmentation = Segmentation::ZeroCrossing;
+    let mut zc = Settings::default().with_t_l(0.01).with_s_m(16);
+    zc.segments.rule = Segmentation::ZeroCrossing;
     c.put("container", &format!("{tag}-zc"), &encode(skel, m, zc, db));
-    let mut paper = Settings::with_t_l(0.01);
+    let mut paper = Settings::default().with_t_l(0.01);
     paper.residual = mocap_codec::ResidualMode::Paper;
     c.put(
         "container",
@@ -166,7 +166,7 @@ fn packet_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, s_m: 
         ),
         (
             "i2-t025",
-            Settings::with_t_l(0.025).with_s_m(s_m).with_intra_period(2),
+            Settings::default().with_t_l(0.025).with_s_m(s_m).with_intra_period(2),
             StreamConfig {
                 joints_per_packet: 3,
                 ..StreamConfig::default()
@@ -217,7 +217,7 @@ fn packet_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, s_m: 
     let other = stream(
         skel,
         m,
-        Settings::with_t_l(0.005).with_s_m(s_m),
+        Settings::default().with_t_l(0.005).with_s_m(s_m),
         StreamConfig::default(),
     );
     let mut mixed = Vec::new();
@@ -300,7 +300,7 @@ fn main() {
     );
     let syn = synthetic_motion(skel, 70, 3);
     container_variants(&mut c, "synthetic", skel, &syn, false);
-    let mut bare = Settings::with_t_l(0.01);
+    let mut bare = Settings::default().with_t_l(0.01);
     bare.embed_skeleton = false;
     c.put(
         "container",
@@ -384,7 +384,7 @@ fn main() {
             c.put(
                 "container",
                 &format!("{tag}-t1"),
-                &encode(&parsed.skeleton, &m, Settings::with_t_l(0.01), false),
+                &encode(&parsed.skeleton, &m, Settings::default().with_t_l(0.01), false),
             );
         }
     }

@@ -343,8 +343,8 @@ pub fn roundtrip_case(data: &[u8]) -> RoundtripCase {
     let b1 = data.get(1).copied().unwrap_or(0);
     let values = data.get(2..).unwrap_or(&[]);
     let t_l = 10f64.powf(-4.0 + 3.0 * f64::from(b0) / 255.0);
-    let mut settings = Settings::with_t_l(t_l).with_s_m(S_M[usize::from(b1 >> 4)]);
-    settings.segmentation = if b1 & 1 != 0 {
+    let mut settings = Settings::default().with_t_l(t_l).with_s_m(S_M[usize::from(b1 >> 4)]);
+    settings.segments.rule = if b1 & 1 != 0 {
         Segmentation::ZeroCrossing
     } else {
         Segmentation::Fixed
@@ -407,12 +407,12 @@ pub fn check_roundtrip(case: &RoundtripCase) {
     let a = Tracks::from_motion(skel, &case.motion).expect("original tracks");
     let b = Tracks::from_motion(skel, &dec.motion).expect("decoded tracks");
     let cm = st
-        .cm_per_unit
+        .thresholds.cm_per_unit
         .or_else(|| skel.units.cm_per_unit())
         .unwrap_or(1.0);
     let defaults = Settings::default();
     for (j, joint) in skel.joints.iter().enumerate() {
-        let t = st.threshold(defaults.body_map.group(j, &joint.name));
+        let t = st.threshold(defaults.thresholds.body_map.group(j, &joint.name));
         assert_eq!(a.rotations[j].len(), b.rotations[j].len(), "{}", joint.name);
         for (f, (qa, qb)) in a.rotations[j].iter().zip(&b.rotations[j]).enumerate() {
             let d = distance(*qa, *qb);
@@ -425,10 +425,10 @@ pub fn check_roundtrip(case: &RoundtripCase) {
         for (f, (pa, pb)) in a.translations[j].iter().zip(&b.translations[j]).enumerate() {
             let e = (*pa - *pb).length() * cm;
             assert!(
-                e <= st.t_pos_cm + GUARANTEE_SLACK,
+                e <= st.thresholds.t_pos_cm + GUARANTEE_SLACK,
                 "joint `{}` frame {f}: translation error {e:e} cm > {} cm",
                 joint.name,
-                st.t_pos_cm
+                st.thresholds.t_pos_cm
             );
         }
     }
@@ -800,7 +800,7 @@ pub fn stream_case(data: &[u8]) -> StreamCase {
         *m = *b;
     }
     let mut case = roundtrip_case(data.get(1 + DROP_MASK_BYTES..).unwrap_or(&[]));
-    case.settings.segmentation = Segmentation::Fixed;
+    case.settings.segments.rule = Segmentation::Fixed;
     case.settings = case.settings.with_intra_period(1);
     StreamCase {
         case,

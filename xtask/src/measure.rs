@@ -94,8 +94,8 @@ pub fn tracks_points_cm(clip: &Loaded, tracks: &Tracks) -> Result<Vec<Vec<DVec3>
 /// grid of `S_M` frames, or none (0) for zero-crossing segmentation, whose
 /// cuts differ per joint and are not on that grid.
 pub fn seam_grid(settings: &Settings) -> usize {
-    match settings.segmentation {
-        Segmentation::Fixed => settings.s_m,
+    match settings.segments.rule {
+        Segmentation::Fixed => settings.segments.s_m,
         Segmentation::ZeroCrossing => 0,
     }
 }
@@ -138,14 +138,14 @@ pub struct Setup {
 }
 
 impl Setup {
-    /// The codec settings: `Settings::with_t_l(t_l).with_s_m(s_m)` plus the variant.
+    /// The codec settings: `Settings::default().with_t_l(t_l).with_s_m(s_m)` plus the variant.
     pub fn settings(&self) -> Settings {
-        let mut s = Settings::with_t_l(self.t_l).with_s_m(self.s_m);
+        let mut s = Settings::default().with_t_l(self.t_l).with_s_m(self.s_m);
         match self.variant {
             Variant::Ours => {}
             Variant::NoDatabase => s.use_database = false,
             Variant::PaperCoefficients => s.residual = ResidualMode::Paper,
-            Variant::ZeroCrossing => s.segmentation = Segmentation::ZeroCrossing,
+            Variant::ZeroCrossing => s.segments.rule = Segmentation::ZeroCrossing,
         }
         s
     }
@@ -165,8 +165,8 @@ impl Setup {
 /// The segmenter configuration the encoder derives from `settings`.
 pub fn segment_config(settings: &Settings) -> SegmentConfig {
     SegmentConfig {
-        s_min: settings.s_min,
-        s_max: settings.s_m,
+        s_min: settings.segments.s_min(),
+        s_max: settings.segments.s_m,
         ..SegmentConfig::default()
     }
 }
@@ -175,7 +175,7 @@ pub fn segment_config(settings: &Settings) -> SegmentConfig {
 /// the zero-crossing segmenter's look-ahead (`max(r + 1, s_min - 1)`, see
 /// `SegmentConfig::lookahead`), none for fixed runs.
 pub fn lookahead(settings: &Settings) -> usize {
-    match settings.segmentation {
+    match settings.segments.rule {
         Segmentation::Fixed => 0,
         Segmentation::ZeroCrossing => segment_config(settings).lookahead(),
     }
@@ -183,8 +183,8 @@ pub fn lookahead(settings: &Settings) -> usize {
 
 /// A rotation track's segments as the encoder cuts them.
 pub fn segments(track: &[glam::DQuat], settings: &Settings) -> Result<Vec<Segment>> {
-    Ok(match settings.segmentation {
-        Segmentation::Fixed => mocap_segment::fixed(track.len(), settings.s_m)?.collect(),
+    Ok(match settings.segments.rule {
+        Segmentation::Fixed => mocap_segment::fixed(track.len(), settings.segments.s_m)?.collect(),
         Segmentation::ZeroCrossing => mocap_segment::segment(track, &segment_config(settings))?,
     })
 }
@@ -385,7 +385,7 @@ pub fn measure(
         clip,
         &skel,
         &motion,
-        &settings.body_map,
+        &settings.thresholds.body_map,
         seam_grid(&settings),
     )?;
     let per_frame = |d: Duration| d.as_secs_f64() * 1e6 / clip.frames().max(1) as f64;
@@ -406,7 +406,7 @@ pub fn measure(
     }
     let row = Row {
         setup,
-        s_min: settings.s_min,
+        s_min: settings.segments.s_min(),
         lookahead: lookahead(&settings),
         payload_bytes: r.payload_bytes,
         total_bytes: r.total_bytes,

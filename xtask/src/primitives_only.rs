@@ -128,7 +128,7 @@ pub fn reconstruct(
         out.rotations[j] = rot;
     }
     let count: u64 = lengths.values().sum();
-    let length_bits: f64 = match settings.segmentation {
+    let length_bits: f64 = match settings.segments.rule {
         Segmentation::Fixed => 0.0,
         Segmentation::ZeroCrossing => lengths
             .values()

@@ -271,7 +271,7 @@ impl Memo<'_> {
 }
 
 fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> Result<ClipResults> {
-    let s_m = Settings::default().s_m;
+    let s_m = Settings::default().segments.s_m;
     let mut memo = Memo {
         clip,
         db,
@@ -339,7 +339,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
             clip,
             &skel,
             &back,
-            &settings.body_map,
+            &settings.thresholds.body_map,
             measure::seam_grid(&settings),
         )?;
         PrimRow {

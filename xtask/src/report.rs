@@ -314,7 +314,7 @@ fn delay_table(t: &RatioTable) -> String {
          the same with `Segmentation::ZeroCrossing` (the paper's rule). The paper's delay is \
          S_M/fps. Zero-crossing segmentation also reads ahead before it closes a segment \
          (`SegmentConfig::lookahead`: max(r + 1, s_min - 1) frames, with s_min = min(16, \
-         ceil(S_M/2)) from `Settings::with_s_m`), so its worst-case delay is \
+         ceil(S_M/2)), `Segments::s_min`), so its worst-case delay is \
          (S_M + look-ahead)/fps; fixed runs of S_M frames need no look-ahead.\n\n",
         m.table1_t_l,
         tab.render(),
@@ -322,7 +322,7 @@ fn delay_table(t: &RatioTable) -> String {
 }
 
 fn segmentation_label(s: &mocap_codec::Settings) -> &'static str {
-    match s.segmentation {
+    match s.segments.rule {
         mocap_codec::Segmentation::Fixed => "fixed-run",
         mocap_codec::Segmentation::ZeroCrossing => "zero-crossing",
     }
@@ -621,7 +621,7 @@ fn stream_table(t: &RatioTable) -> String {
          per packet; concealed joint-frames interpolated or held; d = quaternion distance to the \
          original on the concealed joint-frames only; the smoothness columns are of the whole \
          decoding with concealment, against the original.\n\n{}\n",
-        mocap_codec::Settings::default().s_m,
+        mocap_codec::Settings::default().segments.s_m,
         tab.render(),
         crate::streaming::LOSS * 100.0,
         crate::streaming::LOSS_SEED,
@@ -666,12 +666,12 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     let d = mocap_codec::Settings::default();
     let _ = write!(
         s,
-        "Codec settings: `Settings::with_t_l(t_L)`, otherwise default: t_U = {} t_L, root \
+        "Codec settings: `Settings::default().with_t_l(t_L)`, otherwise default: t_U = {} t_L, root \
          translation bound {} cm, S_M = {}, {} segmentation, bounded residuals, default \
          database, skeleton embedded.\n\n",
-        d.t_u_ratio,
-        d.t_pos_cm,
-        d.s_m,
+        d.thresholds.t_u_ratio,
+        d.thresholds.t_pos_cm,
+        d.segments.s_m,
         segmentation_label(&d)
     );
     s.push_str(&db_note(t));

@@ -110,7 +110,7 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
     let mut sizes = Vec::new();
     let mut batch_tracks = None;
     for intra in [1, 0] {
-        let s = Settings::with_t_l(t_l).with_intra_period(intra);
+        let s = Settings::default().with_t_l(t_l).with_intra_period(intra);
         let p = packets(clip, db, &s, StreamConfig::default())?;
         let mut row = StreamSizes {
             intra_period: intra,
@@ -138,19 +138,19 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
         // Stream decoding equals batch decoding bit for bit, so the batch
         // tracks stand for the stream's.
         row.batch_payload = if intra == 0 {
-            row.smooth = smooth(clip, &batch.decoded, s.s_m)?;
+            row.smooth = smooth(clip, &batch.decoded, s.segments.s_m)?;
             batch.report.payload_bytes
         } else {
             let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
                 .encode(&clip.skeleton, &clip.motion)?;
-            row.smooth = smooth(clip, &enc.decoded, s.s_m)?;
+            row.smooth = smooth(clip, &enc.decoded, s.segments.s_m)?;
             batch_tracks = Some(enc.decoded);
             enc.report.payload_bytes
         };
         sizes.push(row);
     }
     let reference = batch_tracks.ok_or_else(|| anyhow::anyhow!("no batch reference"))?;
-    let s = Settings::with_t_l(t_l).with_intra_period(1);
+    let s = Settings::default().with_t_l(t_l).with_intra_period(1);
     let config = StreamConfig {
         joints_per_packet: LOSS_JOINTS_PER_PACKET,
         ..StreamConfig::default()
@@ -194,7 +194,7 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
     }
     exact &= d.tracks.frames == clip.motion.frame_count();
     let loss_smooth = if d.tracks.frames == clip.frames() {
-        Some(smooth(clip, &d.tracks, s.s_m)?)
+        Some(smooth(clip, &d.tracks, s.segments.s_m)?)
     } else {
         None
     };

@@ -130,7 +130,7 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
 
     // One cache of stretched primitives for all streams, as a process serving
     // many characters would share it.
-    let cache = db.map(|d| PrimitiveCache::new(d, settings.s_m));
+    let cache = db.map(|d| PrimitiveCache::new(d, settings.segments.s_m));
     let mut lanes = Vec::with_capacity(a.streams);
     for id in 0..a.streams {
         lanes.push(lane(a, db, cache.as_ref(), &settings, &c, &models, id)?);
@@ -215,10 +215,10 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
     println!(
         "parameters: t_L {}, t_U {} x t_L, t_pos {} cm, S_M {}, intra period {}, {per}, {header}, \
          {}, {}",
-        settings.t_l,
-        settings.t_u_ratio,
-        settings.t_pos_cm,
-        settings.s_m,
+        settings.thresholds.t_l,
+        settings.thresholds.t_u_ratio,
+        settings.thresholds.t_pos_cm,
+        settings.segments.s_m,
         settings.intra_period,
         common::plural(n, "stream"),
         if a.realtime {
@@ -238,8 +238,8 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
     );
     println!(
         "delay:      a frame waits up to S_M - 1 = {} frames ({:.3} s) for its packet",
-        settings.s_m - 1,
-        (settings.s_m - 1) as f64 / fps
+        settings.segments.s_m - 1,
+        (settings.segments.s_m - 1) as f64 / fps
     );
     let pushes = enc_all.0.len();
     let closing = enc_closing.0.len();

@@ -13,7 +13,7 @@ use crate::DbArgs;
 #[derive(Args, Clone, Debug)]
 pub(crate) struct SegmentArgs {
     /// Longest segment S_M in frames (the delay bound).
-    #[arg(long, value_name = "FRAMES", default_value_t = Settings::default().s_m)]
+    #[arg(long, value_name = "FRAMES", default_value_t = Settings::default().segments.s_m)]
     pub sm: usize,
 }
 
@@ -25,13 +25,13 @@ pub(crate) struct CodecArgs {
     #[command(flatten)]
     pub db: DbArgs,
     /// Lower-body threshold t_L (quaternion distance).
-    #[arg(long, value_name = "T_L", default_value_t = Settings::default().t_l)]
+    #[arg(long, value_name = "T_L", default_value_t = Settings::default().thresholds.t_l)]
     pub tl: f64,
     /// Upper-body threshold t_U as a multiple of t_L.
-    #[arg(long, value_name = "RATIO", default_value_t = Settings::default().t_u_ratio)]
+    #[arg(long, value_name = "RATIO", default_value_t = Settings::default().thresholds.t_u_ratio)]
     pub tu_ratio: f64,
     /// Translation error bound in centimetres.
-    #[arg(long, value_name = "CM", default_value_t = Settings::default().t_pos_cm)]
+    #[arg(long, value_name = "CM", default_value_t = Settings::default().thresholds.t_pos_cm)]
     pub tpos_cm: f64,
     #[command(flatten)]
     pub segment: SegmentArgs,
@@ -72,22 +72,20 @@ impl CodecArgs {
             Target::Container => 0,
             Target::Stream => 1,
         };
-        let s = Settings {
-            t_l: self.tl,
-            t_u_ratio: self.tu_ratio,
-            t_pos_cm: self.tpos_cm,
-            cm_per_unit: self.cm_per_unit,
-            residual: if self.paper_residual {
+        let s = Settings::default()
+            .with_t_l(self.tl)
+            .with_t_u_ratio(self.tu_ratio)
+            .with_t_pos_cm(self.tpos_cm)
+            .with_cm_per_unit(self.cm_per_unit)
+            .with_residual(if self.paper_residual {
                 ResidualMode::Paper
             } else {
                 ResidualMode::Bounded
-            },
-            use_database: !self.db.no_db,
-            embed_skeleton: !self.no_skeleton,
-            ..Settings::default()
-        }
-        .with_s_m(self.segment.sm)
-        .with_intra_period(self.intra_period.unwrap_or(default_intra));
+            })
+            .with_database(!self.db.no_db)
+            .with_embedded_skeleton(!self.no_skeleton)
+            .with_s_m(self.segment.sm)
+            .with_intra_period(self.intra_period.unwrap_or(default_intra));
         s.validate().context("bad codec options")?;
         Ok(s)
     }

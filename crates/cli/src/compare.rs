@@ -37,7 +37,7 @@ pub(crate) struct CompareArgs {
     cm_per_unit: Option<f64>,
     /// Segment length S_M in frames that places the segment seams of the
     /// smoothness figures (fixed runs; 0: no seams).
-    #[arg(long, default_value_t = Settings::default().s_m)]
+    #[arg(long, default_value_t = Settings::default().segments.s_m)]
     sm: usize,
 }
 

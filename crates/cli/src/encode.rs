@@ -183,7 +183,7 @@ fn print_errors(
     };
     println!(
         "max d lower: {lower:.6} (t_L {})",
-        bound(format!("{}", settings.t_l))
+        bound(format!("{}", settings.thresholds.t_l))
     );
     println!(
         "max d upper: {upper:.6} (t_U {})",
@@ -192,7 +192,7 @@ fn print_errors(
     if let Some(t) = translation_cm {
         println!(
             "max translation: {t:.6} cm (t_pos {}; {} cm per unit from {})",
-            bound(format!("{} cm", settings.t_pos_cm)),
+            bound(format!("{} cm", settings.thresholds.t_pos_cm)),
             num(scale.cm),
             scale.origin
         );
@@ -302,8 +302,8 @@ fn run_stream(
     println!("intra:     {}", intra_note(settings.intra_period));
     println!(
         "delay:     a frame leaves at most S_M - 1 = {} frames ({:.3} s at {} fps) after it arrives",
-        settings.s_m - 1,
-        (settings.s_m - 1) as f64 / motion.fps,
+        settings.segments.s_m - 1,
+        (settings.segments.s_m - 1) as f64 / motion.fps,
         num(motion.fps)
     );
     let reports = enc.joint_reports();
@@ -345,7 +345,7 @@ fn print_smoothness(
 ) -> Result<()> {
     let original = smoothness::points(&c.skeleton, &c.motion, scale.cm)?;
     let points = smoothness::points_of_tracks(&c.skeleton, decoded, scale.cm)?;
-    let s = smoothness::measure(&original, &points, settings.s_m)
+    let s = smoothness::measure(&original, &points, settings.segments.s_m)
         .context("cannot measure the decoded motion")?;
     let a = &s.accel.all;
     println!(
@@ -365,7 +365,7 @@ fn print_smoothness(
         j.inside.p99,
         j.all.max,
         s.seam_inside_ratio(),
-        settings.s_m
+        settings.segments.s_m
     );
     Ok(())
 }

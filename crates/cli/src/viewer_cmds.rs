@@ -101,10 +101,7 @@ pub fn run_view(c: &ViewCmd) -> Result<()> {
                 Some(ch) => common::fitted_database(ch, &a.skeleton, &c.a)?.0,
                 None => None,
             };
-            let settings = Settings {
-                t_l: t,
-                ..c.codec.settings(Target::Container)?
-            };
+            let settings = c.codec.settings(Target::Container)?.with_t_l(t);
             (
                 Some(mocap_viewer::codec::roundtrip_with(&a, db, settings)?.0),
                 format!("decoded, t_L = {t}"),
@@ -147,7 +144,7 @@ pub struct PlotCmd {
     #[arg(long)]
     pub tl: Option<f64>,
     /// t_U as a multiple of t_L for the reference lines.
-    #[arg(long, value_name = "RATIO", default_value_t = Settings::default().t_u_ratio)]
+    #[arg(long, value_name = "RATIO", default_value_t = Settings::default().thresholds.t_u_ratio)]
     pub tu_ratio: f64,
     #[command(flatten)]
     pub load: LoadArgs,

@@ -93,7 +93,7 @@ fn residuals(
         if track.is_empty() {
             continue;
         }
-        let threshold = settings.threshold(settings.body_map.group(j, &joint.name));
+        let threshold = settings.threshold(settings.thresholds.body_map.group(j, &joint.name));
         let bound = threshold - 1e-9;
         let grid = grid_for(threshold).expect("grid");
         let dofs = Dofs::new(joint.rotation_axes(), skel.convention);
@@ -140,8 +140,8 @@ fn segment_all(tracks: &Tracks, settings: &Settings) -> Vec<Vec<Segment>> {
     tracks
         .rotations
         .iter()
-        .map(|t| match settings.segmentation {
-            Segmentation::Fixed => mocap_segment::fixed(t.len(), settings.s_m)
+        .map(|t| match settings.segments.rule {
+            Segmentation::Fixed => mocap_segment::fixed(t.len(), settings.segments.s_m)
                 .expect("runs")
                 .collect(),
             Segmentation::ZeroCrossing => {
@@ -153,8 +153,8 @@ fn segment_all(tracks: &Tracks, settings: &Settings) -> Vec<Vec<Segment>> {
 
 fn zero_crossing(settings: &Settings) -> SegmentConfig {
     SegmentConfig {
-        s_min: settings.s_min,
-        s_max: settings.s_m,
+        s_min: settings.segments.s_min(),
+        s_max: settings.segments.s_m,
         ..SegmentConfig::default()
     }
 }
@@ -255,7 +255,7 @@ fn entropy(b: Bencher) {
     b.counter(f.frames()).bench(|| {
         let mut enc = MixedEncoder::new();
         let len = enc
-            .add_data_model(f.settings.s_m as u32 + 1)
+            .add_data_model(f.settings.segments.s_m as u32 + 1)
             .expect("model");
         let mut mode = Vec::with_capacity(joints);
         let mut step = Vec::with_capacity(joints);

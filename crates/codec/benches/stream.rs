@@ -62,7 +62,7 @@ static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
         .truncate(MANY_FRAMES.min(motion.frame_count()) * motion.channels);
     let packets = encode(&db, &settings, &skel, &motion);
     let short_packets = encode(&db, &settings, &skel, &short);
-    let cache = PrimitiveCache::new(&db, settings.s_m);
+    let cache = PrimitiveCache::new(&db, settings.segments.s_m);
     Fixture {
         name,
         skel,

@@ -12,12 +12,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = args.get(1).ok_or("usage: encode_clip CLIP [t_L]")?;
     let t_l: f64 = args.get(2).map_or(Ok(0.01), |s| s.parse())?;
     let c = clip::load(Path::new(path), None, None, &Limits::default())?;
-    let mut settings = Settings::with_t_l(t_l);
+    let mut settings = Settings::default().with_t_l(t_l);
     if let Ok(v) = std::env::var("S_MIN") {
-        settings.s_min = v.parse()?;
+        settings.segments.s_min = Some(v.parse()?);
     }
     if let Ok(v) = std::env::var("S_M") {
-        settings.s_m = v.parse()?;
+        settings.segments.s_m = v.parse()?;
     }
     let db = match std::env::var("DB") {
         Ok(p) => Some(mocap_primitives::Database::from_bytes(

@@ -33,7 +33,7 @@
 //! let skel = asf::read(format!("{dir}/tiny.asf").as_ref(), &Limits::default())?;
 //! let motion = amc::read(format!("{dir}/tiny.amc").as_ref(), &skel, 30.0, &Limits::default())?;
 //!
-//! let enc = Encoder::new(None, Settings::with_t_l(0.01))?.encode(&skel, &motion)?;
+//! let enc = Encoder::new(None, Settings::default().with_t_l(0.01))?.encode(&skel, &motion)?;
 //! println!("{} raw bytes -> {} bytes", enc.report.raw_bytes, enc.report.total_bytes);
 //!
 //! let dec = Decoder::new(None).decode(&enc.bytes, None)?;

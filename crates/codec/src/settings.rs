@@ -87,9 +87,9 @@ pub fn is_intra(intra_period: usize, index: usize) -> bool {
 /// Largest [`Settings::intra_period`] (beyond it, use 0).
 pub const MAX_INTRA_PERIOD: usize = 1 << 20;
 
-/// Encoder settings.
+/// The error bounds: the one perceptual knob `t_L` and what follows from it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Settings {
+pub struct Thresholds {
     /// Lower-body threshold `t_L` in quaternion distance (paper: 0.01).
     pub t_l: f64,
     /// `t_U / t_L` (paper: 2).
@@ -99,18 +99,129 @@ pub struct Settings {
     /// Centimetres per skeleton length unit. `None`: from the skeleton's
     /// units (ASF), else 1 (BVH files do not state a unit).
     pub cm_per_unit: Option<f64>,
-    /// Longest segment `S_M` in frames (the delay bound).
-    pub s_m: usize,
-    /// Shortest segment a zero-crossing may close. Longer segments code
-    /// residuals more efficiently (measured on the CMU clips at S_M = 32:
-    /// 16 gives 7 % more compression than 8); it also sets the segmenter's
-    /// look-ahead (`s_min - 1` frames).
-    pub s_min: usize,
+    /// Which joints get `t_L` and which `t_U`.
+    pub body_map: BodyMap,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds {
+            t_l: 0.01,
+            t_u_ratio: 2.0,
+            t_pos_cm: 0.1,
+            cm_per_unit: None,
+            body_map: BodyMap::default(),
+        }
+    }
+}
+
+impl Thresholds {
+    /// Threshold of a group.
+    pub fn threshold(&self, g: BodyGroup) -> f64 {
+        match g {
+            BodyGroup::Lower => self.t_l,
+            BodyGroup::Upper => self.t_l * self.t_u_ratio,
+        }
+    }
+
+    /// Checks ranges; the message names the field and the accepted range.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !pos(self.t_l) || !(1e-6..=1.0).contains(&self.t_l) {
+            return Err(Error::InvalidSettings(format!(
+                "thresholds.t_l = {} must be in [1e-6, 1] (the paper uses 0.01)",
+                self.t_l
+            )));
+        }
+        if !pos(self.t_u_ratio) || self.t_l * self.t_u_ratio > 2.0 {
+            return Err(Error::InvalidSettings(format!(
+                "thresholds.t_u_ratio = {} must be positive with t_l * t_u_ratio <= 2 \
+                 (the largest quaternion distance)",
+                self.t_u_ratio
+            )));
+        }
+        if !pos(self.t_pos_cm) {
+            return Err(Error::InvalidSettings(format!(
+                "thresholds.t_pos_cm = {} must be positive and finite (default 0.1)",
+                self.t_pos_cm
+            )));
+        }
+        if let Some(c) = self.cm_per_unit {
+            if !pos(c) {
+                return Err(Error::InvalidSettings(format!(
+                    "thresholds.cm_per_unit = {c} must be positive and finite, or None to \
+                     take the skeleton's units"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How rotation tracks are cut into segments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Segments {
     /// Segmentation rule for rotation tracks (translations always use
     /// runs of `S_M` frames).
-    pub segmentation: Segmentation,
-    /// Body-part map.
-    pub body_map: BodyMap,
+    pub rule: Segmentation,
+    /// Longest segment `S_M` in frames (the delay bound).
+    pub s_m: usize,
+    /// Shortest segment a zero-crossing may close; `None`: `min(16, ceil(S_M
+    /// / 2))`. Longer segments code residuals more efficiently (measured on
+    /// the CMU clips at S_M = 32: 16 gives 7 % more compression than 8); it
+    /// also sets the segmenter's look-ahead (`s_min - 1` frames). Unused by
+    /// fixed runs.
+    pub s_min: Option<usize>,
+}
+
+impl Default for Segments {
+    fn default() -> Self {
+        Segments {
+            rule: Segmentation::Fixed,
+            s_m: 32,
+            s_min: None,
+        }
+    }
+}
+
+impl Segments {
+    /// The shortest zero-crossing segment in effect.
+    pub fn s_min(&self) -> usize {
+        self.s_min
+            .unwrap_or_else(|| 16.min(self.s_m.div_ceil(2)).max(1))
+    }
+
+    /// Checks ranges; the message names the field and the accepted range.
+    pub fn validate(&self) -> Result<()> {
+        if !(2..=1024).contains(&self.s_m) {
+            return Err(Error::InvalidSettings(format!(
+                "segments.s_m = {} must be in 2..=1024 (default 32)",
+                self.s_m
+            )));
+        }
+        let s_min = self.s_min();
+        if s_min == 0 || 2 * s_min > self.s_m + 1 {
+            return Err(Error::InvalidSettings(format!(
+                "segments.s_min = {s_min} must be in 1..={} for s_m = {} (or None for the \
+                 default)",
+                self.s_m.div_ceil(2),
+                self.s_m
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Encoder settings, grouped: the error bounds, the segmentation, and the
+/// choices of the residual rule, the database, the skeleton and the intra
+/// period. Build them with the `with_*` methods on [`Settings::default`];
+/// each sets exactly the field it names.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Settings {
+    /// Error bounds.
+    pub thresholds: Thresholds,
+    /// Segmentation.
+    pub segments: Segments,
     /// Residual quantization rule.
     pub residual: ResidualMode,
     /// Whether to use the primitive database (when one is given).
@@ -129,16 +240,13 @@ pub struct Settings {
 }
 
 impl Default for Settings {
+    /// `t_L` 0.01, `t_U = 2 t_L`, 0.1 cm, fixed runs of 32 frames, bounded
+    /// residuals, the database used when given, the skeleton embedded, only
+    /// the first segment intra.
     fn default() -> Self {
         Settings {
-            t_l: 0.01,
-            t_u_ratio: 2.0,
-            t_pos_cm: 0.1,
-            cm_per_unit: None,
-            s_m: 32,
-            s_min: 16,
-            segmentation: Segmentation::Fixed,
-            body_map: BodyMap::default(),
+            thresholds: Thresholds::default(),
+            segments: Segments::default(),
             residual: ResidualMode::Bounded,
             use_database: true,
             embed_skeleton: true,
@@ -148,30 +256,89 @@ impl Default for Settings {
 }
 
 impl Settings {
-    /// Default settings with another `t_L`.
-    pub fn with_t_l(t_l: f64) -> Self {
-        Settings {
-            t_l,
-            ..Settings::default()
-        }
+    /// These settings with another `t_L`.
+    #[must_use]
+    pub fn with_t_l(mut self, t_l: f64) -> Self {
+        self.thresholds.t_l = t_l;
+        self
     }
 
-    /// Default settings with another `S_M`; `s_min` follows as
-    /// `min(16, (s_m + 1) / 2)`.
-    pub fn with_s_m(self, s_m: usize) -> Self {
-        Settings {
-            s_m,
-            s_min: 16.min(s_m.div_ceil(2)).max(1),
-            ..self
-        }
+    /// These settings with another `t_U / t_L`.
+    #[must_use]
+    pub fn with_t_u_ratio(mut self, ratio: f64) -> Self {
+        self.thresholds.t_u_ratio = ratio;
+        self
+    }
+
+    /// These settings with another translation bound (cm).
+    #[must_use]
+    pub fn with_t_pos_cm(mut self, cm: f64) -> Self {
+        self.thresholds.t_pos_cm = cm;
+        self
+    }
+
+    /// These settings with a fixed skeleton unit (`None`: from the skeleton).
+    #[must_use]
+    pub fn with_cm_per_unit(mut self, cm: Option<f64>) -> Self {
+        self.thresholds.cm_per_unit = cm;
+        self
+    }
+
+    /// These settings with another body map.
+    #[must_use]
+    pub fn with_body_map(mut self, map: BodyMap) -> Self {
+        self.thresholds.body_map = map;
+        self
+    }
+
+    /// These settings with another `S_M` (`s_min`, unless set, follows as
+    /// documented at [`Segments::s_min`]).
+    #[must_use]
+    pub fn with_s_m(mut self, s_m: usize) -> Self {
+        self.segments.s_m = s_m;
+        self
+    }
+
+    /// These settings with an explicit shortest zero-crossing segment.
+    #[must_use]
+    pub fn with_s_min(mut self, s_min: usize) -> Self {
+        self.segments.s_min = Some(s_min);
+        self
+    }
+
+    /// These settings with another segmentation rule.
+    #[must_use]
+    pub fn with_segmentation(mut self, rule: Segmentation) -> Self {
+        self.segments.rule = rule;
+        self
+    }
+
+    /// These settings with another residual rule.
+    #[must_use]
+    pub fn with_residual(mut self, residual: ResidualMode) -> Self {
+        self.residual = residual;
+        self
+    }
+
+    /// These settings with the database used (when one is given) or not.
+    #[must_use]
+    pub fn with_database(mut self, use_database: bool) -> Self {
+        self.use_database = use_database;
+        self
+    }
+
+    /// These settings with the skeleton embedded or referred to by fingerprint.
+    #[must_use]
+    pub fn with_embedded_skeleton(mut self, embed: bool) -> Self {
+        self.embed_skeleton = embed;
+        self
     }
 
     /// These settings with another [`intra_period`](Settings::intra_period).
-    pub fn with_intra_period(self, intra_period: usize) -> Self {
-        Settings {
-            intra_period,
-            ..self
-        }
+    #[must_use]
+    pub fn with_intra_period(mut self, intra_period: usize) -> Self {
+        self.intra_period = intra_period;
+        self
     }
 
     /// Whether segment `index` of a track is predicted without reference to
@@ -180,61 +347,24 @@ impl Settings {
         is_intra(self.intra_period, index)
     }
 
-    /// Checks ranges.
+    /// Threshold of a group.
+    pub fn threshold(&self, g: BodyGroup) -> f64 {
+        self.thresholds.threshold(g)
+    }
+
+    /// Checks ranges; messages name the field, the accepted range and the
+    /// usual value.
     pub fn validate(&self) -> Result<()> {
-        let pos = |x: f64| x.is_finite() && x > 0.0;
-        if !pos(self.t_l) || !(1e-6..=1.0).contains(&self.t_l) {
-            return Err(Error::InvalidSettings(format!(
-                "t_l = {} not in [1e-6, 1]",
-                self.t_l
-            )));
-        }
-        if !pos(self.t_u_ratio) || self.t_l * self.t_u_ratio > 2.0 {
-            return Err(Error::InvalidSettings(format!(
-                "t_u_ratio = {} out of range",
-                self.t_u_ratio
-            )));
-        }
-        if !pos(self.t_pos_cm) {
-            return Err(Error::InvalidSettings(format!(
-                "t_pos_cm = {} not positive",
-                self.t_pos_cm
-            )));
-        }
-        if let Some(c) = self.cm_per_unit {
-            if !pos(c) {
-                return Err(Error::InvalidSettings(format!(
-                    "cm_per_unit = {c} not positive"
-                )));
-            }
-        }
-        if !(2..=1024).contains(&self.s_m) {
-            return Err(Error::InvalidSettings(format!(
-                "s_m = {} not in 2..=1024",
-                self.s_m
-            )));
-        }
+        self.thresholds.validate()?;
+        self.segments.validate()?;
         if self.intra_period > MAX_INTRA_PERIOD {
             return Err(Error::InvalidSettings(format!(
-                "intra_period = {} above {MAX_INTRA_PERIOD}",
+                "intra_period = {} must be at most {MAX_INTRA_PERIOD} (use 0 for \
+                 \"only the first segment\")",
                 self.intra_period
             )));
         }
-        if self.s_min == 0 || 2 * self.s_min > self.s_m + 1 {
-            return Err(Error::InvalidSettings(format!(
-                "s_min = {} must be in 1..=(s_m + 1) / 2",
-                self.s_min
-            )));
-        }
         Ok(())
-    }
-
-    /// Threshold of a group.
-    pub fn threshold(&self, g: BodyGroup) -> f64 {
-        match g {
-            BodyGroup::Lower => self.t_l,
-            BodyGroup::Upper => self.t_l * self.t_u_ratio,
-        }
     }
 }
 
@@ -285,23 +415,28 @@ mod tests {
     #[test]
     fn validation() {
         assert!(Settings::default().validate().is_ok());
-        assert!(Settings::with_t_l(0.0).validate().is_err());
-        assert!(Settings::with_t_l(f64::NAN).validate().is_err());
-        let s = Settings {
-            s_m: 1,
-            ..Settings::default()
-        };
-        assert!(s.validate().is_err());
-        let s = Settings {
-            s_m: 16,
-            ..Settings::default()
-        };
-        assert!(s.validate().is_err(), "s_min 16 does not fit s_m 16");
+        assert!(Settings::default().with_t_l(0.0).validate().is_err());
+        assert!(Settings::default().with_t_l(f64::NAN).validate().is_err());
+        assert!(Settings::default().with_s_m(1).validate().is_err());
+        let e = Settings::default().with_s_m(16).with_s_min(16).validate();
+        let msg = e.expect_err("s_min 16 does not fit s_m 16").to_string();
+        assert!(
+            msg.contains("segments.s_min") && msg.contains("1..=8"),
+            "{msg}"
+        );
         for s_m in [16, 32, 64] {
-            assert!(
-                Settings::default().with_s_m(s_m).validate().is_ok(),
-                "{s_m}"
-            );
+            let s = Settings::default().with_s_m(s_m);
+            assert!(s.validate().is_ok(), "{s_m}");
+            assert_eq!(s.segments.s_m, s_m, "with_s_m sets only S_M");
+            assert_eq!(s.segments.s_min, None);
         }
+        assert_eq!(Settings::default().with_s_m(16).segments.s_min(), 8);
+        assert_eq!(Settings::default().segments.s_min(), 16);
+        let msg = Settings::default()
+            .with_t_u_ratio(500.0)
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("thresholds.t_u_ratio"), "{msg}");
     }
 }

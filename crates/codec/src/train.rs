@@ -41,8 +41,8 @@ pub fn train_database(
         .collect();
     let mut set = TrainingSet::new(specs.clone(), PRIMITIVE_FRAMES)?;
     let seg_cfg = SegmentConfig {
-        s_min: settings.s_min,
-        s_max: settings.s_m,
+        s_min: settings.segments.s_min(),
+        s_max: settings.segments.s_m,
         ..SegmentConfig::default()
     };
     let mut norm = Vec::with_capacity(PRIMITIVE_FRAMES);

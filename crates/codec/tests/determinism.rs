@@ -63,8 +63,8 @@ fn pick_db(with_db: bool) -> Option<&'static Database> {
 fn same_input_same_bytes() {
     for (c, with_db) in clips() {
         for s in [
-            Settings::with_t_l(0.01),
-            Settings::with_t_l(0.0025).with_s_m(16),
+            Settings::default().with_t_l(0.01),
+            Settings::default().with_t_l(0.0025).with_s_m(16),
         ] {
             let a = encode(&c, pick_db(with_db), &s);
             let b = encode(&c, pick_db(with_db), &s);
@@ -79,10 +79,7 @@ fn same_input_same_bytes() {
 fn database_changes_the_stream_only_through_its_use() {
     // With `use_database: false` a given database must not matter at all.
     for (c, _) in clips() {
-        let s = Settings {
-            use_database: false,
-            ..Settings::default()
-        };
+        let s = Settings::default().with_database(false);
         let a = encode(&c, Some(db()), &s);
         let b = encode(&c, None, &s);
         assert_eq!(a.bytes, b.bytes, "{}", c.name);
@@ -127,7 +124,7 @@ fn threads_do_not_change_the_bytes() {
 fn decoding_is_deterministic_and_matches_the_encoder() {
     for (c, with_db) in clips() {
         for t_l in [0.0025, 0.025] {
-            let enc = encode(&c, pick_db(with_db), &Settings::with_t_l(t_l));
+            let enc = encode(&c, pick_db(with_db), &Settings::default().with_t_l(t_l));
             let dec = Decoder::new(pick_db(with_db));
             let a = dec.decode(&enc.bytes, None).expect("decode");
             let b = dec.decode(&enc.bytes, None).expect("decode again");

@@ -63,10 +63,7 @@ fn sha256(bytes: &[u8]) -> String {
 fn entry(c: &Loaded) -> Entry {
     let map = mocap_codec::database_map(&c.skeleton, Some(db()));
     let db = map.iter().any(Option::is_some).then(db);
-    let settings = Settings {
-        use_database: db.is_some(),
-        ..Settings::default()
-    };
+    let settings = Settings::default().with_database(db.is_some());
 
     let enc = Encoder::new(db, settings.clone())
         .expect("settings")

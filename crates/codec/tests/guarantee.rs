@@ -30,7 +30,7 @@ const BVH_CLIPS: [&str; 6] = [
 /// summary line.
 fn round_trip(c: &Loaded, t_l: f64, db: Option<&Database>) -> String {
     let what = format!("{} at t_L {t_l}", c.name);
-    let settings = Settings::with_t_l(t_l);
+    let settings = Settings::default().with_t_l(t_l);
     let started = Instant::now();
     let enc = Encoder::new(db, settings.clone())
         .expect("settings")

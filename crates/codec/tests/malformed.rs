@@ -279,10 +279,7 @@ fn database_mismatch() {
 #[test]
 fn skeleton_not_embedded() {
     for c in [common::tiny_amc(), common::tiny_bvh()] {
-        let s = Settings {
-            embed_skeleton: false,
-            ..Settings::default()
-        };
+        let s = Settings::default().with_embedded_skeleton(false);
         let enc = Encoder::new(None, s)
             .expect("settings")
             .encode(&c.skeleton, &c.motion)

@@ -71,7 +71,12 @@ fn segment_lengths_16_32_64() {
                 .decode(&enc.bytes, None)
                 .expect("decode")
                 .header;
-            assert_eq!((h.s_m, h.s_min), (s.s_m, s.s_min), "{}", c.name);
+            assert_eq!(
+                (h.s_m, h.s_min),
+                (s.segments.s_m, s.segments.s_min()),
+                "{}",
+                c.name
+            );
             println!(
                 "{} S_M {s_m}: {} bytes (payload {})",
                 c.name, enc.report.total_bytes, enc.report.payload_bytes
@@ -85,14 +90,10 @@ fn thresholds_are_respected_across_the_range() {
     // A coarser and a finer t_L than the paper's, and another t_U ratio.
     for (c, db) in clips() {
         for s in [
-            Settings::with_t_l(0.001),
-            Settings::with_t_l(0.05),
-            Settings::with_t_l(1.0),
-            Settings {
-                t_u_ratio: 1.0,
-                t_pos_cm: 0.5,
-                ..Settings::default()
-            },
+            Settings::default().with_t_l(0.001),
+            Settings::default().with_t_l(0.05),
+            Settings::default().with_t_l(1.0),
+            Settings::default().with_t_u_ratio(1.0).with_t_pos_cm(0.5),
         ] {
             round_trip(&c, db, &s);
         }
@@ -102,10 +103,7 @@ fn thresholds_are_respected_across_the_range() {
 #[test]
 fn paper_residual_rule_decodes() {
     for (c, db) in clips() {
-        let s = Settings {
-            residual: ResidualMode::Paper,
-            ..Settings::default()
-        };
+        let s = Settings::default().with_residual(ResidualMode::Paper);
         let enc = encode(&c, db, &s);
         let dec = Decoder::new(db)
             .decode(&enc.bytes, None)
@@ -127,64 +125,24 @@ fn paper_residual_rule_decodes() {
 fn invalid_settings_are_rejected() {
     let d = Settings::default();
     let bad = [
-        Settings::with_t_l(0.0),
-        Settings::with_t_l(-0.01),
-        Settings::with_t_l(f64::NAN),
-        Settings::with_t_l(f64::INFINITY),
-        Settings::with_t_l(1.5),
-        Settings {
-            t_u_ratio: 0.0,
-            ..d.clone()
-        },
-        Settings {
-            t_u_ratio: f64::NAN,
-            ..d.clone()
-        },
-        Settings {
-            t_u_ratio: 1000.0,
-            ..d.clone()
-        },
-        Settings {
-            t_pos_cm: 0.0,
-            ..d.clone()
-        },
-        Settings {
-            t_pos_cm: -1.0,
-            ..d.clone()
-        },
-        Settings {
-            t_pos_cm: f64::NAN,
-            ..d.clone()
-        },
-        Settings {
-            cm_per_unit: Some(0.0),
-            ..d.clone()
-        },
-        Settings {
-            cm_per_unit: Some(f64::INFINITY),
-            ..d.clone()
-        },
-        Settings {
-            s_m: 1,
-            s_min: 1,
-            ..d.clone()
-        },
-        Settings {
-            s_m: 1025,
-            ..d.clone()
-        },
-        Settings {
-            s_min: 0,
-            ..d.clone()
-        },
-        Settings {
-            s_min: 17,
-            ..d.clone()
-        },
-        Settings {
-            s_m: 16,
-            ..d.clone()
-        },
+        Settings::default().with_t_l(0.0),
+        Settings::default().with_t_l(-0.01),
+        Settings::default().with_t_l(f64::NAN),
+        Settings::default().with_t_l(f64::INFINITY),
+        Settings::default().with_t_l(1.5),
+        d.clone().with_t_u_ratio(0.0),
+        d.clone().with_t_u_ratio(f64::NAN),
+        d.clone().with_t_u_ratio(1000.0),
+        d.clone().with_t_pos_cm(0.0),
+        d.clone().with_t_pos_cm(-1.0),
+        d.clone().with_t_pos_cm(f64::NAN),
+        d.clone().with_cm_per_unit(Some(0.0)),
+        d.clone().with_cm_per_unit(Some(f64::INFINITY)),
+        d.clone().with_s_m(1).with_s_min(1),
+        d.clone().with_s_m(1025),
+        d.clone().with_s_min(0),
+        d.clone().with_s_min(17),
+        d.clone().with_s_m(16).with_s_min(16),
     ];
     for s in bad {
         match Encoder::new(Some(db()), s.clone()) {
@@ -194,17 +152,10 @@ fn invalid_settings_are_rejected() {
     }
     // The edges of the valid ranges are accepted.
     for s in [
-        Settings::with_t_l(1.0),
-        Settings {
-            s_m: 2,
-            s_min: 1,
-            ..d.clone()
-        },
+        Settings::default().with_t_l(1.0),
+        d.clone().with_s_m(2).with_s_min(1),
         Settings::default().with_s_m(1024),
-        Settings {
-            s_min: 1,
-            ..d.clone()
-        },
+        d.clone().with_s_min(1),
     ] {
         Encoder::new(None, s.clone()).unwrap_or_else(|e| panic!("{s:?}: {e}"));
     }
@@ -219,11 +170,7 @@ fn invalid_settings_are_rejected() {
 fn extreme_segment_lengths_round_trip() {
     let c = common::tiny_amc();
     for s in [
-        Settings {
-            s_m: 2,
-            s_min: 1,
-            ..Settings::default()
-        },
+        Settings::default().with_s_m(2).with_s_min(1),
         Settings::default().with_s_m(1024),
     ] {
         round_trip(&c, None, &s);
@@ -332,7 +279,7 @@ fn joints_without_dofs() {
             let c = parse_bvh(name, &synthetic_bvh(h, ch, frames));
             assert_eq!(c.motion.frame_count(), frames);
             for t_l in [0.0025, 0.025] {
-                let enc = round_trip(&c, None, &Settings::with_t_l(t_l));
+                let enc = round_trip(&c, None, &Settings::default().with_t_l(t_l));
                 for (j, joint) in enc.report.joints.iter().zip(&c.skeleton.joints) {
                     if joint.rotation_dofs() == 0 {
                         assert_eq!(j.segments, 0, "{name}: {} has no rotation", j.name);
@@ -378,7 +325,7 @@ fn one_and_two_frame_clips() {
             let short = first_frames(&c, n);
             assert_eq!(short.motion.frame_count(), n);
             for t_l in [0.0025, 0.01, 0.025] {
-                let enc = round_trip(&short, db, &Settings::with_t_l(t_l));
+                let enc = round_trip(&short, db, &Settings::default().with_t_l(t_l));
                 assert_eq!(enc.report.frames, n);
             }
         }
@@ -390,23 +337,22 @@ fn other_units_bound_translation_in_centimetres() {
     // With an explicit cm_per_unit the translation bound is in that unit.
     let c = common::tiny_bvh();
     for cm in [0.1, 2.54, 100.0] {
-        let s = Settings {
-            cm_per_unit: Some(cm),
-            ..Settings::default()
-        };
+        let s = Settings::default().with_cm_per_unit(Some(cm));
         let enc = round_trip(&c, None, &s);
-        assert!(enc.report.max_translation_cm <= s.t_pos_cm);
+        assert!(enc.report.max_translation_cm <= s.thresholds.t_pos_cm);
     }
 }
 
 #[test]
 fn body_map_overrides_set_the_thresholds() {
     let c = common::tiny_amc();
-    let mut s = Settings::with_t_l(0.0025);
-    s.body_map
+    let mut s = Settings::default().with_t_l(0.0025);
+    s.thresholds
+        .body_map
         .overrides
         .insert("spine".into(), mocap_codec::BodyGroup::Lower);
-    s.body_map
+    s.thresholds
+        .body_map
         .overrides
         .insert("thigh".into(), mocap_codec::BodyGroup::Upper);
     // `check_guarantee` reads the groups from the same settings.
@@ -419,8 +365,8 @@ fn body_map_overrides_set_the_thresholds() {
             .expect("joint")
             .threshold
     };
-    assert_eq!(by_name("spine"), s.t_l);
-    assert_eq!(by_name("thigh"), s.t_l * s.t_u_ratio);
+    assert_eq!(by_name("spine"), s.thresholds.t_l);
+    assert_eq!(by_name("thigh"), s.thresholds.t_l * s.thresholds.t_u_ratio);
     // The decoder takes the groups from the stream, not from its settings.
     let dec = Decoder::new(None).decode(&enc.bytes, None).expect("decode");
     let spine = c.skeleton.joint_index("spine").expect("spine");
@@ -446,10 +392,7 @@ fn encoder_output_always_decodes() {
     cases.push(("70001-byte AMC header line".into(), c));
     for (what, c) in cases {
         for embed in [false, true] {
-            let s = Settings {
-                embed_skeleton: embed,
-                ..Settings::default()
-            };
+            let s = Settings::default().with_embedded_skeleton(embed);
             let r = Encoder::new(None, s)
                 .expect("settings")
                 .encode(&c.skeleton, &c.motion);

@@ -283,7 +283,7 @@ fn flipped_bytes_cost_only_their_packets() {
         }
     }
     println!("05_20: {flipped} packets damaged, {concealed_frames} frames concealed");
-    assert!(concealed_frames <= flipped * s.s_m);
+    assert!(concealed_frames <= flipped * s.segments.s_m);
 }
 
 #[test]
@@ -470,7 +470,7 @@ fn a_shared_primitive_cache_changes_nothing() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "05", "05_20");
     let s = Settings::default().with_intra_period(1);
-    let cache = mocap_codec::PrimitiveCache::new(db(), s.s_m);
+    let cache = mocap_codec::PrimitiveCache::new(db(), s.segments.s_m);
     let plain = stream(&c, &s, StreamConfig::default());
     let cached = StreamEncoder::new(
         Some(db()),

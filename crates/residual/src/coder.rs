@@ -139,22 +139,10 @@ impl ResidualCoder {
     /// Step multiplier of every coefficient of a `len`-frame segment
     /// (frame-major, like the coefficients).
     pub fn weights(&self, len: usize, out: &mut Vec<f64>) {
-        let ch = self.channels;
-        out.clear();
-        out.resize(len * ch, 1.0);
-        for b in subbands(len, self.levels) {
-            let w = match b.kind {
-                BandKind::Approx => self.band_weights[0],
-                _ => self.band_weights[b.level.min(self.levels)],
-            };
-            for f in b.range {
-                for c in 0..ch {
-                    if let Some(o) = out.get_mut(f * ch + c) {
-                        *o = w;
-                    }
-                }
-            }
-        }
+        self.per_band(len, 1.0, out, |kind, level| match kind {
+            BandKind::Approx => self.band_weights[0],
+            _ => self.band_weights[level.min(self.levels)],
+        });
     }
 
     /// Context class of every coefficient of a `len`-frame segment
@@ -162,20 +150,32 @@ impl ResidualCoder {
     /// from coarse to fine (`class_count() - level`), equal for the channels
     /// of a frame. An entropy coder conditions on it.
     pub fn classes(&self, len: usize, out: &mut Vec<u8>) {
+        self.per_band(len, 0, out, |kind, level| match kind {
+            BandKind::Approx => 0,
+            _ => self
+                .class_count()
+                .saturating_sub(level.min(self.levels) as u8),
+        });
+    }
+
+    /// Fills `out` (`len * channels`, frame-major) with `value(kind, level)`
+    /// of each coefficient's subband.
+    fn per_band<T: Copy>(
+        &self,
+        len: usize,
+        fill: T,
+        out: &mut Vec<T>,
+        value: impl Fn(BandKind, usize) -> T,
+    ) {
         let ch = self.channels;
         out.clear();
-        out.resize(len * ch, 0);
+        out.resize(len * ch, fill);
         for b in subbands(len, self.levels) {
-            let class = match b.kind {
-                BandKind::Approx => 0,
-                _ => self
-                    .class_count()
-                    .saturating_sub(b.level.min(self.levels) as u8),
-            };
+            let v = value(b.kind, b.level);
             for f in b.range {
                 for c in 0..ch {
                     if let Some(o) = out.get_mut(f * ch + c) {
-                        *o = class;
+                        *o = v;
                     }
                 }
             }

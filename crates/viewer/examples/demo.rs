@@ -20,7 +20,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&out)?;
     let a = clip::load(&input, None, None, &mocap_io::Limits::default())?;
     let db = mocap_codec::default_database()?;
-    let enc = Encoder::new(Some(&db), Settings::with_t_l(0.01))?.encode(&a.skeleton, &a.motion)?;
+    let enc = Encoder::new(Some(&db), Settings::default().with_t_l(0.01))?
+        .encode(&a.skeleton, &a.motion)?;
     let dec = Decoder::new(Some(&db)).decode(&enc.bytes, Some(&a.skeleton))?;
     let b = Clip {
         motion: dec.motion,

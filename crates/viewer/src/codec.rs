@@ -10,10 +10,7 @@ use crate::error::Result;
 /// default primitive database) and decoded again, with the encoder's report.
 pub fn roundtrip(original: &Clip, t_l: f64, t_u_ratio: f64) -> Result<(Clip, Report)> {
     let db = mocap_codec::default_database()?;
-    let settings = Settings {
-        t_u_ratio,
-        ..Settings::with_t_l(t_l)
-    };
+    let settings = Settings::default().with_t_l(t_l).with_t_u_ratio(t_u_ratio);
     roundtrip_with(original, Some(&db), settings)
 }
 

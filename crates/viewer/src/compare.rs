@@ -94,7 +94,7 @@ pub fn same_structure(a: &Clip, b: &Clip) -> Result<()> {
 /// Compares B against A, with seams of the smoothness figures every
 /// `Settings::default().s_m` frames.
 pub fn compare(a: &Clip, b: &Clip, limits: &Limits) -> Result<Comparison> {
-    compare_with_seams(a, b, limits, Settings::default().s_m)
+    compare_with_seams(a, b, limits, Settings::default().segments.s_m)
 }
 
 /// Every joint origin and tip of the first `frames` frames in cm, as the

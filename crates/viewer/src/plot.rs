@@ -35,8 +35,8 @@ impl Default for PlotOptions {
             title: "per-joint error over time".into(),
             size: (1200, 1050),
             t_l: None,
-            t_u_ratio: Settings::default().t_u_ratio,
-            s_m: Settings::default().s_m,
+            t_u_ratio: Settings::default().thresholds.t_u_ratio,
+            s_m: Settings::default().segments.s_m,
             limits: Limits::default(),
         }
     }

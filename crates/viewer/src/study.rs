@@ -59,7 +59,7 @@ impl Default for StudyOptions {
             config: Config::paper(),
             start_seconds: 0.0,
             max_seconds: Some(8.0),
-            t_u_ratio: Settings::default().t_u_ratio,
+            t_u_ratio: Settings::default().thresholds.t_u_ratio,
             title: "Which motion looks more natural?".into(),
             use_database: true,
             limits: Limits::default(),
@@ -214,10 +214,9 @@ pub fn study_page(clips: &[StudyClip], opts: &StudyOptions) -> Result<StudyPage>
         let mut levels = Vec::new();
         for level in opts.config.levels() {
             let t_l = opts.config.t_l(level);
-            let settings = Settings {
-                t_u_ratio: opts.t_u_ratio,
-                ..Settings::with_t_l(t_l)
-            };
+            let settings = Settings::default()
+                .with_t_l(t_l)
+                .with_t_u_ratio(opts.t_u_ratio);
             let enc = Encoder::new(db.as_ref(), settings)?.encode(skel, &motion)?;
             let dec = Decoder::new(db.as_ref()).decode(&enc.bytes, Some(skel))?;
             let pos = Positions::of(skel, &dec.motion, &fig, &opts.limits)?;

@@ -43,8 +43,8 @@ impl Default for ViewOptions {
         ViewOptions {
             title: "mocap view".into(),
             labels: ["A".into(), "B".into()],
-            t_l: Settings::default().t_l,
-            t_u_ratio: Settings::default().t_u_ratio,
+            t_l: Settings::default().thresholds.t_l,
+            t_u_ratio: Settings::default().thresholds.t_u_ratio,
             layout: Layout::Side,
             limits: Limits::default(),
         }

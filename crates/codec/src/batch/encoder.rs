@@ -93,11 +93,11 @@ impl<'a> Encoder<'a> {
         let header = encoder_header(st, skel, db, &info, tracks.frames);
         let clip = ClipParams::new(&header, skel, db)?;
         let mut enc = MixedEncoder::new();
-        let symbols = register(&mut enc, st.s_m, db, &clip.db_map)?;
+        let symbols = register(&mut enc, st.segments.s_m, db, &clip.db_map)?;
         let mut sink = Sink::new(enc);
         sink.tally = Some(Tally::default());
         // Filled lazily, dropped with this call.
-        let cache = db.map(|d| PrimitiveCache::new(d, st.s_m));
+        let cache = db.map(|d| PrimitiveCache::new(d, st.segments.s_m));
         let coder = SegmentEncoder {
             clip: &clip,
             cache: cache.as_ref(),
@@ -174,12 +174,12 @@ fn encode_rotations(
     rep: &mut JointReport,
     out: &mut Vec<DQuat>,
 ) -> Result<()> {
-    let segs: Vec<mocap_segment::Segment> = match st.segmentation {
-        Segmentation::Fixed => mocap_segment::fixed(track.len(), st.s_m)?.collect(),
+    let segs: Vec<mocap_segment::Segment> = match st.segments.rule {
+        Segmentation::Fixed => mocap_segment::fixed(track.len(), st.segments.s_m)?.collect(),
         Segmentation::ZeroCrossing => {
             let cfg = SegmentConfig {
-                s_min: st.s_min,
-                s_max: st.s_m,
+                s_min: st.segments.s_min(),
+                s_max: st.segments.s_m,
                 ..SegmentConfig::default()
             };
             mocap_segment::segment(track, &cfg)?

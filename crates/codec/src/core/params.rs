@@ -84,6 +84,7 @@ impl ClipInfo {
 /// (ASF), else 1 (BVH files state none).
 pub(crate) fn cm_per_unit(settings: &Settings, skel: &Skeleton) -> f64 {
     settings
+        .thresholds
         .cm_per_unit
         .or_else(|| skel.units.cm_per_unit())
         .unwrap_or(1.0)
@@ -98,13 +99,13 @@ pub(crate) fn encoder_header(
     frames: usize,
 ) -> Header {
     Header {
-        t_l: settings.t_l,
-        t_u_ratio: settings.t_u_ratio,
-        t_pos: settings.t_pos_cm / cm_per_unit(settings, skel),
-        s_m: settings.s_m,
-        s_min: settings.s_min,
+        t_l: settings.thresholds.t_l,
+        t_u_ratio: settings.thresholds.t_u_ratio,
+        t_pos: settings.thresholds.t_pos_cm / cm_per_unit(settings, skel),
+        s_m: settings.segments.s_m,
+        s_min: settings.segments.s_min(),
         residual: settings.residual,
-        segmentation: settings.segmentation,
+        segmentation: settings.segments.rule,
         intra_period: settings.intra_period,
         database: db.map_or(0, Database::fingerprint),
         fps: info.fps,
@@ -120,7 +121,7 @@ pub(crate) fn encoder_header(
             .joints
             .iter()
             .enumerate()
-            .map(|(i, j)| settings.body_map.group(i, &j.name))
+            .map(|(i, j)| settings.thresholds.body_map.group(i, &j.name))
             .collect(),
     }
 }

@@ -23,35 +23,28 @@ pub trait Registry {
     fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel>;
 }
 
-impl Registry for MixedEncoder {
-    fn external(&mut self, m: CategoricalModel) -> ModelId {
-        self.add_external_model(m)
-    }
-    fn data(&mut self, alphabet: u32) -> Result<ModelId> {
-        Ok(self.add_data_model(alphabet)?)
-    }
-    fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
-        Ok(self.add_ctx_channel_strided(classes, stride)?)
-    }
-    fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
-        Ok(self.add_external_ctx_channel(m)?)
-    }
+/// The encoder and the decoder's layout register the same way.
+macro_rules! registry {
+    ($t:ty) => {
+        impl Registry for $t {
+            fn external(&mut self, m: CategoricalModel) -> ModelId {
+                self.add_external_model(m)
+            }
+            fn data(&mut self, alphabet: u32) -> Result<ModelId> {
+                Ok(self.add_data_model(alphabet)?)
+            }
+            fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
+                Ok(self.add_ctx_channel_strided(classes, stride)?)
+            }
+            fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
+                Ok(self.add_external_ctx_channel(m)?)
+            }
+        }
+    };
 }
 
-impl Registry for MixedLayout {
-    fn external(&mut self, m: CategoricalModel) -> ModelId {
-        self.add_external_model(m)
-    }
-    fn data(&mut self, alphabet: u32) -> Result<ModelId> {
-        Ok(self.add_data_model(alphabet)?)
-    }
-    fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
-        Ok(self.add_ctx_channel_strided(classes, stride)?)
-    }
-    fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
-        Ok(self.add_external_ctx_channel(m)?)
-    }
-}
+registry!(MixedEncoder);
+registry!(MixedLayout);
 
 /// Handles of every model and channel.
 #[derive(Debug, Clone)]

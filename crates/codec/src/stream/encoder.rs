@@ -122,7 +122,7 @@ impl<'d> StreamEncoder<'d> {
         models: &StreamModels,
     ) -> Result<Self> {
         settings.validate()?;
-        if settings.segmentation != Segmentation::Fixed {
+        if settings.segments.rule != Segmentation::Fixed {
             return Err(Error::InvalidSettings(
                 "streams use fixed-run segmentation (zero-crossing needs look-ahead and lengths)"
                     .into(),
@@ -138,7 +138,7 @@ impl<'d> StreamEncoder<'d> {
             .joints
             .iter()
             .map(|jp| JointEnc {
-                rot_in: Vec::with_capacity(settings.s_m),
+                rot_in: Vec::with_capacity(settings.segments.s_m),
                 trans_in: Vec::new(),
                 rot_out: Vec::with_capacity(2),
                 trans_out: Vec::new(),
@@ -182,7 +182,8 @@ impl<'d> StreamEncoder<'d> {
     /// this database and `S_M`.
     #[must_use]
     pub fn with_primitive_cache(mut self, cache: &'d crate::cache::PrimitiveCache) -> Self {
-        let ok = self.db.is_some_and(|d| cache.serves(d)) && cache.len() == self.settings.s_m;
+        let ok =
+            self.db.is_some_and(|d| cache.serves(d)) && cache.len() == self.settings.segments.s_m;
         if ok {
             self.cache = Some(cache);
         }
@@ -290,7 +291,7 @@ impl<'d> StreamEncoder<'d> {
         }
         self.frames += 1;
         self.open += 1;
-        if self.open == self.settings.s_m {
+        if self.open == self.settings.segments.s_m {
             self.close_period()?;
         }
         Ok(self.out.drain(..))
@@ -330,7 +331,7 @@ impl<'d> StreamEncoder<'d> {
     }
 
     fn close_period(&mut self) -> Result<()> {
-        let period = (self.frames - self.open) / self.settings.s_m;
+        let period = (self.frames - self.open) / self.settings.segments.s_m;
         let due = self.seq == 0
             || (self.config.header_interval > 0 && period % self.config.header_interval == 0);
         if due {

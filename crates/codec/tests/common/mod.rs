@@ -190,6 +190,7 @@ pub struct Worst {
 /// Centimetres per skeleton unit as the encoder assumes them.
 pub fn cm_per_unit(settings: &Settings, skel: &Skeleton) -> f64 {
     settings
+        .thresholds
         .cm_per_unit
         .or_else(|| skel.units.cm_per_unit())
         .unwrap_or(1.0)
@@ -215,7 +216,7 @@ pub fn check_guarantee(
     let cm = cm_per_unit(settings, skel);
     let mut w = Worst::default();
     for (j, joint) in skel.joints.iter().enumerate() {
-        let group = settings.body_map.group(j, &joint.name);
+        let group = settings.thresholds.body_map.group(j, &joint.name);
         let t = settings.threshold(group);
         assert_eq!(
             a.rotations[j].len(),
@@ -244,10 +245,10 @@ pub fn check_guarantee(
         for (f, (pa, pb)) in a.translations[j].iter().zip(&b.translations[j]).enumerate() {
             let e = (*pa - *pb).length() * cm;
             assert!(
-                e <= settings.t_pos_cm,
+                e <= settings.thresholds.t_pos_cm,
                 "{what}: joint `{}` frame {f}: translation error {e:e} cm > {} cm",
                 joint.name,
-                settings.t_pos_cm
+                settings.thresholds.t_pos_cm
             );
             w.translation_cm = w.translation_cm.max(e);
         }

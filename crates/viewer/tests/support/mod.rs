@@ -57,7 +57,7 @@ pub fn cmu(subject: &str, trial: &str) -> Option<Clip> {
 /// A clip encoded and decoded at `t_l` with the default database.
 pub fn roundtrip(a: &Clip, t_l: f64) -> Clip {
     let db = mocap_codec::default_database().unwrap();
-    let enc = Encoder::new(Some(&db), Settings::with_t_l(t_l))
+    let enc = Encoder::new(Some(&db), Settings::default().with_t_l(t_l))
         .unwrap()
         .encode(&a.skeleton, &a.motion)
         .unwrap();
