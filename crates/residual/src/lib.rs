@@ -23,8 +23,9 @@
 //!    the matching decode. Its [`Default`] is the configuration the codec is measured with.
 //!
 //! Only IEEE-754 basic operations, fixed evaluation order and total orders are used in the
-//! transform, the grid and the quantizer, so the same input gives the same bits on every
-//! platform. No function panics; failures are reported as [`Error`].
+//! transform, the grid and the quantizer, and the cost estimate takes its logarithm from
+//! `mocap_core::detmath`, so the same input gives the same bits on every platform. No
+//! function panics; failures are reported as [`Error`].
 //!
 //! # Example
 //!

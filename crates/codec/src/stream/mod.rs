@@ -60,6 +60,7 @@ pub mod encoder;
 mod loss;
 pub mod models;
 pub mod packet;
+mod segment;
 
 pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
 pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};

@@ -1,0 +1,307 @@
+//! One segment packet through the stream decoder: validated against the
+//! stream so far, decoded without touching state, the losses before it
+//! accounted for, then committed.
+
+use std::collections::VecDeque;
+
+use glam::{DQuat, DVec3};
+use mocap_entropy::MixedDecoder;
+
+use crate::core::decode::SegmentDecoder;
+use crate::core::report::JointStats;
+use crate::core::{keep_tail, last_two};
+use crate::error::{Error, Result};
+use crate::Limits;
+
+use super::decoder::{Active, Event, GroupState, JointStatus, PeriodBuf};
+use super::loss::{conceal_group, emit, ensure_period, mark_lost_through, max_gap_periods};
+use super::packet::SegmentBody;
+
+/// Checks a segment packet against the stream so far: its frames fit `S_M`
+/// and every earlier packet, its joints are a packet group. Returns its
+/// (period, group), or `None` for a late packet (reported, ignored).
+pub(super) fn validate_segment(
+    a: &Active<'_>,
+    b: &SegmentBody<'_>,
+    events: &mut VecDeque<Event>,
+) -> Result<Option<(usize, usize)>> {
+    let s_m = a.header.s_m;
+    if b.first_frame % s_m != 0 || b.frames == 0 || b.frames > s_m {
+        return Err(Error::malformed_at(
+            "segment packet frames do not fit S_M",
+            format!(
+                "segment packet frames {}+{} do not fit S_M = {s_m}",
+                b.first_frame, b.frames
+            ),
+        ));
+    }
+    let range = b.first_joint..b.first_joint + b.joints;
+    let g = a.groups.iter().position(|r| *r == range).ok_or_else(|| {
+        Error::malformed_at(
+            "segment joints are not a packet group",
+            format!("joints {range:?} are not a packet group"),
+        )
+    })?;
+    let p = b.first_frame / s_m;
+    if (p, g) < a.next {
+        events.push_back(Event::Late {
+            frame: b.first_frame,
+        });
+        return Ok(None);
+    }
+    if let Some(end) = a.end_frames {
+        // The end packet fixes every period's frame count.
+        if b.first_frame >= end || b.frames != s_m.min(end - b.first_frame) {
+            return Err(Error::malformed_at(
+                "segment beyond the end packet frame count",
+                format!(
+                    "segment of frames {}+{} in a stream of {end} frames",
+                    b.first_frame, b.frames
+                ),
+            ));
+        }
+    }
+    // Only the last period may be short, and a period has one frame count.
+    if let Some(q) = a.short_period {
+        if p > q || (p == q && b.frames != a.short_frames) {
+            return Err(Error::malformed_at(
+                "segment after the short last period",
+                format!("segment of period {p} after the short last period {q}"),
+            ));
+        }
+    }
+    if b.frames < s_m && p < a.newest {
+        return Err(Error::malformed_at(
+            "short segment before the last period",
+            format!("short segment in period {p} before period {}", a.newest),
+        ));
+    }
+    if let Some(f) = p
+        .checked_sub(a.base)
+        .and_then(|i| a.pending.get(i))
+        .and_then(|pb| pb.frames)
+    {
+        if f != b.frames {
+            return Err(Error::malformed_at(
+                "packets of one period disagree on its frames",
+                format!("period {p} has {f} and {} frames in two packets", b.frames),
+            ));
+        }
+    }
+    Ok(Some((p, g)))
+}
+
+/// What one segment packet decoded to, before it is committed.
+pub(super) struct DecodedSegment {
+    /// Per joint of the group: rotations, translations, counts.
+    rot: Vec<Vec<DQuat>>,
+    trans: Vec<Vec<DVec3>>,
+    stats: Vec<JointStats>,
+    intra: bool,
+}
+
+/// Decodes a validated segment packet without touching any state: a packet
+/// that fails (damaged payload with a valid CRC, forged fields) must leave
+/// the decoder as it was. The prediction state is what it will be once the
+/// periods before this one are final: a lost previous period is held.
+pub(super) fn decode_segment(
+    a: &mut Active<'_>,
+    b: &SegmentBody<'_>,
+    p: usize,
+    g: usize,
+    limits: &Limits,
+) -> Result<DecodedSegment> {
+    let s_m = a.header.s_m;
+    let range = b.first_joint..b.first_joint + b.joints;
+    let intra = a.clip.is_intra(p);
+    let prev_final = p == 0
+        || p - 1 < a.base
+        || p.checked_sub(1 + a.base)
+            .and_then(|i| a.pending.get(i))
+            .is_some_and(|q| {
+                matches!(
+                    q.groups.get(g),
+                    Some(GroupState::Decoded | GroupState::Concealed)
+                )
+            });
+    let late_start = !a.started && a.late_join;
+    let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &limits.packet_entropy(s_m))?;
+    let seg = SegmentDecoder {
+        clip: &a.clip,
+        cache: a.cache,
+        symbols: &a.symbols,
+    };
+    let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
+    let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
+    let mut stats: Vec<JointStats> = Vec::with_capacity(range.len());
+    for j in range.clone() {
+        let jp = seg
+            .clip
+            .joints
+            .get(j)
+            .ok_or_else(|| Error::malformed("joint index"))?;
+        let mut st = JointStats::default();
+        let mut r = Vec::new();
+        if jp.rot.is_some() {
+            let last = &a.last_rot[j];
+            let pr = if intra {
+                (DQuat::IDENTITY, DQuat::IDENTITY)
+            } else if prev_final && !late_start {
+                last_two(last, DQuat::IDENTITY)
+            } else {
+                let q = last.last().copied().unwrap_or(DQuat::IDENTITY);
+                (q, q)
+            };
+            r.reserve_exact(b.frames);
+            seg.rotation(&mut dec, j, b.frames, pr, &mut a.sc, &mut st, &mut r)?;
+        }
+        let mut t = Vec::new();
+        if jp.translation {
+            let last = &a.last_trans[j];
+            let pr = if intra {
+                (DVec3::ZERO, DVec3::ZERO)
+            } else if prev_final && !late_start {
+                last_two(last, DVec3::ZERO)
+            } else {
+                let v = last.last().copied().unwrap_or(DVec3::ZERO);
+                (v, v)
+            };
+            t.reserve_exact(b.frames);
+            seg.translation(&mut dec, b.frames, pr, &mut a.sc, &mut st, &mut t)?;
+        }
+        rot.push(r);
+        trans.push(t);
+        stats.push(st);
+    }
+
+    dec.finish()?;
+    Ok(DecodedSegment {
+        rot,
+        trans,
+        stats,
+        intra,
+    })
+}
+
+/// Accounts for what was lost before packet (period `p`, group `g`): a late
+/// join starts here, a long outage releases what is pending and resumes
+/// here, skipped (period, group) slots are marked lost.
+pub(super) fn account_losses(
+    a: &mut Active<'_>,
+    p: usize,
+    g: usize,
+    limits: &Limits,
+    events: &mut VecDeque<Event>,
+    ready: &mut VecDeque<PeriodBuf>,
+) -> Result<()> {
+    let s_m = a.header.s_m;
+    let intra = a.clip.is_intra(p);
+    if !a.started {
+        // A receiver that joined late starts at the first packet it sees.
+        a.started = true;
+        if a.late_join {
+            a.base = p;
+            a.next = (p, 0);
+            if !intra {
+                a.tainted.iter_mut().for_each(|t| *t = true);
+            }
+        }
+    }
+    let have = a.base + a.pending.len();
+    if p > have + max_gap_periods(limits, s_m, &a.groups) {
+        // A long outage: release what is pending (held), resume here.
+        if have > 0 {
+            let last = (have - 1, a.groups.len() - 1);
+            mark_lost_through(a, last, events)?;
+        }
+        for g in 0..a.groups.len() {
+            conceal_group(a, g, None)?;
+        }
+        emit(a, ready, true);
+        events.push_back(Event::Lost {
+            frames: have * s_m..p * s_m,
+            joints: 0..a.skeleton.joints.len(),
+        });
+        a.base = p;
+        a.next = (p, 0);
+        a.tainted.iter_mut().for_each(|t| *t = true);
+    }
+    // Everything between the expected packet and this one was lost.
+    if (p, g) > a.next {
+        let before = if g == 0 {
+            (p - 1, a.groups.len() - 1)
+        } else {
+            (p, g - 1)
+        };
+        mark_lost_through(a, before, events)?;
+    }
+    Ok(())
+}
+
+/// Commits a decoded packet: conceals the group's lost previous period
+/// towards it, stores its frames and the prediction state, advances.
+pub(super) fn commit_segment(
+    a: &mut Active<'_>,
+    b: &SegmentBody<'_>,
+    p: usize,
+    g: usize,
+    decoded: DecodedSegment,
+) -> Result<()> {
+    let s_m = a.header.s_m;
+    let range = b.first_joint..b.first_joint + b.joints;
+    let DecodedSegment {
+        mut rot,
+        mut trans,
+        stats,
+        intra,
+    } = decoded;
+    ensure_period(a, p)?;
+    let idx = p - a.base;
+    let prev_lost = idx > 0
+        && a.pending
+            .get(idx - 1)
+            .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
+    if prev_lost {
+        // Intra: interpolate the lost frames towards this packet's first;
+        // otherwise hold them (what the prediction above assumed).
+        let first: Vec<(Option<DQuat>, Option<DVec3>)> = rot
+            .iter()
+            .zip(&trans)
+            .map(|(r, t)| (r.first().copied(), t.first().copied()))
+            .collect();
+        conceal_group(a, g, intra.then_some(&first[..]))?;
+    }
+    let pb = a
+        .pending
+        .get_mut(idx)
+        .ok_or_else(|| Error::malformed("period buffer"))?;
+    pb.frames = Some(b.frames);
+    for (k, j) in range.clone().enumerate() {
+        let status = if intra || !a.tainted[j] {
+            a.tainted[j] = false;
+            JointStatus::Decoded
+        } else {
+            JointStatus::Drifted
+        };
+        pb.status[j] = status;
+        let r = std::mem::take(&mut rot[k]);
+        let t = std::mem::take(&mut trans[k]);
+        keep_tail(&mut a.last_rot[j], &r);
+        keep_tail(&mut a.last_trans[j], &t);
+        pb.rot[j] = r;
+        pb.trans[j] = t;
+        a.stats[j].add(&stats[k]);
+    }
+    pb.groups[g] = GroupState::Decoded;
+    a.newest = a.newest.max(p);
+    if b.frames < s_m {
+        a.short_period = Some(p);
+        a.short_frames = b.frames;
+    }
+    a.next = if g + 1 < a.groups.len() {
+        (p, g + 1)
+    } else {
+        (p + 1, 0)
+    };
+    Ok(())
+}
