@@ -20,7 +20,7 @@ pub struct PlotOptions {
     pub size: (u32, u32),
     /// Reference `t_L` drawn as a line (with `t_U = t_u_ratio * t_L`).
     pub t_l: Option<f64>,
-    /// `t_U / t_L` (default: the codec's, [`Settings::t_u_ratio`]).
+    /// `t_U / t_L` (default: the codec's, [`Thresholds::t_u_ratio`](mocap_codec::settings::Thresholds::t_u_ratio)).
     pub t_u_ratio: f64,
     /// Segment length S_M in frames: the seams marked on the error-jump
     /// panel (fixed runs; 0: none).

@@ -43,7 +43,7 @@ pub struct StudyOptions {
     /// embedded once per level, so long excerpts make large pages.
     pub max_seconds: Option<f64>,
     /// `t_U / t_L` of the distorted versions (default: the codec's,
-    /// [`Settings::t_u_ratio`], which is the paper's 2).
+    /// [`Thresholds::t_u_ratio`](mocap_codec::settings::Thresholds::t_u_ratio), which is the paper's 2).
     pub t_u_ratio: f64,
     /// Page title.
     pub title: String,

@@ -30,7 +30,7 @@ pub struct ViewOptions {
     pub labels: [String; 2],
     /// `t_L` the error colours are scaled to (red at the joint's threshold).
     pub t_l: f64,
-    /// `t_U / t_L` (default: the codec's, [`Settings::t_u_ratio`]).
+    /// `t_U / t_L` (default: the codec's, [`Thresholds::t_u_ratio`](mocap_codec::settings::Thresholds::t_u_ratio)).
     pub t_u_ratio: f64,
     /// Initial layout (the page can switch).
     pub layout: Layout,
