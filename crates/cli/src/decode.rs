@@ -11,6 +11,8 @@ use mocap_codec::stream::{
 use mocap_codec::{Decoded, Decoder};
 use mocap_io::{clip, Skeleton};
 
+use crate::batch::{self, BatchArgs};
+use crate::batch_cmds;
 use crate::common::{self, num, percent};
 use crate::{packets, DbArgs};
 
@@ -18,23 +20,36 @@ use crate::{packets, DbArgs};
 #[derive(Args, Debug)]
 pub(crate) struct DecodeArgs {
     /// Input: an `.mcz` container or a packet file (`mocap encode --stream`),
-    /// told apart by their first bytes.
-    input: PathBuf,
-    /// Output `.amc` (its skeleton goes next to it as `.asf`) or `.bvh`.
-    #[arg(short, long, value_name = "OUT.amc|OUT.bvh")]
-    output: PathBuf,
+    /// told apart by their first bytes; several files or directories
+    /// (walked for `.mcz` and `.mcs`) select batch mode.
+    #[arg(required = true, value_name = "INPUT")]
+    pub(crate) inputs: Vec<PathBuf>,
+    /// Output `.amc` (its skeleton goes next to it as `.asf`) or `.bvh`; in
+    /// batch mode a directory that mirrors the input tree, each clip written
+    /// as `.amc` + `.asf` or `.bvh` by the kind of its skeleton.
+    #[arg(short, long, value_name = "OUT.amc|OUT.bvh|DIR")]
+    pub(crate) output: PathBuf,
     #[command(flatten)]
-    db: DbArgs,
+    pub(crate) db: DbArgs,
     /// Skeleton (`.asf`, or a `.bvh` for its hierarchy) of a stream that
     /// does not embed its own.
     #[arg(long)]
-    asf: Option<PathBuf>,
+    pub(crate) asf: Option<PathBuf>,
     /// Where to write the skeleton of an AMC output (default: OUT with .asf).
     #[arg(long, value_name = "S.asf")]
-    skeleton_out: Option<PathBuf>,
+    pub(crate) skeleton_out: Option<PathBuf>,
     /// Packet files: decode this stream id (default: that of the first header).
     #[arg(long, value_name = "N")]
-    stream_id: Option<u32>,
+    pub(crate) stream_id: Option<u32>,
+    #[command(flatten)]
+    pub(crate) batch: BatchArgs,
+}
+
+impl DecodeArgs {
+    /// The input of single-file mode.
+    fn input(&self) -> &Path {
+        &self.inputs[0]
+    }
 }
 
 /// Reads a stream file.
@@ -254,7 +269,11 @@ pub(crate) fn print_losses(d: &StreamDecoded, groups: usize, width: usize, gaps:
 }
 
 pub(crate) fn run(a: &DecodeArgs) -> Result<()> {
-    let bytes = read_stream(&a.input)?;
+    if batch::is_batch(&a.inputs, &a.output) {
+        return batch_cmds::decode(a);
+    }
+    a.batch.check_single()?;
+    let bytes = read_stream(a.input())?;
     let chosen = common::choose_database(&a.db)?;
     let skel = a.asf.as_deref().map(common::load_skeleton).transpose()?;
     if packets::is_packet_file(&bytes) {
@@ -263,10 +282,10 @@ pub(crate) fn run(a: &DecodeArgs) -> Result<()> {
     if a.stream_id.is_some() {
         bail!(
             "--stream-id applies to packet files; {} is not one",
-            a.input.display()
+            a.input().display()
         );
     }
-    let d = decode_bytes(&a.input, &bytes, chosen.db.as_ref(), skel.as_ref())?;
+    let d = decode_bytes(a.input(), &bytes, chosen.db.as_ref(), skel.as_ref())?;
     let written = clip::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())
         .with_context(|| format!("cannot write {}", a.output.display()))?;
     println!(
@@ -298,7 +317,7 @@ fn run_packets(
 ) -> Result<()> {
     let scan = packets::scan(bytes);
     let d = decode_packets(
-        &a.input,
+        a.input(),
         bytes,
         &scan,
         chosen.db.as_ref(),

@@ -1,7 +1,7 @@
 //! `mocap encode`: a clip into an `.mcz` container or, with `--stream`, a
 //! packet file, with its size and error figures.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -12,11 +12,13 @@ use mocap_codec::stream::{
     StreamInfo,
 };
 use mocap_codec::SymbolKind as Kind;
-use mocap_codec::{Encoder, Report, ResidualMode, Settings, StreamDecoder};
+use mocap_codec::{Encoder, JointReport, Report, ResidualMode, Settings, StreamDecoder};
 use mocap_io::clip;
 use mocap_io::smoothness;
 use mocap_io::tracks::Tracks;
 
+use crate::batch::{self, BatchArgs};
+use crate::batch_cmds;
 use crate::codec_args::{CodecArgs, Target};
 use crate::common::{self, bits_per_frame, num, percent, ratio};
 use crate::packets;
@@ -24,32 +26,35 @@ use crate::packets;
 /// Options of `mocap encode`.
 #[derive(Args, Debug)]
 pub(crate) struct EncodeArgs {
-    /// Input `.amc` or `.bvh`.
-    input: PathBuf,
-    /// Output: an `.mcz` container, or with `--stream` a packet file.
+    /// Input `.amc` or `.bvh`; several files or directories (walked for
+    /// `.amc` and `.bvh`) select batch mode.
+    #[arg(required = true, value_name = "INPUT")]
+    pub(crate) inputs: Vec<PathBuf>,
+    /// Output: an `.mcz` container, or with `--stream` a packet file; in
+    /// batch mode a directory that mirrors the input tree.
     #[arg(short, long, value_name = "OUT")]
-    output: PathBuf,
+    pub(crate) output: PathBuf,
     /// Skeleton of an AMC input (default: found next to it).
     #[arg(long)]
-    asf: Option<PathBuf>,
+    pub(crate) asf: Option<PathBuf>,
     /// Frame rate of an AMC input (default 120; 60 for CMU subjects 60, 61, 79, 88).
     #[arg(long)]
-    fps: Option<f64>,
+    pub(crate) fps: Option<f64>,
     /// Also print where the bits go: per joint (segments, share of segments
     /// with a residual and with a primitive predictor, estimated bits per
     /// frame and share) and per kind of symbol. Bits are the encoder's
     /// estimates from its symbol statistics; the real payload is shown next
     /// to their total.
     #[arg(long, conflicts_with = "stream")]
-    report: bool,
+    pub(crate) report: bool,
     /// Write a packet file (the real-time stream: header, segment and end
     /// packets, concatenated) instead of a container.
     #[arg(long)]
-    stream: bool,
+    pub(crate) stream: bool,
     /// Joints (with channels) per segment packet; 0 = all joints in one
     /// packet per period.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
-    joints_per_packet: usize,
+    pub(crate) joints_per_packet: usize,
     /// Repeat the header packet every N periods so a receiver may join late
     /// (0: only at the start).
     #[arg(long, value_name = "N", default_value_t = 32, requires = "stream")]
@@ -57,17 +62,30 @@ pub(crate) struct EncodeArgs {
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
     stream_id: u32,
+    #[command(flatten)]
+    pub(crate) batch: BatchArgs,
     // Last: its help heading would also cover any option declared after it.
     #[command(flatten)]
-    codec: CodecArgs,
+    pub(crate) codec: CodecArgs,
+}
+
+impl EncodeArgs {
+    /// The input of single-file mode.
+    fn input(&self) -> &Path {
+        &self.inputs[0]
+    }
 }
 
 pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
-    let c = common::load(&a.input, a.asf.as_deref(), a.fps)?;
+    if batch::is_batch(&a.inputs, &a.output) {
+        return batch_cmds::encode(a);
+    }
+    a.batch.check_single()?;
+    let c = common::load(a.input(), a.asf.as_deref(), a.fps)?;
     let (skel, motion) = (&c.skeleton, &c.motion);
     let (cm, cm_origin) = common::cm_per_unit(a.codec.cm_per_unit, skel)?;
     let chosen = common::choose_database(&a.codec.db)?;
-    let (db, db_line) = common::fitted_database(&chosen, skel, &a.input)?;
+    let (db, db_line) = common::fitted_database(&chosen, skel, a.input())?;
     let settings = a.codec.settings(if a.stream {
         Target::Stream
     } else {
@@ -83,7 +101,7 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
     let enc = Encoder::new(db, settings.clone())
         .context("bad encoder settings")?
         .encode(skel, motion)
-        .with_context(|| format!("cannot encode {}", a.input.display()))?;
+        .with_context(|| format!("cannot encode {}", a.input().display()))?;
     std::fs::write(&a.output, &enc.bytes)
         .with_context(|| format!("cannot write {}", a.output.display()))?;
 
@@ -140,7 +158,7 @@ fn print_input(a: &EncodeArgs, c: &clip::Clip, frames: usize, db_line: &str, raw
     let skel = &c.skeleton;
     println!(
         "input:     {} ({}, {} joints, {frames} frames at {} fps)",
-        a.input.display(),
+        a.input().display(),
         c.format,
         skel.joints.len(),
         num(c.motion.fps)
@@ -210,28 +228,7 @@ fn run_stream(
     scale: &Scale,
 ) -> Result<()> {
     let (skel, motion) = (&c.skeleton, &c.motion);
-    let config = StreamConfig {
-        stream_id: a.stream_id,
-        joints_per_packet: a.joints_per_packet,
-        header_interval: a.header_interval,
-    };
-    let models = default_stream_models().context("cannot load the stream models")?;
-    let mut enc = StreamEncoder::with_options(
-        db,
-        settings.clone(),
-        skel,
-        StreamInfo::of(motion),
-        config,
-        &models,
-    )
-    .context("bad stream settings")?;
-    let mut packets: Vec<Packet> = Vec::new();
-    let fail = || format!("cannot encode {}", a.input.display());
-    for f in 0..motion.frame_count() {
-        let frame = motion.frame(f).unwrap_or(&[]);
-        packets.extend(enc.push_frame(frame).with_context(fail)?);
-    }
-    packets.extend(enc.finish().with_context(fail)?);
+    let (packets, payload, reports) = stream_packets(a, a.input(), c, db, &settings)?;
     let bytes: Vec<u8> = packets
         .iter()
         .flat_map(|p| p.bytes.iter().copied())
@@ -268,7 +265,6 @@ fn run_stream(
         packets.len(),
         a.stream_id
     );
-    let payload = enc.payload_bytes();
     let header_bytes: usize = packets
         .iter()
         .filter(|p| p.kind == PacketKind::Header)
@@ -306,7 +302,6 @@ fn run_stream(
         (settings.s_m - 1) as f64 / motion.fps,
         num(motion.fps)
     );
-    let reports = enc.joint_reports();
     let worst = |g: BodyGroup| {
         reports
             .iter()
@@ -335,18 +330,63 @@ fn run_stream(
     Ok(())
 }
 
+/// The packets of a clip pushed frame by frame through a stream encoder,
+/// the payload bytes and the per-joint figures.
+pub(crate) fn stream_packets(
+    a: &EncodeArgs,
+    input: &Path,
+    c: &clip::Clip,
+    db: Option<&Database>,
+    settings: &Settings,
+) -> Result<(Vec<Packet>, usize, Vec<JointReport>)> {
+    let (skel, motion) = (&c.skeleton, &c.motion);
+    let config = StreamConfig {
+        stream_id: a.stream_id,
+        joints_per_packet: a.joints_per_packet,
+        header_interval: a.header_interval,
+    };
+    let models = default_stream_models().context("cannot load the stream models")?;
+    let mut enc = StreamEncoder::with_options(
+        db,
+        settings.clone(),
+        skel,
+        StreamInfo::of(motion),
+        config,
+        &models,
+    )
+    .context("bad stream settings")?;
+    let mut packets: Vec<Packet> = Vec::new();
+    let fail = || format!("cannot encode {}", input.display());
+    for f in 0..motion.frame_count() {
+        let frame = motion.frame(f).unwrap_or(&[]);
+        packets.extend(enc.push_frame(frame).with_context(fail)?);
+    }
+    packets.extend(enc.finish().with_context(fail)?);
+    Ok((packets, enc.payload_bytes(), enc.joint_reports()))
+}
+
 /// Acceleration and error-jump figures of the decoded tracks against the
-/// original (world joint origins and tips in cm), seams every S_M frames.
+/// original (world joint origins and tips, `cm` per unit), seams every
+/// `s_m` frames.
+pub(crate) fn measure_smoothness(
+    c: &clip::Clip,
+    decoded: &Tracks,
+    s_m: usize,
+    cm: f64,
+) -> Result<smoothness::Smoothness> {
+    let original = smoothness::points(&c.skeleton, &c.motion, cm)?;
+    let points = smoothness::points_of_tracks(&c.skeleton, decoded, cm)?;
+    smoothness::measure(&original, &points, s_m).context("cannot measure the decoded motion")
+}
+
+/// Prints [`measure_smoothness`].
 fn print_smoothness(
     c: &clip::Clip,
     decoded: &Tracks,
     settings: &Settings,
     scale: &Scale,
 ) -> Result<()> {
-    let original = smoothness::points(&c.skeleton, &c.motion, scale.cm)?;
-    let points = smoothness::points_of_tracks(&c.skeleton, decoded, scale.cm)?;
-    let s = smoothness::measure(&original, &points, settings.s_m)
-        .context("cannot measure the decoded motion")?;
+    let s = measure_smoothness(c, decoded, settings.s_m, scale.cm)?;
     let a = &s.accel.all;
     println!(
         "accel p99:   ratio {:.4} (decoded {:.4} / original {:.4} cm/frame^2; seams {:.4}, inside {:.4})",

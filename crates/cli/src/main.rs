@@ -3,6 +3,8 @@
 //! real-time packet files, simulate a lossy channel, benchmark the stream
 //! codec, and compare a decoded clip with its original.
 
+mod batch;
+mod batch_cmds;
 mod bench;
 mod codec_args;
 mod common;
@@ -90,9 +92,11 @@ enum Cmd {
     },
     /// Train a primitive database from clips (one skeleton family).
     Train(train::TrainArgs),
-    /// Encode a clip into an `.mcz` container, or with `--stream` a packet file.
+    /// Encode a clip into an `.mcz` container, or with `--stream` a packet file;
+    /// or a library of clips in batch mode (several inputs or a directory).
     Encode(encode::EncodeArgs),
-    /// Decode an `.mcz` container or a packet file to `.amc` (with `.asf`) or `.bvh`.
+    /// Decode an `.mcz` container or a packet file to `.amc` (with `.asf`) or `.bvh`;
+    /// or many in batch mode (several inputs or a directory).
     Decode(decode::DecodeArgs),
     /// Drop and damage packets of a packet file as a lossy channel would
     /// (reproducible for a seed).
