@@ -8,6 +8,7 @@
 //! single-file mode and its output written under a temporary name, then
 //! renamed, so a failing clip leaves nothing behind and never stops the others.
 
+use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -70,7 +71,7 @@ pub(crate) struct Job {
 /// compared case-insensitively). Output paths are relative to the deepest
 /// directory holding every input, so the output tree mirrors the input
 /// tree. Symbolic links to directories are not followed (no cycles).
-pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str], out_ext: Option<&str>) -> Vec<Job> {
+pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str]) -> Vec<Job> {
     // (input, canonical directory it lies in, path below that directory)
     let mut found: Vec<(PathBuf, PathBuf, PathBuf, Option<String>)> = Vec::new();
     for arg in inputs {
@@ -122,18 +123,20 @@ pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str], out_ext: Option<&str>) -> 
     let mut jobs: Vec<Job> = jobs.into_iter().map(|(_, j)| j).collect();
     // Inputs whose outputs would be the same file (`x.amc` and `x.bvh`):
     // the first keeps it, the others fail.
-    for i in 1..jobs.len() {
-        let same = |a: &Job, b: &Job| match out_ext {
-            Some(e) => a.rel.with_extension(e) == b.rel.with_extension(e),
-            None => a.rel.with_extension("") == b.rel.with_extension(""),
-        };
-        if let Some(first) = jobs[..i].iter().find(|o| same(o, &jobs[i])) {
-            if jobs[i].problem.is_none() {
+    let mut taken: HashMap<PathBuf, usize> = HashMap::new();
+    for i in 0..jobs.len() {
+        let key = jobs[i].rel.with_extension("");
+        match taken.get(&key) {
+            Some(&first) if jobs[i].problem.is_none() => {
                 let msg = format!(
                     "its output would be that of {} (rename one of them)",
-                    first.input.display()
+                    jobs[first].input.display()
                 );
                 jobs[i].problem = Some(msg);
+            }
+            Some(_) => {}
+            None => {
+                taken.insert(key, i);
             }
         }
     }
@@ -194,8 +197,11 @@ fn common_dir<'a>(mut dirs: impl Iterator<Item = &'a Path>) -> PathBuf {
 /// What coding one clip produced: the files to write (output extension and
 /// bytes, written in this order), its figures, parser warnings.
 pub(crate) struct Done<T> {
+    /// Output extension and bytes of each file.
     pub outputs: Vec<(&'static str, Vec<u8>)>,
+    /// What the command reports of the clip.
     pub figures: T,
+    /// Parser warnings.
     pub warnings: Vec<String>,
 }
 
@@ -209,12 +215,17 @@ pub(crate) struct Outcome<T> {
     pub result: std::result::Result<T, String>,
     /// Parser warnings.
     pub warnings: Vec<String>,
+    /// Wall time of coding and writing this clip.
+    pub seconds: f64,
 }
 
 /// A whole batch.
 pub(crate) struct Batch<T> {
+    /// One per job, in job order.
     pub outcomes: Vec<Outcome<T>>,
+    /// Worker threads used.
     pub jobs: usize,
+    /// Wall time of the coding and writing.
     pub seconds: f64,
 }
 
@@ -275,7 +286,7 @@ where
         jobs.par_iter()
             .map(|job| {
                 let o = one(job, out_dir, &work);
-                bar.set_message(job.input.display().to_string());
+                bar.set_message(job.rel.display().to_string());
                 bar.inc(1);
                 o
             })
@@ -300,7 +311,9 @@ where
         outputs: Vec::new(),
         result: Err(String::new()),
         warnings: Vec::new(),
+        seconds: 0.0,
     };
+    let start = Instant::now();
     if let Some(p) = &job.problem {
         o.result = Err(p.clone());
         return o;
@@ -325,6 +338,7 @@ where
         }
         Err(e) => Err(crate::one_line(&e)),
     };
+    o.seconds = start.elapsed().as_secs_f64();
     o
 }
 

@@ -60,6 +60,7 @@ struct Entry<'a, T: Serialize> {
     total_ratio: Option<f64>,
     error: Option<&'a str>,
     warnings: &'a [String],
+    seconds: f64,
 }
 
 /// Loads a clip, keeping the parser warnings for the report.
@@ -196,8 +197,7 @@ pub(crate) fn encode(a: &EncodeArgs) -> Result<()> {
     };
     a.codec.settings(target)?;
     let chosen = common::choose_database(&a.codec.db)?;
-    let ext = if a.stream { "mcs" } else { "mcz" };
-    let jobs = batch::plan(&a.inputs, &["amc", "bvh"], Some(ext));
+    let jobs = batch::plan(&a.inputs, &["amc", "bvh"]);
     let b = batch::run(&jobs, &a.output, &a.batch, "encode", |input| {
         encode_clip(a, &chosen, target, input)
     })?;
@@ -239,6 +239,7 @@ pub(crate) fn encode(a: &EncodeArgs) -> Result<()> {
                     total_ratio: f.and_then(|f| ratio_of(f.raw_bytes, f.total_bytes)),
                     error: o.result.as_ref().err().map(String::as_str),
                     warnings: &o.warnings,
+                    seconds: o.seconds,
                 }
             })
             .collect();
@@ -417,7 +418,7 @@ pub(crate) fn decode(a: &DecodeArgs) -> Result<()> {
     }
     let chosen = common::choose_database(&a.db)?;
     let skel = a.asf.as_deref().map(common::load_skeleton).transpose()?;
-    let jobs = batch::plan(&a.inputs, &["mcz", "mcs"], None);
+    let jobs = batch::plan(&a.inputs, &["mcz", "mcs"]);
     let b = batch::run(&jobs, &a.output, &a.batch, "decode", |input| {
         decode_clip(a, &chosen, skel.as_ref(), input)
     })?;
@@ -456,6 +457,7 @@ pub(crate) fn decode(a: &DecodeArgs) -> Result<()> {
                     total_ratio: f.and_then(|f| ratio_of(f.raw_bytes, f.input_bytes)),
                     error: o.result.as_ref().err().map(String::as_str),
                     warnings: &o.warnings,
+                    seconds: o.seconds,
                 }
             })
             .collect();

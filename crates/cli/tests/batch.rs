@@ -217,6 +217,17 @@ fn one_file_into_a_directory_is_batch_and_single_mode_rejects_batch_options() {
         "--json",
     ]);
     assert!(e.contains("--json applies to batch mode"), "{e}");
+    // Two inputs for one output: the first is written, the second refused.
+    let lib = library(&s, false);
+    std::fs::copy(bvh(), s.0.join("lib/a/tiny.bvh")).unwrap();
+    let r = mocap(&["encode", &lib, "-o", &s.path("clash"), "--fps", "30"]);
+    assert!(!r.ok);
+    assert!(r.err.contains("its output would be that of"), "{}", r.err);
+    assert!(r.err.trim_end().ends_with("tiny.bvh"), "{}", r.err);
+    assert_eq!(
+        names(&tree(&s.0.join("clash"))),
+        ["a/tiny.mcz", "b/tiny.mcz"]
+    );
     // Several inputs need a directory, not a file name.
     let e = fails(&[
         "encode",
