@@ -71,8 +71,9 @@ pub(crate) struct Job {
 /// compared case-insensitively). Output paths are relative to the deepest
 /// directory holding every input, so the output tree mirrors the input
 /// tree. Symbolic links to directories are not followed (no cycles).
-pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str]) -> Vec<Job> {
-    // (input, canonical directory it lies in, path below that directory)
+pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str]) -> Result<Vec<Job>> {
+    // (input, canonical directory it lies in, path below that directory,
+    // problem found)
     let mut found: Vec<(PathBuf, PathBuf, PathBuf, Option<String>)> = Vec::new();
     for arg in inputs {
         if arg.is_dir() {
@@ -140,7 +141,12 @@ pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str]) -> Vec<Job> {
             }
         }
     }
-    jobs
+    if jobs.is_empty() {
+        // Most likely a mistyped directory: succeeding on nothing would hide it.
+        let exts: Vec<String> = pick.iter().map(|e| format!(".{e}")).collect();
+        bail!("no {} files in the inputs", exts.join(" or "));
+    }
+    Ok(jobs)
 }
 
 /// Files below `dir` (`rel` below the argument) with a picked extension.

@@ -197,7 +197,7 @@ pub(crate) fn encode(a: &EncodeArgs) -> Result<()> {
     };
     a.codec.settings(target)?;
     let chosen = common::choose_database(&a.codec.db)?;
-    let jobs = batch::plan(&a.inputs, &["amc", "bvh"]);
+    let jobs = batch::plan(&a.inputs, &["amc", "bvh"])?;
     let b = batch::run(&jobs, &a.output, &a.batch, "encode", |input| {
         encode_clip(a, &chosen, target, input)
     })?;
@@ -418,7 +418,7 @@ pub(crate) fn decode(a: &DecodeArgs) -> Result<()> {
     }
     let chosen = common::choose_database(&a.db)?;
     let skel = a.asf.as_deref().map(common::load_skeleton).transpose()?;
-    let jobs = batch::plan(&a.inputs, &["mcz", "mcs"]);
+    let jobs = batch::plan(&a.inputs, &["mcz", "mcs"])?;
     let b = batch::run(&jobs, &a.output, &a.batch, "decode", |input| {
         decode_clip(a, &chosen, skel.as_ref(), input)
     })?;

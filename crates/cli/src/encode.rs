@@ -54,7 +54,7 @@ pub(crate) struct EncodeArgs {
     /// Joints (with channels) per segment packet; 0 = all joints in one
     /// packet per period.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
-    pub(crate) joints_per_packet: usize,
+    joints_per_packet: usize,
     /// Repeat the header packet every N periods so a receiver may join late
     /// (0: only at the start).
     #[arg(long, value_name = "N", default_value_t = 32, requires = "stream")]

@@ -228,6 +228,11 @@ fn one_file_into_a_directory_is_batch_and_single_mode_rejects_batch_options() {
         names(&tree(&s.0.join("clash"))),
         ["a/tiny.mcz", "b/tiny.mcz"]
     );
+    // A directory without clips is an error, not a silent success.
+    let empty = s.path("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let e = fails(&["encode", &empty, "-o", &s.path("none")]);
+    assert!(e.contains("no .amc or .bvh files"), "{e}");
     // Several inputs need a directory, not a file name.
     let e = fails(&[
         "encode",
