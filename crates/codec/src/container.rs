@@ -9,18 +9,22 @@
 //!   [intra period varint, only with flag bit3; absent means 0]
 //! database fingerprint u64 (0: no database used)
 //! fps f64 | frame_time f64 | frames varint | angle unit u8 | first AMC frame number varint
-//! skeleton kind u8 (0 ASF, 1 BVH)
-//!   embedded: raw length varint | deflated text (length-prefixed)
-//!   else:     skeleton fingerprint u64
+//! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
+//!   embedded, kind 0/1: raw length varint | deflated text (length-prefixed)
+//!   embedded, kind 2/3: compact skeleton (length-prefixed, see `skeleton`)
+//!   else (kind 0/1):    skeleton fingerprint u64
 //! AMC header: line count varint | lines (length-prefixed)
 //! body groups: ceil(joints / 8) bytes, bit set = upper body
 //! payload: length-prefixed mixed entropy stream
 //! CRC32 (IEEE) of everything before it, u32
 //! ```
 //!
-//! The skeleton travels as the text this project's own writers produce (ASF,
-//! or a BVH hierarchy with no frames), deflated; decoding parses it with the
-//! ordinary parsers, so a hostile skeleton meets the same checks as a file.
+//! The skeleton travels in the compact form of [`crate::skeleton`] when that
+//! gives it back exactly and is smaller, else as the text this project's own
+//! writers produce (ASF, or a BVH hierarchy with no frames), deflated;
+//! decoding parses text with the ordinary parsers, and a compact skeleton is
+//! written back as that text and re-read, so a hostile skeleton meets the
+//! same checks as a file. Either way the fingerprint is that of the text.
 
 use mocap_io::{AngleUnit, Convention, Skeleton};
 
@@ -152,12 +156,25 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     });
     w.varint(h.first_frame_number);
     let (kind, text) = skeleton_text(skeleton)?;
-    w.u8(kind);
-    let skel_start = w.buf.len();
+    let skel_start;
     if h.skeleton_embedded {
-        w.varint(text.len() as u64);
-        w.bytes(&miniz_oxide::deflate::compress_to_vec(text.as_bytes(), 10));
+        let mut t = ByteWriter::default();
+        t.varint(text.len() as u64);
+        t.bytes(&miniz_oxide::deflate::compress_to_vec(text.as_bytes(), 10));
+        let mut embedded = (kind, t.buf);
+        if let Some((k, c)) = crate::skeleton::encode(skeleton) {
+            let mut cw = ByteWriter::default();
+            cw.bytes(&c);
+            if cw.buf.len() < embedded.1.len() {
+                embedded = (k, cw.buf);
+            }
+        }
+        w.u8(embedded.0);
+        skel_start = w.buf.len();
+        w.buf.extend_from_slice(&embedded.1);
     } else {
+        w.u8(kind);
+        skel_start = w.buf.len();
         w.u64(fnv1a(text.as_bytes()));
     }
     let skeleton_bytes = if h.skeleton_embedded {
@@ -274,20 +291,24 @@ pub fn read<'a>(
     };
     let first_frame_number = r.varint("first frame number")?;
     let kind = r.u8("skeleton kind")?;
-    if kind > 1 {
+    let embedded = flags & 1 != 0;
+    // The compact kinds exist only embedded.
+    if kind > 3 || (kind > 1 && !embedded) {
         return Err(Error::malformed_at(
             "unknown skeleton kind",
             format!("skeleton kind {kind}"),
         ));
     }
-    let embedded = flags & 1 != 0;
     let io_limits = mocap_io::Limits {
         max_joints: limits.max_joints,
         max_channels: limits.max_joints * 6,
         ..mocap_io::Limits::default()
     };
     let skel_start = r.pos();
-    let (skeleton, fingerprint) = if embedded {
+    let (skeleton, fingerprint) = if embedded && kind > 1 {
+        let c = r.bytes("compact skeleton", limits.max_skeleton_bytes)?;
+        crate::skeleton::decode(kind, c, limits)?
+    } else if embedded {
         let raw_len = r.bounded("skeleton text length", limits.max_skeleton_bytes)? as usize;
         let z = r.bytes("skeleton", limits.max_skeleton_bytes)?;
         let text = miniz_oxide::inflate::decompress_to_vec_with_limit(z, raw_len).map_err(|e| {

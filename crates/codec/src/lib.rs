@@ -61,6 +61,7 @@ pub mod error;
 pub mod kernels;
 mod limits;
 pub mod settings;
+pub mod skeleton;
 pub mod stream;
 pub mod train;
 

@@ -475,6 +475,45 @@ pub fn parse_str(text: &str, limits: &Limits) -> Result<Skeleton> {
     Ok(skeleton)
 }
 
+/// Recomputes the geometry [`parse_str`] derives from the ASF fields: the
+/// root's offset and axis from the `:root` data, every bone's axis from its
+/// `axis` angles, its tip from `direction * length`, and its offset from its
+/// parent bone's vector. Lets a skeleton rebuilt from its ASF fields alone
+/// (as a compact serialization carries them) equal the parsed one. Joints
+/// without ASF bone data are left as they are.
+pub fn rebuild_geometry(skel: &mut Skeleton) {
+    let unit = skel.units.angle;
+    if let (Some(info), Some(root)) = (&skel.asf, skel.joints.first_mut()) {
+        root.offset = info.root_position;
+        root.axis = axis_quat(
+            &info.root_axis_order.unwrap_or([Axis::X, Axis::Y, Axis::Z]),
+            &info.root_orientation,
+            unit,
+        );
+    }
+    let vectors: Vec<Option<DVec3>> = skel
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            if i == 0 {
+                None
+            } else {
+                j.asf.as_ref().map(bone_vector)
+            }
+        })
+        .collect();
+    for j in skel.joints.iter_mut().skip(1) {
+        let Some(b) = &j.asf else { continue };
+        j.axis = axis_quat(&b.axis_order, &b.axis_angles, unit);
+        j.tip = Some(bone_vector(b));
+        j.offset = j
+            .parent
+            .and_then(|p| vectors.get(p).copied().flatten())
+            .unwrap_or(DVec3::ZERO);
+    }
+}
+
 fn bone_vector(b: &AsfBone) -> DVec3 {
     b.direction * b.length
 }
