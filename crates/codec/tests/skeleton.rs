@@ -166,3 +166,61 @@ fn hostile_counts_are_bounded() {
         Err(mocap_codec::Error::Unsupported(_))
     ));
 }
+
+/// A container of today's form rewritten with the skeleton as deflated text
+/// (the form containers had before the compact one) decodes to the same
+/// skeleton, header and motion.
+#[test]
+fn text_form_containers_still_read() {
+    use mocap_codec::{Decoder, Encoder, Settings};
+    for c in [common::tiny_amc(), common::tiny_bvh()] {
+        let enc = Encoder::new(None, Settings::default())
+            .expect("settings")
+            .encode(&c.skeleton, &c.motion)
+            .expect("encode");
+        let (kind, compact) = encode(&c.skeleton).expect("compact");
+        // Kind, length prefix and compact bytes, as the container holds them.
+        let mut compact_part = vec![kind];
+        let mut len = compact.len();
+        while len >= 0x80 {
+            compact_part.push(len as u8 | 0x80);
+            len >>= 7;
+        }
+        compact_part.push(len as u8);
+        compact_part.extend_from_slice(&compact);
+        let at = enc
+            .bytes
+            .windows(compact_part.len())
+            .position(|w| w == compact_part)
+            .expect("compact skeleton in the container");
+        let (text_kind, text) = skeleton_text(&c.skeleton).unwrap();
+        let z = miniz_oxide::deflate::compress_to_vec(text.as_bytes(), 10);
+        let mut text_part = vec![text_kind];
+        for n in [text.len(), z.len()] {
+            let mut n = n;
+            while n >= 0x80 {
+                text_part.push(n as u8 | 0x80);
+                n >>= 7;
+            }
+            text_part.push(n as u8);
+        }
+        text_part.extend_from_slice(&z);
+        let mut old = enc.bytes[..at].to_vec();
+        old.extend_from_slice(&text_part);
+        old.extend_from_slice(&enc.bytes[at + compact_part.len()..]);
+        let n = old.len();
+        let crc = crc32fast::hash(&old[..n - 4]);
+        old[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        let dec = Decoder::new(None);
+        let new = dec.decode(&enc.bytes, None).expect("new form");
+        let back = dec.decode(&old, None).expect("text form");
+        assert_eq!(back.skeleton, new.skeleton, "{}", c.name);
+        assert_eq!(back.motion, new.motion, "{}", c.name);
+        assert_eq!(
+            back.header.skeleton_fingerprint, new.header.skeleton_fingerprint,
+            "{}",
+            c.name
+        );
+        assert!(back.header.skeleton_bytes > new.header.skeleton_bytes);
+    }
+}
