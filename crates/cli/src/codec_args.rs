@@ -51,6 +51,11 @@ pub(crate) struct CodecArgs {
     /// `stream-bench`), else 0.
     #[arg(long, value_name = "N")]
     pub intra_period: Option<usize>,
+    /// Blend the first N frames of each rotation segment from the previous
+    /// segment's decoded motion (smooth seams; 0: off). Intra segments are
+    /// never blended.
+    #[arg(long, value_name = "N", default_value_t = Settings::default().seam_blend)]
+    pub seam_blend: usize,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -84,6 +89,7 @@ impl CodecArgs {
             },
             use_database: !self.db.no_db,
             embed_skeleton: !self.no_skeleton,
+            seam_blend: self.seam_blend,
             ..Settings::default()
         }
         .with_s_m(self.segment.sm)

@@ -4,9 +4,11 @@
 //!
 //! ```text
 //! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
-//!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present)
+//!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present,
+//!   bit4 seam blend present)
 //! t_l f64 | t_u_ratio f64 | t_pos (skeleton units) f64 | s_m varint | s_min varint
 //!   [intra period varint, only with flag bit3; absent means 0]
+//!   [seam blend frames varint, only with flag bit4; absent means 0]
 //! database fingerprint u64 (0: no database used)
 //! fps f64 | frame_time f64 | frames varint | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF, 1 BVH)
@@ -57,6 +59,8 @@ pub struct Header {
     pub segmentation: Segmentation,
     /// Intra period of the tracks (see [`crate::Settings::intra_period`]).
     pub intra_period: usize,
+    /// Seam blend frames (see [`crate::Settings::seam_blend`]).
+    pub seam_blend: usize,
     /// Database fingerprint, 0 when none was used.
     pub database: u64,
     /// Frames per second.
@@ -133,6 +137,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if h.intra_period != 0 {
         flags |= 8;
     }
+    if h.seam_blend != 0 {
+        flags |= 16;
+    }
     w.u8(flags);
     w.f64(h.t_l);
     w.f64(h.t_u_ratio);
@@ -141,6 +148,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     w.varint(h.s_min as u64);
     if h.intra_period != 0 {
         w.varint(h.intra_period as u64);
+    }
+    if h.seam_blend != 0 {
+        w.varint(h.seam_blend as u64);
     }
     w.u64(h.database);
     w.f64(h.fps);
@@ -232,7 +242,7 @@ pub fn read<'a>(
         return Err(Error::Checksum { stored, computed });
     }
     let flags = r.u8("flags")?;
-    if flags & !15 != 0 {
+    if flags & !31 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
     let t_l = r.f64("t_l")?;
@@ -252,6 +262,15 @@ pub fn read<'a>(
             return Err(Error::malformed("intra period flag with period 0"));
         }
         p as usize
+    } else {
+        0
+    };
+    let seam_blend = if flags & 16 != 0 {
+        let b = r.bounded("seam blend", crate::settings::MAX_SEAM_BLEND as u64)?;
+        if b == 0 {
+            return Err(Error::malformed("seam blend flag with 0 frames"));
+        }
+        b as usize
     } else {
         0
     };
@@ -357,6 +376,7 @@ pub fn read<'a>(
                 Segmentation::Fixed
             },
             intra_period,
+            seam_blend,
             residual: if flags & 2 != 0 {
                 ResidualMode::Paper
             } else {

@@ -87,6 +87,11 @@ pub fn is_intra(intra_period: usize, index: usize) -> bool {
 /// Largest [`Settings::intra_period`] (beyond it, use 0).
 pub const MAX_INTRA_PERIOD: usize = 1 << 20;
 
+/// Default [`Settings::seam_blend`].
+pub const DEFAULT_SEAM_BLEND: usize = 4;
+/// Largest [`Settings::seam_blend`].
+pub const MAX_SEAM_BLEND: usize = 1024;
+
 /// Encoder settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
@@ -126,6 +131,15 @@ pub struct Settings {
     /// `t_L = 0.01` with the default database: 1 costs 9 % (61_04) to 53 %
     /// (135_04, a slow motion that Hold predicts well) of the payload.
     pub intra_period: usize,
+    /// Frames at the start of each rotation segment that has a previous one
+    /// (not intra) which the decoder blends from the continuation of the
+    /// previous segment's decoded motion towards the new segment; the
+    /// encoder checks the bound on the blended frames. Removes the pop at
+    /// segment seams; 0 turns it off. Measured on the CMU clips at
+    /// `t_L = 0.01`: 4 frames take the mean largest error jump at seams
+    /// from 4.5-7.6 times that inside segments to 1.2-1.6, at no cost in
+    /// ratio; longer blends smooth more and cost more.
+    pub seam_blend: usize,
 }
 
 impl Default for Settings {
@@ -143,6 +157,7 @@ impl Default for Settings {
             use_database: true,
             embed_skeleton: true,
             intra_period: 0,
+            seam_blend: DEFAULT_SEAM_BLEND,
         }
     }
 }
@@ -218,6 +233,12 @@ impl Settings {
             return Err(Error::InvalidSettings(format!(
                 "intra_period = {} above {MAX_INTRA_PERIOD}",
                 self.intra_period
+            )));
+        }
+        if self.seam_blend > MAX_SEAM_BLEND {
+            return Err(Error::InvalidSettings(format!(
+                "seam_blend = {} above {MAX_SEAM_BLEND}",
+                self.seam_blend
             )));
         }
         if self.s_min == 0 || 2 * self.s_min > self.s_m + 1 {
@@ -297,6 +318,16 @@ mod tests {
             ..Settings::default()
         };
         assert!(s.validate().is_err(), "s_min 16 does not fit s_m 16");
+        let s = Settings {
+            seam_blend: MAX_SEAM_BLEND + 1,
+            ..Settings::default()
+        };
+        assert!(s.validate().is_err());
+        let s = Settings {
+            seam_blend: 0,
+            ..Settings::default()
+        };
+        assert!(s.validate().is_ok(), "0 turns the blend off");
         for s_m in [16, 32, 64] {
             assert!(
                 Settings::default().with_s_m(s_m).validate().is_ok(),

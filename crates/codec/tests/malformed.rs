@@ -113,6 +113,43 @@ fn fixture_streams_decode() {
 }
 
 #[test]
+fn seam_blend_in_the_header() {
+    // Flags at byte 5; with the defaults (no intra period) the seam blend
+    // varint follows t_l, t_u_ratio, t_pos, s_m and s_min at byte 32.
+    let a = common::tiny_amc();
+    let dec = Decoder::new(None);
+    let off = encode(
+        &a,
+        None,
+        Settings {
+            seam_blend: 0,
+            ..Settings::default()
+        },
+    );
+    assert_eq!(off[5] & 16, 0, "no blend, no flag: containers as before");
+    let on = encode(&a, None, Settings::default());
+    assert_eq!(on[5] & 16, 16);
+    assert_eq!(usize::from(on[32]), Settings::default().seam_blend);
+    for (what, bytes, want) in [
+        ("off", &off, 0),
+        ("on", &on, Settings::default().seam_blend),
+    ] {
+        let d = decode(what, &dec, bytes, None).expect("valid stream decodes");
+        assert_eq!(d.header.seam_blend, want, "{what}");
+    }
+    let mut zero = on.clone();
+    zero[32] = 0;
+    re_crc(&mut zero);
+    let r = decode("blend flag with 0 frames", &dec, &zero, None);
+    assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
+    let mut unknown = on.clone();
+    unknown[5] |= 32;
+    re_crc(&mut unknown);
+    let r = decode("unknown flag", &dec, &unknown, None);
+    assert!(matches!(r, Err(Error::Unsupported(_))), "{r:?}");
+}
+
+#[test]
 fn every_truncation_is_an_error() {
     for (name, bytes, db) in fixture_streams() {
         let dec = Decoder::new(db);

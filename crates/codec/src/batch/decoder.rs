@@ -151,7 +151,8 @@ fn decode_rotations(
         } else {
             last_two(track, DQuat::IDENTITY)
         };
-        seg.rotation(dec, j, len, prev, sc, stats, track)?;
+        let blend = seg.clip.blend_frames(si);
+        seg.rotation(dec, j, len, prev, blend, sc, stats, track)?;
         si += 1;
     }
     Ok(())

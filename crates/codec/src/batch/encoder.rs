@@ -192,7 +192,8 @@ fn encode_rotations(
         } else {
             last_two(out, DQuat::IDENTITY)
         };
-        coder.rotation(j, &track[s.start..s.end], prev, sink, sc, rep)?;
+        let blend = coder.clip.blend_frames(si);
+        coder.rotation(j, &track[s.start..s.end], prev, blend, sink, sc, rep)?;
         out.extend_from_slice(&sc.out);
     }
     for (a, b) in track.iter().zip(out.iter()) {

@@ -7,7 +7,9 @@ use mocap_residual::Workspace;
 
 use crate::cache::PrimitiveCache;
 use crate::core::params::{ClipParams, RotParams};
-use crate::core::predict::{apply_rotation, predict_rotation_with, predict_translation, Predictor};
+use crate::core::predict::{
+    apply_rotation, predict_rotation_with, predict_translation, Predictor, SeamBlend,
+};
 use crate::core::report::JointStats;
 use crate::core::symbols::Symbols;
 use crate::error::{Error, Result};
@@ -35,7 +37,8 @@ pub(crate) struct SegmentDecoder<'a, 'd> {
 
 impl SegmentDecoder<'_, '_> {
     /// Decodes rotation segment of `len` frames of joint `j` predicted from
-    /// the last two decoded frames and appends it to `track`.
+    /// the last two decoded frames, its first `blend` frames blended from
+    /// their motion, and appends it to `track`.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rotation(
         &self,
@@ -43,6 +46,7 @@ impl SegmentDecoder<'_, '_> {
         j: usize,
         len: usize,
         (prev, prev2): (DQuat, DQuat),
+        blend: usize,
         sc: &mut SegScratch,
         st: &mut JointStats,
         track: &mut Vec<DQuat>,
@@ -78,6 +82,13 @@ impl SegmentDecoder<'_, '_> {
                 }
             }
         };
+        // The mirror of the encoder: a hold after a hold is unblended and
+        // sends no flag; any other blended segment says whether it is.
+        let mut blend = SeamBlend::new(blend, prev, prev2);
+        let still_hold = prev == prev2 && mode == Predictor::Hold.mode(false);
+        if blend.frames() > 0 && (still_hold || dec.next(self.symbols.blend)? == 1) {
+            blend = SeamBlend::new(0, prev, prev2);
+        }
         let db_joint = self.clip.db_joint(rot);
         let prim = match (kind, db_joint) {
             (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) => {
@@ -115,10 +126,12 @@ impl SegmentDecoder<'_, '_> {
             self.coefficients(dec, self.symbols.rot, len, step, sc)?;
             st.nonzero += sc.q.iter().filter(|v| **v != 0).count();
             apply_rotation(&sc.pred, &sc.res, &rot.dofs, &mut sc.out);
-            track.extend_from_slice(&sc.out);
         } else {
-            track.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+            sc.out.clear();
+            sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
         }
+        blend.apply_all(&mut sc.out, &rot.dofs);
+        track.extend_from_slice(&sc.out);
         Ok(())
     }
 

@@ -11,7 +11,7 @@ use mocap_residual::{cost_estimate, StepChoice, Workspace};
 use crate::cache::PrimitiveCache;
 use crate::core::params::{ClipParams, RotParams};
 use crate::core::predict::{
-    apply_rotation, log, predict_rotation_with, predict_translation, Dofs, Predictor,
+    apply_rotation, log, predict_rotation_with, predict_translation, Dofs, Predictor, SeamBlend,
     PRIMITIVE_FRAMES,
 };
 use crate::core::report::JointReport;
@@ -102,6 +102,14 @@ struct Candidate {
     pred: Vec<DQuat>,
 }
 
+/// How a segment is coded.
+enum Plan {
+    /// This prediction is within the bound unchanged.
+    Hit(Predictor),
+    /// This candidate's residual, quantized.
+    Residual(Candidate, StepChoice),
+}
+
 /// A candidate whose residual met the bound.
 struct CodedCandidate {
     /// Estimated bits (coefficients and side information).
@@ -121,12 +129,15 @@ pub(crate) struct SegmentEncoder<'a, 'd> {
 
 impl SegmentEncoder<'_, '_> {
     /// Codes rotation segment `seg` of joint `j` predicted from the last
-    /// two decoded frames; leaves the decoded segment in `sc.out`.
+    /// two decoded frames, its first `blend` frames blended from their
+    /// motion; leaves the decoded segment in `sc.out`.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn rotation(
         &self,
         j: usize,
         seg: &[DQuat],
         (prev, prev2): (DQuat, DQuat),
+        blend: usize,
         sink: &mut Sink,
         sc: &mut Scratch,
         rep: &mut JointReport,
@@ -144,40 +155,82 @@ impl SegmentEncoder<'_, '_> {
             sink.push(SymbolKind::Length, m, len as u32)?;
         }
         rep.segments += 1;
-        let cands = self.candidates(rot, seg, prev != prev2, sc)?;
-        let mut tried: Vec<Candidate> = Vec::with_capacity(cands.len());
-        for c in cands {
-            self.predict(rot, c, (prev, prev2), len, &mut sc.pred)?;
-            if max_error(&sc.pred, seg, &rot.dofs, rot.bound) <= rot.bound {
-                sink.push(SymbolKind::Mode, self.symbols.mode, c.mode(false))?;
-                self.push_primitive(sink, j, c, rep)?;
+        let mut blend = SeamBlend::new(blend, prev, prev2);
+        // A hold after a hold needs no blend (it would only add rounding) and
+        // sends no flag: the most common segment of slow motion stays free.
+        let still = blend.frames() > 0 && prev == prev2;
+        if still {
+            let none = SeamBlend::new(0, prev, prev2);
+            sc.pred.clear();
+            sc.pred.resize(len, prev);
+            if max_error(&sc.pred, seg, &rot.dofs, &none, rot.bound) <= rot.bound {
+                sink.push(
+                    SymbolKind::Mode,
+                    self.symbols.mode,
+                    Predictor::Hold.mode(false),
+                )?;
                 sc.out.clear();
                 sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
                 return Ok(());
             }
-            tried.push(Candidate {
-                predictor: c,
-                pred: sc.pred.clone(),
-            });
         }
-        let best = self.code_candidates(rot, seg, &tried, sc)?.ok_or_else(|| {
+        let mut plan = self.plan(rot, seg, (prev, prev2), &blend, still, sc)?;
+        let mut flag = None;
+        if blend.frames() > 0 {
+            // Coded unblended (and said so) where the blended frames cannot
+            // meet the bound, or where only the blend stops a prediction
+            // from meeting it unchanged: continuing the previous segment's
+            // last change can lead a hold astray (noise after a residual
+            // segment), and a residual costs far more than the flag.
+            let fallback = match plan {
+                None => true,
+                Some(Plan::Hit(_)) => false,
+                Some(Plan::Residual(..)) => {
+                    let none = SeamBlend::new(0, prev, prev2);
+                    self.hit(rot, seg, (prev, prev2), &none, sc)?.is_some()
+                }
+            };
+            flag = Some(u32::from(fallback));
+            if fallback {
+                blend = SeamBlend::new(0, prev, prev2);
+                plan = self.plan(rot, seg, (prev, prev2), &blend, still, sc)?;
+            }
+        }
+        let plan = plan.ok_or_else(|| {
             Error::BoundNotMet(format!(
                 "joint `{}`: rotation bound {} unreachable",
                 rep.name, rot.bound
             ))
         })?;
-        let Candidate { predictor, pred } = &tried[best.candidate];
+        let (predictor, pred, choice) = match plan {
+            Plan::Hit(c) => {
+                sink.push(SymbolKind::Mode, self.symbols.mode, c.mode(false))?;
+                self.push_primitive(sink, j, c, rep)?;
+                if let Some(f) = flag {
+                    sink.push(SymbolKind::Mode, self.symbols.blend, f)?;
+                }
+                sc.out.clear();
+                sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+                blend.apply_all(&mut sc.out, &rot.dofs);
+                return Ok(());
+            }
+            Plan::Residual(c, choice) => (c.predictor, c.pred, choice),
+        };
+        let pred = &pred;
         sink.push(SymbolKind::Mode, self.symbols.mode, predictor.mode(true))?;
-        self.push_primitive(sink, j, *predictor, rep)?;
+        self.push_primitive(sink, j, predictor, rep)?;
+        if let Some(f) = flag {
+            sink.push(SymbolKind::Mode, self.symbols.blend, f)?;
+        }
         rep.residual_segments += 1;
         let StepChoice {
             index,
             quantized: mut q,
-        } = best.choice;
+        } = choice;
         let step = rot.grid.step(index).unwrap_or(1.0);
         if self.clip.residual == ResidualMode::Bounded {
             self.clip.coder.refine(&mut q, len, step, |f, r| {
-                rotation_frame_ok(&rot.dofs, pred, seg, rot.bound, f, r)
+                rotation_frame_ok(&rot.dofs, pred, seg, &blend, rot.bound, f, r)
             })?;
         }
         sink.push(SymbolKind::Step, self.symbols.step, index)?;
@@ -196,7 +249,65 @@ impl SegmentEncoder<'_, '_> {
             .coder
             .decode(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
         apply_rotation(pred, &sc.dec, &rot.dofs, &mut sc.out);
+        blend.apply_all(&mut sc.out, &rot.dofs);
         Ok(())
+    }
+
+    /// The first candidate whose prediction is within the bound on every
+    /// frame under `blend` (its prediction left in `sc.pred`).
+    fn hit(
+        &self,
+        rot: &RotParams,
+        seg: &[DQuat],
+        (prev, prev2): (DQuat, DQuat),
+        blend: &SeamBlend,
+        sc: &mut Scratch,
+    ) -> Result<Option<Predictor>> {
+        for c in self.candidates(rot, seg, prev != prev2, sc)? {
+            self.predict(rot, c, (prev, prev2), seg.len(), &mut sc.pred)?;
+            if max_error(&sc.pred, seg, &rot.dofs, blend, rot.bound) <= rot.bound {
+                return Ok(Some(c));
+            }
+        }
+        Ok(None)
+    }
+
+    /// How segment `seg` is coded under `blend`: a prediction within the
+    /// bound on every frame (left in `sc.pred`), else the cheapest coded
+    /// residual; `None` when no candidate meets the bound.
+    ///
+    /// `still`: a hold after a hold, which the decoder reads as unblended
+    /// (the caller tried it unblended), so it is no hit here.
+    fn plan(
+        &self,
+        rot: &RotParams,
+        seg: &[DQuat],
+        (prev, prev2): (DQuat, DQuat),
+        blend: &SeamBlend,
+        still: bool,
+        sc: &mut Scratch,
+    ) -> Result<Option<Plan>> {
+        let len = seg.len();
+        let cands = self.candidates(rot, seg, prev != prev2, sc)?;
+        let mut tried: Vec<Candidate> = Vec::with_capacity(cands.len());
+        for c in cands {
+            self.predict(rot, c, (prev, prev2), len, &mut sc.pred)?;
+            let hold_after_hold = still && c == Predictor::Hold;
+            if !hold_after_hold
+                && max_error(&sc.pred, seg, &rot.dofs, blend, rot.bound) <= rot.bound
+            {
+                return Ok(Some(Plan::Hit(c)));
+            }
+            tried.push(Candidate {
+                predictor: c,
+                pred: sc.pred.clone(),
+            });
+        }
+        let Some(best) = self.code_candidates(rot, seg, &tried, blend, sc)? else {
+            return Ok(None);
+        };
+        let c = tried.swap_remove(best.candidate);
+        Ok(Some(Plan::Residual(c, best.choice)))
     }
 
     /// Candidate predictors, cheapest first: hold, extrapolate (when the
@@ -250,6 +361,7 @@ impl SegmentEncoder<'_, '_> {
         rot: &RotParams,
         seg: &[DQuat],
         tried: &[Candidate],
+        blend: &SeamBlend,
         sc: &mut Scratch,
     ) -> Result<Option<CodedCandidate>> {
         let len = seg.len();
@@ -278,8 +390,8 @@ impl SegmentEncoder<'_, '_> {
                 continue;
             }
             sc.res.clear();
-            for (p, q) in c.pred.iter().zip(seg) {
-                let r = log(p.inverse() * *q);
+            for (f, (p, q)) in c.pred.iter().zip(seg).enumerate() {
+                let r = log(p.inverse() * blend_target(blend, f, *q, rot.bound));
                 sc.res.extend_from_slice(&[r.x, r.y, r.z]);
             }
             let choice = match self.clip.residual {
@@ -294,7 +406,7 @@ impl SegmentEncoder<'_, '_> {
                     &rot.grid,
                     sc.last_step,
                     &mut sc.ws,
-                    |f, r| rotation_frame_ok(&rot.dofs, &c.pred, seg, rot.bound, f, r),
+                    |f, r| rotation_frame_ok(&rot.dofs, &c.pred, seg, blend, rot.bound, f, r),
                 )?,
             };
             if let Some(choice) = choice {
@@ -433,12 +545,12 @@ impl SegmentEncoder<'_, '_> {
     }
 }
 
-/// The largest DOF-projected error of a prediction (stops early once far
-/// over the bound: only the comparison matters then).
-fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
+/// The largest DOF-projected, blended error of a prediction (stops early
+/// once far over the bound: only the comparison matters then).
+fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, blend: &SeamBlend, bound: f64) -> f64 {
     let mut worst = 0.0f64;
-    for (p, q) in pred.iter().zip(orig) {
-        let d = distance(dofs.project(*p), *q);
+    for (f, (p, q)) in pred.iter().zip(orig).enumerate() {
+        let d = distance(blend.apply(f, dofs.project(*p), dofs), *q);
         worst = worst.max(d);
         if worst > bound * 64.0 {
             break;
@@ -448,17 +560,44 @@ fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, bound: f64) -> f64 {
 }
 
 /// Whether decoded rotation residual `r` (3 values) on frame `f` keeps the
-/// DOF-projected rotation within `bound` of the input.
+/// DOF-projected, blended rotation within `bound` of the input.
 fn rotation_frame_ok(
     dofs: &Dofs,
     pred: &[DQuat],
     seg: &[DQuat],
+    blend: &SeamBlend,
     bound: f64,
     f: usize,
     r: &[f64],
 ) -> bool {
     let r = DVec3::new(r[0], r[1], r[2]);
-    distance(dofs.project(pred[f] * crate::core::predict::exp(r)), seg[f]) <= bound
+    let x = dofs.project(pred[f] * crate::core::predict::exp(r));
+    distance(blend.apply(f, x, dofs), seg[f]) <= bound
+}
+
+/// Share of the bound the blended output may keep of the continuation's
+/// error before the residual target compensates (measured at 4 blended
+/// frames: 0.5 codes smallest; 0.3 and 0.7 cost 0.1 % and 1 %).
+const BLEND_KEEP: f64 = 0.5;
+
+/// The residual target of input frame `q` on frame `f` under `blend`: `q`
+/// itself while the blend of the continuation and `q` stays well within
+/// the bound, else the frame whose blend lands at the continuation's error
+/// clipped to [`BLEND_KEEP`] of the bound (so the error still follows the
+/// previous segment's as far as it may).
+fn blend_target(blend: &SeamBlend, f: usize, q: DQuat, bound: f64) -> DQuat {
+    let Some((c, a)) = blend.at(f) else {
+        return q;
+    };
+    // Rotation-vector length is about twice the quaternion distance.
+    let limit = 2.0 * BLEND_KEEP * bound;
+    let e = log(q.inverse() * c) * (1.0 - a);
+    let n = e.length();
+    if n <= limit {
+        return q;
+    }
+    let want = q * crate::core::predict::exp(e * (limit / n));
+    (c * crate::core::predict::exp(log(c.inverse() * want) / a)).normalize()
 }
 
 /// Whether decoded translation residual `r` on frame `f` is within `bound`.

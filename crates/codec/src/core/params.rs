@@ -106,6 +106,13 @@ pub(crate) fn encoder_header(
         residual: settings.residual,
         segmentation: settings.segmentation,
         intra_period: settings.intra_period,
+        // With every segment intra nothing is blended: say so, which keeps
+        // such streams as they were before blending existed.
+        seam_blend: if settings.intra_period == 1 {
+            0
+        } else {
+            settings.seam_blend
+        },
         database: db.map_or(0, Database::fingerprint),
         fps: info.fps,
         frame_time: info.frame_time,
@@ -170,6 +177,8 @@ pub(crate) struct ClipParams<'d> {
     pub(crate) s_m: usize,
     /// See [`Settings::intra_period`].
     pub(crate) intra_period: usize,
+    /// See [`Settings::seam_blend`].
+    pub(crate) seam_blend: usize,
     /// Segmentation rule of rotation tracks.
     pub(crate) segmentation: Segmentation,
     /// Residual rule.
@@ -216,6 +225,7 @@ impl<'d> ClipParams<'d> {
             trans_grid: grid_for(h.t_pos)?,
             s_m: h.s_m,
             intra_period: h.intra_period,
+            seam_blend: h.seam_blend,
             segmentation: h.segmentation,
             residual: h.residual,
             coder: residual_coder(),
@@ -226,6 +236,16 @@ impl<'d> ClipParams<'d> {
     /// earlier segments.
     pub(crate) fn is_intra(&self, index: usize) -> bool {
         is_intra(self.intra_period, index)
+    }
+
+    /// Seam blend frames of rotation segment `index` of a track: none on
+    /// intra segments (no previous motion to continue).
+    pub(crate) fn blend_frames(&self, index: usize) -> usize {
+        if self.is_intra(index) {
+            0
+        } else {
+            self.seam_blend
+        }
     }
 
     /// The database and database joint of a rotation joint.

@@ -161,6 +161,66 @@ pub fn predict_translation(
     }
 }
 
+/// The seam blend of one rotation segment: its first frames go from the
+/// continuation of the previous segment's decoded motion (last frame and
+/// last frame-to-frame change, full rate so the velocity carries over)
+/// towards the newly decoded frames, with weights `(f + 1) / (frames + 1)`,
+/// so the error changes over several frames instead of jumping at the seam. Encoder and decoder apply
+/// it to the same DOF-projected frames, so the encoder checks what the
+/// decoder outputs.
+#[derive(Debug, Clone, Copy)]
+pub struct SeamBlend {
+    prev: DQuat,
+    velocity: DVec3,
+    frames: usize,
+}
+
+impl SeamBlend {
+    /// The blend of `frames` frames after the decoded frames `prev2`, `prev`
+    /// (0 frames: none).
+    pub fn new(frames: usize, prev: DQuat, prev2: DQuat) -> Self {
+        SeamBlend {
+            prev,
+            velocity: log(prev2.inverse() * prev),
+            frames,
+        }
+    }
+
+    /// Frames blended.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The continuation of the previous motion on frame `f` and the weight
+    /// of the new frame, or `None` when `f` is not blended.
+    pub fn at(&self, f: usize) -> Option<(DQuat, f64)> {
+        if f >= self.frames {
+            return None;
+        }
+        // Linear weights: smoothstep ones remove more of the seam but pin
+        // the first frames closer to the continuation: 4 % larger payloads
+        // at 4 frames, and the transition only moves inside the segment.
+        let a = (f + 1) as f64 / (self.frames + 1) as f64;
+        let c = (self.prev * exp(self.velocity * (f + 1) as f64)).normalize();
+        Some((c, a))
+    }
+
+    /// Output frame `f` for the decoded, DOF-projected frame `x`.
+    pub fn apply(&self, f: usize, x: DQuat, dofs: &Dofs) -> DQuat {
+        match self.at(f) {
+            Some((c, a)) => dofs.project((c * exp(log(c.inverse() * x) * a)).normalize()),
+            None => x,
+        }
+    }
+
+    /// Applies the blend to a decoded, DOF-projected segment.
+    pub fn apply_all(&self, out: &mut [DQuat], dofs: &Dofs) {
+        for (f, q) in out.iter_mut().enumerate().take(self.frames) {
+            *q = self.apply(f, *q, dofs);
+        }
+    }
+}
+
 /// Applies a decoded rotation residual to a prediction and projects to DOFs.
 pub fn apply_rotation(pred: &[DQuat], res: &[f64], dofs: &Dofs, out: &mut Vec<DQuat>) {
     out.clear();
@@ -195,6 +255,21 @@ mod tests {
             * mocap_io::rotation::axis_quat(Axis::Y, 0.1);
         let p = d.project(q);
         assert!(p.y.abs() < 1e-15 && p.z.abs() < 1e-15);
+    }
+
+    #[test]
+    fn seam_blend_starts_from_the_continuation() {
+        let d = Dofs::new(vec![Axis::Z], Convention::Acclaim);
+        let a = mocap_io::rotation::axis_quat(Axis::Z, 0.1);
+        let b = mocap_io::rotation::axis_quat(Axis::Z, 0.2);
+        let x = mocap_io::rotation::axis_quat(Axis::Z, 1.0);
+        let blend = SeamBlend::new(4, b, a);
+        // Frame 0: a fifth of the way from the continuation (0.3) to x.
+        let want = mocap_io::rotation::axis_quat(Axis::Z, 0.3 + 0.2 * 0.7);
+        assert!(mocap_io::rotation::distance(blend.apply(0, x, &d), want) < 1e-12);
+        // Past the blend, and without one, frames are unchanged.
+        assert_eq!(blend.apply(4, x, &d), x);
+        assert_eq!(SeamBlend::new(0, b, a).apply(0, x, &d), x);
     }
 
     #[test]

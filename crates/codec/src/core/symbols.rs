@@ -53,6 +53,9 @@ impl Registry for MixedLayout {
     }
 }
 
+/// Frequencies of the blend fallback flag (blended, unblended).
+const BLEND_FREQUENCIES: [u64; 2] = [63, 1];
+
 /// Handles of every model and channel.
 #[derive(Debug, Clone)]
 pub struct Symbols {
@@ -68,6 +71,9 @@ pub struct Symbols {
     pub tstep: ModelId,
     /// Primitive ids per skeleton joint (database frequencies).
     pub prim: Vec<Option<ModelId>>,
+    /// Per blended rotation segment: 1 when it is coded unblended (see
+    /// [`Settings::seam_blend`](crate::Settings::seam_blend)).
+    pub blend: ModelId,
     /// Rotation residual coefficients, context-coded by subband (see
     /// [`ResidualCoder::classes`](mocap_residual::ResidualCoder::classes)).
     pub rot: CtxChannel,
@@ -148,6 +154,9 @@ fn finish_register<R: Registry>(
         };
         prim.push(id);
     }
+    // A fixed model known to both sides: fallbacks are rare, so an
+    // unblended segment costs a few bits and a blended one almost none.
+    let blend = r.external(CategoricalModel::from_frequencies(&BLEND_FREQUENCIES)?);
     Ok(Symbols {
         len,
         mode,
@@ -155,6 +164,7 @@ fn finish_register<R: Registry>(
         tmode,
         tstep,
         prim,
+        blend,
         rot,
         trans,
     })

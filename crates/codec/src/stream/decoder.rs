@@ -830,7 +830,8 @@ fn decode_segment(
                 (q, q)
             };
             r.reserve_exact(b.frames);
-            seg.rotation(&mut dec, j, b.frames, pr, &mut a.sc, &mut st, &mut r)?;
+            let blend = if intra { 0 } else { seg.clip.seam_blend };
+            seg.rotation(&mut dec, j, b.frames, pr, blend, &mut a.sc, &mut st, &mut r)?;
         }
         let mut t = Vec::new();
         if jp.translation {

@@ -390,7 +390,8 @@ impl<'d> StreamEncoder<'d> {
             };
             sc.last_step = je.last_step;
             let seg = &je.rot_in[..len.min(je.rot_in.len())];
-            coder.rotation(j, seg, prev, sink, sc, &mut je.report)?;
+            let blend = if intra { 0 } else { coder.clip.seam_blend };
+            coder.rotation(j, seg, prev, blend, sink, sc, &mut je.report)?;
             je.last_step = sc.last_step;
             for (a, b) in je.rot_in.iter().zip(&sc.out) {
                 je.report.max_distance = je
