@@ -135,7 +135,9 @@ pub struct Settings {
     /// (not intra) which the decoder blends from the continuation of the
     /// previous segment's decoded motion towards the new segment; the
     /// encoder checks the bound on the blended frames. Removes the pop at
-    /// segment seams; 0 turns it off. Measured on the CMU clips at
+    /// segment seams; 0 turns it off. Not used with `intra_period = 1` (no
+    /// previous segment) nor with [`ResidualMode::Paper`] (no bound to
+    /// check the blended frames against). Measured on the CMU clips at
     /// `t_L = 0.01`: 4 frames take the mean largest error jump at seams
     /// from 4.5-7.6 times that inside segments to 1.2-1.6, at no cost in
     /// ratio; longer blends smooth more and cost more.

@@ -107,8 +107,10 @@ pub(crate) fn encoder_header(
         segmentation: settings.segmentation,
         intra_period: settings.intra_period,
         // With every segment intra nothing is blended: say so, which keeps
-        // such streams as they were before blending existed.
-        seam_blend: if settings.intra_period == 1 {
+        // such streams as they were before blending existed. The paper's
+        // residual rule checks no bound, so nothing would keep the blended
+        // frames (or the residual targets moved for them) near the input.
+        seam_blend: if settings.intra_period == 1 || settings.residual == ResidualMode::Paper {
             0
         } else {
             settings.seam_blend
