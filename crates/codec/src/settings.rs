@@ -87,6 +87,11 @@ pub fn is_intra(intra_period: usize, index: usize) -> bool {
 /// Largest [`Settings::intra_period`] (beyond it, use 0).
 pub const MAX_INTRA_PERIOD: usize = 1 << 20;
 
+/// Default [`Settings::seam_blend`].
+pub const DEFAULT_SEAM_BLEND: usize = 4;
+/// Largest [`Settings::seam_blend`].
+pub const MAX_SEAM_BLEND: usize = 1024;
+
 /// The error bounds: the one perceptual knob `t_L` and what follows from it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thresholds {
@@ -237,6 +242,17 @@ pub struct Settings {
     /// `t_L = 0.01` with the default database: 1 costs 9 % (61_04) to 53 %
     /// (135_04, a slow motion that Hold predicts well) of the payload.
     pub intra_period: usize,
+    /// Frames at the start of each rotation segment that has a previous one
+    /// (not intra) which the decoder blends from the continuation of the
+    /// previous segment's decoded motion towards the new segment; the
+    /// encoder checks the bound on the blended frames. Removes the pop at
+    /// segment seams; 0 turns it off. Not used with `intra_period = 1` (no
+    /// previous segment) nor with [`ResidualMode::Paper`] (no bound to
+    /// check the blended frames against). Measured on the CMU clips at
+    /// `t_L = 0.01`: 4 frames take the mean largest error jump at seams
+    /// from 4.5-7.6 times that inside segments to 1.2-1.6, at no cost in
+    /// ratio; longer blends smooth more and cost more.
+    pub seam_blend: usize,
 }
 
 impl Default for Settings {
@@ -251,6 +267,7 @@ impl Default for Settings {
             use_database: true,
             embed_skeleton: true,
             intra_period: 0,
+            seam_blend: DEFAULT_SEAM_BLEND,
         }
     }
 }
@@ -341,6 +358,13 @@ impl Settings {
         self
     }
 
+    /// These settings with another [`seam_blend`](Settings::seam_blend).
+    #[must_use]
+    pub fn with_seam_blend(mut self, frames: usize) -> Self {
+        self.seam_blend = frames;
+        self
+    }
+
     /// Whether segment `index` of a track is predicted without reference to
     /// earlier segments.
     pub fn is_intra(&self, index: usize) -> bool {
@@ -362,6 +386,13 @@ impl Settings {
                 "intra_period = {} must be at most {MAX_INTRA_PERIOD} (use 0 for \
                  \"only the first segment\")",
                 self.intra_period
+            )));
+        }
+        if self.seam_blend > MAX_SEAM_BLEND {
+            return Err(Error::InvalidSettings(format!(
+                "seam_blend = {} must be at most {MAX_SEAM_BLEND} (default \
+                 {DEFAULT_SEAM_BLEND}, 0 turns the blend off)",
+                self.seam_blend
             )));
         }
         Ok(())
@@ -424,6 +455,12 @@ mod tests {
             msg.contains("segments.s_min") && msg.contains("1..=8"),
             "{msg}"
         );
+        assert!(Settings::default()
+            .with_seam_blend(MAX_SEAM_BLEND + 1)
+            .validate()
+            .is_err());
+        let s = Settings::default().with_seam_blend(0);
+        assert!(s.validate().is_ok(), "0 turns the blend off");
         for s_m in [16, 32, 64] {
             let s = Settings::default().with_s_m(s_m);
             assert!(s.validate().is_ok(), "{s_m}");

@@ -46,6 +46,9 @@ macro_rules! registry {
 registry!(MixedEncoder);
 registry!(MixedLayout);
 
+/// Frequencies of the blend fallback flag (blended, unblended).
+const BLEND_FREQUENCIES: [u64; 2] = [63, 1];
+
 /// Handles of every model and channel.
 #[derive(Debug, Clone)]
 pub struct Symbols {
@@ -61,6 +64,9 @@ pub struct Symbols {
     pub tstep: ModelId,
     /// Primitive ids per skeleton joint (database frequencies).
     pub prim: Vec<Option<ModelId>>,
+    /// Per blended rotation segment: 1 when it is coded unblended (see
+    /// [`Settings::seam_blend`](crate::Settings::seam_blend)).
+    pub blend: ModelId,
     /// Rotation residual coefficients, context-coded by subband (see
     /// [`ResidualCoder::classes`](mocap_residual::ResidualCoder::classes)).
     pub rot: CtxChannel,
@@ -141,6 +147,9 @@ fn finish_register<R: Registry>(
         };
         prim.push(id);
     }
+    // A fixed model known to both sides: fallbacks are rare, so an
+    // unblended segment costs a few bits and a blended one almost none.
+    let blend = r.external(CategoricalModel::from_frequencies(&BLEND_FREQUENCIES)?);
     Ok(Symbols {
         len,
         mode,
@@ -148,6 +157,7 @@ fn finish_register<R: Registry>(
         tmode,
         tstep,
         prim,
+        blend,
         rot,
         trans,
     })
