@@ -10,6 +10,7 @@ mod compare;
 mod decode;
 mod encode;
 mod inspect;
+mod net;
 mod packets;
 mod simulate;
 mod train;
@@ -100,6 +101,12 @@ enum Cmd {
     /// Stream encoder and decoder figures on a clip: per-frame latency
     /// percentiles, throughput, bytes and state, for one or many streams.
     StreamBench(bench::BenchArgs),
+    /// Send a clip as a packet stream over UDP, optionally paced at its frame
+    /// rate and impaired (drop, reorder, duplicate) reproducibly for a seed.
+    Send(net::SendArgs),
+    /// Receive a packet stream over UDP, decode it live with per-second
+    /// figures, and write the clip.
+    Receive(net::ReceiveArgs),
     /// Compare a decoded clip with its original: rotation error per joint and
     /// joint position error.
     Compare(compare::CompareArgs),
@@ -144,6 +151,8 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Decode(a) => decode::run(&a),
         Cmd::SimulateLoss(a) => simulate::run(&a),
         Cmd::StreamBench(a) => bench::run(&a),
+        Cmd::Send(a) => net::run_send(&a),
+        Cmd::Receive(a) => net::run_receive(&a),
         Cmd::Compare(a) => compare::run(&a),
         Cmd::View(c) => viewer_cmds::run_view(&c),
         Cmd::Plot(c) => viewer_cmds::run_plot(&c),

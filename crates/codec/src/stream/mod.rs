@@ -57,12 +57,14 @@
 
 pub mod decoder;
 pub mod encoder;
+pub mod jitter;
 mod loss;
 pub mod models;
 pub mod packet;
 
 pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
 pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};
+pub use jitter::{JitterBuffer, JitterConfig, JitterStats, Pushed, Released};
 pub use models::{default_stream_models, train_stream_models, StreamModels};
 pub use packet::{Packet, PacketKind, PacketReader};
 
