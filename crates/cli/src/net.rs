@@ -381,10 +381,12 @@ pub(crate) struct ReceiveArgs {
     /// Reordering repaired, in periods (0: none).
     #[arg(long, value_name = "PERIODS", default_value_t = 2)]
     jitter_window: usize,
-    /// Release packets held behind a gap when nothing arrived for this long
-    /// (milliseconds).
-    #[arg(long, value_name = "MS", default_value_t = 200)]
-    hold_ms: u64,
+    /// Longest a packet waits behind a gap before the gap is declared lost
+    /// (milliseconds; default: the jitter window's duration, from the
+    /// stream's S_M and frame rate). Lower it to bound the delay a loss
+    /// adds; a packet reordered by more than this then counts as lost.
+    #[arg(long, value_name = "MS")]
+    hold_ms: Option<u64>,
     /// Decode only this stream id (default: that of the first header).
     #[arg(long, value_name = "N")]
     stream_id: Option<u32>,
@@ -503,11 +505,12 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
         .context("cannot read the bound address")?;
     println!("listening: {local}");
     std::io::stdout().flush().ok();
-    let hold = Duration::from_millis(a.hold_ms.max(1));
+    // Until a header tells the period's duration.
+    let mut hold = Duration::from_millis(a.hold_ms.unwrap_or(200));
     let idle = Duration::from_secs_f64(a.idle_timeout);
     // Wake often enough to flush held packets and print the stats.
     socket
-        .set_read_timeout(Some(hold.min(Duration::from_millis(100))))
+        .set_read_timeout(Some(Duration::from_millis(20)))
         .context("cannot set the socket timeout")?;
 
     // The released packets in order, for the output (bounded like a stream
@@ -520,6 +523,8 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
     let mut last_print = Counts::default();
     let start = Instant::now();
     let mut last_arrival = Instant::now();
+    // Since when packets have been held without any being released.
+    let mut stalled: Option<Instant> = None;
     let mut next_report = Duration::from_secs(1);
     let mut ended = false;
     let mut frame = mocap_codec::Frame {
@@ -531,6 +536,7 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
     let mut groups_known = false;
     let mut heard = false;
     let mut deliver = |p: mocap_codec::stream::Released,
+                       hold: &mut Duration,
                        dec: &mut StreamDecoder,
                        jitter: &mut JitterBuffer,
                        counts: &mut Counts,
@@ -557,8 +563,13 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
                 all.add(lat);
                 second.add(lat);
             }
-            if !groups_known && !dec.joint_groups().is_empty() {
+            if let (false, Some(h)) = (groups_known, dec.header()) {
                 jitter.set_packets_per_period(dec.joint_groups().len());
+                if a.hold_ms.is_none() && h.fps > 0.0 {
+                    let period = h.s_m as f64 / h.fps;
+                    let secs = (a.jitter_window as f64 * period).clamp(0.001, 10.0);
+                    *hold = Duration::from_secs_f64(secs);
+                }
                 groups_known = true;
             }
         }
@@ -596,19 +607,38 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
                 if matches!(
                     e.kind(),
                     std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) =>
-            {
-                if last_arrival.elapsed() >= hold {
-                    jitter.flush();
-                }
-            }
+                ) => {}
             Err(e) => return Err(e).context("cannot receive"),
         }
-        while let Some(p) = jitter.pop() {
-            if deliver(p, &mut dec, &mut jitter, &mut counts, &mut all, &mut second) {
-                ended = true;
+        // Packets wait behind a gap for at most `hold`, whatever the window
+        // in packets says: a stream paced at its frame rate may not send a
+        // window's worth for a long time.
+        for pass in 0..2 {
+            let mut progress = false;
+            while let Some(p) = jitter.pop() {
+                progress = true;
+                if deliver(
+                    p,
+                    &mut hold,
+                    &mut dec,
+                    &mut jitter,
+                    &mut counts,
+                    &mut all,
+                    &mut second,
+                ) {
+                    ended = true;
+                }
+                count_frames(&mut dec, &mut frame, &mut counts);
             }
-            count_frames(&mut dec, &mut frame, &mut counts);
+            if progress || jitter.held() == 0 {
+                stalled = None;
+            }
+            let since = *stalled.get_or_insert_with(Instant::now);
+            if pass == 0 && jitter.held() > 0 && since.elapsed() >= hold {
+                jitter.flush();
+            } else {
+                break;
+            }
         }
         if start.elapsed() >= next_report {
             let s = jitter.stats();
@@ -644,7 +674,15 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
     }
     jitter.flush();
     while let Some(p) = jitter.pop() {
-        deliver(p, &mut dec, &mut jitter, &mut counts, &mut all, &mut second);
+        deliver(
+            p,
+            &mut hold,
+            &mut dec,
+            &mut jitter,
+            &mut counts,
+            &mut all,
+            &mut second,
+        );
         count_frames(&mut dec, &mut frame, &mut counts);
     }
     dec.finish().context("cannot finish the stream")?;
