@@ -535,6 +535,9 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
     };
     let mut groups_known = false;
     let mut heard = false;
+    // Why the decoder first refused a packet: the reason a stream does not
+    // decode (no skeleton, another database) when nothing else is said.
+    let mut refused: Option<String> = None;
     let mut deliver = |p: mocap_codec::stream::Released,
                        hold: &mut Duration,
                        dec: &mut StreamDecoder,
@@ -544,10 +547,11 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
                        second: &mut Histogram|
      -> bool {
         let accepted = dec.push_packet(&p.bytes);
-        if accepted.is_err() {
+        if let Err(e) = &accepted {
             // Framed and checked, but the decoder refused it (a malformed
             // body, a header it cannot use).
             counts.garbage += 1;
+            refused.get_or_insert_with(|| crate::decode::explain(e));
         }
         if let Ok(acc) = accepted {
             if acc != Accepted::Ignored {
@@ -666,12 +670,6 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
             break;
         }
     }
-    if !heard || counts.packets == 0 {
-        bail!(
-            "no packet of a stream arrived on {local} within {} s",
-            num(a.idle_timeout)
-        );
-    }
     jitter.flush();
     while let Some(p) = jitter.pop() {
         deliver(
@@ -684,6 +682,15 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
             &mut second,
         );
         count_frames(&mut dec, &mut frame, &mut counts);
+    }
+    if let (0, Some(why)) = (counts.packets, &refused) {
+        bail!("no packet of the stream on {local} could be decoded: {why}");
+    }
+    if !heard || counts.packets == 0 {
+        bail!(
+            "no packet of a stream arrived on {local} within {} s",
+            num(a.idle_timeout)
+        );
     }
     dec.finish().context("cannot finish the stream")?;
     count_frames(&mut dec, &mut frame, &mut counts);

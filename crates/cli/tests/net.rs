@@ -106,7 +106,9 @@ fn impaired_loopback_finishes_and_reports() {
     let s = Scratch::new("net-impaired");
     let clip = synthetic_clip(&s, 300);
     let out = s.path("received.amc");
-    let r = receive(&["-o", &out, "--idle-timeout", "2"]);
+    // A short hold: the gap before the end packet is not waited out for the
+    // default two periods.
+    let r = receive(&["-o", &out, "--idle-timeout", "2", "--hold-ms", "150"]);
     let sent = ok(&[
         "send",
         &clip.0,
