@@ -57,6 +57,7 @@
 
 pub mod decoder;
 pub mod encoder;
+pub mod jitter;
 mod loss;
 pub mod models;
 pub mod packet;
@@ -64,6 +65,7 @@ mod segment;
 
 pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
 pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};
+pub use jitter::{JitterBuffer, JitterConfig, JitterStats, Pushed, Released};
 pub use models::{default_stream_models, train_stream_models, StreamModels};
 pub use packet::{Packet, PacketKind, PacketReader};
 
