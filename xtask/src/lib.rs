@@ -7,7 +7,8 @@
 //! decoded motion to disk as ASF/AMC and re-parses it, and measures the
 //! errors on what was read back ([`measure`]). [`report`] renders the
 //! markdown tables and the snapshot text that `xtask/tests/ratio_table.rs`
-//! checks; [`plots`] draws the rate-distortion curves.
+//! checks; [`plots`] draws the rate-distortion curves. [`baselines`] and
+//! [`peers`] are the other compressors measured in the same run.
 //!
 //! ```
 //! let m = xtask::manifest::Manifest::parse(
@@ -33,6 +34,7 @@
 pub mod baselines;
 pub mod manifest;
 pub mod measure;
+pub mod peers;
 pub mod plots;
 pub mod primitives_only;
 pub mod ratio;

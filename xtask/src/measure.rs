@@ -198,12 +198,75 @@ pub struct Errors {
     pub max_d_upper: f64,
     /// Largest joint rotation error, degrees.
     pub max_angle_deg: f64,
+    /// Largest joint translation error (the channels' own, e.g. the root's), cm.
+    pub max_translation_cm: f64,
     /// Largest joint position error (origins and tips, by forward kinematics), cm.
     pub max_pos_cm: f64,
     /// Mean joint position error, cm.
     pub mean_pos_cm: f64,
     /// Acceleration and error-jump figures of the same points, cm.
     pub smooth: Smoothness,
+}
+
+/// The codec's guarantee measured on decoded tracks against the original
+/// clip's: the worst quaternion distance per body group and the worst
+/// translation (cm via the ASF units), on every joint and frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Guarantee {
+    /// Largest quaternion distance on lower-body joints.
+    pub max_d_lower: f64,
+    /// Largest quaternion distance on upper-body joints.
+    pub max_d_upper: f64,
+    /// Largest joint rotation error, degrees.
+    pub max_angle_deg: f64,
+    /// Largest joint translation error, cm.
+    pub max_translation_cm: f64,
+}
+
+impl Guarantee {
+    /// Whether every error is within the bounds of `settings`.
+    pub fn met(&self, settings: &Settings) -> bool {
+        self.max_d_lower <= settings.threshold(BodyGroup::Lower)
+            && self.max_d_upper <= settings.threshold(BodyGroup::Upper)
+            && self.max_translation_cm <= settings.thresholds.t_pos_cm
+    }
+}
+
+/// Measures [`Guarantee`] of `tracks` (on the original's skeleton) against
+/// the original clip's tracks.
+pub fn guarantee(orig: &Loaded, tracks: &Tracks, map: &BodyMap) -> Result<Guarantee> {
+    let name = &orig.entry.name;
+    let cm = orig.cm_per_unit();
+    let mut e = Guarantee::default();
+    for (j, joint) in orig.skeleton.joints.iter().enumerate() {
+        let (a, b) = (&orig.tracks.rotations[j], &tracks.rotations[j]);
+        ensure!(
+            a.len() == b.len(),
+            "{name}: joint {} rotation track lengths differ",
+            joint.name
+        );
+        let mut d = 0.0f64;
+        let mut ang = 0.0f64;
+        for (p, q) in a.iter().zip(b) {
+            d = d.max(rotation::distance(*p, *q));
+            ang = ang.max(rotation::angle_between(*p, *q));
+        }
+        match map.group(j, &joint.name) {
+            BodyGroup::Lower => e.max_d_lower = e.max_d_lower.max(d),
+            BodyGroup::Upper => e.max_d_upper = e.max_d_upper.max(d),
+        }
+        e.max_angle_deg = e.max_angle_deg.max(ang.to_degrees());
+        let (a, b) = (&orig.tracks.translations[j], &tracks.translations[j]);
+        ensure!(
+            a.len() == b.len(),
+            "{name}: joint {} translation track lengths differ",
+            joint.name
+        );
+        for (p, q) in a.iter().zip(b) {
+            e.max_translation_cm = e.max_translation_cm.max((*p - *q).length() * cm);
+        }
+    }
+    Ok(e)
 }
 
 /// Compares a motion read back from disk with the original clip; seams of
@@ -230,27 +293,14 @@ pub fn errors(
         orig.skeleton.joints.len()
     );
     let tracks = Tracks::from_motion(skel, motion)?;
-    let mut e = Errors::default();
-    for (j, joint) in orig.skeleton.joints.iter().enumerate() {
-        let (a, b) = (&orig.tracks.rotations[j], &tracks.rotations[j]);
-        ensure!(
-            a.len() == b.len(),
-            "{}: joint {} rotation track lengths differ",
-            orig.entry.name,
-            joint.name
-        );
-        let mut d = 0.0f64;
-        let mut ang = 0.0f64;
-        for (p, q) in a.iter().zip(b) {
-            d = d.max(rotation::distance(*p, *q));
-            ang = ang.max(rotation::angle_between(*p, *q));
-        }
-        match map.group(j, &joint.name) {
-            BodyGroup::Lower => e.max_d_lower = e.max_d_lower.max(d),
-            BodyGroup::Upper => e.max_d_upper = e.max_d_upper.max(d),
-        }
-        e.max_angle_deg = e.max_angle_deg.max(ang.to_degrees());
-    }
+    let g = guarantee(orig, &tracks, map)?;
+    let mut e = Errors {
+        max_d_lower: g.max_d_lower,
+        max_d_upper: g.max_d_upper,
+        max_angle_deg: g.max_angle_deg,
+        max_translation_cm: g.max_translation_cm,
+        ..Errors::default()
+    };
     let pts = points_cm(skel, motion)?;
     let (mut sum, mut n) = (0.0f64, 0usize);
     for (fa, fb) in orig.points_cm.iter().zip(&pts) {

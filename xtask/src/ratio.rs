@@ -119,6 +119,8 @@ pub struct ClipResults {
     pub primitives_only: PrimRow,
     /// Lossless baselines.
     pub baselines: Baselines,
+    /// Error-bounded peers at Table 1's guarantee.
+    pub peers: crate::peers::PeerResults,
     /// Streaming at Table 1's `t_L`.
     pub stream: crate::streaming::StreamRow,
 }
@@ -356,6 +358,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     };
     let amc_text = std::fs::read(&clip.path)?;
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
+    let peers = crate::peers::measure(clip, &base.settings(), opts.runs)?;
     let (_, table1) = memo.get(base)?;
     let stream = crate::streaming::measure(clip, db, m.table1_t_l, table1)?;
     Ok(ClipResults {
@@ -372,6 +375,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         zero_crossing,
         primitives_only,
         baselines,
+        peers,
         stream,
     })
 }

@@ -6,7 +6,8 @@ use std::fmt::Write as _;
 use crate::manifest::{ClipEntry, Role};
 use mocap_io::smoothness::Smoothness;
 
-use crate::measure::{Errors, Row};
+use crate::measure::{Errors, Row, Timing};
+use crate::peers::{Bounds, Peer};
 use crate::ratio::{ClipOutcome, ClipResults, RatioTable};
 
 /// Marker lines delimiting the generated part of `docs/results.md`.
@@ -379,6 +380,246 @@ fn baselines_table(t: &RatioTable) -> String {
     )
 }
 
+/// Sums over the available clips of one column: raw bytes, bytes, frames
+/// and frame-weighted times (for a frame-weighted mean per frame).
+#[derive(Default)]
+struct Sum {
+    raw: u64,
+    bytes: usize,
+    frames: usize,
+    encode_us: Option<f64>,
+    decode_us: Option<f64>,
+}
+
+impl Sum {
+    fn add(&mut self, raw: u64, bytes: usize, frames: usize, timing: Option<&Timing>) {
+        self.raw += raw;
+        self.bytes += bytes;
+        self.frames += frames;
+        let f = frames as f64;
+        self.encode_us = timing.map(|t| self.encode_us.unwrap_or(0.0) + t.encode_us * f);
+        self.decode_us = timing.map(|t| self.decode_us.unwrap_or(0.0) + t.decode_us * f);
+    }
+
+    fn cr(&self) -> f64 {
+        ratio(self.raw, self.bytes)
+    }
+
+    fn times(&self) -> [String; 2] {
+        let f = self.frames.max(1) as f64;
+        [
+            opt(self.encode_us.map(|x| x / f), 1),
+            opt(self.decode_us.map(|x| x / f), 1),
+        ]
+    }
+}
+
+fn times(timing: Option<&Timing>) -> [String; 2] {
+    [
+        opt(timing.map(|x| x.encode_us), 1),
+        opt(timing.map(|x| x.decode_us), 1),
+    ]
+}
+
+fn bound_cells(b: &Bounds) -> [String; 3] {
+    [
+        format!("{:.3e}", b.translation),
+        format!("{:.3e}", b.lower),
+        format!("{:.3e}", b.upper),
+    ]
+}
+
+fn peers_table(t: &RatioTable) -> String {
+    let m = &t.manifest;
+    let mut side = Table::new(
+        &[
+            "clip",
+            "frames",
+            "raw B (DOF x 4 B)",
+            "ours payload B",
+            "ours CR payload",
+            "ours total B",
+            "ours CR total",
+            "ours max d lower / upper",
+            "ours encode us/frame",
+            "ours decode us/frame",
+            "SZ3 B",
+            "SZ3 CR",
+            "SZ3 encode us/frame",
+            "SZ3 decode us/frame",
+            "quantize + pco B",
+            "quantize + pco CR",
+            "pco encode us/frame",
+            "pco decode us/frame",
+        ],
+        1,
+    );
+    let mut detail = Table::new(
+        &[
+            "clip",
+            "peer",
+            "bounds",
+            "layout (smaller)",
+            "other layout B",
+            "b translation (units)",
+            "b lower (deg)",
+            "b upper (deg)",
+            "checks",
+            "B",
+            "CR",
+            "max d lower",
+            "max d upper",
+            "max translation (cm)",
+            "guarantee met",
+        ],
+        4,
+    );
+    let (mut ours_payload, mut ours_total) = (Sum::default(), Sum::default());
+    let mut peer_sums: Vec<((Peer, bool), Sum)> = Peer::ALL
+        .iter()
+        .flat_map(|&p| [((p, false), Sum::default()), ((p, true), Sum::default())])
+        .collect();
+    let mut all_met: Vec<((Peer, bool), bool)> =
+        peer_sums.iter().map(|(k, _)| (*k, true)).collect();
+    for c in &t.clips {
+        let Some(r) = &c.results else {
+            side.push(vec![c.entry.name.clone(), "not available".into()]);
+            detail.push(vec![c.entry.name.clone(), "not available".into()]);
+            continue;
+        };
+        let Some(o) = r.table1(m) else { continue };
+        ours_payload.add(r.raw_bytes, o.payload_bytes, r.frames, o.timing.as_ref());
+        ours_total.add(r.raw_bytes, o.total_bytes, r.frames, None);
+        let mut row = vec![
+            c.entry.name.clone(),
+            r.frames.to_string(),
+            r.raw_bytes.to_string(),
+            o.payload_bytes.to_string(),
+            format!("{:.1}", ratio(r.raw_bytes, o.payload_bytes)),
+            o.total_bytes.to_string(),
+            format!("{:.1}", ratio(r.raw_bytes, o.total_bytes)),
+            format!("{:.4} / {:.4}", o.errors.max_d_lower, o.errors.max_d_upper),
+        ];
+        row.extend(times(o.timing.as_ref()));
+        for peer in Peer::ALL {
+            for a_priori in [false, true] {
+                let Some(p) = r.peers.best(peer, a_priori) else {
+                    continue;
+                };
+                if let Some((_, s)) = peer_sums.iter_mut().find(|(k, _)| *k == (peer, a_priori)) {
+                    s.add(r.raw_bytes, p.bytes, r.frames, p.timing.as_ref());
+                }
+                if let Some((_, ok)) = all_met.iter_mut().find(|(k, _)| *k == (peer, a_priori)) {
+                    *ok &= p.met;
+                }
+                let other = r
+                    .peers
+                    .rows
+                    .iter()
+                    .find(|x| x.peer == peer && x.a_priori == a_priori && x.layout != p.layout);
+                let mut d = vec![
+                    c.entry.name.clone(),
+                    peer.label().into(),
+                    if a_priori { "a priori" } else { "searched" }.into(),
+                    p.layout.label(peer).into(),
+                    other.map_or_else(|| "-".into(), |x| x.bytes.to_string()),
+                ];
+                d.extend(bound_cells(&p.bounds));
+                d.extend([
+                    p.checks.to_string(),
+                    p.bytes.to_string(),
+                    format!("{:.1}", ratio(r.raw_bytes, p.bytes)),
+                    format!("{:.4}", p.worst.max_d_lower),
+                    format!("{:.4}", p.worst.max_d_upper),
+                    format!("{:.4}", p.worst.max_translation_cm),
+                    if p.met { "yes" } else { "no" }.into(),
+                ]);
+                detail.push(d);
+                if !a_priori {
+                    row.push(p.bytes.to_string());
+                    row.push(format!("{:.1}", ratio(r.raw_bytes, p.bytes)));
+                    row.extend(times(p.timing.as_ref()));
+                }
+            }
+        }
+        side.push(row);
+    }
+    let mut agg = vec![
+        "all (sum raw / sum B)".to_string(),
+        ours_payload.frames.to_string(),
+        ours_payload.raw.to_string(),
+        ours_payload.bytes.to_string(),
+        format!("{:.1}", ours_payload.cr()),
+        ours_total.bytes.to_string(),
+        format!("{:.1}", ours_total.cr()),
+        String::new(),
+    ];
+    agg.extend(ours_payload.times());
+    for ((_, a_priori), s) in &peer_sums {
+        if !a_priori {
+            agg.push(s.bytes.to_string());
+            agg.push(format!("{:.1}", s.cr()));
+            agg.extend(s.times());
+        }
+    }
+    side.push(agg);
+    for ((peer, a_priori), s) in &peer_sums {
+        let met = all_met
+            .iter()
+            .any(|(k, ok)| k == &(*peer, *a_priori) && *ok);
+        let mut d = vec![
+            "all (sum raw / sum B)".to_string(),
+            peer.label().into(),
+            if *a_priori { "a priori" } else { "searched" }.into(),
+        ];
+        d.resize(9, String::new());
+        d.extend([
+            s.bytes.to_string(),
+            format!("{:.1}", s.cr()),
+            String::new(),
+            String::new(),
+            String::new(),
+            if met { "yes, every clip" } else { "no" }.into(),
+        ]);
+        detail.push(d);
+    }
+    let s = mocap_codec::Settings::default().with_t_l(m.table1_t_l);
+    let t_u = s.threshold(mocap_codec::BodyGroup::Upper);
+    format!(
+        "### Peers at the same guarantee\n\n\
+         Two general error-bounded float compressors on the AMC channel arrays (frames x \
+         channels, the root's 6 values and every bone's DOFs; no skeleton), each held to our \
+         guarantee at t_L = {t_l}: every joint's quaternion distance within t_L (lower body) or \
+         {t_u} (upper body) and every translation within {t_pos} cm, on every frame. SZ3 3.3.2 \
+         (the `sz3` crate): interpolation + Lorenzo prediction, absolute error bound, `f32` \
+         input. Quantize + pco: each value rounded to a grid of step 2 b, the integers \
+         compressed with pcodec 1.1 (standalone format, default level). Arrays are \
+         channel-major: one per channel, or one per group (SZ3 a 2-D channels x frames array, \
+         pco the channels concatenated); both are measured and the smaller is shown. Each of \
+         three absolute bounds (root translation in skeleton units, lower- and upper-body \
+         rotation channels in degrees, groups by `BodyMap::group`) is searched, from the \
+         a-priori value, by doubling or halving and then {bisect} bisection steps on a log \
+         scale, for the largest at which the decoded values meet the guarantee, checked as our \
+         rows are: decoded values -> `Motion` -> `Tracks::from_motion`, per joint and frame \
+         against the original's tracks (translation in cm via the ASF units); the three found \
+         bounds are then verified together. Peers' errors are of the decoded values (not \
+         written as text). Bytes: the streams, a 4-byte length before each, and pco's 8-byte \
+         grid step per group. Ours is the Table 1 row of this run: CR payload excludes the \
+         embedded skeleton, CR total includes it; the peers carry no skeleton, so compare them \
+         with CR payload.\n\n{}\n\
+         A-priori bounds need no checker: from t_L alone, b = 4 asin(t / 2) / 3 per rotation \
+         channel (a joint's rotation error is at most the sum of its up to 3 axis errors) and \
+         b = {t_pos} cm / sqrt(3) per translation channel; the same for every clip with the same \
+         units. They meet the guarantee by construction, at the cost shown. \"checks\" is the \
+         number of compress + decompress + guarantee evaluations of the search.\n\n{}\n",
+        side.render(),
+        detail.render(),
+        t_l = m.table1_t_l,
+        t_pos = s.thresholds.t_pos_cm,
+        bisect = crate::peers::BISECT_STEPS,
+    )
+}
+
 fn ablations_table(t: &RatioTable) -> String {
     let m = &t.manifest;
     let mut tab = full_table(&["clip", "variant"]);
@@ -680,6 +921,7 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     s.push_str(&table2(t));
     s.push_str(&delay_table(t));
     s.push_str(&baselines_table(t));
+    s.push_str(&peers_table(t));
     s.push_str(&ablations_table(t));
     s.push_str(&bits_table(t));
     s.push_str(&stream_table(t));
@@ -780,6 +1022,7 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
     let mut dl = String::new();
     let mut bl = String::new();
     let mut ab = String::new();
+    let mut pe = format!("t_L {}\n", m.table1_t_l);
     let mut st = format!(
         "stream models match training: {}\n",
         t.db.models_match_training()
@@ -822,6 +1065,22 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
             ratio(r.raw_bytes, b.xz_amc),
             ratio(r.raw_bytes, b.zstd_amc)
         );
+        for p in &r.peers.rows {
+            let _ = writeln!(
+                pe,
+                "{} {} {} {} | cr {:.1} | b {} | dL {:.4} dU {:.4} tr {:.4} | met {}",
+                e.name,
+                p.peer.label(),
+                p.layout.label(p.peer),
+                if p.a_priori { "a priori" } else { "searched" },
+                ratio(r.raw_bytes, p.bytes),
+                bound_cells(&p.bounds).join(" "),
+                p.worst.max_d_lower,
+                p.worst.max_d_upper,
+                p.worst.max_translation_cm,
+                p.met
+            );
+        }
         let _ = writeln!(ab, "{} no DB | {}", e.name, det_row(&r, &r.no_database));
         let _ = writeln!(
             ab,
@@ -870,12 +1129,36 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
             det_errors(&p.errors)
         );
     }
+    // Aggregates: sum raw / sum bytes over the available clips.
+    let mut sums: Vec<(String, u64, usize)> = Vec::new();
+    for c in &t.clips {
+        let Some(r) = &c.results else { continue };
+        for p in &r.peers.rows {
+            let key = format!(
+                "{} {} {}",
+                p.peer.label(),
+                p.layout.label(p.peer),
+                if p.a_priori { "a priori" } else { "searched" }
+            );
+            match sums.iter_mut().find(|(k, _, _)| *k == key) {
+                Some((_, raw, bytes)) => {
+                    *raw += r.raw_bytes;
+                    *bytes += p.bytes;
+                }
+                None => sums.push((key, r.raw_bytes, p.bytes)),
+            }
+        }
+    }
+    for (key, raw, bytes) in sums {
+        let _ = writeln!(pe, "all {key} | cr {:.1}", ratio(raw, bytes));
+    }
     vec![
         ("table1", t1),
         ("table2", t2),
         ("delay", dl),
         ("baselines", bl),
         ("ablations", ab),
+        ("peers", pe),
         ("streaming", st),
     ]
 }

@@ -70,8 +70,20 @@ fn ratio_table_matches_snapshots() {
                 "{name} {:?}: {e:?}",
                 row.setup
             );
+            assert!(
+                e.max_translation_cm <= 0.1 + slack,
+                "{name} {:?}: {e:?}",
+                row.setup
+            );
             assert!(row.timing.is_none());
             assert!(row.payload_bytes < row.total_bytes);
+        }
+        // The peers' searched bounds meet the same guarantee (checked by the
+        // search and again together); every peer and layout is measured.
+        assert_eq!(r.peers.rows.len(), 8, "{name}");
+        for p in r.peers.rows.iter().filter(|p| !p.a_priori) {
+            assert!(p.met, "{name} {:?} {:?}: {:?}", p.peer, p.layout, p.worst);
+            assert!(p.timing.is_none());
         }
         // Packets marked decoded are exact under loss; streams cover every frame.
         assert!(r.stream.loss.decoded_exact, "{name}: stream under loss");
