@@ -896,7 +896,7 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     s.push_str(
         "Columns: raw B is the denominator of every CR: DOF values x 4 B (62 values per CMU \
          frame: the root's 6 and 56 bone DOFs). CR payload = raw / entropy-coded motion payload; CR total = raw / whole file \
-         (container header and the deflated embedded skeleton included). bits/frame is of the \
+         (container header and the embedded skeleton, in its compact form, included). bits/frame is of the \
          payload. max d is the paper's quaternion distance min(|q1 - q2|, |q1 + q2|) on lower / \
          upper body joints (bounds t_L and 2 t_L); max angle is the largest joint rotation \
          error; positions are every joint origin and tip by forward kinematics, in cm. All \
