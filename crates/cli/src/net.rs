@@ -27,6 +27,7 @@ use mocap_io::clip;
 
 use crate::codec_args::{CodecArgs, Target};
 use crate::common::{self, num};
+use crate::simulate::{check_probability, SplitMix};
 use crate::DbArgs;
 
 /// Bytes of the envelope before the packet.
@@ -100,30 +101,6 @@ pub(crate) struct SendArgs {
     // Last: its help heading would also cover any option declared after it.
     #[command(flatten)]
     codec: CodecArgs,
-}
-
-/// SplitMix64, as `simulate-loss` uses: the same sequence on every platform.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-fn check_probability(name: &str, p: f64) -> Result<()> {
-    if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
-        bail!("{name} must be a probability in 0..=1, got {p}");
-    }
-    Ok(())
 }
 
 /// A packet and the number of frames captured when it was emitted.

@@ -36,10 +36,11 @@ pub(crate) struct SimulateArgs {
 }
 
 /// SplitMix64: small, fast, and the same sequence on every platform.
-struct SplitMix(u64);
+pub(crate) struct SplitMix(pub(crate) u64);
 
 impl SplitMix {
-    fn next(&mut self) -> u64 {
+    /// The next 64 random bits.
+    pub(crate) fn next(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -48,12 +49,13 @@ impl SplitMix {
     }
 
     /// Uniform in [0, 1), from the top 53 bits.
-    fn unit(&mut self) -> f64 {
+    pub(crate) fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
 
-fn check_probability(name: &str, p: f64) -> Result<()> {
+/// Rejects a value that is not a probability.
+pub(crate) fn check_probability(name: &str, p: f64) -> Result<()> {
     if !(p.is_finite() && (0.0..=1.0).contains(&p)) {
         bail!("{name} must be a probability in 0..=1, got {p}");
     }
