@@ -316,6 +316,13 @@ fn print_header(h: &Header, skel: &Skeleton, builtin: u64, frames: usize, skel_w
     }
     println!("S_M:        {} frames (s_min {})", h.s_m, h.s_min);
     println!(
+        "seam blend: {}",
+        match h.seam_blend {
+            0 => "off".to_string(),
+            n => format!("{n} frames from the previous segment's continuation"),
+        }
+    );
+    println!(
         "residual:   {}",
         match h.residual {
             ResidualMode::Bounded => "bounded (quantizer searched so every frame meets its bound)",
