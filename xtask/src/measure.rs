@@ -355,6 +355,24 @@ pub struct Timing {
     pub decode_us: f64,
 }
 
+impl Timing {
+    /// Per-frame medians from the medians of `runs` timed runs over
+    /// `frames` frames; `None` when timing was skipped.
+    pub fn per_frame(
+        runs: usize,
+        encode: Option<Duration>,
+        decode: Option<Duration>,
+        frames: usize,
+    ) -> Option<Timing> {
+        let us = |d: Duration| d.as_secs_f64() * 1e6 / frames.max(1) as f64;
+        Some(Timing {
+            runs,
+            encode_us: us(encode?),
+            decode_us: us(decode?),
+        })
+    }
+}
+
 /// One measured row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
@@ -438,15 +456,7 @@ pub fn measure(
         &settings.thresholds.body_map,
         seam_grid(&settings),
     )?;
-    let per_frame = |d: Duration| d.as_secs_f64() * 1e6 / clip.frames().max(1) as f64;
-    let timing = match (te, td) {
-        (Some(e), Some(d)) => Some(Timing {
-            runs,
-            encode_us: per_frame(e),
-            decode_us: per_frame(d),
-        }),
-        _ => None,
-    };
+    let timing = Timing::per_frame(runs, te, td, clip.frames());
     let r = &enc.report;
     let mut bits_by_kind = [0.0; 7];
     for j in &r.joints {

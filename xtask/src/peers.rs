@@ -570,15 +570,7 @@ fn measure_row(
         measure::timed(runs, || decode(peer, layout, &packed, &clip.motion, groups))?;
     let tracks = Tracks::from_motion(&clip.skeleton, &motion)?;
     let worst = measure::guarantee(clip, &tracks, &settings.thresholds.body_map)?;
-    let per_frame = |d: std::time::Duration| d.as_secs_f64() * 1e6 / clip.frames().max(1) as f64;
-    let timing = match (te, td) {
-        (Some(e), Some(d)) => Some(Timing {
-            runs,
-            encode_us: per_frame(e),
-            decode_us: per_frame(d),
-        }),
-        _ => None,
-    };
+    let timing = Timing::per_frame(runs, te, td, clip.frames());
     Ok((packed, motion, worst, timing))
 }
 

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use mocap_codec::settings::BodyGroup;
+use mocap_codec::WorstErrors;
 use mocap_codec::{Encoder, StreamDecoder};
 use mocap_io::{amc, asf, bvh, clip, Convention, Limits, Skeleton};
 use serde::Serialize;
@@ -98,19 +98,10 @@ fn encode_clip(
             .iter()
             .flat_map(|p| p.bytes.iter().copied())
             .collect();
-        let worst = |g: BodyGroup| {
-            reports
-                .iter()
-                .filter(|j| j.group == g)
-                .map(|j| j.max_distance)
-                .fold(0.0, f64::max)
-        };
-        f.max_d_lower = worst(BodyGroup::Lower);
-        f.max_d_upper = worst(BodyGroup::Upper);
-        f.max_translation_cm = reports
-            .iter()
-            .filter_map(|j| j.max_translation_cm)
-            .reduce(f64::max);
+        let worst = WorstErrors::of(&reports);
+        f.max_d_lower = worst.lower;
+        f.max_d_upper = worst.upper;
+        f.max_translation_cm = worst.translation_cm;
         f.payload_bytes = payload as u64;
         // As in single-file mode: measured on what a receiver decodes, which
         // needs an embedded skeleton.
@@ -127,11 +118,7 @@ fn encode_clip(
         f.payload_bytes = r.payload_bytes as u64;
         f.max_d_lower = r.max_distance_lower;
         f.max_d_upper = r.max_distance_upper;
-        f.max_translation_cm = r
-            .joints
-            .iter()
-            .any(|j| j.max_translation_cm.is_some())
-            .then_some(r.max_translation_cm);
+        f.max_translation_cm = WorstErrors::of(&r.joints).translation_cm;
         f.smoothness = Some(smooth(&encode::measure_smoothness(
             &c,
             &enc.decoded,

@@ -12,7 +12,9 @@ use mocap_codec::stream::{
     StreamInfo,
 };
 use mocap_codec::SymbolKind as Kind;
-use mocap_codec::{Encoder, JointReport, Report, ResidualMode, Settings, StreamDecoder};
+use mocap_codec::{
+    Encoder, JointReport, Report, ResidualMode, Settings, StreamDecoder, WorstErrors,
+};
 use mocap_io::clip;
 use mocap_io::smoothness;
 use mocap_io::tracks::Tracks;
@@ -302,22 +304,12 @@ fn run_stream(
         (settings.segments.s_m - 1) as f64 / motion.fps,
         num(motion.fps)
     );
-    let worst = |g: BodyGroup| {
-        reports
-            .iter()
-            .filter(|j| j.group == g)
-            .map(|j| j.max_distance)
-            .fold(0.0, f64::max)
-    };
-    let translation = reports
-        .iter()
-        .filter_map(|j| j.max_translation_cm)
-        .reduce(f64::max);
+    let worst = WorstErrors::of(&reports);
     print_errors(
         &settings,
-        worst(BodyGroup::Lower),
-        worst(BodyGroup::Upper),
-        translation,
+        worst.lower,
+        worst.upper,
+        worst.translation_cm,
         scale,
     );
     // Measured on what a receiver decodes from the packets just written;

@@ -318,11 +318,7 @@ pub fn read<'a>(
             format!("skeleton kind {kind}"),
         ));
     }
-    let io_limits = mocap_io::Limits {
-        max_joints: limits.max_joints,
-        max_channels: limits.max_joints * 6,
-        ..mocap_io::Limits::default()
-    };
+    let io_limits = limits.skeleton_io();
     let skel_start = r.pos();
     let (skeleton, fingerprint) = if embedded && kind > 1 {
         let c = r.bytes("compact skeleton", limits.max_skeleton_bytes)?;

@@ -66,7 +66,7 @@ pub mod stream;
 pub mod train;
 
 pub use crate::core::params::ClipInfo;
-pub use crate::core::report::{JointReport, JointStats};
+pub use crate::core::report::{JointReport, JointStats, WorstErrors};
 pub use crate::core::symbols::database_map;
 pub use crate::core::tally::SymbolKind;
 pub use batch::decoder::{Decoded, Decoder};

@@ -55,6 +55,15 @@ impl Limits {
         }
     }
 
+    /// Parser limits of an embedded skeleton (at most 6 channels a joint).
+    pub(crate) fn skeleton_io(&self) -> mocap_io::Limits {
+        mocap_io::Limits {
+            max_joints: self.max_joints,
+            max_channels: self.max_joints.saturating_mul(6),
+            ..mocap_io::Limits::default()
+        }
+    }
+
     /// Entropy limits of one stream packet of at most `s_m` frames.
     pub(crate) fn packet_entropy(&self, s_m: usize) -> mocap_entropy::Limits {
         mocap_entropy::Limits {

@@ -69,6 +69,7 @@
 
 use std::sync::OnceLock;
 
+use mocap_io::rotation::AXIS_ORDERS;
 use mocap_io::{AngleUnit, AsfBone, AsfInfo, Axis, Channel, Convention, Joint, Skeleton, Units};
 
 use crate::bytes::{ByteReader, ByteWriter};
@@ -88,15 +89,6 @@ const MAX_DOFS: u64 = 6;
 const MAX_EXPONENT: i64 = 400;
 /// Largest decimal mantissa magnitude (17 significant digits).
 const MAX_MANTISSA: u64 = 100_000_000_000_000_000;
-
-const ORDERS: [[Axis; 3]; 6] = [
-    [Axis::X, Axis::Y, Axis::Z],
-    [Axis::X, Axis::Z, Axis::Y],
-    [Axis::Y, Axis::X, Axis::Z],
-    [Axis::Y, Axis::Z, Axis::X],
-    [Axis::Z, Axis::X, Axis::Y],
-    [Axis::Z, Axis::Y, Axis::X],
-];
 
 fn zigzag(v: i64) -> u64 {
     ((v << 1) ^ (v >> 63)) as u64
@@ -216,7 +208,7 @@ impl Out {
     }
     fn order(&mut self, o: &[Axis; 3]) {
         self.s
-            .u8(ORDERS.iter().position(|x| x == o).unwrap_or(0) as u8);
+            .u8(AXIS_ORDERS.iter().position(|x| x == o).unwrap_or(0) as u8);
     }
     fn finish(self) -> Vec<u8> {
         let mut head = ByteWriter::default();
@@ -368,8 +360,8 @@ impl<'a> In<'a> {
         (0..n)
             .map(|_| {
                 Ok(match self.s.u8("skeleton channel")? {
-                    c @ 0..=2 => Channel::Rotation(ORDERS[0][c as usize]),
-                    c @ 3..=5 => Channel::Translation(ORDERS[0][c as usize - 3]),
+                    c @ 0..=2 => Channel::Rotation(AXIS_ORDERS[0][c as usize]),
+                    c @ 3..=5 => Channel::Translation(AXIS_ORDERS[0][c as usize - 3]),
                     c => {
                         return Err(Error::malformed_at(
                             "unknown skeleton channel",
@@ -382,7 +374,7 @@ impl<'a> In<'a> {
     }
     fn order(&mut self) -> Result<[Axis; 3]> {
         let o = self.s.u8("skeleton axis order")?;
-        ORDERS
+        AXIS_ORDERS
             .get(o as usize)
             .copied()
             .ok_or_else(|| Error::malformed_at("unknown skeleton axis order", format!("order {o}")))
@@ -711,11 +703,7 @@ pub fn decode(kind: u8, bytes: &[u8], limits: &Limits) -> Result<(Skeleton, u64)
     if kind == KIND_BVH {
         // The BVH writer does not re-read its text; the decoded skeleton must
         // be the one its text parses to, as with the text form.
-        let io_limits = mocap_io::Limits {
-            max_joints: limits.max_joints,
-            max_channels: limits.max_joints * 6,
-            ..mocap_io::Limits::default()
-        };
+        let io_limits = limits.skeleton_io();
         let back = mocap_io::bvh::parse_str(&text, &io_limits)
             .map_err(|e| invalid(e.into()))?
             .skeleton;
@@ -1038,7 +1026,7 @@ fn decode_asf(r: &mut In<'_>, limits: &Limits) -> Result<Skeleton> {
                     direction: glam::DVec3::ZERO,
                     length: 0.0,
                     axis_angles: [0.0; 3],
-                    axis_order: ORDERS[0],
+                    axis_order: AXIS_ORDERS[0],
                     limits: Vec::new(),
                     bodymass: None,
                     cofmass: None,

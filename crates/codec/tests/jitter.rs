@@ -4,23 +4,12 @@
 
 mod common;
 
-use common::{db, tiny_amc, Loaded};
+use common::{db, tiny_amc, Loaded, Rng};
 use mocap_codec::stream::{
     Frame, JitterBuffer, JitterConfig, Packet, Pushed, StreamConfig, StreamDecoder, StreamEncoder,
     StreamInfo,
 };
 use mocap_codec::Settings;
-
-/// Small deterministic generator for arrival orders.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-}
 
 /// The fixture stretched to 40 frames (each frame nudged so periods differ).
 fn long_clip() -> Loaded {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{data, db, shared_amc, tiny_amc, Loaded};
+use common::{data, db, shared_amc, tiny_amc, Loaded, Rng};
 use mocap_codec::stream::{
     Event, JointStatus, Packet, PacketKind, StreamConfig, StreamDecoded, StreamDecoder,
     StreamEncoder, StreamInfo,
@@ -11,20 +11,6 @@ use mocap_codec::stream::{
 use mocap_codec::{Decoder, Encoder, Settings};
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
-
-/// Small deterministic generator for loss patterns.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn stream(c: &Loaded, settings: &Settings, config: StreamConfig) -> Vec<Packet> {
     let models = mocap_codec::stream::default_stream_models().expect("models");

@@ -285,23 +285,25 @@ pub fn quat_to_euler(
     true
 }
 
+/// The six orders of three distinct axes (every Tait-Bryan order), in a
+/// fixed order formats may index.
+pub const AXIS_ORDERS: [[Axis; 3]; 6] = [
+    [Axis::X, Axis::Y, Axis::Z],
+    [Axis::X, Axis::Z, Axis::Y],
+    [Axis::Y, Axis::X, Axis::Z],
+    [Axis::Y, Axis::Z, Axis::X],
+    [Axis::Z, Axis::X, Axis::Y],
+    [Axis::Z, Axis::Y, Axis::X],
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const ORDERS: [[Axis; 3]; 6] = [
-        [Axis::X, Axis::Y, Axis::Z],
-        [Axis::X, Axis::Z, Axis::Y],
-        [Axis::Y, Axis::X, Axis::Z],
-        [Axis::Y, Axis::Z, Axis::X],
-        [Axis::Z, Axis::X, Axis::Y],
-        [Axis::Z, Axis::Y, Axis::X],
-    ];
-
     #[test]
     fn conventions_are_reverses() {
         let ang = [0.3, -0.7, 1.1];
-        for o in ORDERS {
+        for o in AXIS_ORDERS {
             let a = euler_to_quat(&o, &ang, Convention::Acclaim);
             let ro = [o[2], o[1], o[0]];
             let ra = [ang[2], ang[1], ang[0]];
@@ -336,7 +338,7 @@ mod tests {
             -6.0,
         ];
         for conv in [Convention::Acclaim, Convention::Bvh] {
-            for o in ORDERS {
+            for o in AXIS_ORDERS {
                 for &a in &vals {
                     for &b in &vals {
                         for &c in &vals {

@@ -13,11 +13,11 @@ use crate::container;
 use crate::core::encode::{Scratch, SegmentEncoder, Sink};
 use crate::core::last_two;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
-use crate::core::report::JointReport;
+use crate::core::report::{JointReport, WorstErrors};
 use crate::core::symbols::register;
 use crate::core::tally::Tally;
 use crate::error::Result;
-use crate::settings::{BodyGroup, Segmentation, Settings};
+use crate::settings::{Segmentation, Settings};
 
 /// Figures of an encoding.
 #[derive(Debug, Clone, PartialEq)]
@@ -235,30 +235,17 @@ impl Report {
         skeleton_bytes: usize,
         joints: Vec<JointReport>,
     ) -> Self {
-        let mut report = Report {
+        let worst = WorstErrors::of(&joints);
+        Report {
             frames,
             raw_bytes: motion.raw_bytes(),
             total_bytes: bytes.len(),
             payload_bytes: payload.len(),
             skeleton_bytes,
             joints,
-            max_distance_lower: 0.0,
-            max_distance_upper: 0.0,
-            max_translation_cm: 0.0,
-        };
-        for r in &report.joints {
-            match r.group {
-                BodyGroup::Lower => {
-                    report.max_distance_lower = report.max_distance_lower.max(r.max_distance)
-                }
-                BodyGroup::Upper => {
-                    report.max_distance_upper = report.max_distance_upper.max(r.max_distance)
-                }
-            }
-            if let Some(t) = r.max_translation_cm {
-                report.max_translation_cm = report.max_translation_cm.max(t);
-            }
+            max_distance_lower: worst.lower,
+            max_distance_upper: worst.upper,
+            max_translation_cm: worst.translation_cm.unwrap_or(0.0),
         }
-        report
     }
 }

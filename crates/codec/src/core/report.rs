@@ -49,6 +49,36 @@ impl JointReport {
     }
 }
 
+/// The largest errors over a clip's joints, per body group: what the batch
+/// report holds and what a stream encoder's joint reports sum to.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WorstErrors {
+    /// Largest lower-body rotation error (quaternion distance).
+    pub lower: f64,
+    /// Largest upper-body rotation error.
+    pub upper: f64,
+    /// Largest translation error (cm); `None` when no joint translates.
+    pub translation_cm: Option<f64>,
+}
+
+impl WorstErrors {
+    /// The largest errors of `joints`.
+    pub fn of(joints: &[JointReport]) -> Self {
+        let mut w = WorstErrors::default();
+        for j in joints {
+            let slot = match j.group {
+                BodyGroup::Lower => &mut w.lower,
+                BodyGroup::Upper => &mut w.upper,
+            };
+            *slot = slot.max(j.max_distance);
+            if let Some(t) = j.max_translation_cm {
+                w.translation_cm = Some(w.translation_cm.map_or(t, |m| m.max(t)));
+            }
+        }
+        w
+    }
+}
+
 /// Per-joint counts found while decoding (what `mocap inspect` reports).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct JointStats {
