@@ -42,7 +42,7 @@ static FIXTURE: LazyLock<Option<Fixture>> = LazyLock::new(|| {
     let peers = Peer::ALL
         .into_iter()
         .map(|peer| {
-            Layout::ALL
+            Layout::all(peer)
                 .into_iter()
                 .map(|layout| {
                     let f = peers::search(&clip, &settings, peer, layout, &groups, &start)

@@ -1,16 +1,17 @@
 //! Peers at the codec's guarantee: two general error-bounded float
 //! compressors on the same clips, each held to exactly the codec's bound.
 //!
-//! - SZ3 (the `sz3` crate, bundled SZ3 3.3.2): interpolation + Lorenzo
-//!   prediction (its default) with an absolute error bound, on `f32` values.
+//! - SZ3 (the `sz3` crate, bundled SZ3 3.3.2) with an absolute error bound,
+//!   on `f32` values: interpolation + Lorenzo (its default) and Lorenzo +
+//!   regression, each in three layouts; the smallest is reported.
 //! - Quantization + pcodec: every value rounded to a uniform grid of step
 //!   `2 b` (so within `b`), the integers compressed with `pco`'s standalone
 //!   format (default level); decoding multiplies back.
 //!
 //! What is compressed is the AMC channel matrix only (frames x channels, the
-//! root's 6 values and every bone's DOFs, no skeleton), channel-major: either
-//! one array per channel or one array per group (SZ3: 2-D, channels x
-//! frames; pco: the group's channels concatenated). Channels fall in three
+//! root's 6 values and every bone's DOFs, no skeleton): one array per
+//! channel, or one array per group (SZ3: 2-D channels x frames or frames x
+//! channels; pco: the group's channels concatenated). Channels fall in three
 //! groups with one absolute bound each: root translation (skeleton units),
 //! lower-body rotation and upper-body rotation (the motion's angle unit),
 //! groups as `BodyMap::group` assigns them.
@@ -56,24 +57,77 @@ impl Peer {
 
 /// How the channel arrays are handed to the compressor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Layout {
+pub enum Arrays {
     /// One 1-D array per channel.
     PerChannel,
-    /// One array per group: SZ3 2-D (channels x frames), pco the channels
-    /// concatenated.
+    /// One array per group, channel-major: SZ3 2-D (channels x frames), pco
+    /// the channels concatenated.
     PerGroup,
+    /// One 2-D array per group, frame-major (frames x channels, the AMC's
+    /// own order); SZ3 only, pco has no multi-dimensional mode.
+    FrameMajor,
+}
+
+/// SZ3's predictor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Predictor {
+    /// Interpolation with a Lorenzo fallback (SZ3's default).
+    InterpLorenzo,
+    /// Lorenzo with linear regression per block (SZ3's classic path).
+    LorenzoRegression,
+}
+
+/// One way of running a peer: array layout and, for SZ3, its predictor.
+/// SZ3's ratio on these clips depends on both by up to 2x, so every
+/// combination is measured and the smallest shown, the best case for it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Layout {
+    /// The arrays.
+    pub arrays: Arrays,
+    /// SZ3's predictor; `None` for pco.
+    pub predictor: Option<Predictor>,
 }
 
 impl Layout {
-    /// Both layouts.
-    pub const ALL: [Layout; 2] = [Layout::PerChannel, Layout::PerGroup];
+    /// Every layout measured for `peer`.
+    pub fn all(peer: Peer) -> Vec<Layout> {
+        match peer {
+            // Lorenzo + regression on 1-D arrays is left out: SZ3 3.3.2's
+            // decoder aborts on some of its streams (seen on CMU channels),
+            // and on these clips it is the weakest combination anyway.
+            Peer::Sz3 => [
+                (Arrays::PerChannel, Predictor::InterpLorenzo),
+                (Arrays::PerGroup, Predictor::InterpLorenzo),
+                (Arrays::PerGroup, Predictor::LorenzoRegression),
+                (Arrays::FrameMajor, Predictor::InterpLorenzo),
+                (Arrays::FrameMajor, Predictor::LorenzoRegression),
+            ]
+            .map(|(arrays, p)| Layout {
+                arrays,
+                predictor: Some(p),
+            })
+            .to_vec(),
+            Peer::Pco => [Arrays::PerChannel, Arrays::PerGroup]
+                .map(|arrays| Layout {
+                    arrays,
+                    predictor: None,
+                })
+                .to_vec(),
+        }
+    }
 
     /// Short label.
-    pub fn label(self, peer: Peer) -> &'static str {
-        match (self, peer) {
-            (Layout::PerChannel, _) => "per channel",
-            (Layout::PerGroup, Peer::Sz3) => "2-D per group",
-            (Layout::PerGroup, Peer::Pco) => "concatenated per group",
+    pub fn label(self, peer: Peer) -> String {
+        let arrays = match (self.arrays, peer) {
+            (Arrays::PerChannel, _) => "per channel",
+            (Arrays::PerGroup, Peer::Sz3) => "2-D channels x frames per group",
+            (Arrays::PerGroup, Peer::Pco) => "concatenated per group",
+            (Arrays::FrameMajor, _) => "2-D frames x channels per group",
+        };
+        match self.predictor {
+            Some(Predictor::InterpLorenzo) => format!("{arrays}, interpolation + Lorenzo"),
+            Some(Predictor::LorenzoRegression) => format!("{arrays}, Lorenzo + regression"),
+            None => arrays.to_string(),
         }
     }
 }
@@ -206,7 +260,7 @@ impl Packed {
     }
 }
 
-fn sz3_compress(values: &[f32], dims: &[usize], b: f64) -> Result<Vec<u8>> {
+fn sz3_compress(values: &[f32], dims: &[usize], b: f64, predictor: Predictor) -> Result<Vec<u8>> {
     let mut d = sz3::DimensionedData::build(&values);
     // SZ3 rejects a dimension of 1 unless it is the only one.
     for &n in dims.iter().filter(|&&n| n > 1) {
@@ -215,8 +269,18 @@ fn sz3_compress(values: &[f32], dims: &[usize], b: f64) -> Result<Vec<u8>> {
     if values.len() == 1 {
         d = d.dim(1)?;
     }
-    let config = sz3::Config::new(sz3::ErrorBound::Absolute(b))
-        .compression_algorithm(sz3::CompressionAlgorithm::interpolation_lorenzo());
+    // SZ3 3.3.2 writes a stream its own decoder aborts on (an assertion in
+    // C++, not an error) for a constant array under Lorenzo + regression;
+    // the predictor is recorded in the stream, so such arrays take the
+    // default one.
+    let constant = values.windows(2).all(|w| w[0] == w[1]);
+    let algorithm = match predictor {
+        Predictor::LorenzoRegression if !constant => {
+            sz3::CompressionAlgorithm::lorenzo_regression()
+        }
+        _ => sz3::CompressionAlgorithm::interpolation_lorenzo(),
+    };
+    let config = sz3::Config::new(sz3::ErrorBound::Absolute(b)).compression_algorithm(algorithm);
     Ok(sz3::compress_with_config(&d.finish()?, &config)?)
 }
 
@@ -254,29 +318,40 @@ fn encode_group(peer: Peer, layout: Layout, cols: &[Vec<f64>], b: f64) -> Result
         return Ok(Vec::new());
     }
     let frames = cols[0].len();
-    match (peer, layout) {
-        (Peer::Sz3, Layout::PerChannel) => cols
-            .iter()
-            .map(|c| {
-                let v: Vec<f32> = c.iter().map(|&x| x as f32).collect();
-                sz3_compress(&v, &[frames], b)
-            })
-            .collect(),
-        (Peer::Sz3, Layout::PerGroup) => {
-            let v: Vec<f32> = cols.iter().flatten().map(|&x| x as f32).collect();
-            Ok(vec![sz3_compress(&v, &[cols.len(), frames], b)?])
+    match peer {
+        Peer::Sz3 => {
+            let predictor = layout.predictor.unwrap_or(Predictor::InterpLorenzo);
+            let f32s = |c: &[f64]| c.iter().map(|&x| x as f32).collect::<Vec<_>>();
+            match layout.arrays {
+                Arrays::PerChannel => cols
+                    .iter()
+                    .map(|c| sz3_compress(&f32s(c), &[frames], b, predictor))
+                    .collect(),
+                Arrays::PerGroup => {
+                    let v = f32s(&cols.concat());
+                    Ok(vec![sz3_compress(&v, &[cols.len(), frames], b, predictor)?])
+                }
+                Arrays::FrameMajor => {
+                    let v: Vec<f32> = (0..frames)
+                        .flat_map(|f| cols.iter().map(move |c| c[f] as f32))
+                        .collect();
+                    Ok(vec![sz3_compress(&v, &[frames, cols.len()], b, predictor)?])
+                }
+            }
         }
-        (Peer::Pco, Layout::PerChannel) => cols
-            .iter()
-            .map(|c| pco_compress(&quantize(c, grid_step(b))))
-            .collect(),
-        (Peer::Pco, Layout::PerGroup) => {
-            let q: Vec<i64> = cols
+        Peer::Pco => match layout.arrays {
+            Arrays::PerChannel => cols
                 .iter()
-                .flat_map(|c| quantize(c, grid_step(b)))
-                .collect();
-            Ok(vec![pco_compress(&q)?])
-        }
+                .map(|c| pco_compress(&quantize(c, grid_step(b))))
+                .collect(),
+            Arrays::PerGroup | Arrays::FrameMajor => {
+                let q: Vec<i64> = cols
+                    .iter()
+                    .flat_map(|c| quantize(c, grid_step(b)))
+                    .collect();
+                Ok(vec![pco_compress(&q)?])
+            }
+        },
     }
 }
 
@@ -291,20 +366,20 @@ fn decode_group(
     if channels == 0 {
         return Ok(Vec::new());
     }
-    let flat: Vec<f64> = match (peer, layout) {
-        (Peer::Sz3, Layout::PerChannel) => {
+    let mut flat: Vec<f64> = match (peer, layout.arrays) {
+        (Peer::Sz3, Arrays::PerChannel) => {
             let mut out = Vec::with_capacity(channels * frames);
             for s in streams {
                 out.extend(sz3_decompress(s, frames)?.into_iter().map(f64::from));
             }
             out
         }
-        (Peer::Sz3, Layout::PerGroup) => {
+        (Peer::Sz3, Arrays::PerGroup | Arrays::FrameMajor) => {
             let s = streams.first().context("missing SZ3 stream")?;
             let v = sz3_decompress(s, channels * frames)?;
             v.into_iter().map(f64::from).collect()
         }
-        (Peer::Pco, Layout::PerChannel) => {
+        (Peer::Pco, Arrays::PerChannel) => {
             let mut out = Vec::with_capacity(channels * frames);
             for s in streams {
                 out.extend(
@@ -315,7 +390,7 @@ fn decode_group(
             }
             out
         }
-        (Peer::Pco, Layout::PerGroup) => {
+        (Peer::Pco, Arrays::PerGroup | Arrays::FrameMajor) => {
             let s = streams.first().context("missing pco stream")?;
             let v = pco_decompress(s, channels * frames)?;
             v.into_iter().map(|q| q as f64 * step).collect()
@@ -327,6 +402,13 @@ fn decode_group(
         flat.len(),
         channels * frames
     );
+    if peer == Peer::Sz3 && layout.arrays == Arrays::FrameMajor {
+        // Back to channel-major.
+        flat = (0..channels)
+            .flat_map(|c| (0..frames).map(move |f| (f, c)))
+            .map(|(f, c)| flat[f * channels + c])
+            .collect();
+    }
     Ok(flat.chunks(frames.max(1)).map(|c| c.to_vec()).collect())
 }
 
@@ -540,7 +622,7 @@ pub struct PeerRow {
 /// Every peer x layout x bound set of one clip.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PeerResults {
-    /// In `Peer::ALL` x `Layout::ALL` x (searched, a priori) order.
+    /// In `Peer::ALL` x `Layout::all` x (searched, a priori) order.
     pub rows: Vec<PeerRow>,
 }
 
@@ -583,7 +665,7 @@ pub fn measure(clip: &Loaded, settings: &Settings, runs: usize) -> Result<PeerRe
     for peer in Peer::ALL {
         // The quantizer does not depend on the layout: pco searches once.
         let mut pco_found = None;
-        for layout in Layout::ALL {
+        for layout in Layout::all(peer) {
             let found = match (peer, pco_found) {
                 (Peer::Pco, Some(f)) => f,
                 _ => search(clip, settings, peer, layout, &groups, &start)?,
@@ -644,7 +726,7 @@ mod tests {
             })
             .collect();
         for peer in Peer::ALL {
-            for layout in Layout::ALL {
+            for layout in Layout::all(peer) {
                 let b = 0.01;
                 let s = encode_group(peer, layout, &cols, b).unwrap();
                 let back = decode_group(peer, layout, &s, 3, frames, grid_step(b)).unwrap();
@@ -654,6 +736,37 @@ mod tests {
                         // f32 input to SZ3 adds its rounding to the bound.
                         assert!((x - y).abs() <= b * (1.0 + 1e-6) + 1e-5, "{peer:?} {x} {y}");
                         assert_eq!(y, z, "{peer:?} {layout:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn constant_and_partly_constant_arrays_round_trip() {
+        // SZ3's Lorenzo + regression aborts on constant arrays; they must
+        // take the fallback and decode.
+        let frames = 300;
+        for kind in 0..4 {
+            let cols: Vec<Vec<f64>> = (0..3)
+                .map(|c| {
+                    (0..frames)
+                        .map(|f| match kind {
+                            0 => 5.0,
+                            3 => (f as f64 * 0.05).sin() * 0.4,
+                            1 if c == 0 => 0.0,
+                            _ if f < frames / 2 => 0.0,
+                            _ => (f as f64 * 0.05).sin() * 40.0,
+                        })
+                        .collect()
+                })
+                .collect();
+            for layout in Layout::all(Peer::Sz3) {
+                let s = encode_group(Peer::Sz3, layout, &cols, 0.5).unwrap();
+                let back = decode_group(Peer::Sz3, layout, &s, 3, frames, 0.0).unwrap();
+                for (a, d) in cols.iter().zip(&back) {
+                    for (x, y) in a.iter().zip(d) {
+                        assert!((x - y).abs() <= 0.5 + 1e-5, "{kind} {layout:?} {x} {y}");
                     }
                 }
             }

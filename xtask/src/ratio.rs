@@ -174,6 +174,11 @@ pub fn run(opts: &Options) -> Result<RatioTable> {
     } else {
         opts.threads.clamp(1, n.max(1))
     };
+    // Timed runs code a clip's joints on one thread too, so the timings are
+    // of one core; untimed runs let them share every core.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(if opts.runs > 0 { 1 } else { 0 })
+        .build()?;
     let next = AtomicUsize::new(0);
     let slots: Vec<Mutex<Option<Result<Option<ClipResults>>>>> =
         (0..n).map(|_| Mutex::new(None)).collect();
@@ -184,7 +189,7 @@ pub fn run(opts: &Options) -> Result<RatioTable> {
                 let Some(&i) = order.get(k) else { break };
                 let entry = &m.clips[i];
                 let r = Loaded::load(entry, &opts.data).and_then(|l| match l {
-                    Some(l) => clip_results(&l, m, &db, opts).map(Some),
+                    Some(l) => pool.install(|| clip_results(&l, m, &db, opts)).map(Some),
                     None => Ok(None),
                 });
                 let r = r.with_context(|| format!("clip {}", entry.name));

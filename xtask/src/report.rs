@@ -459,8 +459,8 @@ fn peers_table(t: &RatioTable) -> String {
             "clip",
             "peer",
             "bounds",
-            "layout (smaller)",
-            "other layout B",
+            "variant (smallest)",
+            "next variant B",
             "b translation (units)",
             "b lower (deg)",
             "b upper (deg)",
@@ -516,12 +516,13 @@ fn peers_table(t: &RatioTable) -> String {
                     .peers
                     .rows
                     .iter()
-                    .find(|x| x.peer == peer && x.a_priori == a_priori && x.layout != p.layout);
+                    .filter(|x| x.peer == peer && x.a_priori == a_priori && x.layout != p.layout)
+                    .min_by_key(|x| x.bytes);
                 let mut d = vec![
                     c.entry.name.clone(),
                     peer.label().into(),
                     if a_priori { "a priori" } else { "searched" }.into(),
-                    p.layout.label(peer).into(),
+                    p.layout.label(peer),
                     other.map_or_else(|| "-".into(), |x| x.bytes.to_string()),
                 ];
                 d.extend(bound_cells(&p.bounds));
@@ -591,11 +592,13 @@ fn peers_table(t: &RatioTable) -> String {
          channels, the root's 6 values and every bone's DOFs; no skeleton), each held to our \
          guarantee at t_L = {t_l}: every joint's quaternion distance within t_L (lower body) or \
          {t_u} (upper body) and every translation within {t_pos} cm, on every frame. SZ3 3.3.2 \
-         (the `sz3` crate): interpolation + Lorenzo prediction, absolute error bound, `f32` \
-         input. Quantize + pco: each value rounded to a grid of step 2 b, the integers \
-         compressed with pcodec 1.1 (standalone format, default level). Arrays are \
-         channel-major: one per channel, or one per group (SZ3 a 2-D channels x frames array, \
-         pco the channels concatenated); both are measured and the smaller is shown. Each of \
+         (the `sz3` crate): absolute error bound, `f32` input, its default interpolation + \
+         Lorenzo predictor and its Lorenzo + regression one. Quantize + pco: each value rounded \
+         to a grid of step 2 b, the integers compressed with pcodec 1.1 (standalone format, \
+         default level). Arrays: one per channel, or one per group (SZ3 a 2-D array, channels x \
+         frames or frames x channels; pco the channels concatenated); every variant (SZ3: 3 \
+         layouts x 2 predictors; pco: 2 layouts) is searched and measured and the smallest is \
+         shown, beside the next smallest. Each of \
          three absolute bounds (root translation in skeleton units, lower- and upper-body \
          rotation channels in degrees, groups by `BodyMap::group`) is searched, from the \
          a-priori value, by doubling or halving and then {bisect} bisection steps on a log \

@@ -80,7 +80,7 @@ fn ratio_table_matches_snapshots() {
         }
         // The peers' searched bounds meet the same guarantee (checked by the
         // search and again together); every peer and layout is measured.
-        assert_eq!(r.peers.rows.len(), 8, "{name}");
+        assert_eq!(r.peers.rows.len(), 14, "{name}");
         for p in r.peers.rows.iter().filter(|p| !p.a_priori) {
             assert!(p.met, "{name} {:?} {:?}: {:?}", p.peer, p.layout, p.worst);
             assert!(p.timing.is_none());

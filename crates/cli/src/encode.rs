@@ -64,6 +64,11 @@ pub(crate) struct EncodeArgs {
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
     stream_id: u32,
+    /// Threads that code one clip's joints (0: one per core). The output
+    /// is the same for any count; in batch mode clips run on `--jobs`
+    /// threads and their joints share them.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    threads: usize,
     #[command(flatten)]
     pub(crate) batch: BatchArgs,
     // Last: its help heading would also cover any option declared after it.
@@ -100,9 +105,13 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
     if a.stream {
         return run_stream(a, &c, db, settings, &db_line, &scale);
     }
-    let enc = Encoder::new(db, settings.clone())
-        .context("bad encoder settings")?
-        .encode(skel, motion)
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()
+        .context("cannot start the encoder's threads")?;
+    let enc = Encoder::new(db, settings.clone()).context("bad encoder settings")?;
+    let enc = pool
+        .install(|| enc.encode(skel, motion))
         .with_context(|| format!("cannot encode {}", a.input().display()))?;
     std::fs::write(&a.output, &enc.bytes)
         .with_context(|| format!("cannot write {}", a.output.display()))?;

@@ -184,13 +184,18 @@ static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
     }
 });
 
-/// The whole encoder at t_L = 0.01 with the default database.
-#[divan::bench(sample_count = 10, sample_size = 1)]
-fn encode(b: Bencher) {
+/// The whole encoder at t_L = 0.01 with the default database, its joints
+/// on a rayon pool of `threads` threads (the same bytes on any).
+#[divan::bench(sample_count = 10, sample_size = 1, args = [1, 2])]
+fn encode(b: Bencher, threads: usize) {
     let f = &*FIXTURE;
     let enc = Encoder::new(Some(&f.db), f.settings.clone()).expect("encoder");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
     b.counter(f.frames())
-        .bench(|| black_box(enc.encode(&f.skel, &f.motion).expect("encode")));
+        .bench(|| pool.install(|| black_box(enc.encode(&f.skel, &f.motion).expect("encode"))));
 }
 
 /// The whole decoder: container to tracks and channel values.

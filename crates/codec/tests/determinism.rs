@@ -121,6 +121,36 @@ fn threads_do_not_change_the_bytes() {
 }
 
 #[test]
+fn pool_size_does_not_change_the_bytes() {
+    // The joints of a clip are coded on the caller's rayon pool: one thread,
+    // two, or more threads than joints give the same container and the same
+    // encoder-side decoded tracks.
+    let s = Settings::default();
+    for (c, with_db) in clips() {
+        let db = pick_db(with_db);
+        let on = |n: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("pool");
+            pool.install(|| encode(&c, db, &s))
+        };
+        let one = on(1);
+        for n in [2, 3, 64] {
+            let e = on(n);
+            assert_eq!(e.bytes, one.bytes, "{}: {n} threads", c.name);
+            assert_eq!(
+                track_bits(&e.decoded),
+                track_bits(&one.decoded),
+                "{}: {n} threads",
+                c.name
+            );
+            assert_eq!(e.report, one.report, "{}: {n} threads", c.name);
+        }
+    }
+}
+
+#[test]
 fn decoding_is_deterministic_and_matches_the_encoder() {
     for (c, with_db) in clips() {
         for t_l in [0.0025, 0.025] {

@@ -10,7 +10,7 @@ use mocap_segment::SegmentConfig;
 
 use crate::cache::PrimitiveCache;
 use crate::container;
-use crate::core::encode::{Scratch, SegmentEncoder, Sink};
+use crate::core::encode::{Event, Scratch, SegmentEncoder, Sink};
 use crate::core::last_two;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::{JointReport, WorstErrors};
@@ -109,31 +109,19 @@ impl<'a> Encoder<'a> {
             rotations: vec![Vec::new(); skel.joints.len()],
             translations: vec![Vec::new(); skel.joints.len()],
         };
-        let mut reports = Vec::with_capacity(skel.joints.len());
-        let mut sc = Scratch::default();
         let cm = cm_per_unit(st, skel);
-        for (j, jp) in clip.joints.iter().enumerate() {
-            sink.joint = j;
-            sc.last_step = None;
-            sc.last_tstep = None;
-            let mut rep = JointReport::new(&jp.name, jp.group, jp.threshold);
-            let track = &tracks.rotations[j];
-            if jp.rot.is_some() && !track.is_empty() {
-                let out = &mut decoded.rotations[j];
-                encode_rotations(&coder, st, j, track, &mut sink, &mut sc, &mut rep, out)?;
-            }
-            let ttrack = &tracks.translations[j];
-            if jp.translation && !ttrack.is_empty() {
-                let out = &mut decoded.translations[j];
-                encode_translations(&coder, ttrack, &mut sink, &mut sc, out)?;
-                let worst = ttrack
-                    .iter()
-                    .zip(out.iter())
-                    .map(|(a, b)| (*a - *b).length())
-                    .fold(0.0, f64::max);
-                rep.max_translation_cm = Some(worst * cm);
-            }
-            reports.push(rep);
+        // Joints are coded independently (the search hints restart at each
+        // joint), so they can run on any number of threads; their symbols
+        // are replayed in joint order, which keeps the bytes identical.
+        let joint = |j: usize| encode_joint(&coder, st, j, &tracks, cm);
+        let outs = for_each_joint(clip.joints.len(), joint);
+        let mut reports = Vec::with_capacity(skel.joints.len());
+        for (j, out) in outs.into_iter().enumerate() {
+            let out = out?;
+            sink.replay(j, &out.events)?;
+            decoded.rotations[j] = out.rotations;
+            decoded.translations[j] = out.translations;
+            reports.push(out.report);
         }
         let est = sink
             .tally
@@ -159,6 +147,73 @@ impl<'a> Encoder<'a> {
             decoded,
         })
     }
+}
+
+/// What coding one joint gave.
+struct JointOut {
+    events: Vec<Event>,
+    report: JointReport,
+    rotations: Vec<DQuat>,
+    translations: Vec<DVec3>,
+}
+
+/// Runs `f` on every joint index, in parallel with the `parallel` feature
+/// (on the caller's rayon pool), results in joint order.
+fn for_each_joint<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    #[cfg(feature = "parallel")]
+    {
+        use rayon::prelude::*;
+        (0..n).into_par_iter().map(f).collect()
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        (0..n).map(f).collect()
+    }
+}
+
+/// Codes joint `j`'s rotation and translation tracks into a logging sink.
+fn encode_joint(
+    coder: &SegmentEncoder<'_, '_>,
+    st: &Settings,
+    j: usize,
+    tracks: &Tracks,
+    cm: f64,
+) -> Result<JointOut> {
+    let jp = &coder.clip.joints[j];
+    let mut sink = Sink::logging();
+    sink.joint = j;
+    let mut sc = Scratch::default();
+    let mut report = JointReport::new(&jp.name, jp.group, jp.threshold);
+    let (mut rotations, mut translations) = (Vec::new(), Vec::new());
+    let track = &tracks.rotations[j];
+    if jp.rot.is_some() && !track.is_empty() {
+        encode_rotations(
+            coder,
+            st,
+            j,
+            track,
+            &mut sink,
+            &mut sc,
+            &mut report,
+            &mut rotations,
+        )?;
+    }
+    let ttrack = &tracks.translations[j];
+    if jp.translation && !ttrack.is_empty() {
+        encode_translations(coder, ttrack, &mut sink, &mut sc, &mut translations)?;
+        let worst = ttrack
+            .iter()
+            .zip(translations.iter())
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0, f64::max);
+        report.max_translation_cm = Some(worst * cm);
+    }
+    Ok(JointOut {
+        events: sink.into_log(),
+        report,
+        rotations,
+        translations,
+    })
 }
 
 /// Codes every rotation segment of joint `j`, appending the decoded frames

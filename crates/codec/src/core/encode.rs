@@ -35,6 +35,16 @@ pub(crate) struct Sink {
     pub(crate) rec: Option<crate::stream::models::Recorder>,
     /// Joint the symbols belong to (for the tally).
     pub(crate) joint: usize,
+    /// When set, symbols are logged here instead of coded, so joints can be
+    /// worked on in parallel and their symbols replayed in joint order.
+    log: Option<Vec<Event>>,
+}
+
+/// A symbol a logging [`Sink`] held back.
+#[derive(Debug, Clone)]
+pub(crate) enum Event {
+    Symbol(SymbolKind, ModelId, u32),
+    Coeffs(SymbolKind, CtxChannel, Vec<i32>, Vec<u8>),
 }
 
 impl Sink {
@@ -45,10 +55,42 @@ impl Sink {
             tally: None,
             rec: None,
             joint: 0,
+            log: None,
         }
     }
 
+    /// A sink that logs symbols for a later [`Sink::replay`].
+    pub(crate) fn logging() -> Self {
+        Sink {
+            log: Some(Vec::new()),
+            ..Sink::new(MixedEncoder::new())
+        }
+    }
+
+    /// The symbols a logging sink held back.
+    pub(crate) fn into_log(self) -> Vec<Event> {
+        self.log.unwrap_or_default()
+    }
+
+    /// Codes logged symbols as if they were pushed now, for joint `joint`.
+    pub(crate) fn replay(&mut self, joint: usize, events: &[Event]) -> Result<()> {
+        self.joint = joint;
+        for e in events {
+            match e {
+                Event::Symbol(kind, model, symbol) => self.push(*kind, *model, *symbol)?,
+                Event::Coeffs(kind, ch, values, classes) => {
+                    self.coeffs(*kind, *ch, values, classes)?
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn push(&mut self, kind: SymbolKind, model: ModelId, symbol: u32) -> Result<()> {
+        if let Some(log) = &mut self.log {
+            log.push(Event::Symbol(kind, model, symbol));
+            return Ok(());
+        }
         if let Some(t) = &mut self.tally {
             t.symbol(self.joint, kind, u32::from(model.0), symbol);
         }
@@ -65,6 +107,10 @@ impl Sink {
         values: &[i32],
         classes: &[u8],
     ) -> Result<()> {
+        if let Some(log) = &mut self.log {
+            log.push(Event::Coeffs(kind, ch, values.to_vec(), classes.to_vec()));
+            return Ok(());
+        }
         if let Some(t) = &mut self.tally {
             t.coeffs(self.joint, kind, u32::from(ch.0), values);
         }
