@@ -173,17 +173,36 @@ pub struct SeamBlend {
     prev: DQuat,
     velocity: DVec3,
     frames: usize,
+    /// The continuation on the first frames, computed once: the encoder
+    /// asks for it on every trial of the step search.
+    cont: [DQuat; CACHED_FRAMES],
 }
+
+/// Blended frames whose continuation [`SeamBlend`] keeps (the default
+/// blend is 4 frames); later ones are computed when asked for.
+const CACHED_FRAMES: usize = 8;
 
 impl SeamBlend {
     /// The blend of `frames` frames after the decoded frames `prev2`, `prev`
     /// (0 frames: none).
     pub fn new(frames: usize, prev: DQuat, prev2: DQuat) -> Self {
-        SeamBlend {
+        let mut b = SeamBlend {
             prev,
-            velocity: log(prev2.inverse() * prev),
+            velocity: DVec3::ZERO,
             frames,
+            cont: [DQuat::IDENTITY; CACHED_FRAMES],
+        };
+        if frames > 0 {
+            b.velocity = log(prev2.inverse() * prev);
+            for f in 0..frames.min(CACHED_FRAMES) {
+                b.cont[f] = b.continuation(f);
+            }
         }
+        b
+    }
+
+    fn continuation(&self, f: usize) -> DQuat {
+        (self.prev * exp(self.velocity * (f + 1) as f64)).normalize()
     }
 
     /// Frames blended.
@@ -201,7 +220,10 @@ impl SeamBlend {
         // the first frames closer to the continuation: 4 % larger payloads
         // at 4 frames, and the transition only moves inside the segment.
         let a = (f + 1) as f64 / (self.frames + 1) as f64;
-        let c = (self.prev * exp(self.velocity * (f + 1) as f64)).normalize();
+        let c = match self.cont.get(f) {
+            Some(c) => *c,
+            None => self.continuation(f),
+        };
         Some((c, a))
     }
 
