@@ -2,11 +2,11 @@
 //! the progress counter and number formatting.
 
 use std::io::{IsTerminal, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use mocap_codec::primitives::{self, Database};
-use mocap_io::{asf, bvh, clip, Format, Limits, Skeleton};
+use mocap_io::{asf, bvh, clip, Format, Limits, Motion, Skeleton};
 
 use crate::DbArgs;
 
@@ -20,15 +20,79 @@ pub(crate) fn check_fps(fps: Option<f64>) -> Result<()> {
     Ok(())
 }
 
-/// Loads a `.bvh` or `.amc` clip, printing parser warnings to stderr.
+/// Loads a `.bvh`, `.amc` or glTF clip, printing parser warnings to stderr.
 pub(crate) fn load(file: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<clip::Clip> {
+    load_with(file, asf, fps, None)
+}
+
+/// [`load`] choosing the animation of a glTF file (`NAME` or index; default
+/// the first). For glTF, `fps` is the rate to resample at when the keys are
+/// not on one uniform timeline.
+pub(crate) fn load_with(
+    file: &Path,
+    asf: Option<&Path>,
+    fps: Option<f64>,
+    animation: Option<&str>,
+) -> Result<clip::Clip> {
     check_fps(fps)?;
+    if mocap_gltf::is_gltf_path(file) {
+        let opts = mocap_gltf::ReadOptions::default()
+            .with_fps(fps)
+            .with_animation(
+                animation.map_or_else(Default::default, mocap_gltf::AnimationChoice::parse),
+            );
+        let g = mocap_gltf::read_file(file, &opts)
+            .with_context(|| format!("cannot load {}", file.display()))?;
+        for w in &g.warnings {
+            eprintln!("warning: {}: {w}", file.display());
+        }
+        return Ok(clip::Clip {
+            format: Format::Bvh,
+            skeleton: g.skeleton,
+            motion: g.motion,
+            warnings: Vec::new(),
+        });
+    }
+    if animation.is_some() {
+        bail!(
+            "--animation applies to glTF inputs; {} is not one",
+            file.display()
+        );
+    }
     let c = clip::load(file, asf, fps, &Limits::default())
         .with_context(|| format!("cannot load {}", file.display()))?;
     for w in &c.warnings {
         eprintln!("warning: {}: {w}", file.display());
     }
     Ok(c)
+}
+
+/// Saves a clip as `.bvh`, `.amc` (+ `.asf`) or `.glb` by the extension of
+/// `path`; returns the paths written.
+pub(crate) fn save(
+    path: &Path,
+    skeleton: &Skeleton,
+    motion: &Motion,
+    skeleton_out: Option<&Path>,
+) -> Result<Vec<PathBuf>> {
+    if mocap_gltf::is_gltf_path(path) {
+        if !path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("glb"))
+        {
+            bail!("{}: glTF output is binary: use .glb", path.display());
+        }
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .map(str::to_string);
+        let opts = mocap_gltf::WriteOptions::default().with_animation_name(name);
+        mocap_gltf::write_file(path, skeleton, motion, &opts)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        return Ok(vec![path.to_path_buf()]);
+    }
+    clip::save(path, skeleton, motion, skeleton_out)
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Loads a skeleton from an `.asf`, or the hierarchy of a `.bvh`.

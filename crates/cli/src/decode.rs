@@ -9,7 +9,7 @@ use mocap_codec::stream::{
     joint_groups, Event, JointStatus, PacketKind, StreamDecoded, StreamDecoder,
 };
 use mocap_codec::{Decoded, Decoder};
-use mocap_io::{clip, Skeleton};
+use mocap_io::Skeleton;
 
 use crate::batch::{self, BatchArgs};
 use crate::batch_cmds;
@@ -24,10 +24,11 @@ pub(crate) struct DecodeArgs {
     /// (walked for `.mcz` and `.mcs`) select batch mode.
     #[arg(required = true, value_name = "INPUT")]
     pub(crate) inputs: Vec<PathBuf>,
-    /// Output `.amc` (its skeleton goes next to it as `.asf`) or `.bvh`; in
+    /// Output `.amc` (its skeleton goes next to it as `.asf`), `.bvh` or
+    /// `.glb` (binary glTF: skinned skeleton, one animation); in
     /// batch mode a directory that mirrors the input tree, each clip written
     /// as `.amc` + `.asf` or `.bvh` by the kind of its skeleton.
-    #[arg(short, long, value_name = "OUT.amc|OUT.bvh|DIR")]
+    #[arg(short, long, value_name = "OUT.amc|OUT.bvh|OUT.glb|DIR")]
     pub(crate) output: PathBuf,
     #[command(flatten)]
     pub(crate) db: DbArgs,
@@ -286,8 +287,7 @@ pub(crate) fn run(a: &DecodeArgs) -> Result<()> {
         );
     }
     let d = decode_bytes(a.input(), &bytes, chosen.db.as_ref(), skel.as_ref())?;
-    let written = clip::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    let written = common::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())?;
     println!(
         "decoded {} frames at {} fps, {} joints, {}",
         d.motion.frame_count(),
@@ -324,8 +324,7 @@ fn run_packets(
         skel,
         a.stream_id,
     )?;
-    let written = clip::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    let written = common::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())?;
     let id = scan.choose_stream(a.stream_id)?;
     let stated = scan.of_stream(id).find_map(|p| p.end_frames).map_or_else(
         || "no end packet".to_string(),

@@ -42,6 +42,10 @@ pub(crate) struct EncodeArgs {
     /// Frame rate of an AMC input (default 120; 60 for CMU subjects 60, 61, 79, 88).
     #[arg(long)]
     pub(crate) fps: Option<f64>,
+    /// The animation of a glTF input (`.glb`, `.gltf`), by name or index
+    /// (default: the first).
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub(crate) animation: Option<String>,
     /// Also print where the bits go: per joint (segments, share of segments
     /// with a residual and with a primitive predictor, estimated bits per
     /// frame and share) and per kind of symbol. Bits are the encoder's
@@ -83,7 +87,7 @@ pub(crate) fn run(a: &EncodeArgs) -> Result<()> {
         return batch_cmds::encode(a);
     }
     a.batch.check_single()?;
-    let c = common::load(a.input(), a.asf.as_deref(), a.fps)?;
+    let c = common::load_with(a.input(), a.asf.as_deref(), a.fps, a.animation.as_deref())?;
     let (skel, motion) = (&c.skeleton, &c.motion);
     let (cm, cm_origin) = common::cm_per_unit(a.codec.cm_per_unit, skel)?;
     let chosen = common::choose_database(&a.codec.db)?;

@@ -21,9 +21,8 @@ mod viewer_cmds;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
-use mocap_io::clip;
 
 #[derive(Parser)]
 #[command(
@@ -74,11 +73,11 @@ enum Cmd {
         #[arg(long, value_name = "N")]
         stream_id: Option<u32>,
     },
-    /// Convert between AMC and BVH (or rewrite in the same format).
+    /// Convert between AMC, BVH and glTF (or rewrite in the same format).
     Convert {
-        /// Input `.bvh` or `.amc`.
+        /// Input `.bvh`, `.amc`, `.glb` or `.gltf`.
         input: PathBuf,
-        /// Output `.bvh` or `.amc`.
+        /// Output `.bvh`, `.amc` or `.glb`.
         #[arg(short, long)]
         output: PathBuf,
         /// Skeleton of an AMC input.
@@ -90,6 +89,9 @@ enum Cmd {
         /// Where to write the skeleton of an AMC output (default: OUT with .asf).
         #[arg(long)]
         skeleton_out: Option<PathBuf>,
+        /// The animation of a glTF input, by name or index (default: the first).
+        #[arg(long, value_name = "NAME|INDEX")]
+        animation: Option<String>,
     },
     /// Train a primitive database from clips (one skeleton family).
     Train(train::TrainArgs),
@@ -141,10 +143,10 @@ fn run(cli: Cli) -> Result<()> {
             asf,
             fps,
             skeleton_out,
+            animation,
         } => {
-            let c = common::load(&input, asf.as_deref(), fps)?;
-            let written = clip::save(&output, &c.skeleton, &c.motion, skeleton_out.as_deref())
-                .with_context(|| format!("cannot write {}", output.display()))?;
+            let c = common::load_with(&input, asf.as_deref(), fps, animation.as_deref())?;
+            let written = common::save(&output, &c.skeleton, &c.motion, skeleton_out.as_deref())?;
             for p in written {
                 println!("wrote {}", p.display());
             }

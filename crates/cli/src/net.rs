@@ -708,8 +708,7 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
     let d = make_decoder()?
         .decode_all(&log)
         .context("cannot decode the received stream")?;
-    let written = clip::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+    let written = common::save(&a.output, &d.skeleton, &d.motion, a.skeleton_out.as_deref())?;
     for p in written {
         println!("wrote {}", p.display());
     }

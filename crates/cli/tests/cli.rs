@@ -62,6 +62,45 @@ fn convert_amc_to_bvh_and_back() {
 }
 
 #[test]
+fn gltf_out_and_in() {
+    let dir = std::env::temp_dir().join(format!("mocap-cli-gltf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |n: &str| dir.join(n).to_str().unwrap().to_string();
+    let amc = fixtures().join("cmu/02_02.amc");
+    let amc = amc.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let (ok, out, err) = mocap(args);
+        assert!(ok, "{args:?}: {err}");
+        out
+    };
+    run(&["convert", amc, "-o", &p("a.glb")]);
+    run(&["encode", &p("a.glb"), "--animation", "a", "-o", &p("a.mcz")]);
+    run(&["decode", &p("a.mcz"), "-o", &p("b.glb")]);
+    run(&[
+        "convert",
+        &p("b.glb"),
+        "--animation",
+        "0",
+        "-o",
+        &p("b.bvh"),
+    ]);
+    // Units survive in glTF (metres), so positions compare in centimetres.
+    let out = run(&["compare", amc, &p("a.glb")]);
+    assert!(out.contains("position max:  0.0000"), "{out}");
+    let (ok, _, err) = mocap(&[
+        "convert",
+        &p("a.glb"),
+        "--animation",
+        "walk",
+        "-o",
+        &p("c.bvh"),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("no animation named `walk`"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn errors_are_one_line_and_nonzero() {
     let (ok, _, err) = mocap(&["inspect", "/definitely/not/here.bvh"]);
     assert!(!ok);
