@@ -8,7 +8,8 @@
 //! errors on what was read back ([`measure`]). [`report`] renders the
 //! markdown tables and the snapshot text that `xtask/tests/ratio_table.rs`
 //! checks; [`plots`] draws the rate-distortion curves. [`baselines`] and
-//! [`peers`] are the other compressors measured in the same run.
+//! [`peers`] are the other compressors measured in the same run, and
+//! [`gltfpack`] the glTF animation compressor on our `.glb`.
 //!
 //! ```
 //! let m = xtask::manifest::Manifest::parse(
@@ -32,6 +33,7 @@
 //! ```
 
 pub mod baselines;
+pub mod gltfpack;
 pub mod manifest;
 pub mod measure;
 pub mod peers;

@@ -121,6 +121,8 @@ pub struct ClipResults {
     pub baselines: Baselines,
     /// Error-bounded peers at Table 1's guarantee.
     pub peers: crate::peers::PeerResults,
+    /// gltfpack on our `.glb` at Table 1's guarantee.
+    pub gltfpack: crate::gltfpack::Outcome,
     /// Streaming at Table 1's `t_L`.
     pub stream: crate::streaming::StreamRow,
 }
@@ -359,6 +361,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let amc_text = std::fs::read(&clip.path)?;
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
     let peers = crate::peers::measure(clip, &base.settings(), opts.runs)?;
+    let gltfpack = crate::gltfpack::measure(clip, &base.settings(), &opts.scratch)?;
     let (_, table1) = memo.get(base)?;
     let stream = crate::streaming::measure(clip, db, m.table1_t_l, table1)?;
     Ok(ClipResults {
@@ -376,6 +379,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         primitives_only,
         baselines,
         peers,
+        gltfpack,
         stream,
     })
 }

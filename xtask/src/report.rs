@@ -620,6 +620,109 @@ fn peers_table(t: &RatioTable) -> String {
     )
 }
 
+fn gltfpack_table(t: &RatioTable) -> String {
+    use crate::gltfpack::Outcome;
+    let m = &t.manifest;
+    let mut tab = Table::new(
+        &[
+            "clip",
+            "frames",
+            "raw B (DOF x 4 B)",
+            "ours total B",
+            "ours CR total",
+            "our .glb B",
+            "gltfpack -ar / -at",
+            "gltfpack B",
+            "gltfpack CR",
+            "max d lower / upper",
+            "max translation (cm)",
+            "guarantee met",
+            "at defaults 12 / 16: B",
+            "met",
+            "packings",
+        ],
+        1,
+    );
+    let (mut ours, mut packed, mut glb) = (Sum::default(), Sum::default(), Sum::default());
+    let mut skipped = None;
+    let mut all_met = true;
+    for c in &t.clips {
+        let Some(r) = &c.results else {
+            tab.push(vec![c.entry.name.clone(), "not available".into()]);
+            continue;
+        };
+        let Some(o) = r.table1(m) else { continue };
+        let g = match &r.gltfpack {
+            Outcome::Measured(g) => g,
+            Outcome::Skipped(why) => {
+                skipped = Some(why.clone());
+                continue;
+            }
+        };
+        let s = &g.searched;
+        ours.add(r.raw_bytes, o.total_bytes, r.frames, None);
+        packed.add(r.raw_bytes, s.bytes, r.frames, None);
+        glb.add(r.raw_bytes, g.glb_bytes, r.frames, None);
+        all_met &= s.met;
+        tab.push(vec![
+            c.entry.name.clone(),
+            r.frames.to_string(),
+            r.raw_bytes.to_string(),
+            o.total_bytes.to_string(),
+            format!("{:.1}", ratio(r.raw_bytes, o.total_bytes)),
+            g.glb_bytes.to_string(),
+            format!("{} / {}", s.ar, s.at),
+            s.bytes.to_string(),
+            format!("{:.1}", ratio(r.raw_bytes, s.bytes)),
+            format!("{:.4} / {:.4}", s.worst.max_d_lower, s.worst.max_d_upper),
+            format!("{:.4}", s.worst.max_translation_cm),
+            if s.met { "yes" } else { "no" }.into(),
+            g.defaults.bytes.to_string(),
+            if g.defaults.met { "yes" } else { "no" }.into(),
+            g.checks.to_string(),
+        ]);
+    }
+    if let Some(why) = skipped {
+        return format!("### gltfpack on its own ground\n\nSkipped: {why}.\n\n");
+    }
+    tab.push(vec![
+        "all (sum raw / sum B)".to_string(),
+        ours.frames.to_string(),
+        ours.raw.to_string(),
+        ours.bytes.to_string(),
+        format!("{:.1}", ours.cr()),
+        glb.bytes.to_string(),
+        String::new(),
+        packed.bytes.to_string(),
+        format!("{:.1}", packed.cr()),
+        String::new(),
+        String::new(),
+        if all_met { "yes, every clip" } else { "no" }.into(),
+    ]);
+    let s = mocap_codec::Settings::default().with_t_l(m.table1_t_l);
+    format!(
+        "### gltfpack on its own ground\n\n\
+         gltfpack 1.3 (meshoptimizer's glTF optimizer, npm `gltfpack`) compresses glTF \
+         animations by quantizing keys and meshopt compression. Its input is the clip as our \
+         `.glb` (`mocap convert clip.amc -o clip.glb`: `f32` keys at every frame, skeleton, \
+         skin and bone mesh); it runs with `-cc` (meshopt compression with its lossy filters) \
+         and `-af 0` (keys kept, no resampling). Its output is decoded back with meshoptimizer's \
+         own decoder (as three.js ships it), read with `mocap-gltf`, and each joint's rotation \
+         and the root translation are checked per joint and frame against the original's \
+         tracks as our rows are, at t_L = {t_l} (t_U = {t_u}, {t_pos} cm). The rotation bits \
+         (`-ar`, 4 to 16) and translation bits (`-at`, 1 to 24) are each bisected for the \
+         fewest that pass, the other at its maximum, and the pair verified together; \
+         \"packings\" counts gltfpack runs. Its bytes include its skeleton, skin and mesh, so \
+         compare them with our CR total (Table 1 row of this run, skeleton embedded). At \
+         gltfpack's default bits the file is smaller but, where \"met\" says no, breaks the \
+         guarantee.\n\n{}\n",
+        tab.render(),
+        t_l = m.table1_t_l,
+        t_u = s.threshold(mocap_codec::BodyGroup::Upper),
+        t_pos = s.thresholds.t_pos_cm,
+    )
+}
+
 fn ablations_table(t: &RatioTable) -> String {
     let m = &t.manifest;
     let mut tab = full_table(&["clip", "variant"]);
@@ -922,6 +1025,7 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     s.push_str(&delay_table(t));
     s.push_str(&baselines_table(t));
     s.push_str(&peers_table(t));
+    s.push_str(&gltfpack_table(t));
     s.push_str(&ablations_table(t));
     s.push_str(&bits_table(t));
     s.push_str(&stream_table(t));
@@ -1023,6 +1127,8 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
     let mut bl = String::new();
     let mut ab = String::new();
     let mut pe = format!("t_L {}\n", m.table1_t_l);
+    let mut gp = format!("t_L {}\n", m.table1_t_l);
+    let mut gp_skipped = None;
     let mut st = format!(
         "stream models match training: {}\n",
         t.db.models_match_training()
@@ -1120,6 +1226,26 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
                 .as_ref()
                 .map_or_else(|| "-".to_string(), det_smooth)
         );
+        match &r.gltfpack {
+            crate::gltfpack::Outcome::Measured(g) => {
+                for (label, p) in [("searched", &g.searched), ("defaults", &g.defaults)] {
+                    let _ = writeln!(
+                        gp,
+                        "{} gltfpack {label} | ar {} at {} | cr {:.1} | glb cr {:.1} | dL {:.4} dU {:.4} tr {:.4} | met {}",
+                        e.name,
+                        p.ar,
+                        p.at,
+                        ratio(r.raw_bytes, p.bytes),
+                        ratio(r.raw_bytes, g.glb_bytes),
+                        p.worst.max_d_lower,
+                        p.worst.max_d_upper,
+                        p.worst.max_translation_cm,
+                        p.met
+                    );
+                }
+            }
+            crate::gltfpack::Outcome::Skipped(why) => gp_skipped = Some(why.clone()),
+        }
         let p = &r.primitives_only;
         let _ = writeln!(
             ab,
@@ -1152,7 +1278,7 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
     for (key, raw, bytes) in sums {
         let _ = writeln!(pe, "all {key} | cr {:.1}", ratio(raw, bytes));
     }
-    vec![
+    let mut v = vec![
         ("table1", t1),
         ("table2", t2),
         ("delay", dl),
@@ -1160,7 +1286,14 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
         ("ablations", ab),
         ("peers", pe),
         ("streaming", st),
-    ]
+    ];
+    // gltfpack needs node and the npm packages; without them there is
+    // nothing to compare, so no snapshot.
+    match gp_skipped {
+        None => v.push(("gltfpack", gp)),
+        Some(why) => eprintln!("gltfpack snapshot skipped: {why}"),
+    }
+    v
 }
 
 #[cfg(test)]
