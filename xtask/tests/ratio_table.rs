@@ -85,6 +85,10 @@ fn ratio_table_matches_snapshots() {
             assert!(p.met, "{name} {:?} {:?}: {:?}", p.peer, p.layout, p.worst);
             assert!(p.timing.is_none());
         }
+        // gltfpack at its searched bits keeps the guarantee (when node is there).
+        if let xtask::gltfpack::Outcome::Measured(g) = &r.gltfpack {
+            assert!(g.searched.met, "{name} gltfpack: {:?}", g.searched);
+        }
         // Packets marked decoded are exact under loss; streams cover every frame.
         assert!(r.stream.loss.decoded_exact, "{name}: stream under loss");
         assert!(

@@ -12,8 +12,7 @@ use crate::{glb, Error, Result};
 #[non_exhaustive]
 pub struct WriteOptions {
     /// Centimetres per skeleton unit; `None`: the skeleton's own units (ASF
-    /// `length`), else 1 (BVH files do not state a unit; CMU's are close to
-    /// centimetres... or inches, depending on the exporter).
+    /// `length`), else 1 (BVH files state no unit).
     pub cm_per_unit: Option<f64>,
     /// Name of the animation; `None`: `"motion"`.
     pub animation_name: Option<String>,
