@@ -247,7 +247,7 @@ pub fn write_glb(skel: &Skeleton, motion: &Motion, opts: &WriteOptions) -> Resul
         let b = rest[c] * m_per_unit;
         let v = b - a;
         let len = v.length();
-        if !(len > 1e-6) || j > u16::MAX as usize {
+        if len <= 1e-6 || j > u16::MAX as usize {
             continue;
         }
         let axis = v / len;
