@@ -713,9 +713,8 @@ fn gltfpack_table(t: &RatioTable) -> String {
          (`-ar`, 4 to 16) and translation bits (`-at`, 1 to 24) are each bisected for the \
          fewest that pass, the other at its maximum, and the pair verified together; \
          \"packings\" counts gltfpack runs. Its bytes include its skeleton, skin and mesh, so \
-         compare them with our CR total (Table 1 row of this run, skeleton embedded). At \
-         gltfpack's default bits the file is smaller but, where \"met\" says no, breaks the \
-         guarantee.\n\n{}\n",
+         compare them with our CR total (Table 1 row of this run, skeleton embedded). The last \
+         columns: gltfpack at its default bits (`-ar 12 -at 16`), for reference.\n\n{}\n",
         tab.render(),
         t_l = m.table1_t_l,
         t_u = s.threshold(mocap_codec::BodyGroup::Upper),
