@@ -152,3 +152,107 @@ fn step_samplers_and_named_choice_read_the_same_keys() {
         }
     }
 }
+
+fn b64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::new();
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
+        for k in 0..4 {
+            if k <= c.len() {
+                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn gltf_text_with_data_uri_or_bin_file_reads_as_the_glb() {
+    let glb = fixture_glb();
+    let base = read_glb(&glb, &ReadOptions::default()).unwrap();
+    let (mut j, bin) = split(&glb);
+    let dir = std::env::temp_dir().join(format!("mocap-gltf-text-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    j["buffers"][0]["uri"] = format!("data:application/octet-stream;base64,{}", b64(&bin)).into();
+    let p = dir.join("embedded.gltf");
+    std::fs::write(&p, serde_json::to_vec(&j).unwrap()).unwrap();
+    assert_eq!(
+        mocap_gltf::read_file(&p, &ReadOptions::default()).unwrap(),
+        base
+    );
+    j["buffers"][0]["uri"] = "clip.bin".into();
+    std::fs::write(dir.join("clip.bin"), &bin).unwrap();
+    let p = dir.join("external.gltf");
+    std::fs::write(&p, serde_json::to_vec(&j).unwrap()).unwrap();
+    assert_eq!(
+        mocap_gltf::read_file(&p, &ReadOptions::default()).unwrap(),
+        base
+    );
+    j["buffers"][0]["uri"] = "../clip.bin".into();
+    std::fs::write(&p, serde_json::to_vec(&j).unwrap()).unwrap();
+    unsupported(
+        mocap_gltf::read_file(&p, &ReadOptions::default()),
+        "plain relative",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn cubic_spline_samplers_are_resampled() {
+    let glb = fixture_glb();
+    let base = read_glb(&glb, &ReadOptions::default()).unwrap();
+    let (mut j, mut bin) = split(&glb);
+    // Every sampler as CUBICSPLINE with zero tangents: the keys are unchanged.
+    let samplers = j["animations"][0]["samplers"].as_array().unwrap().clone();
+    for (si, s) in samplers.iter().enumerate() {
+        let out = s["output"].as_u64().unwrap() as usize;
+        let acc = j["accessors"][out].clone();
+        let comps = if acc["type"] == "VEC4" { 4 } else { 3 };
+        let count = acc["count"].as_u64().unwrap() as usize;
+        let view = &j["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+        let off = view["byteOffset"].as_u64().unwrap() as usize;
+        let old = bin[off..off + count * comps * 4].to_vec();
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let start = bin.len();
+        for k in 0..count {
+            bin.extend(vec![0u8; comps * 4]);
+            bin.extend_from_slice(&old[k * comps * 4..(k + 1) * comps * 4]);
+            bin.extend(vec![0u8; comps * 4]);
+        }
+        let views = j["bufferViews"].as_array_mut().unwrap();
+        views.push(
+            serde_json::json!({"buffer": 0, "byteOffset": start, "byteLength": bin.len() - start}),
+        );
+        let v = views.len() - 1;
+        let accs = j["accessors"].as_array_mut().unwrap();
+        accs.push(serde_json::json!({"bufferView": v, "componentType": 5126, "count": 3 * count, "type": acc["type"]}));
+        let a = accs.len() - 1;
+        j["animations"][0]["samplers"][si]["output"] = a.into();
+        j["animations"][0]["samplers"][si]["interpolation"] = "CUBICSPLINE".into();
+    }
+    j["buffers"][0]["byteLength"] = bin.len().into();
+    let cubic = read_glb(&join(&j, &bin), &ReadOptions::default()).unwrap();
+    assert_eq!(cubic.motion, base.motion);
+    // Between keys: a smooth blend, within the two keys' range for a translation.
+    let fine = read_glb(
+        &join(&j, &bin),
+        &ReadOptions::default().with_fps(Some(240.0)),
+    )
+    .unwrap();
+    for f in 0..4 {
+        let (a, b, m) = (
+            base.motion.frame(f).unwrap()[0],
+            base.motion.frame(f + 1).unwrap()[0],
+            fine.motion.frame(2 * f + 1).unwrap()[0],
+        );
+        // f32 key times put the sample a hair off the middle.
+        assert!((m - (a + b) / 2.0).abs() < 1e-4, "{a} {m} {b}");
+    }
+}
