@@ -16,8 +16,8 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(out) = write_glb(&c.skeleton, &c.motion, &WriteOptions::default()) {
-        let again = read_glb(&out, &opts)
-            .unwrap_or_else(|e| panic!("rewritten glTF does not read: {e}"));
+        let again =
+            read_glb(&out, &opts).unwrap_or_else(|e| panic!("rewritten glTF does not read: {e}"));
         assert_eq!(again.motion.frame_count(), c.motion.frame_count());
     }
 });
