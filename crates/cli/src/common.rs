@@ -75,6 +75,18 @@ pub(crate) fn save(
     motion: &Motion,
     skeleton_out: Option<&Path>,
 ) -> Result<Vec<PathBuf>> {
+    save_with(path, skeleton, motion, skeleton_out, None)
+}
+
+/// [`save`] with the centimetres per unit of a glTF output (metres there),
+/// for skeletons that do not state their unit (default 1).
+pub(crate) fn save_with(
+    path: &Path,
+    skeleton: &Skeleton,
+    motion: &Motion,
+    skeleton_out: Option<&Path>,
+    cm_per_unit: Option<f64>,
+) -> Result<Vec<PathBuf>> {
     if mocap_gltf::is_gltf_path(path) {
         if !path
             .extension()
@@ -86,10 +98,20 @@ pub(crate) fn save(
             .file_stem()
             .and_then(|s| s.to_str())
             .map(str::to_string);
-        let opts = mocap_gltf::WriteOptions::default().with_animation_name(name);
+        if let Some(c) = cm_per_unit {
+            if !(c.is_finite() && c > 0.0) {
+                bail!("--cm-per-unit must be a positive number, got {c}");
+            }
+        }
+        let opts = mocap_gltf::WriteOptions::default()
+            .with_animation_name(name)
+            .with_cm_per_unit(cm_per_unit);
         mocap_gltf::write_file(path, skeleton, motion, &opts)
             .with_context(|| format!("cannot write {}", path.display()))?;
         return Ok(vec![path.to_path_buf()]);
+    }
+    if cm_per_unit.is_some() {
+        bail!("--cm-per-unit applies to .glb outputs");
     }
     clip::save(path, skeleton, motion, skeleton_out)
         .with_context(|| format!("cannot write {}", path.display()))

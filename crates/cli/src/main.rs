@@ -92,6 +92,10 @@ enum Cmd {
         /// The animation of a glTF input, by name or index (default: the first).
         #[arg(long, value_name = "NAME|INDEX")]
         animation: Option<String>,
+        /// Centimetres per skeleton unit for a `.glb` output (glTF is in metres;
+        /// default: the ASF units, or 1 for a BVH, which states none).
+        #[arg(long, value_name = "X")]
+        cm_per_unit: Option<f64>,
     },
     /// Train a primitive database from clips (one skeleton family).
     Train(train::TrainArgs),
@@ -144,9 +148,16 @@ fn run(cli: Cli) -> Result<()> {
             fps,
             skeleton_out,
             animation,
+            cm_per_unit,
         } => {
             let c = common::load_with(&input, asf.as_deref(), fps, animation.as_deref())?;
-            let written = common::save(&output, &c.skeleton, &c.motion, skeleton_out.as_deref())?;
+            let written = common::save_with(
+                &output,
+                &c.skeleton,
+                &c.motion,
+                skeleton_out.as_deref(),
+                cm_per_unit,
+            )?;
             for p in written {
                 println!("wrote {}", p.display());
             }

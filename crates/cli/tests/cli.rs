@@ -87,6 +87,20 @@ fn gltf_out_and_in() {
     // Units survive in glTF (metres), so positions compare in centimetres.
     let out = run(&["compare", amc, &p("a.glb")]);
     assert!(out.contains("position max:  0.0000"), "{out}");
+    // A BVH states no unit: --cm-per-unit scales it into metres (the BVH from
+    // glTF is in centimetres).
+    for (cm, same) in [("1", true), ("2.54", false)] {
+        run(&[
+            "convert",
+            &p("b.bvh"),
+            "--cm-per-unit",
+            cm,
+            "-o",
+            &p("c.glb"),
+        ]);
+        let out = run(&["compare", &p("b.glb"), &p("c.glb")]);
+        assert_eq!(out.contains("position max:  0.0000"), same, "{cm}: {out}");
+    }
     let (ok, _, err) = mocap(&[
         "convert",
         &p("a.glb"),
