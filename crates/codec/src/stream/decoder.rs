@@ -143,7 +143,8 @@ pub(super) struct Active<'d> {
     pub(super) pending: VecDeque<PeriodBuf>,
     /// Period of `pending[0]`.
     pub(super) base: usize,
-    /// Per joint: last two finalized frames (the prediction state).
+    /// Per joint: the last finalized frames (the last two are the
+    /// prediction state, the rest serve concealment).
     pub(super) last_rot: Vec<Vec<DQuat>>,
     pub(super) last_trans: Vec<Vec<DVec3>>,
     /// Per joint: predicted from concealed frames since the last intra segment.
@@ -336,7 +337,7 @@ impl<'d> StreamDecoder<'d> {
             n += a.skeleton.joints.len() * 256; // joints: names, channels, ASF fields
             n += a.clip.joints.len() * std::mem::size_of::<crate::core::params::JointParams>();
             n += a.pending.iter().map(period).sum::<usize>();
-            n += a.last_rot.len() * 2 * q + a.last_trans.len() * 2 * v;
+            n += (a.last_rot.len() * q + a.last_trans.len() * v) * super::loss::HISTORY;
         }
         n
     }

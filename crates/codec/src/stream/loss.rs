@@ -5,9 +5,8 @@
 use std::collections::VecDeque;
 use std::ops::Range;
 
-use glam::{DQuat, DVec3};
+use glam::{DQuat, DVec3, DVec4};
 
-use crate::core::keep_tail;
 use crate::error::Result;
 use crate::Limits;
 
@@ -101,13 +100,171 @@ pub(super) fn mark_lost_through(
     Ok(())
 }
 
-/// Conceals every lost period of group `g` still pending, in order: towards
-/// `next` (per group joint: the first rotation / translation of the packet
-/// that follows) by interpolation, or by holding when `next` is `None`.
+/// Frames of each joint's track the decoder keeps for concealment (the
+/// last two are also the prediction state).
+pub(super) const HISTORY: usize = TANGENT_SPAN + 1;
+
+/// Keeps in `keep` its last [`HISTORY`] items followed by `new`.
+pub(super) fn keep_history<T: Copy>(keep: &mut Vec<T>, new: &[T]) {
+    keep.extend_from_slice(&new[new.len().saturating_sub(HISTORY)..]);
+    let n = keep.len();
+    if n > HISTORY {
+        keep.drain(..n - HISTORY);
+    }
+}
+
+/// Frames over which a velocity is estimated at either side of a gap: long
+/// enough to average out the quantization noise of single frames (a
+/// one-frame difference of two frames each within `t_L` is mostly noise),
+/// short enough to follow the motion.
+const TANGENT_SPAN: usize = 4;
+
+/// Per frame, the factor by which an extrapolated velocity decays when
+/// nothing after the gap is known: the motion coasts to a hold instead of
+/// running away (the total drift is at most `DAMPING / (1 - DAMPING)` =
+/// 4 frames of the last velocity).
+const DAMPING: f64 = 0.8;
+
+/// A value concealment can interpolate: quaternions as 4-vectors (kept in
+/// one hemisphere, normalized after), translations as 3-vectors.
+trait Track: Copy + PartialEq {
+    fn add(self, o: Self) -> Self;
+    fn sub(self, o: Self) -> Self;
+    fn scale(self, k: f64) -> Self;
+    /// `self`, or its equivalent nearest `to` (the other sign of a
+    /// quaternion).
+    fn near(self, to: Self) -> Self;
+    fn finish(self) -> Self;
+}
+
+impl Track for DQuat {
+    fn add(self, o: Self) -> Self {
+        DQuat::from_vec4(DVec4::from(self) + DVec4::from(o))
+    }
+    fn sub(self, o: Self) -> Self {
+        DQuat::from_vec4(DVec4::from(self) - DVec4::from(o))
+    }
+    fn scale(self, k: f64) -> Self {
+        DQuat::from_vec4(DVec4::from(self) * k)
+    }
+    fn near(self, to: Self) -> Self {
+        if self.dot(to) < 0.0 {
+            -self
+        } else {
+            self
+        }
+    }
+    fn finish(self) -> Self {
+        let l = DVec4::from(self).length();
+        if l > 1e-9 && l.is_finite() {
+            self.scale(1.0 / l)
+        } else {
+            DQuat::IDENTITY
+        }
+    }
+}
+
+impl Track for DVec3 {
+    fn add(self, o: Self) -> Self {
+        self + o
+    }
+    fn sub(self, o: Self) -> Self {
+        self - o
+    }
+    fn scale(self, k: f64) -> Self {
+        self * k
+    }
+    fn near(self, _: Self) -> Self {
+        self
+    }
+    fn finish(self) -> Self {
+        self
+    }
+}
+
+/// The value at the end of `h` (newest last) and its velocity per frame,
+/// pointing away from the end (`forward`: towards later frames).
+fn end_tangent<T: Track>(h: &[T], forward: bool) -> Option<(T, T)> {
+    let n = h.len();
+    let at = |i: usize| if forward { h[n - 1 - i] } else { h[i] };
+    if n == 0 {
+        return None;
+    }
+    let p0 = at(0);
+    let k = TANGENT_SPAN.min(n - 1);
+    if k == 0 {
+        return Some((p0, p0.scale(0.0)));
+    }
+    let pk = at(k).near(p0);
+    Some((p0, p0.sub(pk).scale(1.0 / k as f64)))
+}
+
+/// Fills `out` with `frames` values continuing the track `before` (newest
+/// last) into the track `after` (its first value is the frame right after
+/// the gap): a cubic Hermite curve matching value and velocity at both
+/// ends, so the concealed frames leave and join the decoded motion without
+/// a step. With one side unknown, the known side's motion is extrapolated
+/// with a damped velocity (coasting to a hold); with neither, `zero` is
+/// held.
+fn conceal_track<T: Track>(before: &[T], after: &[T], frames: usize, zero: T, out: &mut Vec<T>) {
+    out.clear();
+    let a = end_tangent(before, true);
+    let b = end_tangent(after, false).map(|(p, v)| match a {
+        // Both ends in one hemisphere: the value and its velocity flip
+        // together.
+        Some((p0, _)) if p.near(p0) != p => (p.scale(-1.0), v.scale(-1.0)),
+        _ => (p, v),
+    });
+    match (a, b) {
+        (Some((p0, m0)), Some((p1, m1))) => {
+            // The tangent at the far end points backwards in time.
+            let m1 = m1.scale(-1.0);
+            let t = (frames + 1) as f64;
+            for f in 1..=frames {
+                let s = f as f64 / t;
+                let (s2, s3) = (s * s, s * s * s);
+                let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+                let h10 = s3 - 2.0 * s2 + s;
+                let h01 = 3.0 * s2 - 2.0 * s3;
+                let h11 = s3 - s2;
+                let v = p0
+                    .scale(h00)
+                    .add(m0.scale(h10 * t))
+                    .add(p1.scale(h01))
+                    .add(m1.scale(h11 * t));
+                out.push(v.finish());
+            }
+        }
+        (Some((p, v)), None) => {
+            let (mut x, mut step) = (p, v);
+            for _ in 0..frames {
+                step = step.scale(DAMPING);
+                x = x.add(step);
+                out.push(x.finish());
+            }
+        }
+        (None, Some((p, v))) => {
+            // Backwards from the first frame after the gap.
+            let (mut x, mut step) = (p, v);
+            for _ in 0..frames {
+                step = step.scale(DAMPING);
+                x = x.add(step);
+                out.push(x.finish());
+            }
+            out.reverse();
+        }
+        (None, None) => out.resize(frames, zero),
+    }
+}
+
+/// Conceals every lost period of group `g` still pending, in order, across
+/// the run of lost periods: towards `next` (per group joint: the rotations
+/// and translations of the packet that follows) or, when `next` is `None`,
+/// by damped extrapolation of the motion before.
 pub(super) fn conceal_group(
     a: &mut Active<'_>,
     g: usize,
-    next: Option<&[(Option<DQuat>, Option<DVec3>)]>,
+    next: Option<(&[Vec<DQuat>], &[Vec<DVec3>])>,
 ) -> Result<()> {
     let range = a.groups.get(g).cloned().unwrap_or(0..0);
     let s_m = a.header.s_m;
@@ -127,55 +284,42 @@ pub(super) fn conceal_group(
         .iter()
         .map(|&i| a.pending[i].frames.unwrap_or(s_m))
         .sum();
-    let mut done = 0usize;
-    for &i in &lost {
-        let frames = a.pending[i].frames.unwrap_or(s_m);
-        for (k, j) in range.clone().enumerate() {
-            let target = next.and_then(|n| n.get(k)).copied();
-            let has_rot = a.clip.joints.get(j).is_some_and(|jp| jp.rot.is_some());
-            let has_trans = a.clip.joints.get(j).is_some_and(|jp| jp.translation);
-            if !has_rot && !has_trans {
-                continue; // no channels: nothing to conceal
-            }
-            let mut r = Vec::new();
-            if has_rot {
-                let from = a.last_rot[j].last().copied().unwrap_or(DQuat::IDENTITY);
-                for f in 0..frames {
-                    let q = match target.and_then(|t| t.0) {
-                        Some(to) => {
-                            let t = (done + f + 1) as f64 / (total + 1) as f64;
-                            let to = if to.dot(from) < 0.0 { -to } else { to };
-                            from.slerp(to, t).normalize()
-                        }
-                        None => from,
-                    };
-                    r.push(q);
-                }
-            }
-            let mut t = Vec::new();
-            if has_trans {
-                let from = a.last_trans[j].last().copied().unwrap_or(DVec3::ZERO);
-                for f in 0..frames {
-                    let v = match target.and_then(|t| t.1) {
-                        Some(to) => {
-                            let w = (done + f + 1) as f64 / (total + 1) as f64;
-                            from.lerp(to, w)
-                        }
-                        None => from,
-                    };
-                    t.push(v);
-                }
-            }
-            keep_tail(&mut a.last_rot[j], &r);
-            keep_tail(&mut a.last_trans[j], &t);
-            let pb = &mut a.pending[i];
-            pb.rot[j] = r;
-            pb.trans[j] = t;
-            pb.status[j] = JointStatus::Concealed;
-            a.tainted[j] = true;
+    let (mut r, mut t) = (Vec::new(), Vec::new());
+    for (k, j) in range.clone().enumerate() {
+        let has_rot = a.clip.joints.get(j).is_some_and(|jp| jp.rot.is_some());
+        let has_trans = a.clip.joints.get(j).is_some_and(|jp| jp.translation);
+        if !has_rot && !has_trans {
+            continue; // no channels: nothing to conceal
         }
+        let after_r = next.and_then(|n| n.0.get(k)).map_or(&[][..], |v| &v[..]);
+        let after_t = next.and_then(|n| n.1.get(k)).map_or(&[][..], |v| &v[..]);
+        r.clear();
+        t.clear();
+        if has_rot {
+            conceal_track(&a.last_rot[j], after_r, total, DQuat::IDENTITY, &mut r);
+        }
+        if has_trans {
+            conceal_track(&a.last_trans[j], after_t, total, DVec3::ZERO, &mut t);
+        }
+        keep_history(&mut a.last_rot[j], &r);
+        keep_history(&mut a.last_trans[j], &t);
+        let mut done = 0usize;
+        for &i in &lost {
+            let frames = a.pending[i].frames.unwrap_or(s_m);
+            let pb = &mut a.pending[i];
+            pb.rot[j] = r
+                .get(done..done + frames)
+                .map_or_else(Vec::new, <[_]>::to_vec);
+            pb.trans[j] = t
+                .get(done..done + frames)
+                .map_or_else(Vec::new, <[_]>::to_vec);
+            pb.status[j] = JointStatus::Concealed;
+            done += frames;
+        }
+        a.tainted[j] = true;
+    }
+    for &i in &lost {
         a.pending[i].groups[g] = GroupState::Concealed;
-        done += frames;
     }
     Ok(())
 }

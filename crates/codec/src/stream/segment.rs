@@ -8,13 +8,15 @@ use glam::{DQuat, DVec3};
 use mocap_entropy::MixedDecoder;
 
 use crate::core::decode::SegmentDecoder;
+use crate::core::last_two;
 use crate::core::report::JointStats;
-use crate::core::{keep_tail, last_two};
 use crate::error::{Error, Result};
 use crate::Limits;
 
 use super::decoder::{Active, Event, GroupState, JointStatus, PeriodBuf};
-use super::loss::{conceal_group, emit, ensure_period, mark_lost_through, max_gap_periods};
+use super::loss::{
+    conceal_group, emit, ensure_period, keep_history, mark_lost_through, max_gap_periods,
+};
 use super::packet::SegmentBody;
 
 /// Checks a segment packet against the stream so far: its frames fit `S_M`
@@ -263,14 +265,10 @@ pub(super) fn commit_segment(
             .get(idx - 1)
             .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
     if prev_lost {
-        // Intra: interpolate the lost frames towards this packet's first;
-        // otherwise hold them (what the prediction above assumed).
-        let first: Vec<(Option<DQuat>, Option<DVec3>)> = rot
-            .iter()
-            .zip(&trans)
-            .map(|(r, t)| (r.first().copied(), t.first().copied()))
-            .collect();
-        conceal_group(a, g, intra.then_some(&first[..]))?;
+        // Interpolate the lost frames into this packet's (when it is not
+        // intra it was predicted from a hold, and still starts where the
+        // motion went on).
+        conceal_group(a, g, Some((&rot[..], &trans[..])))?;
     }
     let pb = a
         .pending
@@ -287,8 +285,8 @@ pub(super) fn commit_segment(
         pb.status[j] = status;
         let r = std::mem::take(&mut rot[k]);
         let t = std::mem::take(&mut trans[k]);
-        keep_tail(&mut a.last_rot[j], &r);
-        keep_tail(&mut a.last_trans[j], &t);
+        keep_history(&mut a.last_rot[j], &r);
+        keep_history(&mut a.last_trans[j], &t);
         pb.rot[j] = r;
         pb.trans[j] = t;
         a.stats[j].add(&stats[k]);
