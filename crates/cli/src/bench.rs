@@ -36,6 +36,10 @@ pub(crate) struct BenchArgs {
     /// Repeat the header every N periods (0: only at the start).
     #[arg(long, value_name = "N", default_value_t = 32)]
     header_interval: usize,
+    /// Embed the skeleton in every N-th header packet (0: only the first);
+    /// the others carry its fingerprint.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    skeleton_interval: usize,
     /// Independent streams of the clip (ids 0..N), interleaved frame by
     /// frame on one thread.
     #[arg(long, value_name = "N", default_value_t = 1)]
@@ -322,6 +326,7 @@ fn lane<'d>(
         stream_id,
         joints_per_packet: a.joints_per_packet,
         header_interval: a.header_interval,
+        skeleton_interval: a.skeleton_interval,
     };
     let enc = StreamEncoder::with_options(
         db,

@@ -108,13 +108,26 @@ pub(crate) fn decode_packets(
     let id = scan
         .choose_stream(stream_id)
         .with_context(|| format!("cannot decode {}", path.display()))?;
-    // A decoder that cannot use a header only records why; trying the first
-    // header alone surfaces the reason (database, skeleton, stream models).
-    if let Some(h) = scan.of_stream(id).find(|p| p.kind == PacketKind::Header) {
+    // A decoder that cannot use a header only records why; trying the
+    // headers alone surfaces the reason (database, skeleton, stream models).
+    // Repeated headers may carry only the skeleton's fingerprint, so one
+    // that embeds it (or any, with `--asf`) is enough.
+    let mut missing = None;
+    for h in scan.of_stream(id).filter(|p| p.kind == PacketKind::Header) {
         let mut probe = stream_decoder(db, skeleton, id)?;
-        probe
-            .push_packet(bytes.get(h.at.clone()).unwrap_or(&[]))
-            .map_err(|e| fail(&e))?;
+        match probe.push_packet(bytes.get(h.at.clone()).unwrap_or(&[])) {
+            Ok(_) => {
+                missing = None;
+                break;
+            }
+            Err(e @ mocap_codec::Error::SkeletonRequired(_)) => {
+                missing.get_or_insert(e);
+            }
+            Err(e) => return Err(fail(&e)),
+        }
+    }
+    if let Some(e) = missing {
+        return Err(fail(&e));
     }
     stream_decoder(db, skeleton, id)?
         .decode_all(bytes)

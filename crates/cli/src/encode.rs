@@ -61,6 +61,10 @@ pub(crate) struct EncodeArgs {
     /// (0: only at the start).
     #[arg(long, value_name = "N", default_value_t = 32, requires = "stream")]
     header_interval: usize,
+    /// Embed the skeleton in every N-th header packet (0: only the first);
+    /// the others carry its fingerprint.
+    #[arg(long, value_name = "N", default_value_t = 8, requires = "stream")]
+    skeleton_interval: usize,
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
     stream_id: u32,
@@ -336,6 +340,7 @@ pub(crate) fn stream_packets(
         stream_id: a.stream_id,
         joints_per_packet: a.joints_per_packet,
         header_interval: a.header_interval,
+        skeleton_interval: a.skeleton_interval,
     };
     let models = default_stream_models().context("cannot load the stream models")?;
     let mut enc = StreamEncoder::with_options(

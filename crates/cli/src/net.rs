@@ -78,6 +78,10 @@ pub(crate) struct SendArgs {
     /// (0: only at the start).
     #[arg(long, value_name = "N", default_value_t = 32)]
     header_interval: usize,
+    /// Embed the skeleton in every N-th header packet (0: only the first);
+    /// the others carry its fingerprint.
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    skeleton_interval: usize,
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0)]
     stream_id: u32,
@@ -166,6 +170,7 @@ fn encode_fitting(
         stream_id: a.stream_id,
         joints_per_packet: per,
         header_interval: a.header_interval,
+        skeleton_interval: a.skeleton_interval,
     };
     let fail = || format!("cannot encode {}", a.input.display());
     let mut tried = if a.joints_per_packet > 0 {

@@ -320,12 +320,21 @@ fn flipped_bytes_are_reported_not_fatal() {
     assert!(ins.contains("decode:     ok, 120 frames"), "{ins}");
 
     // Damage in the very first bytes: still recognised as a packet file;
-    // with a header every period the decoder joins at the next one.
+    // with a header that embeds the skeleton every period the decoder joins
+    // at the next one.
     let often = s.path("often.mcs");
     encode(
         &clip,
         &often,
-        &["--stream", "--sm", "8", "--header-interval", "1"],
+        &[
+            "--stream",
+            "--sm",
+            "8",
+            "--header-interval",
+            "1",
+            "--skeleton-interval",
+            "1",
+        ],
     );
     let mut bytes = std::fs::read(&often).unwrap();
     bytes[0] ^= 0xFF;

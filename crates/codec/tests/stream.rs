@@ -277,8 +277,10 @@ fn late_join_starts_at_a_repeated_header() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "02", "02_02");
     let s = Settings::default().with_intra_period(1);
+    // Headers at periods 0 (skeleton), 2 (fingerprint), 4 (skeleton), ...
     let config = StreamConfig {
-        header_interval: 4,
+        header_interval: 2,
+        skeleton_interval: 2,
         ..StreamConfig::default()
     };
     let packets = stream(&c, &s, config);
@@ -288,20 +290,53 @@ fn late_join_starts_at_a_repeated_header() {
         .filter(|(_, p)| p.kind == PacketKind::Header)
         .map(|(i, _)| i)
         .collect();
-    assert!(headers.len() >= 2);
-    let from = headers[1];
-    let late: Vec<&Packet> = packets[from..].iter().collect();
-    let d = decode(&late);
-    let first = packets[from + 1].frames.start;
-    assert_eq!(d.first_frame, first);
-    assert_eq!(d.tracks.frames, c.motion.frame_count() - first);
+    assert!(headers.len() >= 3);
+    assert!(packets[headers[1]].bytes.len() + 200 < packets[headers[0]].bytes.len());
+    let body = |i: usize| {
+        mocap_codec::stream::packet::parse(&packets[i].bytes, 1 << 20)
+            .unwrap()
+            .body
+            .to_vec()
+    };
+    assert_eq!(body(headers[2]), body(headers[0]));
     let reference = batch(&c, &s);
-    for (j, t) in d.tracks.rotations.iter().enumerate() {
-        assert_eq!(
-            t[..],
-            reference.rotations[j][first.min(reference.rotations[j].len())..]
-        );
-    }
+    let check = |d: &StreamDecoded, from: usize| {
+        let first = packets[from + 1].frames.start;
+        assert_eq!(d.first_frame, first);
+        assert_eq!(d.tracks.frames, c.motion.frame_count() - first);
+        for (j, t) in d.tracks.rotations.iter().enumerate() {
+            assert_eq!(
+                t[..],
+                reference.rotations[j][first.min(reference.rotations[j].len())..]
+            );
+        }
+    };
+    let bytes = |from: usize| -> Vec<u8> {
+        packets[from..]
+            .iter()
+            .flat_map(|p| p.bytes.clone())
+            .collect()
+    };
+    // Without the skeleton: the fingerprint header is refused, decoding
+    // starts at the next header that embeds the skeleton.
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&bytes(headers[1]))
+        .unwrap();
+    assert_eq!(d.rejected, 1);
+    check(&d, headers[2]);
+    // With it (from a file): at the fingerprint header.
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .with_skeleton(c.skeleton.clone())
+        .decode_all(&bytes(headers[1]))
+        .unwrap();
+    assert_eq!(d.rejected, 0);
+    check(&d, headers[1]);
+    // From the start both forms are one header.
+    let d = decode(&packets.iter().collect::<Vec<_>>());
+    assert_eq!(d.rejected, 0);
+    assert_eq!(d.tracks, reference);
 }
 
 #[test]
@@ -481,4 +516,54 @@ fn a_shared_primitive_cache_changes_nothing() {
         .unwrap();
     assert_eq!(a.tracks, b.tracks);
     assert!(cache.bytes() > 0, "the cache was used");
+}
+
+/// What a default stream costs against the batch file at the same settings
+/// (intra period 1), per shared clip: headers (the first embeds the
+/// skeleton, repeats carry its fingerprint), framing, payload.
+#[test]
+fn stream_total_against_batch_total() {
+    let Some(data) = data() else { return };
+    let s = Settings::default().with_intra_period(1);
+    println!("| clip | raw B | batch total B | stream total B | CR batch | CR stream | ratio | headers B (first / repeats) | framing B | payload B |");
+    for (amc, asf) in common::all_shared_amc(&data) {
+        let c = common::load_amc_file(&amc, &asf);
+        let packets = stream(&c, &s, StreamConfig::default());
+        let batch = Encoder::new(Some(db()), s.clone())
+            .unwrap()
+            .encode(&c.skeleton, &c.motion)
+            .unwrap()
+            .bytes
+            .len();
+        let total: usize = packets.iter().map(|p| p.bytes.len()).sum();
+        let headers: Vec<usize> = packets
+            .iter()
+            .filter(|p| p.kind == PacketKind::Header)
+            .map(|p| p.bytes.len())
+            .collect();
+        let payload: usize = packets
+            .iter()
+            .filter(|p| p.kind == PacketKind::Segment)
+            .map(|p| {
+                let raw = mocap_codec::stream::packet::parse(&p.bytes, 1 << 20).unwrap();
+                mocap_codec::stream::packet::SegmentBody::parse(raw.body, usize::MAX, usize::MAX)
+                    .unwrap()
+                    .payload
+                    .len()
+            })
+            .sum();
+        let raw = c.motion.raw_bytes() as f64;
+        let ratio = (raw / total as f64) / (raw / batch as f64);
+        let h: usize = headers.iter().sum();
+        println!(
+            "| {} | {raw} | {batch} | {total} | {:.1} | {:.1} | {ratio:.3} | {h} ({} / {}) | {} | {payload} |",
+            c.name,
+            raw / batch as f64,
+            raw / total as f64,
+            headers.first().copied().unwrap_or(0),
+            headers.get(1..).unwrap_or(&[]).iter().sum::<usize>(),
+            total - h - payload,
+        );
+        assert!(ratio > 0.8, "{}: stream CR {ratio} of batch", c.name);
+    }
 }

@@ -131,6 +131,9 @@ pub(super) struct PeriodBuf {
 pub(super) struct Active<'d> {
     pub(super) header: Header,
     pub(super) header_body: Vec<u8>,
+    /// The header's other form (the skeleton embedded or by fingerprint),
+    /// once one has arrived and matched.
+    pub(super) header_alt: Option<Vec<u8>>,
     pub(super) skeleton: Skeleton,
     pub(super) layout: MixedLayout,
     pub(super) symbols: Symbols,
@@ -333,7 +336,9 @@ impl<'d> StreamDecoder<'d> {
         };
         n += self.ready.iter().map(period).sum::<usize>();
         if let Some(a) = &self.st {
-            n += std::mem::size_of::<Active<'_>>() + a.header_body.capacity();
+            n += std::mem::size_of::<Active<'_>>()
+                + a.header_body.capacity()
+                + a.header_alt.as_ref().map_or(0, Vec::capacity);
             n += a.skeleton.joints.len() * 256; // joints: names, channels, ASF fields
             n += a.clip.joints.len() * std::mem::size_of::<crate::core::params::JointParams>();
             n += a.pending.iter().map(period).sum::<usize>();
@@ -441,9 +446,25 @@ impl<'d> StreamDecoder<'d> {
     }
 
     fn on_header(&mut self, body: &[u8], seq: u64) -> Result<Accepted> {
-        if let Some(a) = &self.st {
-            if a.header_body == body {
+        if let Some(a) = &mut self.st {
+            if a.header_body == body || a.header_alt.as_deref() == Some(body) {
                 return Ok(Accepted::Header);
+            }
+            // The other form of the same header (skeleton embedded or by
+            // fingerprint): checked once, then known by its bytes.
+            if a.header_alt.is_none() {
+                let (c, m, per) = super::read_header_body(body)?;
+                let (_, m0, per0) = super::read_header_body(&a.header_body)?;
+                let parsed = container::read(c, Some(&a.skeleton), &self.limits)?;
+                let plain = |h: &Header| Header {
+                    skeleton_embedded: false,
+                    skeleton_bytes: 0,
+                    ..h.clone()
+                };
+                if m == m0 && per == per0 && plain(&parsed.header) == plain(&a.header) {
+                    a.header_alt = Some(body.to_vec());
+                    return Ok(Accepted::Header);
+                }
             }
             return Err(Error::Mismatch("stream header changed mid-stream".into()));
         }
@@ -472,6 +493,7 @@ impl<'d> StreamDecoder<'d> {
         self.st = Some(Active {
             header: h,
             header_body: body.to_vec(),
+            header_alt: None,
             skeleton: skel,
             layout,
             symbols,

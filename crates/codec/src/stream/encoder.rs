@@ -29,6 +29,11 @@ pub struct StreamConfig {
     pub joints_per_packet: usize,
     /// Repeat the header every this many periods (0: only at the start).
     pub header_interval: usize,
+    /// Embed the skeleton in every this-many-th header (0: only the first);
+    /// the others carry its fingerprint. A receiver that joins late takes
+    /// the skeleton from a file it has or from the next header that embeds
+    /// it. Ignored when the settings do not embed the skeleton at all.
+    pub skeleton_interval: usize,
 }
 
 impl Default for StreamConfig {
@@ -37,6 +42,7 @@ impl Default for StreamConfig {
             stream_id: 0,
             joints_per_packet: 0,
             header_interval: 32,
+            skeleton_interval: 8,
         }
     }
 }
@@ -75,6 +81,11 @@ pub struct StreamEncoder<'d> {
     /// Joint groups: skeleton joint index ranges.
     groups: Vec<std::ops::Range<usize>>,
     header_body: Vec<u8>,
+    /// The header with the skeleton's fingerprint instead of the skeleton
+    /// (repeated headers); `None` when the skeleton is never embedded.
+    header_ref_body: Option<Vec<u8>>,
+    /// Header packets written so far.
+    headers: usize,
     layout: MixedLayout,
     symbols: Symbols,
     scratch: Scratch,
@@ -150,6 +161,16 @@ impl<'d> StreamEncoder<'d> {
         let group_ranges = joint_groups(skeleton, config.joints_per_packet);
         let (container, _) = container::write(&header, skeleton, &[])?;
         let header_body = super::write_header_body(&container, models.fingerprint(), &config);
+        let header_ref_body = if header.skeleton_embedded {
+            let by_ref = container::Header {
+                skeleton_embedded: false,
+                ..header.clone()
+            };
+            let (c, _) = container::write(&by_ref, skeleton, &[])?;
+            Some(super::write_header_body(&c, models.fingerprint(), &config))
+        } else {
+            None
+        };
         let mut layout = MixedLayout::new();
         let symbols = register_static(&mut layout, models, db, &clip.db_map)?;
         Ok(StreamEncoder {
@@ -164,6 +185,8 @@ impl<'d> StreamEncoder<'d> {
             clip,
             groups: group_ranges,
             header_body,
+            header_ref_body,
+            headers: 0,
             layout,
             symbols,
             scratch: Scratch::default(),
@@ -232,7 +255,9 @@ impl<'d> StreamEncoder<'d> {
     pub fn state_bytes(&self) -> usize {
         let q = std::mem::size_of::<DQuat>();
         let v = std::mem::size_of::<DVec3>();
-        let mut n = std::mem::size_of::<Self>() + self.header_body.capacity();
+        let mut n = std::mem::size_of::<Self>()
+            + self.header_body.capacity()
+            + self.header_ref_body.as_ref().map_or(0, Vec::capacity);
         for j in &self.joints {
             n += std::mem::size_of::<JointEnc>()
                 + (j.rot_in.capacity() + j.rot_out.capacity()) * q
@@ -243,9 +268,18 @@ impl<'d> StreamEncoder<'d> {
     }
 
     /// The header packet (also sent before the first segment and every
-    /// `header_interval` periods). Takes a sequence number.
+    /// `header_interval` periods). Takes a sequence number. The first one,
+    /// and every `skeleton_interval`-th after it, embeds the skeleton (when
+    /// the settings embed it); the others carry its fingerprint.
     pub fn header_packet(&mut self) -> Packet {
-        self.packet(PacketKind::Header, self.header_body.clone(), 0..0, 0..0)
+        let every = self.config.skeleton_interval;
+        let full = self.headers == 0 || (every > 0 && self.headers % every == 0);
+        self.headers += 1;
+        let body = match &self.header_ref_body {
+            Some(r) if !full => r.clone(),
+            _ => self.header_body.clone(),
+        };
+        self.packet(PacketKind::Header, body, 0..0, 0..0)
     }
 
     fn packet(
