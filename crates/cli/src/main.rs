@@ -13,6 +13,7 @@ mod decode;
 mod encode;
 mod inspect;
 mod net;
+mod netbench;
 mod packets;
 mod simulate;
 mod train;
@@ -111,6 +112,9 @@ enum Cmd {
     /// Receive a packet stream over UDP, decode it live with per-second
     /// figures, and write the clip.
     Receive(net::ReceiveArgs),
+    /// Streams of a clip over loopback UDP into one receiver, end to end with
+    /// impairments: exact and concealed frames, latency, throughput, memory.
+    NetBench(netbench::NetBenchArgs),
     /// Compare a decoded clip with its original: rotation error per joint and
     /// joint position error.
     Compare(compare::CompareArgs),
@@ -157,6 +161,7 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::StreamBench(a) => bench::run(&a),
         Cmd::Send(a) => net::run_send(&a),
         Cmd::Receive(a) => net::run_receive(&a),
+        Cmd::NetBench(a) => netbench::run(&a),
         Cmd::Compare(a) => compare::run(&a),
         Cmd::View(c) => viewer_cmds::run_view(&c),
         Cmd::Plot(c) => viewer_cmds::run_plot(&c),

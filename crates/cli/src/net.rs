@@ -38,7 +38,7 @@ pub(crate) const ENVELOPE: usize = 8;
 const DEFAULT_DATAGRAM: usize = 1200;
 
 /// Wraps a packet in an envelope stamped now.
-fn envelope(packet: &[u8]) -> Vec<u8> {
+pub(crate) fn envelope(packet: &[u8]) -> Vec<u8> {
     let mut d = Vec::with_capacity(ENVELOPE + packet.len());
     d.extend_from_slice(&now_micros().to_le_bytes());
     d.extend_from_slice(packet);
@@ -46,7 +46,7 @@ fn envelope(packet: &[u8]) -> Vec<u8> {
 }
 
 /// Microseconds since the Unix epoch (0 if the clock is before it).
-fn now_micros() -> u64 {
+pub(crate) fn now_micros() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |d| u64::try_from(d.as_micros()).unwrap_or(u64::MAX))
@@ -108,14 +108,14 @@ pub(crate) struct SendArgs {
 }
 
 /// A packet and the number of frames captured when it was emitted.
-struct Timed {
-    packet: Packet,
-    at_frame: usize,
+pub(crate) struct Timed {
+    pub(crate) packet: Packet,
+    pub(crate) at_frame: usize,
 }
 
 /// Encodes the whole clip with `joints_per_packet`, noting when each packet
 /// left the encoder.
-fn encode(
+pub(crate) fn encode(
     c: &clip::Clip,
     db: Option<&mocap_codec::primitives::Database>,
     settings: &Settings,
@@ -381,7 +381,7 @@ pub(crate) struct ReceiveArgs {
 
 /// Latencies in buckets of about 1 % width: percentiles in fixed memory
 /// however many packets arrive.
-struct Histogram {
+pub(crate) struct Histogram {
     counts: Vec<u64>,
     total: u64,
 }
@@ -389,14 +389,14 @@ struct Histogram {
 impl Histogram {
     const BUCKETS: usize = 2400; // 1.01^2400 us: beyond any latency
 
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Histogram {
             counts: vec![0; Self::BUCKETS],
             total: 0,
         }
     }
 
-    fn add(&mut self, micros: u64) {
+    pub(crate) fn add(&mut self, micros: u64) {
         let b = ((micros.max(1) as f64).ln() / 1.01f64.ln()) as usize;
         if let Some(c) = self.counts.get_mut(b.min(Self::BUCKETS - 1)) {
             *c += 1;
@@ -405,7 +405,7 @@ impl Histogram {
     }
 
     /// The `q`-quantile in milliseconds (upper edge of its bucket).
-    fn quantile_ms(&self, q: f64) -> Option<f64> {
+    pub(crate) fn quantile_ms(&self, q: f64) -> Option<f64> {
         if self.total == 0 {
             return None;
         }

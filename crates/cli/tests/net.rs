@@ -203,3 +203,34 @@ fn garbage_datagrams_are_rejected_and_counted() {
     assert_eq!(value_after(&report, "frames:", "("), 3.0, "{report}");
     assert_eq!(value_after(&report, "frames:", "exact,"), 0.0, "{report}");
 }
+
+/// `net-bench`: several streams into one receiver over loopback, with loss
+/// and reordering; every frame arrives, and every joint-frame marked decoded
+/// equals the lossless decoding (the command fails otherwise).
+#[test]
+fn concurrent_streams_decode_exactly_outside_losses() {
+    let clip = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cmu/02_02.amc");
+    for (loss, reorder) in [("0", "0"), ("0.05", "0.05"), ("0.2", "0")] {
+        let out = ok(&[
+            "net-bench",
+            clip,
+            "--fast",
+            "--streams",
+            "3",
+            "--joints-per-packet",
+            "8",
+            "--loss",
+            loss,
+            "--reorder",
+            reorder,
+            "--seed",
+            "3",
+        ]);
+        assert_eq!(value(&out, "frames:"), 3.0 * 298.0, "{out}");
+        assert_eq!(value_after(&out, "frames:", "mismatched:"), 0.0, "{out}");
+        assert!(out.contains("3 streams (3 ended)"), "{out}");
+        if loss == "0" {
+            assert_eq!(value_after(&out, "frames:", "exact, "), 0.0, "{out}");
+        }
+    }
+}
