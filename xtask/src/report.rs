@@ -790,6 +790,10 @@ fn stream_table(t: &RatioTable) -> String {
             "CR payload",
             "batch payload B",
             "payload vs batch",
+            "first header B",
+            "batch total B",
+            "CR batch total",
+            "stream / batch CR total",
             "accel p99 ratio",
             "jump p99 (cm)",
             "jump max (cm)",
@@ -832,6 +836,10 @@ fn stream_table(t: &RatioTable) -> String {
                     "{:+.1} %",
                     100.0 * (z.payload as f64 / z.batch_payload.max(1) as f64 - 1.0)
                 ),
+                z.first_header.to_string(),
+                z.batch_total.to_string(),
+                format!("{:.1}", ratio(r.raw_bytes, z.batch_total)),
+                format!("{:.3}", z.batch_total as f64 / z.total().max(1) as f64),
             ];
             cells.extend(stream_smooth_cells(Some(&z.smooth)));
             tab.push(cells);
@@ -852,14 +860,16 @@ fn stream_table(t: &RatioTable) -> String {
     format!(
         "### Streaming\n\n\
          Streams of the clips at Table 1's t_L (`mocap_codec::stream`, S_M = {}, one packet per \
-         period, header repeated every 32 periods, skeleton embedded in each header). Intra period 1: \
+         period, header repeated every 32 periods; the first header and every 8th embeds the \
+         skeleton, the others carry its fingerprint). Intra period 1: \
          every packet decodes on its own; 0: segments predicted across packets as in batch coding \
          (a loss then drifts). Segment payloads are coded with the static stream models instead of \
          per-clip tables; framing is 2 sync bytes, kind, stream id, sequence number, length, frame \
-         and joint range, CRC32. CR = raw B / bytes; batch payload is `Encoder` with the same \
-         settings. Stream decoding equals batch decoding bit for bit (tested on every clip).\n\n{}\n\
+         and joint range, CRC32. CR = raw B / bytes; batch payload and batch total (the whole \
+         `.mcz` file, skeleton embedded) are `Encoder` with the same settings. Stream decoding equals batch decoding bit for bit (tested on every clip).\n\n{}\n\
          Loss: {} % of the segment packets dropped at random (seed {:#x}), intra period 1, {} joints \
-         per packet; concealed joint-frames interpolated or held; d = quaternion distance to the \
+         per packet; concealed joint-frames interpolated across the gap (cubic Hermite from the \
+         velocities before and after it) or extrapolated with a damped velocity; d = quaternion distance to the \
          original on the concealed joint-frames only; the smoothness columns are of the whole \
          decoding with concealment, against the original.\n\n{}\n",
         mocap_codec::Settings::default().segments.s_m,
@@ -1097,13 +1107,14 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
         for z in &r.stream.sizes {
             let _ = writeln!(
                 st,
-                "{} intra {} | packets {} | cr total {:.1} | cr payload {:.1} | batch cr {:.1} | {}",
+                "{} intra {} | packets {} | cr total {:.1} | cr payload {:.1} | batch cr {:.1} | batch cr total {:.1} | {}",
                 e.name,
                 z.intra_period,
                 z.packets,
                 ratio(r.raw_bytes, z.total()),
                 ratio(r.raw_bytes, z.payload),
                 ratio(r.raw_bytes, z.batch_payload),
+                ratio(r.raw_bytes, z.batch_total),
                 det_smooth(&z.smooth)
             );
         }

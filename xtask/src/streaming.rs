@@ -34,8 +34,13 @@ pub struct StreamSizes {
     pub framing: usize,
     /// Header and end packets.
     pub headers: usize,
+    /// The first header packet (the one that embeds the skeleton).
+    pub first_header: usize,
     /// Batch payload of the same settings.
     pub batch_payload: usize,
+    /// The whole batch file of the same settings (container header and
+    /// skeleton included).
+    pub batch_total: usize,
     /// Smoothness of the decoded stream (equal to the batch decoding of the
     /// same settings) against the original, seams every `S_M` frames.
     pub smooth: Smoothness,
@@ -118,7 +123,9 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
             payload: 0,
             framing: 0,
             headers: 0,
+            first_header: 0,
             batch_payload: 0,
+            batch_total: 0,
             smooth: Smoothness::default(),
         };
         for q in &p {
@@ -132,6 +139,9 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
                 row.payload += body.payload.len();
                 row.framing += q.bytes.len() - body.payload.len();
             } else {
+                if q.kind == PacketKind::Header && row.first_header == 0 {
+                    row.first_header = q.bytes.len();
+                }
                 row.headers += q.bytes.len();
             }
         }
@@ -139,11 +149,13 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
         // tracks stand for the stream's.
         row.batch_payload = if intra == 0 {
             row.smooth = smooth(clip, &batch.decoded, s.segments.s_m)?;
+            row.batch_total = batch.bytes.len();
             batch.report.payload_bytes
         } else {
             let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
                 .encode(&clip.skeleton, &clip.motion)?;
             row.smooth = smooth(clip, &enc.decoded, s.segments.s_m)?;
+            row.batch_total = enc.bytes.len();
             batch_tracks = Some(enc.decoded);
             enc.report.payload_bytes
         };

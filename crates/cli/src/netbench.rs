@@ -367,11 +367,18 @@ pub(crate) fn run(a: &NetBenchArgs) -> Result<()> {
         timed.len()
     );
 
-    // Every stream's datagrams, in sending order, with their due time.
-    let mut schedule: Vec<(usize, u32, usize)> = Vec::new();
+    // Every stream's datagrams, in sending order, with their due time (us).
+    // Independent captures do not close their periods on the same frame:
+    // stream k starts k / N of a period after stream 0, so N streams do not
+    // burst N packets at once (which a default-sized socket buffer would
+    // drop).
+    let period = settings.segments.s_m as f64;
+    let mut schedule: Vec<(u64, u32, usize)> = Vec::new();
     for id in 0..a.streams {
+        let offset = period * f64::from(id) / f64::from(a.streams);
         for (i, t) in timed.iter().enumerate() {
-            schedule.push((t.at_frame, id, i));
+            let due = (t.at_frame as f64 + offset) / fps * 1e6;
+            schedule.push((due as u64, id, i));
         }
     }
     schedule.sort_unstable();
@@ -423,7 +430,7 @@ pub(crate) fn run(a: &NetBenchArgs) -> Result<()> {
         };
         for &(at, id, i) in &schedule {
             if !a.fast {
-                let due = Duration::from_secs_f64(at as f64 / fps);
+                let due = Duration::from_micros(at);
                 if let Some(wait) = due.checked_sub(start.elapsed()) {
                     std::thread::sleep(wait);
                 }
@@ -473,6 +480,12 @@ pub(crate) fn run(a: &NetBenchArgs) -> Result<()> {
         "received:  {} datagrams, {} streams ({} ended), {} lost, {} late, {} rejected",
         m.datagrams, m.streams, m.ended, m.lost, m.late, m.garbage
     );
+    if m.datagrams < sent {
+        println!(
+            "warning:   {} datagrams sent were never received (socket buffer overflow)",
+            sent - m.datagrams
+        );
+    }
     println!(
         "frames:    {} of {} ({} exact, {} concealed); mismatched: {} joint-frames marked decoded \
          differ from the lossless decoding",
@@ -489,7 +502,8 @@ pub(crate) fn run(a: &NetBenchArgs) -> Result<()> {
     );
     let secs = m.elapsed.as_secs_f64().max(1e-9);
     println!(
-        "receiver:  {:.0} frames/s, {:.0} datagrams/s over {:.2} s; busy {:.1} % ({:.1} us per datagram); \
+        "receiver:  {:.0} frames/s, {:.0} datagrams/s over {:.2} s; busy {:.2} % ({:.1} us per datagram, \
+         with the exactness check); \
          state peak {} B ({} B per stream); peak RSS {}",
         m.frames as f64 / secs,
         m.datagrams as f64 / secs,
