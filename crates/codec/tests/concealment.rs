@@ -112,7 +112,6 @@ struct Clip {
     reference: Tracks,
     original: Tracks,
     pts_orig: Vec<Vec<DVec3>>,
-    pts_batch: Vec<Vec<DVec3>>,
 }
 
 fn prepare(c: Loaded) -> Clip {
@@ -126,14 +125,12 @@ fn prepare(c: Loaded) -> Clip {
     let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
     let cm = cm_per_unit(&s, &c.skeleton);
     let pts_orig = points_of_tracks(&c.skeleton, &original, cm).expect("points");
-    let pts_batch = points_of_tracks(&c.skeleton, &reference, cm).expect("points");
     Clip {
         c,
         packets,
         reference,
         original,
         pts_orig,
-        pts_batch,
     }
 }
 
@@ -173,7 +170,7 @@ fn measure(k: &Clip, loss: f64, seed: u64) -> Figures {
     }
     let cm = cm_per_unit(&Settings::default(), &k.c.skeleton);
     let pts = points_of_tracks(&k.c.skeleton, &d.tracks, cm).expect("points");
-    let concealed = |f: usize| d.status[f].iter().any(|s| *s == JointStatus::Concealed);
+    let concealed = |f: usize| d.status[f].contains(&JointStatus::Concealed);
     let mut fig = Figures {
         share: affected as f64 / total.max(1) as f64,
         max_d: worst,

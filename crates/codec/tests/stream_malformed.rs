@@ -368,6 +368,7 @@ fn a_late_join_without_segments_emits_no_frames() {
     let (_, m) = long_motion(100);
     let config = StreamConfig {
         header_interval: 2,
+        skeleton_interval: 1,
         ..StreamConfig::default()
     };
     let models = mocap_codec::stream::default_stream_models().unwrap();

@@ -257,15 +257,15 @@ fn conceal_track<T: Track>(before: &[T], after: &[T], frames: usize, zero: T, ou
     }
 }
 
+/// Per joint of a group, the decoded rotations and translations of the
+/// packet after a gap.
+pub(super) type After<'a> = (&'a [Vec<DQuat>], &'a [Vec<DVec3>]);
+
 /// Conceals every lost period of group `g` still pending, in order, across
 /// the run of lost periods: towards `next` (per group joint: the rotations
 /// and translations of the packet that follows) or, when `next` is `None`,
 /// by damped extrapolation of the motion before.
-pub(super) fn conceal_group(
-    a: &mut Active<'_>,
-    g: usize,
-    next: Option<(&[Vec<DQuat>], &[Vec<DVec3>])>,
-) -> Result<()> {
+pub(super) fn conceal_group(a: &mut Active<'_>, g: usize, next: Option<After<'_>>) -> Result<()> {
     let range = a.groups.get(g).cloned().unwrap_or(0..0);
     let s_m = a.header.s_m;
     let lost: Vec<usize> = a
