@@ -166,7 +166,10 @@ fn packet_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, s_m: 
         ),
         (
             "i2-t025",
-            Settings::default().with_t_l(0.025).with_s_m(s_m).with_intra_period(2),
+            Settings::default()
+                .with_t_l(0.025)
+                .with_s_m(s_m)
+                .with_intra_period(2),
             StreamConfig {
                 joints_per_packet: 3,
                 ..StreamConfig::default()
@@ -180,6 +183,7 @@ fn packet_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, s_m: 
     let config = StreamConfig {
         joints_per_packet: 2,
         header_interval: 2,
+        skeleton_interval: 2,
         stream_id: 3,
     };
     let packets = stream(skel, m, intra.clone(), config);
@@ -384,7 +388,12 @@ fn main() {
             c.put(
                 "container",
                 &format!("{tag}-t1"),
-                &encode(&parsed.skeleton, &m, Settings::default().with_t_l(0.01), false),
+                &encode(
+                    &parsed.skeleton,
+                    &m,
+                    Settings::default().with_t_l(0.01),
+                    false,
+                ),
             );
         }
     }

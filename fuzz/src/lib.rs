@@ -343,7 +343,9 @@ pub fn roundtrip_case(data: &[u8]) -> RoundtripCase {
     let b1 = data.get(1).copied().unwrap_or(0);
     let values = data.get(2..).unwrap_or(&[]);
     let t_l = 10f64.powf(-4.0 + 3.0 * f64::from(b0) / 255.0);
-    let mut settings = Settings::default().with_t_l(t_l).with_s_m(S_M[usize::from(b1 >> 4)]);
+    let mut settings = Settings::default()
+        .with_t_l(t_l)
+        .with_s_m(S_M[usize::from(b1 >> 4)]);
     settings.segments.rule = if b1 & 1 != 0 {
         Segmentation::ZeroCrossing
     } else {
@@ -407,7 +409,8 @@ pub fn check_roundtrip(case: &RoundtripCase) {
     let a = Tracks::from_motion(skel, &case.motion).expect("original tracks");
     let b = Tracks::from_motion(skel, &dec.motion).expect("decoded tracks");
     let cm = st
-        .thresholds.cm_per_unit
+        .thresholds
+        .cm_per_unit
         .or_else(|| skel.units.cm_per_unit())
         .unwrap_or(1.0);
     let defaults = Settings::default();
@@ -808,6 +811,8 @@ pub fn stream_case(data: &[u8]) -> StreamCase {
             stream_id: 0,
             joints_per_packet: usize::from(b0 & 7),
             header_interval: HEADER_INTERVAL[usize::from((b0 >> 3) & 7)],
+            // Every other header embeds the skeleton: both forms occur.
+            skeleton_interval: 2,
         },
         drop: u64::from_le_bytes(mask),
         drop_any: b0 & 0x40 != 0,
@@ -883,11 +888,27 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
     if let Some(s) = given {
         dec = dec.with_skeleton(s.clone());
     }
+    // Headers a decoder without the skeleton can start at: those that embed
+    // it (the others carry its fingerprint).
+    let header_ordinal = |seq: u64| {
+        packets
+            .iter()
+            .filter(|p| p.kind == PacketKind::Header && p.seq < seq)
+            .count()
+    };
+    let usable = |p: &Packet| {
+        let every = sc.config.skeleton_interval;
+        let k = header_ordinal(p.seq);
+        p.kind == PacketKind::Header && (given.is_some() || k == 0 || (every > 0 && k % every == 0))
+    };
+    let mut joined_yet = false;
     let mut out = Pulled::keeping();
     for p in &kept {
         for _ in 0..1 + usize::from(sc.duplicate) {
-            if let Err(e) = dec.push_packet(&p.bytes) {
-                panic!("packet {} ({:?}) refused: {e}", p.seq, p.kind);
+            match dec.push_packet(&p.bytes) {
+                Ok(_) => joined_yet |= p.kind == PacketKind::Header,
+                Err(mocap_codec::Error::SkeletonRequired(_)) if !joined_yet && !usable(p) => {}
+                Err(e) => panic!("packet {} ({:?}) refused: {e}", p.seq, p.kind),
             }
             out.pull(&mut dec);
         }
@@ -904,7 +925,7 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
         assert_eq!(out.frames.len(), frames, "frame count");
         assert_eq!(out.frames.first().map_or(0, |f| f.index), 0, "first frame");
     }
-    if !kept.iter().any(|p| p.kind == PacketKind::Header) {
+    if !kept.iter().any(|p| usable(p)) {
         assert!(out.frames.is_empty(), "frames without a header");
     }
     if let Some(last) = out.frames.last() {
@@ -915,10 +936,7 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
     }
     // Which (frame, joint) a kept segment packet carried (segments before
     // the first kept header cannot be decoded).
-    let joined = kept
-        .iter()
-        .find(|p| p.kind == PacketKind::Header)
-        .map_or(u64::MAX, |p| p.seq);
+    let joined = kept.iter().find(|p| usable(p)).map_or(u64::MAX, |p| p.seq);
     let carried = |f: usize, j: usize| {
         kept.iter().any(|p| {
             p.kind == PacketKind::Segment
