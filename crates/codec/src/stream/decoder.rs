@@ -30,8 +30,10 @@ use super::segment::{account_losses, commit_segment, decode_segment, validate_se
 pub enum JointStatus {
     /// Decoded from its packet: exactly what the encoder reconstructed.
     Decoded,
-    /// Its packet was lost or damaged: interpolated between the neighbouring
-    /// decoded frames (when the next packet is intra) or held.
+    /// Its packet was lost or damaged: interpolated across the gap from the
+    /// decoded motion on both sides (cubic Hermite), or, with nothing known
+    /// after it, extrapolated from the motion before it with a decaying
+    /// velocity.
     Concealed,
     /// Decoded, but predicted from concealed frames (only when
     /// `intra_period != 1`): approximate until the next intra segment.

@@ -265,9 +265,8 @@ pub(super) fn commit_segment(
             .get(idx - 1)
             .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
     if prev_lost {
-        // Interpolate the lost frames into this packet's (when it is not
-        // intra it was predicted from a hold, and still starts where the
-        // motion went on).
+        // Interpolate the lost frames into this packet's: the curve joins
+        // what is shown next, intra or drifted alike.
         conceal_group(a, g, Some((&rot[..], &trans[..])))?;
     }
     let pb = a
