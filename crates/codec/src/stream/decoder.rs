@@ -30,8 +30,10 @@ use super::segment::{account_losses, commit_segment, decode_segment, validate_se
 pub enum JointStatus {
     /// Decoded from its packet: exactly what the encoder reconstructed.
     Decoded,
-    /// Its packet was lost or damaged: interpolated between the neighbouring
-    /// decoded frames (when the next packet is intra) or held.
+    /// Its packet was lost or damaged: interpolated across the gap from the
+    /// decoded motion on both sides (cubic Hermite), or, with nothing known
+    /// after it, extrapolated from the motion before it with a decaying
+    /// velocity.
     Concealed,
     /// Decoded, but predicted from concealed frames (only when
     /// `intra_period != 1`): approximate until the next intra segment.
@@ -131,6 +133,9 @@ pub(super) struct PeriodBuf {
 pub(super) struct Active<'d> {
     pub(super) header: Header,
     pub(super) header_body: Vec<u8>,
+    /// The header's other form (the skeleton embedded or by fingerprint),
+    /// once one has arrived and matched.
+    pub(super) header_alt: Option<Vec<u8>>,
     pub(super) skeleton: Skeleton,
     pub(super) layout: MixedLayout,
     pub(super) symbols: Symbols,
@@ -143,7 +148,8 @@ pub(super) struct Active<'d> {
     pub(super) pending: VecDeque<PeriodBuf>,
     /// Period of `pending[0]`.
     pub(super) base: usize,
-    /// Per joint: last two finalized frames (the prediction state).
+    /// Per joint: the last finalized frames (the last two are the
+    /// prediction state, the rest serve concealment).
     pub(super) last_rot: Vec<Vec<DQuat>>,
     pub(super) last_trans: Vec<Vec<DVec3>>,
     /// Per joint: predicted from concealed frames since the last intra segment.
@@ -332,11 +338,13 @@ impl<'d> StreamDecoder<'d> {
         };
         n += self.ready.iter().map(period).sum::<usize>();
         if let Some(a) = &self.st {
-            n += std::mem::size_of::<Active<'_>>() + a.header_body.capacity();
+            n += std::mem::size_of::<Active<'_>>()
+                + a.header_body.capacity()
+                + a.header_alt.as_ref().map_or(0, Vec::capacity);
             n += a.skeleton.joints.len() * 256; // joints: names, channels, ASF fields
             n += a.clip.joints.len() * std::mem::size_of::<crate::core::params::JointParams>();
             n += a.pending.iter().map(period).sum::<usize>();
-            n += a.last_rot.len() * 2 * q + a.last_trans.len() * 2 * v;
+            n += (a.last_rot.len() * q + a.last_trans.len() * v) * super::loss::HISTORY;
         }
         n
     }
@@ -440,9 +448,25 @@ impl<'d> StreamDecoder<'d> {
     }
 
     fn on_header(&mut self, body: &[u8], seq: u64) -> Result<Accepted> {
-        if let Some(a) = &self.st {
-            if a.header_body == body {
+        if let Some(a) = &mut self.st {
+            if a.header_body == body || a.header_alt.as_deref() == Some(body) {
                 return Ok(Accepted::Header);
+            }
+            // The other form of the same header (skeleton embedded or by
+            // fingerprint): checked once, then known by its bytes.
+            if a.header_alt.is_none() {
+                let (c, m, per) = super::read_header_body(body)?;
+                let (_, m0, per0) = super::read_header_body(&a.header_body)?;
+                let parsed = container::read(c, Some(&a.skeleton), &self.limits)?;
+                let plain = |h: &Header| Header {
+                    skeleton_embedded: false,
+                    skeleton_bytes: 0,
+                    ..h.clone()
+                };
+                if m == m0 && per == per0 && plain(&parsed.header) == plain(&a.header) {
+                    a.header_alt = Some(body.to_vec());
+                    return Ok(Accepted::Header);
+                }
             }
             return Err(Error::Mismatch("stream header changed mid-stream".into()));
         }
@@ -471,6 +495,7 @@ impl<'d> StreamDecoder<'d> {
         self.st = Some(Active {
             header: h,
             header_body: body.to_vec(),
+            header_alt: None,
             skeleton: skel,
             layout,
             symbols,
