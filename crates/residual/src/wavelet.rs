@@ -191,34 +191,61 @@ impl Workspace {
 
 /// Whole-sample-symmetric lifting step on the odd positions:
 /// `x[2i+1] += c * (x[2i] + x[2i+2])`, with `x[n] := x[n-2]` at the right edge.
+///
+/// The edge is handled outside the loop so the inner loop has no branch; the
+/// arithmetic per sample is the same, so are the bits.
 fn lift_odd(x: &mut [f64], c: f64) {
     let n = x.len();
-    let mut i = 1;
-    while i < n {
-        let l = x[i - 1];
-        let r = if i + 1 < n { x[i + 1] } else { l };
-        x[i] += c * (l + r);
-        i += 2;
+    if n < 2 {
+        return;
+    }
+    // Interior odd positions 1, 3, ... with a right neighbour.
+    let inner = (n - 1) / 2;
+    let body = &mut x[..2 * inner + 1];
+    for k in 0..inner {
+        let i = 2 * k + 1;
+        let (l, r) = (body[i - 1], body[i + 1]);
+        body[i] += c * (l + r);
+    }
+    if n % 2 == 0 {
+        let l = x[n - 2];
+        x[n - 1] += c * (l + l);
     }
 }
 
 /// Whole-sample-symmetric lifting step on the even positions:
 /// `x[2i] += c * (x[2i-1] + x[2i+1])`, with `x[-1] := x[1]` and `x[n] := x[n-2]`.
-/// Requires `x.len() >= 2`.
+/// Requires `x.len() >= 2`. Edges outside the loop, as in [`lift_odd`].
 fn lift_even(x: &mut [f64], c: f64) {
     let n = x.len();
-    let mut i = 0;
-    while i < n {
-        let l = if i >= 1 { x[i - 1] } else { x[i + 1] };
-        let r = if i + 1 < n { x[i + 1] } else { l };
-        x[i] += c * (l + r);
-        i += 2;
+    if n < 2 {
+        return;
+    }
+    let first = x[1];
+    x[0] += c * (first + first);
+    // Interior even positions 2, 4, ... with a right neighbour.
+    let inner = n / 2;
+    let body = &mut x[..2 * inner];
+    for k in 1..inner {
+        let i = 2 * k;
+        let (l, r) = (body[i - 1], body[i + 1]);
+        body[i] += c * (l + r);
+    }
+    // The last even position when it has no right neighbour (odd n >= 3).
+    if n % 2 == 1 {
+        let l = x[n - 2];
+        x[n - 1] += c * (l + l);
     }
 }
 
 fn scale(x: &mut [f64], even: impl Fn(f64) -> f64, odd: impl Fn(f64) -> f64) {
-    for (i, v) in x.iter_mut().enumerate() {
-        *v = if i % 2 == 0 { even(*v) } else { odd(*v) };
+    let mut pairs = x.chunks_exact_mut(2);
+    for p in &mut pairs {
+        p[0] = even(p[0]);
+        p[1] = odd(p[1]);
+    }
+    if let [v] = pairs.into_remainder() {
+        *v = even(*v);
     }
 }
 
@@ -404,6 +431,44 @@ pub fn inverse_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lifting steps as first written (one branch per sample): the
+    /// branch-free ones must give the same bits.
+    fn lift_odd_reference(x: &mut [f64], c: f64) {
+        let n = x.len();
+        let mut i = 1;
+        while i < n {
+            let l = x[i - 1];
+            let r = if i + 1 < n { x[i + 1] } else { l };
+            x[i] += c * (l + r);
+            i += 2;
+        }
+    }
+
+    fn lift_even_reference(x: &mut [f64], c: f64) {
+        let n = x.len();
+        let mut i = 0;
+        while i < n {
+            let l = if i >= 1 { x[i - 1] } else { x[i + 1] };
+            let r = if i + 1 < n { x[i + 1] } else { l };
+            x[i] += c * (l + r);
+            i += 2;
+        }
+    }
+
+    #[test]
+    fn lifting_matches_the_reference_bit_for_bit() {
+        for n in 2..70 {
+            let x = signal(n, n as u64);
+            let (mut a, mut b) = (x.clone(), x.clone());
+            lift_odd(&mut a, CDF97_ALPHA);
+            lift_odd_reference(&mut b, CDF97_ALPHA);
+            lift_even(&mut a, CDF97_BETA);
+            lift_even_reference(&mut b, CDF97_BETA);
+            let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "n {n}");
+        }
+    }
 
     const WAVELETS: [Wavelet; 2] = [Wavelet::Cdf97, Wavelet::Cdf53];
 
