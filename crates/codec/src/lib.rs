@@ -69,7 +69,7 @@ pub use crate::core::params::ClipInfo;
 pub use crate::core::report::{JointReport, JointStats, WorstErrors};
 pub use crate::core::symbols::database_map;
 pub use crate::core::tally::SymbolKind;
-pub use batch::decoder::{Decoded, Decoder};
+pub use batch::decoder::{Decoded, DecodedTracks, Decoder};
 pub use batch::encoder::{Encoded, Encoder, Report};
 pub use cache::PrimitiveCache;
 pub use error::{Error, Result};

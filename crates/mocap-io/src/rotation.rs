@@ -57,7 +57,30 @@ pub fn angle_between(q1: DQuat, q2: DQuat) -> f64 {
 /// Returns `x + 2*pi*k` closest to `h`.
 fn wrap_to(x: f64, h: f64) -> f64 {
     let tau = std::f64::consts::TAU;
-    x + tau * ((h - x) / tau).round()
+    x + tau * round((h - x) / tau)
+}
+
+/// `v.round()` (half away from zero), the same value and sign of zero for
+/// every input, without the library call `f64::round` compiles to on
+/// targets without a rounding instruction (baseline x86-64), which took
+/// 10 % of the Euler back-conversion.
+#[inline]
+fn round(v: f64) -> f64 {
+    // From 2^52 on every f64 is an integer; NaN and infinities fail the test too.
+    if !(v.abs() < 4_503_599_627_370_496.0) {
+        return v;
+    }
+    // Truncation and the fraction are exact in this range, so is `t +- 1`.
+    let t = (v as i64) as f64;
+    let d = v - t;
+    let r = if d >= 0.5 {
+        t + 1.0
+    } else if d <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    };
+    r.copysign(v)
 }
 
 fn mat(q: DQuat) -> [[f64; 3]; 3] {
@@ -299,6 +322,43 @@ pub const AXIS_ORDERS: [[Axis; 3]; 6] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_is_f64_round() {
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..20000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let x = f64::from_bits(s);
+            vals.push(x);
+            vals.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
+        }
+        for v in vals {
+            if v.is_nan() {
+                assert!(round(v).is_nan());
+            } else {
+                assert_eq!(round(v).to_bits(), v.round().to_bits(), "{v:e}");
+            }
+        }
+    }
 
     #[test]
     fn conventions_are_reverses() {

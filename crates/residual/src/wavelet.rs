@@ -192,49 +192,45 @@ impl Workspace {
 /// Whole-sample-symmetric lifting step on the odd positions:
 /// `x[2i+1] += c * (x[2i] + x[2i+2])`, with `x[n] := x[n-2]` at the right edge.
 ///
-/// The edge is handled outside the loop so the inner loop has no branch; the
-/// arithmetic per sample is the same, so are the bits.
+/// Walks (odd, next even) pairs carrying the left neighbour, so the loop has
+/// neither a branch nor a bounds check per sample; the arithmetic per sample
+/// is the same as the plain indexed loop, so are the bits.
 fn lift_odd(x: &mut [f64], c: f64) {
-    let n = x.len();
-    if n < 2 {
+    let Some((first, rest)) = x.split_first_mut() else {
         return;
+    };
+    let mut l = *first;
+    let mut pairs = rest.chunks_exact_mut(2);
+    for p in &mut pairs {
+        let r = p[1];
+        p[0] += c * (l + r);
+        l = r;
     }
-    // Interior odd positions 1, 3, ... with a right neighbour.
-    let inner = (n - 1) / 2;
-    let body = &mut x[..2 * inner + 1];
-    for k in 0..inner {
-        let i = 2 * k + 1;
-        let (l, r) = (body[i - 1], body[i + 1]);
-        body[i] += c * (l + r);
-    }
-    if n % 2 == 0 {
-        let l = x[n - 2];
-        x[n - 1] += c * (l + l);
+    // Even length: the last odd position has no right neighbour.
+    if let [odd] = pairs.into_remainder() {
+        *odd += c * (l + l);
     }
 }
 
 /// Whole-sample-symmetric lifting step on the even positions:
 /// `x[2i] += c * (x[2i-1] + x[2i+1])`, with `x[-1] := x[1]` and `x[n] := x[n-2]`.
-/// Requires `x.len() >= 2`. Edges outside the loop, as in [`lift_odd`].
+/// Lengths below 2 are left unchanged. Pairs as in [`lift_odd`].
 fn lift_even(x: &mut [f64], c: f64) {
-    let n = x.len();
-    if n < 2 {
+    if x.len() < 2 {
         return;
     }
     let first = x[1];
     x[0] += c * (first + first);
-    // Interior even positions 2, 4, ... with a right neighbour.
-    let inner = n / 2;
-    let body = &mut x[..2 * inner];
-    for k in 1..inner {
-        let i = 2 * k;
-        let (l, r) = (body[i - 1], body[i + 1]);
-        body[i] += c * (l + r);
+    let mut l = first;
+    let mut pairs = x[2..].chunks_exact_mut(2);
+    for p in &mut pairs {
+        let r = p[1];
+        p[0] += c * (l + r);
+        l = r;
     }
-    // The last even position when it has no right neighbour (odd n >= 3).
-    if n % 2 == 1 {
-        let l = x[n - 2];
-        x[n - 1] += c * (l + l);
+    // Odd length: the last even position has no right neighbour.
+    if let [even] = pairs.into_remainder() {
+        *even += c * (l + l);
     }
 }
 

@@ -32,10 +32,38 @@ pub struct Decoded {
     pub joints: Vec<JointStats>,
 }
 
+/// A clip decoded to quaternion tracks only: [`Decoded`] without the
+/// conversion to Euler channel values, which costs more than the rest of
+/// decoding and which a renderer does not need.
+#[derive(Debug, Clone)]
+pub struct DecodedTracks {
+    /// The container header.
+    pub header: Header,
+    /// The skeleton.
+    pub skeleton: Skeleton,
+    /// Rotation and translation tracks as decoded (the same values as
+    /// [`Decoded::tracks`]).
+    pub tracks: Tracks,
+    /// What each joint's stream held, in skeleton joint order.
+    pub joints: Vec<JointStats>,
+}
+
+impl DecodedTracks {
+    /// The motion in the skeleton's own DOFs (what [`Decoder::decode`]
+    /// returns beside the tracks).
+    ///
+    /// # Errors
+    /// When a joint's rotation channels cannot be converted back.
+    pub fn motion(&self) -> Result<Motion> {
+        self.header.motion(&self.skeleton, &self.tracks, 0)
+    }
+}
+
 /// Decodes containers written by [`Encoder`](crate::Encoder).
 #[derive(Debug, Clone)]
 pub struct Decoder<'a> {
     db: Option<&'a Database>,
+    cache: Option<&'a PrimitiveCache>,
     limits: Limits,
 }
 
@@ -44,8 +72,19 @@ impl<'a> Decoder<'a> {
     pub fn new(db: Option<&'a Database>) -> Self {
         Decoder {
             db,
+            cache: None,
             limits: Limits::default(),
         }
+    }
+
+    /// Uses `cache` for the database's primitives stretched to a segment
+    /// length, so decoding many clips (or seeking in one) resamples each
+    /// primitive once. Used only for streams with that database and `S_M`
+    /// equal to its length; otherwise each decode fills a cache of its own.
+    #[must_use]
+    pub fn with_cache(mut self, cache: &'a PrimitiveCache) -> Self {
+        self.cache = Some(cache);
+        self
     }
 
     /// Sets the limits applied to untrusted streams.
@@ -55,9 +94,28 @@ impl<'a> Decoder<'a> {
         self
     }
 
-    /// Decodes a container. `skeleton` is needed only for streams that do
-    /// not embed theirs.
+    /// Decodes a container to tracks and channel values. `skeleton` is
+    /// needed only for streams that do not embed theirs.
     pub fn decode(&self, bytes: &[u8], skeleton: Option<&Skeleton>) -> Result<Decoded> {
+        let d = self.decode_tracks(bytes, skeleton)?;
+        let motion = d.motion()?;
+        Ok(Decoded {
+            header: d.header,
+            skeleton: d.skeleton,
+            tracks: d.tracks,
+            motion,
+            joints: d.joints,
+        })
+    }
+
+    /// Decodes a container to quaternion tracks only (no Euler channel
+    /// values; see [`DecodedTracks`]). `skeleton` as for
+    /// [`decode`](Self::decode).
+    pub fn decode_tracks(
+        &self,
+        bytes: &[u8],
+        skeleton: Option<&Skeleton>,
+    ) -> Result<DecodedTracks> {
         let parsed = container::read(bytes, skeleton, &self.limits)?;
         let h = parsed.header;
         let skel = parsed.skeleton;
@@ -82,11 +140,19 @@ impl<'a> Decoder<'a> {
             rotations: vec![Vec::new(); skel.joints.len()],
             translations: vec![Vec::new(); skel.joints.len()],
         };
-        // Filled lazily, dropped with this call.
-        let cache = db.map(|d| PrimitiveCache::new(d, h.s_m));
+        let own;
+        let cache = match (db, self.cache) {
+            (Some(d), Some(c)) if c.serves(d) && c.len() == h.s_m => Some(c),
+            (Some(d), _) => {
+                // Filled lazily, dropped with this call.
+                own = PrimitiveCache::new(d, h.s_m);
+                Some(&own)
+            }
+            (None, _) => None,
+        };
         let seg = SegmentDecoder {
             clip: &clip,
-            cache: cache.as_ref(),
+            cache,
             symbols: &symbols,
         };
         let mut sc = SegScratch::default();
@@ -102,12 +168,10 @@ impl<'a> Decoder<'a> {
             }
         }
         dec.finish()?;
-        let motion = h.motion(&skel, &tracks, 0)?;
-        Ok(Decoded {
+        Ok(DecodedTracks {
             header: h,
             skeleton: skel,
             tracks,
-            motion,
             joints: stats,
         })
     }

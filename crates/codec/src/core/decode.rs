@@ -7,9 +7,7 @@ use mocap_residual::Workspace;
 
 use crate::cache::PrimitiveCache;
 use crate::core::params::{ClipParams, RotParams};
-use crate::core::predict::{
-    apply_rotation, predict_rotation_with, predict_translation, Predictor, SeamBlend,
-};
+use crate::core::predict::{exp, predict_rotation_with, predict_translation, Predictor, SeamBlend};
 use crate::core::report::JointStats;
 use crate::core::symbols::Symbols;
 use crate::error::{Error, Result};
@@ -18,13 +16,38 @@ use crate::error::{Error, Result};
 #[derive(Debug, Default)]
 pub(crate) struct SegScratch {
     ws: Workspace,
+    /// Segment length `weights` and `classes` were computed for: they depend
+    /// only on it (the residual coder is the same for every clip), and
+    /// almost every segment has `S_M` frames.
+    band_len: Option<usize>,
     weights: Vec<f64>,
     classes: Vec<u8>,
     pred: Vec<DQuat>,
     res: Vec<f64>,
     q: Vec<i32>,
-    out: Vec<DQuat>,
     tpred: Vec<DVec3>,
+}
+
+impl SegScratch {
+    /// Makes `classes` and `weights` those of a `len`-frame segment.
+    fn bands(&mut self, coder: &mocap_residual::ResidualCoder, len: usize) {
+        if self.band_len != Some(len) {
+            coder.classes(len, &mut self.classes);
+            coder.weights(len, &mut self.weights);
+            self.band_len = Some(len);
+        }
+    }
+
+    /// Mutable access to the quantized coefficients (for a caller that
+    /// stores them and decodes them later).
+    pub(crate) fn coefficients_mut(&mut self) -> &mut Vec<i32> {
+        &mut self.q
+    }
+
+    /// The decoded residual.
+    pub(crate) fn residual(&self) -> &[f64] {
+        &self.res
+    }
 }
 
 /// Decodes segments of a clip: its constants, the primitive cache, the
@@ -33,6 +56,18 @@ pub(crate) struct SegmentDecoder<'a, 'd> {
     pub(crate) clip: &'a ClipParams<'d>,
     pub(crate) cache: Option<&'a PrimitiveCache>,
     pub(crate) symbols: &'a Symbols,
+}
+
+/// The head of a rotation segment as the stream states it: predictor,
+/// whether the seam blend applies and the residual's quantizer step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RotHead {
+    /// The predictor.
+    pub(crate) kind: Predictor,
+    /// Seam blend frames applied (0 where the stream turned it off).
+    pub(crate) blend: usize,
+    /// Quantizer step when a residual follows.
+    pub(crate) step: Option<f64>,
 }
 
 impl SegmentDecoder<'_, '_> {
@@ -45,22 +80,56 @@ impl SegmentDecoder<'_, '_> {
         dec: &mut MixedDecoder<'_>,
         j: usize,
         len: usize,
-        (prev, prev2): (DQuat, DQuat),
+        prev: (DQuat, DQuat),
         blend: usize,
         sc: &mut SegScratch,
         st: &mut JointStats,
         track: &mut Vec<DQuat>,
     ) -> Result<()> {
-        let (name, rot) = match self.clip.joints.get(j) {
-            Some(p) => (&p.name, p.rot.as_ref()),
-            None => (&String::new(), None),
-        };
-        let rot: &RotParams = rot.ok_or_else(|| {
-            Error::malformed_at(
+        let head = self.rotation_head(dec, j, blend, || prev.0 == prev.1)?;
+        if let Some(step) = head.step {
+            st.residual_segments += 1;
+            self.read_coefficients(dec, self.symbols.rot, len, sc)?;
+            st.nonzero += sc.q.iter().filter(|v| **v != 0).count();
+            self.dequantize(len, step, sc)?;
+        }
+        st.segments += 1;
+        if matches!(head.kind, Predictor::Primitive(_) | Predictor::Anchored(_)) {
+            st.primitive_segments += 1;
+        }
+        self.rotation_frames(j, &head, len, prev, 0..len, sc, track)
+    }
+
+    /// The rotation parameters of joint `j` (an error for a joint without
+    /// rotation DOFs).
+    fn rot_params(&self, j: usize) -> Result<(&str, &RotParams)> {
+        match self.clip.joints.get(j) {
+            Some(p) => match p.rot.as_ref() {
+                Some(r) => Ok((&p.name, r)),
+                None => Err(Error::malformed_at(
+                    "rotation segment of a joint without rotation DOFs",
+                    format!("rotation segment of a joint without rotation DOFs: joint {j}"),
+                )),
+            },
+            None => Err(Error::malformed_at(
                 "rotation segment of a joint without rotation DOFs",
                 format!("rotation segment of a joint without rotation DOFs: joint {j}"),
-            )
-        })?;
+            )),
+        }
+    }
+
+    /// Reads the head of a rotation segment of joint `j` (mode, primitive
+    /// id, blend flag, step index), `blend` frames blended unless the stream
+    /// says otherwise; `prev_equal` (whether the last two decoded frames are
+    /// equal) is asked only where a blend flag may follow.
+    pub(crate) fn rotation_head(
+        &self,
+        dec: &mut MixedDecoder<'_>,
+        j: usize,
+        blend: usize,
+        prev_equal: impl FnOnce() -> bool,
+    ) -> Result<RotHead> {
+        let (name, rot) = self.rot_params(j)?;
         let mode = dec.next(self.symbols.mode)?;
         let kind = match mode / 2 {
             0 => Predictor::Hold,
@@ -84,71 +153,140 @@ impl SegmentDecoder<'_, '_> {
         };
         // The mirror of the encoder: a hold after a hold is unblended and
         // sends no flag; any other blended segment says whether it is.
-        let mut blend = SeamBlend::new(blend, prev, prev2);
-        let still_hold = prev == prev2 && mode == Predictor::Hold.mode(false);
-        if blend.frames() > 0 && (still_hold || dec.next(self.symbols.blend)? == 1) {
-            blend = SeamBlend::new(0, prev, prev2);
-        }
-        let db_joint = self.clip.db_joint(rot);
-        let prim = match (kind, db_joint) {
-            (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) => {
-                Some(db.primitive(k, id as usize).ok_or_else(|| {
-                    Error::malformed_at(
-                        "primitive id out of range",
-                        format!("primitive id out of range: id {id} on joint `{name}`"),
-                    )
-                })?)
+        let mut blend = blend;
+        if blend > 0 {
+            let hold_plain = mode == Predictor::Hold.mode(false);
+            if (hold_plain && prev_equal()) || dec.next(self.symbols.blend)? == 1 {
+                blend = 0;
             }
-            _ => None,
-        };
-        let resampled = match (kind, db_joint, self.cache) {
-            (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k)), Some(c))
-                if c.len() == len =>
-            {
-                c.get(db, k, id as usize)?
-            }
-            _ => None,
-        };
-        predict_rotation_with(kind, prev, prev2, prim, resampled, len, &mut sc.pred)?;
-        st.segments += 1;
-        if prim.is_some() {
-            st.primitive_segments += 1;
         }
-        if mode % 2 == 1 {
-            st.residual_segments += 1;
+        if let (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) =
+            (kind, self.clip.db_joint(rot))
+        {
+            if db.primitive(k, id as usize).is_none() {
+                return Err(Error::malformed_at(
+                    "primitive id out of range",
+                    format!("primitive id out of range: id {id} on joint `{name}`"),
+                ));
+            }
+        }
+        let step = if mode % 2 == 1 {
             let k = dec.next(self.symbols.step)?;
-            let step = rot.grid.step(k).ok_or_else(|| {
+            Some(rot.grid.step(k).ok_or_else(|| {
                 Error::malformed_at(
                     "step index outside the grid",
                     format!("step index outside the grid: index {k}"),
                 )
-            })?;
-            self.coefficients(dec, self.symbols.rot, len, step, sc)?;
-            st.nonzero += sc.q.iter().filter(|v| **v != 0).count();
-            apply_rotation(&sc.pred, &sc.res, &rot.dofs, &mut sc.out);
+            })?)
         } else {
-            sc.out.clear();
-            sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+            None
+        };
+        Ok(RotHead { kind, blend, step })
+    }
+
+    /// Appends frames `want` of the rotation segment of `len` frames of joint
+    /// `j` with head `head`, predicted from the last two decoded frames
+    /// `prev`; a residual must be in `sc.res` (see
+    /// [`dequantize`](Self::dequantize)). Frames are computed one by one, so
+    /// any subrange has the bits of the whole segment.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn rotation_frames(
+        &self,
+        j: usize,
+        head: &RotHead,
+        len: usize,
+        (prev, prev2): (DQuat, DQuat),
+        want: std::ops::Range<usize>,
+        sc: &mut SegScratch,
+        track: &mut Vec<DQuat>,
+    ) -> Result<()> {
+        let (_, rot) = self.rot_params(j)?;
+        let kind = head.kind;
+        let db_joint = self.clip.db_joint(rot);
+        let prim = match (kind, db_joint) {
+            (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) => {
+                db.primitive(k, id as usize)
+            }
+            _ => None,
+        };
+        // A hold predicts `prev` on every frame: no prediction buffer.
+        let hold = kind == Predictor::Hold;
+        if !hold {
+            let resampled = match (kind, db_joint, self.cache) {
+                (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k)), Some(c))
+                    if c.len() == len =>
+                {
+                    c.get(db, k, id as usize)?
+                }
+                _ => None,
+            };
+            predict_rotation_with(kind, prev, prev2, prim, resampled, len, &mut sc.pred)?;
         }
-        blend.apply_all(&mut sc.out, &rot.dofs);
-        track.extend_from_slice(&sc.out);
+        let want = want.start.min(len)..want.end.min(len);
+        let dofs = &rot.dofs;
+        // Decoded straight into the track; the blend then rewrites its first
+        // frames in place.
+        let start = track.len();
+        if head.step.is_some() {
+            // The arithmetic of `apply_rotation`, per frame.
+            let res = sc.res.chunks_exact(3).take(len);
+            if hold {
+                track.extend(
+                    res.skip(want.start)
+                        .take(want.len())
+                        .map(|r| dofs.project(prev * exp(DVec3::new(r[0], r[1], r[2])))),
+                );
+            } else {
+                track.extend(
+                    sc.pred
+                        .iter()
+                        .zip(res)
+                        .skip(want.start)
+                        .take(want.len())
+                        .map(|(p, r)| dofs.project(*p * exp(DVec3::new(r[0], r[1], r[2])))),
+                );
+            }
+        } else if hold {
+            // Every frame is the same projection: computed once.
+            let q = dofs.project(prev);
+            track.extend(std::iter::repeat(q).take(want.len()));
+        } else {
+            track.extend(
+                sc.pred
+                    .iter()
+                    .skip(want.start)
+                    .take(want.len())
+                    .map(|p| dofs.project(*p)),
+            );
+        }
+        if head.blend > want.start {
+            let blend = SeamBlend::new(head.blend, prev, prev2);
+            for (f, q) in (want.start..).zip(&mut track[start..]) {
+                *q = blend.apply(f, *q, dofs);
+            }
+        }
         Ok(())
     }
 
-    /// Reads a block of coefficients into `sc.q` and decodes it into `sc.res`.
-    fn coefficients(
+    /// Reads a block of coefficients of a `len`-frame segment into `sc.q`.
+    pub(crate) fn read_coefficients(
         &self,
         dec: &mut MixedDecoder<'_>,
         ch: mocap_entropy::CtxChannel,
         len: usize,
-        step: f64,
         sc: &mut SegScratch,
     ) -> Result<()> {
-        let coder = &self.clip.coder;
         sc.q.clear();
-        coder.classes(len, &mut sc.classes);
+        sc.bands(&self.clip.coder, len);
         dec.next_coeffs_ctx(ch, &sc.classes, &mut sc.q)?;
-        coder.weights(len, &mut sc.weights);
+        Ok(())
+    }
+
+    /// Decodes the coefficients in `sc.q` of a `len`-frame segment into the
+    /// residual `sc.res`.
+    pub(crate) fn dequantize(&self, len: usize, step: f64, sc: &mut SegScratch) -> Result<()> {
+        let coder = &self.clip.coder;
+        sc.bands(coder, len);
         coder.decode(&sc.q, len, step, &sc.weights, &mut sc.res, &mut sc.ws)?;
         Ok(())
     }
@@ -180,7 +318,8 @@ impl SegmentDecoder<'_, '_> {
                     format!("step index outside the grid: index {k}"),
                 )
             })?;
-            self.coefficients(dec, self.symbols.trans, len, step, sc)?;
+            self.read_coefficients(dec, self.symbols.trans, len, sc)?;
+            self.dequantize(len, step, sc)?;
             for (i, p) in sc.tpred.iter().enumerate() {
                 track.push(*p + DVec3::new(sc.res[3 * i], sc.res[3 * i + 1], sc.res[3 * i + 2]));
             }
