@@ -62,6 +62,14 @@ pub enum Error {
     /// `finish`).
     #[error("API misuse: {0}")]
     Misuse(&'static str),
+    /// A frame at or past the end of the clip was asked for.
+    #[error("frame {frame} is outside the clip ({frames} frames)")]
+    FrameOutOfRange {
+        /// The frame asked for.
+        frame: usize,
+        /// Frames in the clip.
+        frames: usize,
+    },
     /// An invariant of this crate did not hold: a bug, never expected
     /// (debug builds panic instead).
     #[error("internal error: {0}")]

@@ -71,6 +71,7 @@ pub use crate::core::symbols::database_map;
 pub use crate::core::tally::SymbolKind;
 pub use batch::decoder::{Decoded, DecodedTracks, Decoder};
 pub use batch::encoder::{Encoded, Encoder, Report};
+pub use batch::sampler::{SampledPose, Sampler};
 pub use cache::PrimitiveCache;
 pub use error::{Error, Result};
 pub use limits::Limits;

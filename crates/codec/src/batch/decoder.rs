@@ -8,6 +8,7 @@ use mocap_primitives::Database;
 
 use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
+use crate::batch::sampler::Sampler;
 use crate::core::decode::{SegScratch, SegmentDecoder};
 use crate::core::last_two;
 use crate::core::params::ClipParams;
@@ -106,6 +107,15 @@ impl<'a> Decoder<'a> {
             motion,
             joints: d.joints,
         })
+    }
+
+    /// Opens a container for random access: [`Sampler::sample`] gives the
+    /// pose at any frame, decoding only the segments it needs (one per
+    /// joint with [`Settings::intra_period`](crate::Settings::intra_period)
+    /// 1). Reads every symbol once; `skeleton` as for
+    /// [`decode`](Self::decode).
+    pub fn sampler(&self, bytes: &[u8], skeleton: Option<&Skeleton>) -> Result<Sampler<'a>> {
+        Sampler::open(bytes, skeleton, self.db, self.cache, &self.limits)
     }
 
     /// Decodes a container to quaternion tracks only (no Euler channel

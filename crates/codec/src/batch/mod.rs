@@ -3,3 +3,4 @@
 
 pub(crate) mod decoder;
 pub(crate) mod encoder;
+pub(crate) mod sampler;

@@ -43,11 +43,6 @@ impl SegScratch {
     pub(crate) fn coefficients_mut(&mut self) -> &mut Vec<i32> {
         &mut self.q
     }
-
-    /// The decoded residual.
-    pub(crate) fn residual(&self) -> &[f64] {
-        &self.res
-    }
 }
 
 /// Decodes segments of a clip: its constants, the primitive cache, the
@@ -58,8 +53,8 @@ pub(crate) struct SegmentDecoder<'a, 'd> {
     pub(crate) symbols: &'a Symbols,
 }
 
-/// The head of a rotation segment as the stream states it: predictor,
-/// whether the seam blend applies and the residual's quantizer step.
+/// The head of a segment as the stream states it: predictor, whether the
+/// seam blend applies (rotations only) and the residual's quantizer step.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RotHead {
     /// The predictor.
@@ -296,36 +291,71 @@ impl SegmentDecoder<'_, '_> {
         &self,
         dec: &mut MixedDecoder<'_>,
         len: usize,
-        (prev, prev2): (DVec3, DVec3),
+        prev: (DVec3, DVec3),
         sc: &mut SegScratch,
         st: &mut JointStats,
         track: &mut Vec<DVec3>,
     ) -> Result<()> {
+        let head = self.translation_head(dec)?;
+        st.translation_segments.0 += 1;
+        if let Some(step) = head.step {
+            st.translation_segments.1 += 1;
+            self.read_coefficients(dec, self.symbols.trans, len, sc)?;
+            self.dequantize(len, step, sc)?;
+        }
+        self.translation_frames(&head, len, prev, 0..len, sc, track);
+        Ok(())
+    }
+
+    /// Reads the head of a translation segment: mode and step.
+    pub(crate) fn translation_head(&self, dec: &mut MixedDecoder<'_>) -> Result<RotHead> {
         let mode = dec.next(self.symbols.tmode)?;
         let kind = if mode / 2 == 1 {
             Predictor::Extrapolate
         } else {
             Predictor::Hold
         };
-        predict_translation(kind, prev, prev2, len, &mut sc.tpred);
-        st.translation_segments.0 += 1;
-        if mode % 2 == 1 {
-            st.translation_segments.1 += 1;
+        let step = if mode % 2 == 1 {
             let k = dec.next(self.symbols.tstep)?;
-            let step = self.clip.trans_grid.step(k).ok_or_else(|| {
+            Some(self.clip.trans_grid.step(k).ok_or_else(|| {
                 Error::malformed_at(
                     "step index outside the grid",
                     format!("step index outside the grid: index {k}"),
                 )
-            })?;
-            self.read_coefficients(dec, self.symbols.trans, len, sc)?;
-            self.dequantize(len, step, sc)?;
-            for (i, p) in sc.tpred.iter().enumerate() {
-                track.push(*p + DVec3::new(sc.res[3 * i], sc.res[3 * i + 1], sc.res[3 * i + 2]));
-            }
+            })?)
         } else {
-            track.extend_from_slice(&sc.tpred);
+            None
+        };
+        Ok(RotHead {
+            kind,
+            blend: 0,
+            step,
+        })
+    }
+
+    /// Appends frames `want` of a translation segment of `len` frames with
+    /// head `head` predicted from `prev`; a residual must be in `sc.res`.
+    pub(crate) fn translation_frames(
+        &self,
+        head: &RotHead,
+        len: usize,
+        (prev, prev2): (DVec3, DVec3),
+        want: std::ops::Range<usize>,
+        sc: &mut SegScratch,
+        track: &mut Vec<DVec3>,
+    ) {
+        predict_translation(head.kind, prev, prev2, len, &mut sc.tpred);
+        let want = want.start.min(len)..want.end.min(len);
+        let pred = &sc.tpred[want.clone()];
+        if head.step.is_some() {
+            let res = sc.res.chunks_exact(3).skip(want.start);
+            track.extend(
+                pred.iter()
+                    .zip(res)
+                    .map(|(p, r)| *p + DVec3::new(r[0], r[1], r[2])),
+            );
+        } else {
+            track.extend_from_slice(pred);
         }
-        Ok(())
     }
 }
