@@ -86,6 +86,7 @@ fn frames(f: &Fixture) -> ItemsCount {
     ItemsCount::new(f.clip.frames())
 }
 
+/// Ours to the AMC channel values (and the tracks), what the peers decode to.
 #[divan::bench]
 fn decode_ours(b: Bencher) {
     let Some(f) = FIXTURE.as_ref() else { return };
@@ -93,6 +94,16 @@ fn decode_ours(b: Bencher) {
     let dec = Decoder::new(Some(&db));
     b.counter(frames(f))
         .bench(|| dec.decode(black_box(&f.ours), None).expect("decode"));
+}
+
+/// Ours to quaternion tracks only (what a renderer needs; no Euler values).
+#[divan::bench]
+fn decode_ours_tracks(b: Bencher) {
+    let Some(f) = FIXTURE.as_ref() else { return };
+    let db = mocap_codec::default_database().expect("database");
+    let dec = Decoder::new(Some(&db));
+    b.counter(frames(f))
+        .bench(|| dec.decode_tracks(black_box(&f.ours), None).expect("decode"));
 }
 
 fn decode_peer(b: Bencher, which: Peer) {

@@ -4,8 +4,9 @@
 //! The clip is CMU 61_04 (salsa, 1871 frames, the paper's Table 1 clip) from
 //! the shared data (`MOCAP_DATA`, else `../shared/mocap`); without it the
 //! bundled 3-frame fixture is used so the benchmarks still run. Every
-//! benchmark counts frames, so divan's throughput column is frames per
-//! second (per-frame time = 1 / throughput).
+//! benchmark but `random_pose` (which counts poses) counts frames, so
+//! divan's throughput column is frames per second (per-frame time = 1 /
+//! throughput).
 //!
 //! The stage benchmarks rebuild each stage's input from the public stage
 //! crates the way the encoder drives them, and stop short of the encoder's
@@ -32,7 +33,7 @@ use mocap_codec::database_map;
 use mocap_codec::kernels::{
     exp, grid_for, log, residual_coder, Dofs, Predictor, CLASSES, GRID_LEN, MODES, PRIMITIVE_FRAMES,
 };
-use mocap_codec::{Decoder, Encoder, Segmentation, Settings};
+use mocap_codec::{Decoder, Encoder, PrimitiveCache, Segmentation, Settings};
 use mocap_entropy::MixedEncoder;
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
@@ -67,6 +68,10 @@ struct Fixture {
     segments: Vec<Vec<Segment>>,
     coded: Vec<Coded>,
     bytes: Vec<u8>,
+    /// The clip coded with intra period 1 (random access).
+    intra: Vec<u8>,
+    /// Resampled primitives shared by the cached and random-access benchmarks.
+    cache: PrimitiveCache,
 }
 
 impl Fixture {
@@ -171,6 +176,12 @@ static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
         .encode(&skel, &motion)
         .expect("encode")
         .bytes;
+    let intra = Encoder::new(Some(&db), settings.clone().with_intra_period(1))
+        .expect("encoder")
+        .encode(&skel, &motion)
+        .expect("encode")
+        .bytes;
+    let cache = PrimitiveCache::new(&db, settings.segments.s_m);
     Fixture {
         name,
         skel,
@@ -181,6 +192,8 @@ static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
         segments,
         coded,
         bytes,
+        intra,
+        cache,
     }
 });
 
@@ -193,13 +206,67 @@ fn encode(b: Bencher) {
         .bench(|| black_box(enc.encode(&f.skel, &f.motion).expect("encode")));
 }
 
-/// The whole decoder: container to tracks and channel values.
+/// The whole decoder: container to tracks and the AMC channel values
+/// (`Decoder::decode`).
 #[divan::bench(sample_count = 20)]
-fn decode(b: Bencher) {
+fn decode_to_channels(b: Bencher) {
     let f = &*FIXTURE;
     let dec = Decoder::new(Some(&f.db));
     b.counter(f.frames())
         .bench(|| black_box(dec.decode(&f.bytes, None).expect("decode")));
+}
+
+/// The decoder to quaternion tracks only (`Decoder::decode_tracks`), as a
+/// renderer needs them: no Euler channel values. Each call resamples the
+/// primitives it uses, as a first decode does.
+#[divan::bench(sample_count = 20)]
+fn decode_to_quaternions(b: Bencher) {
+    let f = &*FIXTURE;
+    let dec = Decoder::new(Some(&f.db));
+    b.counter(f.frames())
+        .bench(|| black_box(dec.decode_tracks(&f.bytes, None).expect("decode")));
+}
+
+/// The same with the primitives' resampling shared across calls
+/// (`Decoder::with_cache`), as a player decoding many clips has it.
+#[divan::bench(sample_count = 20)]
+fn decode_to_quaternions_cached(b: Bencher) {
+    let f = &*FIXTURE;
+    let dec = Decoder::new(Some(&f.db)).with_cache(&f.cache);
+    b.counter(f.frames())
+        .bench(|| black_box(dec.decode_tracks(&f.bytes, None).expect("decode")));
+}
+
+/// Random access: one pose (every joint) at a pseudo-random frame of the
+/// clip coded at intra period 1 (`Sampler::sample_into`), the primitives'
+/// resampling shared. The counter is poses, so per-item time is per pose.
+#[divan::bench(sample_count = 50, sample_size = 20)]
+fn random_pose(b: Bencher) {
+    let f = &*FIXTURE;
+    let dec = Decoder::new(Some(&f.db)).with_cache(&f.cache);
+    let mut sampler = dec.sampler(&f.intra, None).expect("sampler");
+    let frames = sampler.frames() as u64;
+    let mut pose = mocap_codec::SampledPose::default();
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    b.counter(ItemsCount::new(1usize)).bench_local(|| {
+        // xorshift: a new frame each call, far from the last one.
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let frame = (state % frames) as usize;
+        sampler.sample_into(frame, &mut pose).expect("sample");
+        black_box(&pose);
+    });
+}
+
+/// Opening the intra-period-1 container for random access
+/// (`Decoder::sampler`: every symbol read once, nothing reconstructed).
+#[divan::bench(sample_count = 20)]
+fn sampler_open(b: Bencher) {
+    let f = &*FIXTURE;
+    let dec = Decoder::new(Some(&f.db)).with_cache(&f.cache);
+    b.counter(f.frames())
+        .bench(|| black_box(dec.sampler(&f.intra, None).expect("sampler")));
 }
 
 /// Stage: the paper's zero-crossing segmenter on every joint's rotation

@@ -33,10 +33,18 @@ fn check_sampler(name: &str, bytes: &[u8]) {
         assert_eq!(pose.frame, f);
         for j in 0..t.rotations.len() {
             if let Some(q) = t.rotations[j].get(f) {
-                assert_eq!(bits_q(pose.rotations[j]), bits_q(*q), "{name}: joint {j} frame {f}");
+                assert_eq!(
+                    bits_q(pose.rotations[j]),
+                    bits_q(*q),
+                    "{name}: joint {j} frame {f}"
+                );
             }
             if let Some(v) = t.translations[j].get(f) {
-                assert_eq!(bits_v(pose.translations[j]), bits_v(*v), "{name}: joint {j} frame {f}");
+                assert_eq!(
+                    bits_v(pose.translations[j]),
+                    bits_v(*v),
+                    "{name}: joint {j} frame {f}"
+                );
             }
         }
     }
@@ -47,7 +55,10 @@ fn check_sampler(name: &str, bytes: &[u8]) {
     assert!(s.sample(usize::MAX).is_err());
     // The pose after an error is still right.
     let again = s.sample(n - 1).expect("sample");
-    assert_eq!(again.rotations[0], *t.rotations[0].last().unwrap_or(&again.rotations[0]));
+    assert_eq!(
+        again.rotations[0],
+        *t.rotations[0].last().unwrap_or(&again.rotations[0])
+    );
 }
 
 fn encode(c: &Loaded, s: Settings) -> Vec<u8> {
@@ -98,7 +109,11 @@ fn sampler_with_a_shared_cache_and_on_the_shared_clip() {
         let p = s.sample(f).expect("sample");
         for (j, r) in want.tracks.rotations.iter().enumerate() {
             if let Some(q) = r.get(f) {
-                assert_eq!(p.rotations[j].to_array(), q.to_array(), "joint {j} frame {f}");
+                assert_eq!(
+                    p.rotations[j].to_array(),
+                    q.to_array(),
+                    "joint {j} frame {f}"
+                );
             }
         }
     }

@@ -65,6 +65,26 @@ fn frame_major(
     if levels == 0 {
         return Ok(0);
     }
+    if channels == 3 {
+        // The codec's residuals: all three channels of a frame in one pass
+        // (no gather per channel, three lanes per lifting step).
+        let need = frames + scratch_len(frames);
+        if ws.buf3.len() < need {
+            ws.buf3.resize(need, [0.0; 3]);
+        }
+        let (rows, scratch) = ws.buf3.split_at_mut(frames);
+        for (r, v) in rows.iter_mut().zip(data.chunks_exact(3)) {
+            *r = [v[0], v[1], v[2]];
+        }
+        match dir {
+            Dir::Forward => forward_unchecked(rows, scratch, wavelet, levels),
+            Dir::Inverse => inverse_unchecked(rows, scratch, wavelet, levels),
+        }
+        for (v, r) in data.chunks_exact_mut(3).zip(rows.iter()) {
+            v.copy_from_slice(r);
+        }
+        return Ok(levels);
+    }
     // Layout in the workspace: one gathered channel, then the lifting scratch.
     ws.reserve(frames + scratch_len(frames));
     let (column, scratch) = ws.buf.split_at_mut(frames);
@@ -205,6 +225,32 @@ mod tests {
                     .map(|(a, b)| (a - b).abs())
                     .fold(0.0, f64::max);
                 assert!(err < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn three_channels_side_by_side_equal_each_channel_alone_bit_for_bit() {
+        let mut ws = Workspace::new();
+        for wavelet in [Wavelet::Cdf97, Wavelet::Cdf53] {
+            for frames in 1..40 {
+                let x = frame_major_signal(frames, 3);
+                let (mut fwd, mut inv) = (x.clone(), x.clone());
+                forward_frame_major(&mut fwd, 3, wavelet, 4, &mut ws).unwrap();
+                inverse_frame_major(&mut inv, 3, wavelet, 4, &mut ws).unwrap();
+                for ch in 0..3 {
+                    let col: Vec<f64> = x.iter().skip(ch).step_by(3).copied().collect();
+                    let (mut f, mut i) = (col.clone(), col);
+                    let mut scratch = vec![0.0; frames];
+                    let levels = effective_levels(frames, 4);
+                    forward_unchecked(&mut f, &mut scratch, wavelet, levels);
+                    inverse_unchecked(&mut i, &mut scratch, wavelet, levels);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    let got_f: Vec<f64> = fwd.iter().skip(ch).step_by(3).copied().collect();
+                    let got_i: Vec<f64> = inv.iter().skip(ch).step_by(3).copied().collect();
+                    assert_eq!(bits(&got_f), bits(&f), "{wavelet:?} {frames} ch {ch}");
+                    assert_eq!(bits(&got_i), bits(&i), "{wavelet:?} {frames} ch {ch}");
+                }
             }
         }
     }

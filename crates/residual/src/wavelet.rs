@@ -160,6 +160,9 @@ pub fn subbands(len: usize, levels: usize) -> Vec<Subband> {
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     pub(crate) buf: Vec<f64>,
+    /// Frames of 3 channels (rotation vectors, translations), transformed
+    /// side by side.
+    pub(crate) buf3: Vec<[f64; 3]>,
 }
 
 impl Workspace {
@@ -189,13 +192,53 @@ impl Workspace {
     }
 }
 
+/// A sample the lifting steps run on: one value, or the values of several
+/// channels of a frame side by side (every channel of a frame-major segment
+/// transformed in one pass, with the same arithmetic per channel as alone).
+pub(crate) trait Sample: Copy {
+    /// `self += c * (l + r)`.
+    fn lift(&mut self, c: f64, l: Self, r: Self);
+    /// `f` applied to every value.
+    fn map(self, f: impl Fn(f64) -> f64) -> Self;
+}
+
+impl Sample for f64 {
+    #[inline(always)]
+    fn lift(&mut self, c: f64, l: f64, r: f64) {
+        *self += c * (l + r);
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> f64 {
+        f(self)
+    }
+}
+
+impl<const N: usize> Sample for [f64; N] {
+    #[inline(always)]
+    fn lift(&mut self, c: f64, l: Self, r: Self) {
+        for k in 0..N {
+            self[k] += c * (l[k] + r[k]);
+        }
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut out = self;
+        for v in &mut out {
+            *v = f(*v);
+        }
+        out
+    }
+}
+
 /// Whole-sample-symmetric lifting step on the odd positions:
 /// `x[2i+1] += c * (x[2i] + x[2i+2])`, with `x[n] := x[n-2]` at the right edge.
 ///
 /// Walks (odd, next even) pairs carrying the left neighbour, so the loop has
 /// neither a branch nor a bounds check per sample; the arithmetic per sample
 /// is the same as the plain indexed loop, so are the bits.
-fn lift_odd(x: &mut [f64], c: f64) {
+fn lift_odd<T: Sample>(x: &mut [T], c: f64) {
     let Some((first, rest)) = x.split_first_mut() else {
         return;
     };
@@ -203,49 +246,49 @@ fn lift_odd(x: &mut [f64], c: f64) {
     let mut pairs = rest.chunks_exact_mut(2);
     for p in &mut pairs {
         let r = p[1];
-        p[0] += c * (l + r);
+        p[0].lift(c, l, r);
         l = r;
     }
     // Even length: the last odd position has no right neighbour.
     if let [odd] = pairs.into_remainder() {
-        *odd += c * (l + l);
+        odd.lift(c, l, l);
     }
 }
 
 /// Whole-sample-symmetric lifting step on the even positions:
 /// `x[2i] += c * (x[2i-1] + x[2i+1])`, with `x[-1] := x[1]` and `x[n] := x[n-2]`.
 /// Lengths below 2 are left unchanged. Pairs as in [`lift_odd`].
-fn lift_even(x: &mut [f64], c: f64) {
+fn lift_even<T: Sample>(x: &mut [T], c: f64) {
     if x.len() < 2 {
         return;
     }
     let first = x[1];
-    x[0] += c * (first + first);
+    x[0].lift(c, first, first);
     let mut l = first;
     let mut pairs = x[2..].chunks_exact_mut(2);
     for p in &mut pairs {
         let r = p[1];
-        p[0] += c * (l + r);
+        p[0].lift(c, l, r);
         l = r;
     }
     // Odd length: the last even position has no right neighbour.
     if let [even] = pairs.into_remainder() {
-        *even += c * (l + l);
+        even.lift(c, l, l);
     }
 }
 
-fn scale(x: &mut [f64], even: impl Fn(f64) -> f64, odd: impl Fn(f64) -> f64) {
+fn scale<T: Sample>(x: &mut [T], even: impl Fn(f64) -> f64, odd: impl Fn(f64) -> f64) {
     let mut pairs = x.chunks_exact_mut(2);
     for p in &mut pairs {
-        p[0] = even(p[0]);
-        p[1] = odd(p[1]);
+        p[0] = p[0].map(&even);
+        p[1] = p[1].map(&odd);
     }
     if let [v] = pairs.into_remainder() {
-        *v = even(*v);
+        *v = v.map(&even);
     }
 }
 
-fn lift_forward(x: &mut [f64], wavelet: Wavelet) {
+fn lift_forward<T: Sample>(x: &mut [T], wavelet: Wavelet) {
     match wavelet {
         Wavelet::Cdf97 => {
             lift_odd(x, CDF97_ALPHA);
@@ -261,7 +304,7 @@ fn lift_forward(x: &mut [f64], wavelet: Wavelet) {
     }
 }
 
-fn lift_inverse(x: &mut [f64], wavelet: Wavelet) {
+fn lift_inverse<T: Sample>(x: &mut [T], wavelet: Wavelet) {
     match wavelet {
         Wavelet::Cdf97 => {
             scale(x, |s| s * CDF97_K, |d| d / CDF97_K);
@@ -278,7 +321,7 @@ fn lift_inverse(x: &mut [f64], wavelet: Wavelet) {
 }
 
 /// Interleaved `[s0 d0 s1 d1 ...]` -> `[s0 s1 ... | d0 d1 ...]`; `scratch.len() >= x.len()/2`.
-fn deinterleave(x: &mut [f64], scratch: &mut [f64]) {
+fn deinterleave<T: Sample>(x: &mut [T], scratch: &mut [T]) {
     let n = x.len();
     let na = n.div_ceil(2);
     let nd = n / 2;
@@ -293,7 +336,7 @@ fn deinterleave(x: &mut [f64], scratch: &mut [f64]) {
 }
 
 /// Inverse of [`deinterleave`].
-fn interleave(x: &mut [f64], scratch: &mut [f64]) {
+fn interleave<T: Sample>(x: &mut [T], scratch: &mut [T]) {
     let n = x.len();
     let na = n.div_ceil(2);
     let nd = n / 2;
@@ -313,7 +356,7 @@ pub(crate) fn scratch_len(len: usize) -> usize {
 }
 
 /// One forward level on `x` (any length; lengths 0 and 1 are left unchanged).
-fn forward_level(x: &mut [f64], scratch: &mut [f64], wavelet: Wavelet) {
+fn forward_level<T: Sample>(x: &mut [T], scratch: &mut [T], wavelet: Wavelet) {
     if x.len() < 2 {
         return;
     }
@@ -322,7 +365,7 @@ fn forward_level(x: &mut [f64], scratch: &mut [f64], wavelet: Wavelet) {
 }
 
 /// One inverse level on `x` (any length; lengths 0 and 1 are left unchanged).
-fn inverse_level(x: &mut [f64], scratch: &mut [f64], wavelet: Wavelet) {
+fn inverse_level<T: Sample>(x: &mut [T], scratch: &mut [T], wavelet: Wavelet) {
     if x.len() < 2 {
         return;
     }
@@ -331,9 +374,9 @@ fn inverse_level(x: &mut [f64], scratch: &mut [f64], wavelet: Wavelet) {
 }
 
 /// Multi-level forward transform without validation; `scratch.len() >= x.len() / 2`.
-pub(crate) fn forward_unchecked(
-    x: &mut [f64],
-    scratch: &mut [f64],
+pub(crate) fn forward_unchecked<T: Sample>(
+    x: &mut [T],
+    scratch: &mut [T],
     wavelet: Wavelet,
     levels: usize,
 ) {
@@ -345,9 +388,9 @@ pub(crate) fn forward_unchecked(
 }
 
 /// Multi-level inverse transform without validation; `scratch.len() >= x.len() / 2`.
-pub(crate) fn inverse_unchecked(
-    x: &mut [f64],
-    scratch: &mut [f64],
+pub(crate) fn inverse_unchecked<T: Sample>(
+    x: &mut [T],
+    scratch: &mut [T],
     wavelet: Wavelet,
     levels: usize,
 ) {

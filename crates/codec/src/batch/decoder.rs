@@ -6,9 +6,9 @@ use mocap_io::tracks::Tracks;
 use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 
+use crate::batch::sampler::Sampler;
 use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
-use crate::batch::sampler::Sampler;
 use crate::core::decode::{SegScratch, SegmentDecoder};
 use crate::core::last_two;
 use crate::core::params::ClipParams;

@@ -273,7 +273,11 @@ impl<'a> Sampler<'a> {
 
     /// Bytes held for the symbols (coefficients and segment heads).
     pub fn index_bytes(&self) -> usize {
-        let segs: usize = self.joints.iter().map(|j| j.rot.len() + j.trans.len()).sum();
+        let segs: usize = self
+            .joints
+            .iter()
+            .map(|j| j.rot.len() + j.trans.len())
+            .sum();
         self.coeffs.len() * std::mem::size_of::<(u32, i32)>()
             + segs * std::mem::size_of::<SegCode>()
     }
@@ -342,7 +346,9 @@ impl<'a> Sampler<'a> {
 
     fn rotation_in(&mut self, j: usize, segs: &[SegCode], frame: usize) -> Result<DQuat> {
         let si = segs.partition_point(|s| s.start + s.len <= frame);
-        let target = segs.get(si).ok_or(Error::Internal("frame outside the segments"))?;
+        let target = segs
+            .get(si)
+            .ok_or_else(|| Error::Internal("frame outside the segments"))?;
         let mut tail = std::mem::take(&mut self.joints[j].rot_tail);
         let mut first = self.chain_start(segs, si);
         match tail.after {
@@ -388,7 +394,7 @@ impl<'a> Sampler<'a> {
                     .tmp_rot
                     .first()
                     .copied()
-                    .ok_or(Error::Internal("sampled frame not decoded"));
+                    .ok_or_else(|| Error::Internal("sampled frame not decoded"));
             } else {
                 keep_tail(&mut tail.frames, &self.tmp_rot);
                 tail.after = Some(i);
@@ -408,7 +414,9 @@ impl<'a> Sampler<'a> {
 
     fn translation_in(&mut self, j: usize, segs: &[SegCode], frame: usize) -> Result<DVec3> {
         let si = segs.partition_point(|s| s.start + s.len <= frame);
-        let target = segs.get(si).ok_or(Error::Internal("frame outside the segments"))?;
+        let target = segs
+            .get(si)
+            .ok_or_else(|| Error::Internal("frame outside the segments"))?;
         let mut tail = std::mem::take(&mut self.joints[j].trans_tail);
         let mut first = self.chain_start(segs, si);
         match tail.after {
@@ -435,23 +443,31 @@ impl<'a> Sampler<'a> {
             };
             self.tmp_trans.clear();
             let channels = seg.clip.coder.channels();
-            let done = expand(&self.coeffs[s.coeffs.clone()], s, channels, &mut self.sc)
-                .and_then(|step| match step {
+            let done = expand(&self.coeffs[s.coeffs.clone()], s, channels, &mut self.sc).and_then(
+                |step| match step {
                     Some(step) => seg.dequantize(s.len, step, &mut self.sc),
                     None => Ok(()),
-                });
+                },
+            );
             if let Err(e) = done {
                 result = Err(e);
                 tail = Tail::default();
                 break;
             }
-            seg.translation_frames(&s.head, s.len, prev, want, &mut self.sc, &mut self.tmp_trans);
+            seg.translation_frames(
+                &s.head,
+                s.len,
+                prev,
+                want,
+                &mut self.sc,
+                &mut self.tmp_trans,
+            );
             if i == si {
                 result = self
                     .tmp_trans
                     .first()
                     .copied()
-                    .ok_or(Error::Internal("sampled frame not decoded"));
+                    .ok_or_else(|| Error::Internal("sampled frame not decoded"));
             } else {
                 keep_tail(&mut tail.frames, &self.tmp_trans);
                 tail.after = Some(i);
@@ -487,8 +503,10 @@ fn expand(
     q.clear();
     q.resize(s.len * channels, 0);
     for &(i, v) in nonzero {
-        *q.get_mut(i as usize)
-            .ok_or(Error::Internal("coefficient outside its segment"))? = v;
+        match q.get_mut(i as usize) {
+            Some(slot) => *slot = v,
+            None => return Err(Error::Internal("coefficient outside its segment")),
+        }
     }
     Ok(Some(step))
 }

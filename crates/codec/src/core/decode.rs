@@ -224,20 +224,15 @@ impl SegmentDecoder<'_, '_> {
         let start = track.len();
         if head.step.is_some() {
             // The arithmetic of `apply_rotation`, per frame.
-            let res = sc.res.chunks_exact(3).take(len);
+            let res = sc.res.get(3 * want.start..3 * want.end).unwrap_or(&[]);
+            let res = res.chunks_exact(3);
             if hold {
-                track.extend(
-                    res.skip(want.start)
-                        .take(want.len())
-                        .map(|r| dofs.project(prev * exp(DVec3::new(r[0], r[1], r[2])))),
-                );
+                track.extend(res.map(|r| dofs.project(prev * exp(DVec3::new(r[0], r[1], r[2])))));
             } else {
+                let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
                 track.extend(
-                    sc.pred
-                        .iter()
+                    pred.iter()
                         .zip(res)
-                        .skip(want.start)
-                        .take(want.len())
                         .map(|(p, r)| dofs.project(*p * exp(DVec3::new(r[0], r[1], r[2])))),
                 );
             }
@@ -246,13 +241,8 @@ impl SegmentDecoder<'_, '_> {
             let q = dofs.project(prev);
             track.extend(std::iter::repeat(q).take(want.len()));
         } else {
-            track.extend(
-                sc.pred
-                    .iter()
-                    .skip(want.start)
-                    .take(want.len())
-                    .map(|p| dofs.project(*p)),
-            );
+            let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
+            track.extend(pred.iter().map(|p| dofs.project(*p)));
         }
         if head.blend > want.start {
             let blend = SeamBlend::new(head.blend, prev, prev2);
@@ -346,9 +336,9 @@ impl SegmentDecoder<'_, '_> {
     ) {
         predict_translation(head.kind, prev, prev2, len, &mut sc.tpred);
         let want = want.start.min(len)..want.end.min(len);
-        let pred = &sc.tpred[want.clone()];
+        let pred = sc.tpred.get(want.clone()).unwrap_or(&[]);
         if head.step.is_some() {
-            let res = sc.res.chunks_exact(3).skip(want.start);
+            let res = sc.res.get(3 * want.start..).unwrap_or(&[]).chunks_exact(3);
             track.extend(
                 pred.iter()
                     .zip(res)
