@@ -255,57 +255,111 @@ pub fn quat_to_euler(
     out: &mut [f64],
 ) -> bool {
     let n = axes.len();
-    if n > 3 || out.len() < n || hint.is_some_and(|h| h.len() < n) {
+    if out.len() < n || hint.is_some_and(|h| h.len() < n) {
         return false;
     }
-    for (k, a) in axes.iter().enumerate() {
-        if axes[..k].contains(a) {
-            return false;
+    match EulerAxes::new(axes, convention) {
+        Some(e) => {
+            e.convert(q, hint, out);
+            true
         }
+        None => false,
     }
-    // Work in product order: Acclaim lists axes in reverse product order.
-    let mut prod = [Axis::X; 3];
-    let mut hprod = [0.0; 3];
-    for t in 0..n {
-        let src = match convention {
+}
+
+/// A joint's rotation axes checked and put in product order once, for
+/// converting many rotations: [`convert`](Self::convert) gives the bits of
+/// [`quat_to_euler`] without redoing that per call.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EulerAxes {
+    prod: [Axis; 3],
+    n: usize,
+    convention: Convention,
+}
+
+impl EulerAxes {
+    /// The axes of a joint (file order) under a convention; `None` when they
+    /// repeat an axis or are more than 3 (where [`quat_to_euler`] fails).
+    pub fn new(axes: &[Axis], convention: Convention) -> Option<Self> {
+        let n = axes.len();
+        if n > 3 {
+            return None;
+        }
+        for (k, a) in axes.iter().enumerate() {
+            if axes[..k].contains(a) {
+                return None;
+            }
+        }
+        // Work in product order: Acclaim lists axes in reverse product order.
+        let mut prod = [Axis::X; 3];
+        for (t, p) in prod.iter_mut().enumerate().take(n) {
+            *p = axes[Self::src(convention, n, t)];
+        }
+        Some(EulerAxes {
+            prod,
+            n,
+            convention,
+        })
+    }
+
+    /// Rotation DOFs.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True for a joint without rotation DOFs.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// File position of product-order axis `t`.
+    #[inline]
+    fn src(convention: Convention, n: usize, t: usize) -> usize {
+        match convention {
             Convention::Acclaim => n - 1 - t,
             Convention::Bvh => t,
-        };
-        prod[t] = axes[src];
+        }
+    }
+
+    /// [`quat_to_euler`] for these axes: `out` (and `hint`, if given) hold at
+    /// least [`len`](Self::len) values in file order.
+    ///
+    /// # Panics
+    /// When `out` or `hint` is shorter than [`len`](Self::len).
+    pub fn convert(&self, q: DQuat, hint: Option<&[f64]>, out: &mut [f64]) {
+        let (n, prod) = (self.n, self.prod);
+        let mut hprod = [0.0; 3];
         if let Some(h) = hint {
-            hprod[t] = h[src];
+            for (t, v) in hprod.iter_mut().enumerate().take(n) {
+                *v = h[Self::src(self.convention, n, t)];
+            }
+        }
+        let q = q.normalize();
+        let mut res = [0.0; 3];
+        match n {
+            0 => {}
+            1 => {
+                let ax = prod[0].unit();
+                let v = DVec3::new(q.x, q.y, q.z).dot(ax);
+                let th = 2.0 * detmath::atan2(v, q.w);
+                res[0] = match hint {
+                    Some(_) => wrap_to(th, hprod[0]),
+                    None => wrap_to(th, 0.0),
+                };
+            }
+            2 => {
+                let r = fit2(q, prod[0], prod[1], hint.map(|_| [hprod[0], hprod[1]]));
+                res[0] = r[0];
+                res[1] = r[1];
+            }
+            _ => {
+                res = decompose3(q, prod, hint.map(|_| hprod));
+            }
+        }
+        for (t, r) in res.iter().enumerate().take(n) {
+            out[Self::src(self.convention, n, t)] = *r;
         }
     }
-    let q = q.normalize();
-    let mut res = [0.0; 3];
-    match n {
-        0 => {}
-        1 => {
-            let ax = prod[0].unit();
-            let v = DVec3::new(q.x, q.y, q.z).dot(ax);
-            let th = 2.0 * detmath::atan2(v, q.w);
-            res[0] = match hint {
-                Some(_) => wrap_to(th, hprod[0]),
-                None => wrap_to(th, 0.0),
-            };
-        }
-        2 => {
-            let r = fit2(q, prod[0], prod[1], hint.map(|_| [hprod[0], hprod[1]]));
-            res[0] = r[0];
-            res[1] = r[1];
-        }
-        _ => {
-            res = decompose3(q, [prod[0], prod[1], prod[2]], hint.map(|_| hprod));
-        }
-    }
-    for (t, r) in res.iter().enumerate().take(n) {
-        let dst = match convention {
-            Convention::Acclaim => n - 1 - t,
-            Convention::Bvh => t,
-        };
-        out[dst] = *r;
-    }
-    true
 }
 
 /// The six orders of three distinct axes (every Tait-Bryan order), in a

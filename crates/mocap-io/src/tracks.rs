@@ -14,7 +14,7 @@ use glam::{DQuat, DVec3};
 
 use crate::error::{Error, Result};
 use crate::model::{AngleUnit, Axis, Channel, Motion, Skeleton};
-use crate::rotation::{euler_to_quat, quat_to_euler};
+use crate::rotation::{euler_to_quat, EulerAxes};
 
 /// Rotation and translation tracks of a whole motion, joint-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -229,6 +229,8 @@ impl Tracks {
         let mut hint = [0.0f64; 3];
         let mut out = [0.0f64; 3];
         for (j, l) in lay.iter().enumerate() {
+            // Checked once per joint, not per frame (the bits of `quat_to_euler`).
+            let euler = EulerAxes::new(&l.rot_axes, skel.convention);
             for f in 0..self.frames {
                 if let Some(&q) = self.rotations[j].get(f) {
                     let n = l.rot_axes.len();
@@ -250,12 +252,13 @@ impl Tracks {
                         None => false,
                     };
                     let h = if have_hint { Some(&hint[..n]) } else { None };
-                    if !quat_to_euler(q, &l.rot_axes, skel.convention, h, &mut out[..n]) {
+                    let Some(e) = euler else {
                         return Err(Error::Mismatch(format!(
                             "joint `{}` has an unsupported rotation channel set",
                             skel.joints[j].name
                         )));
-                    }
+                    };
+                    e.convert(q, h, &mut out[..n]);
                     for (t, &i) in l.rot_idx.iter().enumerate() {
                         m.values[f * c + i] = angle.from_radians(out[t]);
                     }
