@@ -66,8 +66,9 @@ fn wrap_to(x: f64, h: f64) -> f64 {
 /// 10 % of the Euler back-conversion.
 #[inline]
 fn round(v: f64) -> f64 {
-    // From 2^52 on every f64 is an integer; NaN and infinities fail the test too.
-    if !(v.abs() < 4_503_599_627_370_496.0) {
+    // From 2^52 on every f64 is an integer; NaN and infinities take this
+    // path too (`round` returns them unchanged).
+    if v.is_nan() || v.abs() >= 4_503_599_627_370_496.0 {
         return v;
     }
     // Truncation and the fraction are exact in this range, so is `t +- 1`.

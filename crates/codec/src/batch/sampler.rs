@@ -346,9 +346,9 @@ impl<'a> Sampler<'a> {
 
     fn rotation_in(&mut self, j: usize, segs: &[SegCode], frame: usize) -> Result<DQuat> {
         let si = segs.partition_point(|s| s.start + s.len <= frame);
-        let target = segs
-            .get(si)
-            .ok_or_else(|| Error::Internal("frame outside the segments"))?;
+        let Some(target) = segs.get(si) else {
+            return Err(Error::Internal("frame outside the segments"));
+        };
         let mut tail = std::mem::take(&mut self.joints[j].rot_tail);
         let mut first = self.chain_start(segs, si);
         match tail.after {
@@ -390,11 +390,10 @@ impl<'a> Sampler<'a> {
                 break;
             }
             if i == si {
-                result = self
-                    .tmp_rot
-                    .first()
-                    .copied()
-                    .ok_or_else(|| Error::Internal("sampled frame not decoded"));
+                result = match self.tmp_rot.first() {
+                    Some(x) => Ok(*x),
+                    None => Err(Error::Internal("sampled frame not decoded")),
+                };
             } else {
                 keep_tail(&mut tail.frames, &self.tmp_rot);
                 tail.after = Some(i);
@@ -414,9 +413,9 @@ impl<'a> Sampler<'a> {
 
     fn translation_in(&mut self, j: usize, segs: &[SegCode], frame: usize) -> Result<DVec3> {
         let si = segs.partition_point(|s| s.start + s.len <= frame);
-        let target = segs
-            .get(si)
-            .ok_or_else(|| Error::Internal("frame outside the segments"))?;
+        let Some(target) = segs.get(si) else {
+            return Err(Error::Internal("frame outside the segments"));
+        };
         let mut tail = std::mem::take(&mut self.joints[j].trans_tail);
         let mut first = self.chain_start(segs, si);
         match tail.after {
@@ -463,11 +462,10 @@ impl<'a> Sampler<'a> {
                 &mut self.tmp_trans,
             );
             if i == si {
-                result = self
-                    .tmp_trans
-                    .first()
-                    .copied()
-                    .ok_or_else(|| Error::Internal("sampled frame not decoded"));
+                result = match self.tmp_trans.first() {
+                    Some(x) => Ok(*x),
+                    None => Err(Error::Internal("sampled frame not decoded")),
+                };
             } else {
                 keep_tail(&mut tail.frames, &self.tmp_trans);
                 tail.after = Some(i);
