@@ -68,20 +68,18 @@ fn wrap_to(x: f64, h: f64) -> f64 {
 fn round(v: f64) -> f64 {
     // From 2^52 on every f64 is an integer; NaN and infinities take this
     // path too (`round` returns them unchanged).
-    if v.is_nan() || v.abs() >= 4_503_599_627_370_496.0 {
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let a = v.abs();
+    if v.is_nan() || a >= TWO_52 {
         return v;
     }
-    // Truncation and the fraction are exact in this range, so is `t +- 1`.
-    let t = (v as i64) as f64;
-    let d = v - t;
-    let r = if d >= 0.5 {
-        t + 1.0
-    } else if d <= -0.5 {
-        t - 1.0
-    } else {
-        t
-    };
-    r.copysign(v)
+    // Below 2^52, adding and removing 2^52 rounds to the nearest integer,
+    // ties to even (exact: the sum's ulp is 1); a tie rounded down goes up,
+    // as `round` takes ties away from zero. Float additions only, no
+    // conversion to an integer register.
+    let t = (a + TWO_52) - TWO_52;
+    let t = if a - t == 0.5 { t + 1.0 } else { t };
+    t.copysign(v)
 }
 
 fn mat(q: DQuat) -> [[f64; 3]; 3] {
