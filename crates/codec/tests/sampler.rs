@@ -119,3 +119,29 @@ fn sampler_with_a_shared_cache_and_on_the_shared_clip() {
     }
     check_sampler("61_04 intra 1", &bytes);
 }
+
+#[test]
+fn damaged_containers_are_errors_not_panics() {
+    let c = fixture_02_02();
+    let bytes = encode(&c, Settings::default().with_intra_period(1));
+    let dec = Decoder::new(Some(db()));
+    let mut rng = Rng(0xdead_beef_0bad_f00d);
+    for _ in 0..200 {
+        let mut b = bytes.clone();
+        let at = (rng.next() % b.len() as u64) as usize;
+        b[at] ^= 1 << (rng.next() % 8);
+        if let Ok(mut s) = dec.sampler(&b, None) {
+            // Only a flip the checksum cannot see gets here; sampling must
+            // still not panic.
+            for f in 0..s.frames() {
+                let _ = s.sample(f);
+            }
+        }
+    }
+    for len in [0, 1, 10, bytes.len() / 2, bytes.len() - 1] {
+        assert!(
+            dec.sampler(&bytes[..len], None).is_err(),
+            "truncated to {len}"
+        );
+    }
+}
