@@ -322,117 +322,122 @@ impl<'a> Sampler<'a> {
         Ok(pose)
     }
 
-    /// The first segment of the chain that decodes segment `si` of a track
-    /// with these segments: the nearest intra segment at or before it whose
-    /// last two frames are its own (a 1-frame segment's state also holds
-    /// the frame before it).
-    fn chain_start(&self, segs: &[SegCode], si: usize) -> usize {
-        let p = self.clip.intra_period;
-        let intra_at_or_before = |i: usize| if p == 0 { 0 } else { i - i % p };
-        let mut b = intra_at_or_before(si);
-        while b > 0 && b < si && segs[b].len < 2 {
-            b = intra_at_or_before(b - 1);
-        }
-        b
-    }
-
     /// Joint `j`'s rotation at `frame`.
     fn rotation_at(&mut self, j: usize, frame: usize) -> Result<DQuat> {
         let segs = std::mem::take(&mut self.joints[j].rot);
-        let out = self.rotation_in(j, &segs, frame);
-        self.joints[j].rot = segs;
-        out
-    }
-
-    fn rotation_in(&mut self, j: usize, segs: &[SegCode], frame: usize) -> Result<DQuat> {
-        let si = segs.partition_point(|s| s.start + s.len <= frame);
-        let Some(target) = segs.get(si) else {
-            return Err(Error::Internal("frame outside the segments"));
-        };
         let mut tail = std::mem::take(&mut self.joints[j].rot_tail);
-        let mut first = self.chain_start(segs, si);
-        match tail.after {
-            Some(c) if c >= first && c < si => first = c + 1,
-            _ => tail = Tail::default(),
-        }
         let seg = SegmentDecoder {
             clip: &self.clip,
             cache: self.cache.get(),
             symbols: &self.symbols,
         };
-        let mut result = Ok(DQuat::IDENTITY);
-        for (i, s) in segs.iter().enumerate().take(si + 1).skip(first) {
-            let prev = if seg.clip.is_intra(i) {
-                (DQuat::IDENTITY, DQuat::IDENTITY)
-            } else {
-                last_two(&tail.frames, DQuat::IDENTITY)
-            };
-            let want = if i == si {
-                let f = frame - target.start;
-                f..f + 1
-            } else {
-                s.len.saturating_sub(2)..s.len
-            };
-            self.tmp_rot.clear();
-            let channels = seg.clip.coder.channels();
-            let done = expand(&self.coeffs[s.coeffs.clone()], s, channels, &mut self.sc)
-                .and_then(|step| match step {
-                    Some(step) => seg.dequantize(s.len, step, &mut self.sc),
-                    None => Ok(()),
-                })
-                .and_then(|()| {
-                    let (sc, out) = (&mut self.sc, &mut self.tmp_rot);
-                    seg.rotation_frames(j, &s.head, s.len, prev, want, sc, out)
-                });
-            if let Err(e) = done {
-                result = Err(e);
-                tail = Tail::default();
-                break;
-            }
-            if i == si {
-                result = match self.tmp_rot.first() {
-                    Some(x) => Ok(*x),
-                    None => Err(Error::Internal("sampled frame not decoded")),
-                };
-            } else {
-                keep_tail(&mut tail.frames, &self.tmp_rot);
-                tail.after = Some(i);
-            }
-        }
+        let chain = Chain {
+            seg: &seg,
+            coeffs: &self.coeffs,
+            segs: &segs,
+            zero: DQuat::IDENTITY,
+        };
+        let out = chain.sample(
+            frame,
+            &mut tail,
+            &mut self.sc,
+            &mut self.tmp_rot,
+            |s, prev, want, sc, out| seg.rotation_frames(j, &s.head, s.len, prev, want, sc, out),
+        );
+        self.joints[j].rot = segs;
         self.joints[j].rot_tail = tail;
-        result
+        out
     }
 
     /// Joint `j`'s translation at `frame`.
     fn translation_at(&mut self, j: usize, frame: usize) -> Result<DVec3> {
         let segs = std::mem::take(&mut self.joints[j].trans);
-        let out = self.translation_in(j, &segs, frame);
-        self.joints[j].trans = segs;
-        out
-    }
-
-    fn translation_in(&mut self, j: usize, segs: &[SegCode], frame: usize) -> Result<DVec3> {
-        let si = segs.partition_point(|s| s.start + s.len <= frame);
-        let Some(target) = segs.get(si) else {
-            return Err(Error::Internal("frame outside the segments"));
-        };
         let mut tail = std::mem::take(&mut self.joints[j].trans_tail);
-        let mut first = self.chain_start(segs, si);
-        match tail.after {
-            Some(c) if c >= first && c < si => first = c + 1,
-            _ => tail = Tail::default(),
-        }
         let seg = SegmentDecoder {
             clip: &self.clip,
             cache: self.cache.get(),
             symbols: &self.symbols,
         };
-        let mut result = Ok(DVec3::ZERO);
-        for (i, s) in segs.iter().enumerate().take(si + 1).skip(first) {
-            let prev = if seg.clip.is_intra(i) {
-                (DVec3::ZERO, DVec3::ZERO)
+        let chain = Chain {
+            seg: &seg,
+            coeffs: &self.coeffs,
+            segs: &segs,
+            zero: DVec3::ZERO,
+        };
+        let out = chain.sample(
+            frame,
+            &mut tail,
+            &mut self.sc,
+            &mut self.tmp_trans,
+            |s, prev, want, sc, out| {
+                seg.translation_frames(&s.head, s.len, prev, want, sc, out);
+                Ok(())
+            },
+        );
+        self.joints[j].trans = segs;
+        self.joints[j].trans_tail = tail;
+        out
+    }
+}
+
+/// The segments of one track and what decoding them needs; rotation and
+/// translation tracks differ only in the value type and in how a segment's
+/// frames are rebuilt.
+struct Chain<'c, T> {
+    seg: &'c SegmentDecoder<'c, 'c>,
+    coeffs: &'c [(u32, i32)],
+    segs: &'c [SegCode],
+    /// The prediction state of an intra segment.
+    zero: T,
+}
+
+impl<T: Copy + Default> Chain<'_, T> {
+    /// The first segment of the chain that decodes segment `si`: the
+    /// nearest intra segment at or before it whose last two frames are its
+    /// own (a 1-frame segment's state also holds the frame before it).
+    fn start(&self, si: usize) -> usize {
+        let p = self.seg.clip.intra_period;
+        let intra_at_or_before = |i: usize| if p == 0 { 0 } else { i - i % p };
+        let mut b = intra_at_or_before(si);
+        while b > 0 && b < si && self.segs[b].len < 2 {
+            b = intra_at_or_before(b - 1);
+        }
+        b
+    }
+
+    /// The track's value at `frame`: the segments from the chain's start
+    /// (or from `tail`, the state the previous call left, where it is on the
+    /// chain) up to the one holding `frame`, only the last two frames of
+    /// each rebuilt by `frames` and only `frame` itself of the last one.
+    fn sample(
+        &self,
+        frame: usize,
+        tail: &mut Tail<T>,
+        sc: &mut SegScratch,
+        tmp: &mut Vec<T>,
+        mut frames: impl FnMut(
+            &SegCode,
+            (T, T),
+            std::ops::Range<usize>,
+            &mut SegScratch,
+            &mut Vec<T>,
+        ) -> Result<()>,
+    ) -> Result<T> {
+        let si = self.segs.partition_point(|s| s.start + s.len <= frame);
+        let Some(target) = self.segs.get(si) else {
+            return Err(Error::Internal("frame outside the segments"));
+        };
+        let mut first = self.start(si);
+        match tail.after {
+            Some(c) if c >= first && c < si => first = c + 1,
+            _ => *tail = Tail::default(),
+        }
+        let channels = self.seg.clip.coder.channels();
+        for (i, s) in self.segs.iter().enumerate().take(si + 1).skip(first) {
+            let prev = if self.seg.clip.is_intra(i) {
+                (self.zero, self.zero)
             } else {
-                last_two(&tail.frames, DVec3::ZERO)
+                last_two(&tail.frames, self.zero)
             };
             let want = if i == si {
                 let f = frame - target.start;
@@ -440,39 +445,27 @@ impl<'a> Sampler<'a> {
             } else {
                 s.len.saturating_sub(2)..s.len
             };
-            self.tmp_trans.clear();
-            let channels = seg.clip.coder.channels();
-            let done = expand(&self.coeffs[s.coeffs.clone()], s, channels, &mut self.sc).and_then(
-                |step| match step {
-                    Some(step) => seg.dequantize(s.len, step, &mut self.sc),
+            tmp.clear();
+            let done = expand(&self.coeffs[s.coeffs.clone()], s, channels, sc)
+                .and_then(|step| match step {
+                    Some(step) => self.seg.dequantize(s.len, step, sc),
                     None => Ok(()),
-                },
-            );
+                })
+                .and_then(|()| frames(s, prev, want, sc, tmp));
             if let Err(e) = done {
-                result = Err(e);
-                tail = Tail::default();
-                break;
+                *tail = Tail::default();
+                return Err(e);
             }
-            seg.translation_frames(
-                &s.head,
-                s.len,
-                prev,
-                want,
-                &mut self.sc,
-                &mut self.tmp_trans,
-            );
             if i == si {
-                result = match self.tmp_trans.first() {
-                    Some(x) => Ok(*x),
-                    None => Err(Error::Internal("sampled frame not decoded")),
-                };
-            } else {
-                keep_tail(&mut tail.frames, &self.tmp_trans);
-                tail.after = Some(i);
+                return tmp
+                    .first()
+                    .copied()
+                    .ok_or(Error::Internal("sampled frame not decoded"));
             }
+            keep_tail(&mut tail.frames, tmp);
+            tail.after = Some(i);
         }
-        self.joints[j].trans_tail = tail;
-        result
+        Err(Error::Internal("sampled frame not decoded"))
     }
 }
 
