@@ -5,50 +5,16 @@
 
 mod common;
 
-use common::{all_shared_amc, cm_per_unit, data, db, load_amc_file, Loaded, Rng};
-use glam::DVec3;
-use mocap_codec::stream::{
-    JointStatus, Packet, PacketKind, StreamConfig, StreamDecoded, StreamDecoder, StreamEncoder,
-    StreamInfo,
+use common::{
+    all_shared_amc, batch_tracks, cm_per_unit, data, load_amc_file, stream_decode, stream_packets,
+    Loaded, Rng,
 };
-use mocap_codec::{Decoder, Encoder, Settings};
+use glam::DVec3;
+use mocap_codec::stream::{JointStatus, Packet, PacketKind, StreamConfig};
+use mocap_codec::Settings;
 use mocap_io::rotation::distance;
 use mocap_io::smoothness::{percentile, points_of_tracks, Q};
 use mocap_io::tracks::Tracks;
-
-fn stream(c: &Loaded, settings: &Settings, config: StreamConfig) -> Vec<Packet> {
-    let models = mocap_codec::stream::default_stream_models().expect("models");
-    StreamEncoder::with_options(
-        Some(db()),
-        settings.clone(),
-        &c.skeleton,
-        StreamInfo::of(&c.motion),
-        config,
-        &models,
-    )
-    .expect("stream encoder")
-    .encode_motion(&c.motion)
-    .expect("stream encode")
-}
-
-fn decode(packets: &[&Packet]) -> StreamDecoded {
-    let bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
-    StreamDecoder::new(Some(db()))
-        .expect("decoder")
-        .decode_all(&bytes)
-        .expect("decode")
-}
-
-fn batch(c: &Loaded, settings: &Settings) -> Tracks {
-    let enc = Encoder::new(Some(db()), settings.clone())
-        .expect("encoder")
-        .encode(&c.skeleton, &c.motion)
-        .expect("encode");
-    Decoder::new(Some(db()))
-        .decode(&enc.bytes, None)
-        .expect("decode")
-        .tracks
-}
 
 /// Concealment figures of one lossy decode.
 #[derive(Debug, Default, Clone, Copy)]
@@ -120,8 +86,8 @@ fn prepare(c: Loaded) -> Clip {
         joints_per_packet: 8,
         ..StreamConfig::default()
     };
-    let packets = stream(&c, &s, config);
-    let reference = batch(&c, &s);
+    let packets = stream_packets(&c, &s, config);
+    let reference = batch_tracks(&c, &s);
     let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
     let cm = cm_per_unit(&s, &c.skeleton);
     let pts_orig = points_of_tracks(&c.skeleton, &original, cm).expect("points");
@@ -141,7 +107,7 @@ fn measure(k: &Clip, loss: f64, seed: u64) -> Figures {
         .iter()
         .filter(|p| p.kind != PacketKind::Segment || rng.unit() >= loss)
         .collect();
-    let d = decode(&kept);
+    let d = stream_decode(&kept);
     assert_eq!(d.tracks.frames, k.c.motion.frame_count(), "{}", k.c.name);
     let (mut affected, mut total, mut worst, mut sum) = (0usize, 0usize, 0.0f64, 0.0f64);
     for (j, track) in d.tracks.rotations.iter().enumerate() {

@@ -3,59 +3,26 @@
 
 mod common;
 
-use common::{data, db, shared_amc, tiny_amc, Loaded, Rng};
+use common::{
+    batch_tracks, data, db, shared_amc, stream_decode, stream_packets, tiny_amc, Loaded, Rng,
+};
 use mocap_codec::stream::{
     Event, JointStatus, Packet, PacketKind, StreamConfig, StreamDecoded, StreamDecoder,
     StreamEncoder, StreamInfo,
 };
-use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_codec::{Encoder, Settings};
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
-
-fn stream(c: &Loaded, settings: &Settings, config: StreamConfig) -> Vec<Packet> {
-    let models = mocap_codec::stream::default_stream_models().expect("models");
-    StreamEncoder::with_options(
-        Some(db()),
-        settings.clone(),
-        &c.skeleton,
-        StreamInfo::of(&c.motion),
-        config,
-        &models,
-    )
-    .expect("stream encoder")
-    .encode_motion(&c.motion)
-    .expect("stream encode")
-}
-
-fn decode(packets: &[&Packet]) -> StreamDecoded {
-    let bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
-    StreamDecoder::new(Some(db()))
-        .expect("decoder")
-        .decode_all(&bytes)
-        .expect("decode")
-}
-
-fn batch(c: &Loaded, settings: &Settings) -> Tracks {
-    let enc = Encoder::new(Some(db()), settings.clone())
-        .expect("encoder")
-        .encode(&c.skeleton, &c.motion)
-        .expect("encode");
-    let dec = Decoder::new(Some(db()))
-        .decode(&enc.bytes, None)
-        .expect("decode");
-    assert_eq!(dec.tracks, enc.decoded);
-    dec.tracks
-}
 
 #[test]
 fn tiny_stream_round_trip() {
     let c = tiny_amc();
     let s = Settings::default().with_intra_period(1);
-    let packets = stream(&c, &s, StreamConfig::default());
+    let packets = stream_packets(&c, &s, StreamConfig::default());
     assert_eq!(packets.first().map(|p| p.kind), Some(PacketKind::Header));
     assert_eq!(packets.last().map(|p| p.kind), Some(PacketKind::End));
-    let d = decode(&packets.iter().collect::<Vec<_>>());
-    assert_eq!(d.tracks, batch(&c, &s));
+    let d = stream_decode(&packets.iter().collect::<Vec<_>>());
+    assert_eq!(d.tracks, batch_tracks(&c, &s));
     assert!(d.events.is_empty(), "{:?}", d.events);
 }
 
@@ -66,11 +33,11 @@ fn stream_equals_batch_on_every_shared_clip() {
         let c = common::load_amc_file(&amc, &asf);
         for intra in [1, 0] {
             let s = Settings::default().with_intra_period(intra);
-            let packets = stream(&c, &s, StreamConfig::default());
-            let d = decode(&packets.iter().collect::<Vec<_>>());
+            let packets = stream_packets(&c, &s, StreamConfig::default());
+            let d = stream_decode(&packets.iter().collect::<Vec<_>>());
             assert_eq!(d.tracks.frames, c.motion.frame_count(), "{}", c.name);
             assert!(
-                d.tracks == batch(&c, &s),
+                d.tracks == batch_tracks(&c, &s),
                 "{} intra {intra}: stream and batch decoding differ",
                 c.name
             );
@@ -129,14 +96,14 @@ fn delay_is_at_most_s_m_minus_one_frames() {
 /// checks frame count and exactness of undamaged joints, returns (share of
 /// joint-frames concealed, max and mean error on concealed joint-frames).
 fn lossy(c: &Loaded, s: &Settings, packets: &[Packet], loss: f64, seed: u64) -> (f64, f64, f64) {
-    let reference = batch(c, s);
+    let reference = batch_tracks(c, s);
     let original = Tracks::from_motion(&c.skeleton, &c.motion).unwrap();
     let mut rng = Rng(seed);
     let kept: Vec<&Packet> = packets
         .iter()
         .filter(|p| p.kind != PacketKind::Segment || rng.unit() >= loss)
         .collect();
-    let d = decode(&kept);
+    let d = stream_decode(&kept);
     assert_eq!(
         d.tracks.frames,
         c.motion.frame_count(),
@@ -189,7 +156,7 @@ fn random_loss_is_concealed() {
             joints_per_packet: 8,
             ..StreamConfig::default()
         };
-        let packets = stream(&c, &s, config);
+        let packets = stream_packets(&c, &s, config);
         for (loss, seed) in [(0.01, 1), (0.05, 2), (0.20, 3)] {
             let (share, worst, mean) = lossy(&c, &s, &packets, loss, seed);
             println!(
@@ -210,13 +177,13 @@ fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "02", "02_02");
     let s = Settings::default().with_intra_period(4);
-    let packets = stream(&c, &s, StreamConfig::default());
+    let packets = stream_packets(&c, &s, StreamConfig::default());
     // Drop the segment packet of period 1: periods 2 and 3 drift, 4 is intra.
     let kept: Vec<&Packet> = packets
         .iter()
         .filter(|p| !(p.kind == PacketKind::Segment && p.frames.start == 32))
         .collect();
-    let d = decode(&kept);
+    let d = stream_decode(&kept);
     assert_eq!(d.tracks.frames, c.motion.frame_count());
     let root = 0;
     assert_eq!(d.status[31][root], JointStatus::Decoded);
@@ -224,7 +191,7 @@ fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
     assert_eq!(d.status[64][root], JointStatus::Drifted);
     assert_eq!(d.status[127][root], JointStatus::Drifted);
     assert_eq!(d.status[128][root], JointStatus::Decoded);
-    let reference = batch(&c, &s);
+    let reference = batch_tracks(&c, &s);
     for f in 128..d.tracks.frames {
         assert_eq!(d.tracks.rotations[root][f], reference.rotations[root][f]);
     }
@@ -235,8 +202,8 @@ fn flipped_bytes_cost_only_their_packets() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "05", "05_20");
     let s = Settings::default().with_intra_period(1);
-    let packets = stream(&c, &s, StreamConfig::default());
-    let reference = batch(&c, &s);
+    let packets = stream_packets(&c, &s, StreamConfig::default());
+    let reference = batch_tracks(&c, &s);
     let mut bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
     // Flip one byte inside each of a few segment packets (not the header or end).
     let mut offset = 0;
@@ -283,7 +250,7 @@ fn late_join_starts_at_a_repeated_header() {
         skeleton_interval: 2,
         ..StreamConfig::default()
     };
-    let packets = stream(&c, &s, config);
+    let packets = stream_packets(&c, &s, config);
     let headers: Vec<usize> = packets
         .iter()
         .enumerate()
@@ -299,7 +266,7 @@ fn late_join_starts_at_a_repeated_header() {
             .to_vec()
     };
     assert_eq!(body(headers[2]), body(headers[0]));
-    let reference = batch(&c, &s);
+    let reference = batch_tracks(&c, &s);
     let check = |d: &StreamDecoded, from: usize| {
         let first = packets[from + 1].frames.start;
         assert_eq!(d.first_frame, first);
@@ -334,7 +301,7 @@ fn late_join_starts_at_a_repeated_header() {
     assert_eq!(d.rejected, 0);
     check(&d, headers[1]);
     // From the start both forms are one header.
-    let d = decode(&packets.iter().collect::<Vec<_>>());
+    let d = stream_decode(&packets.iter().collect::<Vec<_>>());
     assert_eq!(d.rejected, 0);
     assert_eq!(d.tracks, reference);
 }
@@ -345,8 +312,8 @@ fn two_streams_share_a_channel() {
     let a = shared_amc(&data, "02", "02_02");
     let b = tiny_amc();
     let s = Settings::default().with_intra_period(1);
-    let pa = stream(&a, &s, StreamConfig::default());
-    let pb = stream(
+    let pa = stream_packets(&a, &s, StreamConfig::default());
+    let pb = stream_packets(
         &b,
         &s,
         StreamConfig {
@@ -372,8 +339,8 @@ fn two_streams_share_a_channel() {
         .with_stream_id(7)
         .decode_all(&bytes)
         .unwrap();
-    assert_eq!(da.tracks, batch(&a, &s));
-    assert_eq!(dbb.tracks, batch(&b, &s));
+    assert_eq!(da.tracks, batch_tracks(&a, &s));
+    assert_eq!(dbb.tracks, batch_tracks(&b, &s));
 }
 
 #[test]
@@ -381,7 +348,7 @@ fn decoder_state_is_small() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "61", "61_04");
     let s = Settings::default().with_intra_period(1);
-    let packets = stream(&c, &s, StreamConfig::default());
+    let packets = stream_packets(&c, &s, StreamConfig::default());
     let mut dec = StreamDecoder::new(Some(db())).unwrap();
     let mut worst = 0;
     let mut frames = 0;
@@ -406,7 +373,7 @@ fn decoder_state_is_small() {
         joints_per_packet: 8,
         ..StreamConfig::default()
     };
-    let lossy_packets = stream(&c, &s, config);
+    let lossy_packets = stream_packets(&c, &s, config);
     let mut rng = Rng(11);
     let mut dec = StreamDecoder::new(Some(db())).unwrap();
     let mut lossy_worst = 0;
@@ -441,11 +408,11 @@ fn stream_equals_batch_on_every_shared_bvh() {
     let s = Settings::default().with_intra_period(1);
     for rel in &files {
         let c = common::shared_bvh(&data, rel);
-        let packets = stream(&c, &s, StreamConfig::default());
-        let d = decode(&packets.iter().collect::<Vec<_>>());
+        let packets = stream_packets(&c, &s, StreamConfig::default());
+        let d = stream_decode(&packets.iter().collect::<Vec<_>>());
         assert_eq!(d.tracks.frames, c.motion.frame_count(), "{rel}");
         assert!(
-            d.tracks == batch(&c, &s),
+            d.tracks == batch_tracks(&c, &s),
             "{rel}: stream and batch decoding differ"
         );
     }
@@ -474,11 +441,11 @@ fn stream_equals_batch_on_bvh_skeletons() {
                 joints_per_packet: per,
                 ..StreamConfig::default()
             };
-            let packets = stream(&c, &s, config);
-            let d = decode(&packets.iter().collect::<Vec<_>>());
+            let packets = stream_packets(&c, &s, config);
+            let d = stream_decode(&packets.iter().collect::<Vec<_>>());
             assert_eq!(d.tracks.frames, c.motion.frame_count(), "{rel}");
             assert!(
-                d.tracks == batch(&c, &s),
+                d.tracks == batch_tracks(&c, &s),
                 "{rel} intra {intra}: stream and batch decoding differ"
             );
             assert_eq!(d.motion.channels, c.motion.channels);
@@ -492,7 +459,7 @@ fn a_shared_primitive_cache_changes_nothing() {
     let c = shared_amc(&data, "05", "05_20");
     let s = Settings::default().with_intra_period(1);
     let cache = mocap_codec::PrimitiveCache::new(db(), s.segments.s_m);
-    let plain = stream(&c, &s, StreamConfig::default());
+    let plain = stream_packets(&c, &s, StreamConfig::default());
     let cached = StreamEncoder::new(
         Some(db()),
         s.clone(),
@@ -528,7 +495,7 @@ fn stream_total_against_batch_total() {
     println!("| clip | raw B | batch total B | stream total B | CR batch | CR stream | ratio | headers B (first / repeats) | framing B | payload B |");
     for (amc, asf) in common::all_shared_amc(&data) {
         let c = common::load_amc_file(&amc, &asf);
-        let packets = stream(&c, &s, StreamConfig::default());
+        let packets = stream_packets(&c, &s, StreamConfig::default());
         let batch = Encoder::new(Some(db()), s.clone())
             .unwrap()
             .encode(&c.skeleton, &c.motion)

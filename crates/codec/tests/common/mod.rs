@@ -273,3 +273,50 @@ impl Rng {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
+
+/// The stream of clip `c` under `settings` and `config`, as packets, with
+/// the default database and stream models.
+pub fn stream_packets(
+    c: &Loaded,
+    settings: &Settings,
+    config: mocap_codec::stream::StreamConfig,
+) -> Vec<mocap_codec::stream::Packet> {
+    use mocap_codec::stream::{StreamEncoder, StreamInfo};
+    let models = mocap_codec::stream::default_stream_models().expect("models");
+    StreamEncoder::with_options(
+        Some(db()),
+        settings.clone(),
+        &c.skeleton,
+        StreamInfo::of(&c.motion),
+        config,
+        &models,
+    )
+    .expect("stream encoder")
+    .encode_motion(&c.motion)
+    .expect("stream encode")
+}
+
+/// `packets` decoded as one packet file.
+pub fn stream_decode(
+    packets: &[&mocap_codec::stream::Packet],
+) -> mocap_codec::stream::StreamDecoded {
+    let bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
+    mocap_codec::stream::StreamDecoder::new(Some(db()))
+        .expect("decoder")
+        .decode_all(&bytes)
+        .expect("decode")
+}
+
+/// Clip `c` batch-encoded and decoded, checked equal to the encoder's own
+/// copy of the decoded tracks.
+pub fn batch_tracks(c: &Loaded, settings: &Settings) -> Tracks {
+    let enc = mocap_codec::Encoder::new(Some(db()), settings.clone())
+        .expect("encoder")
+        .encode(&c.skeleton, &c.motion)
+        .expect("encode");
+    let dec = mocap_codec::Decoder::new(Some(db()))
+        .decode(&enc.bytes, None)
+        .expect("decode");
+    assert_eq!(dec.tracks, enc.decoded);
+    dec.tracks
+}
