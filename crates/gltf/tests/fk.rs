@@ -9,31 +9,14 @@ use mocap_gltf::{read_glb, write_glb, ReadOptions, WriteOptions};
 use mocap_io::fk;
 use mocap_io::{clip, Limits, Motion, Skeleton};
 
-const TOL_CM: f64 = 1e-3;
+mod support;
 
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use support::{walk as files, workspace};
+
+const TOL_CM: f64 = 1e-3;
 
 fn data() -> Option<PathBuf> {
     mocap_test_support::for_tests(&workspace())
-}
-
-fn files(dir: &Path, ext: &str, one_per_dir: bool, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let mut es: Vec<PathBuf> = rd.map(|e| e.unwrap().path()).collect();
-    es.sort();
-    let mut taken = false;
-    for e in es {
-        if e.is_dir() {
-            files(&e, ext, one_per_dir, out);
-        } else if e.extension().is_some_and(|x| x == ext) && !(one_per_dir && taken) {
-            out.push(e);
-            taken = true;
-        }
-    }
 }
 
 /// Largest distance (cm) between the joint origins and end points of `a`

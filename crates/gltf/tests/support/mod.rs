@@ -56,25 +56,28 @@ pub fn node_with_packages() -> Option<PathBuf> {
     Some(PathBuf::from("node"))
 }
 
+/// The files with extension `ext` below `dir`, sorted, appended to `out`;
+/// with `one_per_dir` only the first of each folder.
+pub fn walk(dir: &Path, ext: &str, one_per_dir: bool, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut es: Vec<PathBuf> = rd.map(|e| e.unwrap().path()).collect();
+    es.sort();
+    let mut taken = false;
+    for e in es {
+        if e.is_dir() {
+            walk(&e, ext, one_per_dir, out);
+        } else if e.extension().is_some_and(|x| x == ext) && !(one_per_dir && taken) {
+            out.push(e);
+            taken = true;
+        }
+    }
+}
+
 /// The bundled clip, every shared AMC clip and one BVH clip per shared
 /// BVH folder (the shared ones only when the data is present).
 pub fn clips() -> Vec<PathBuf> {
-    fn walk(dir: &Path, ext: &str, one_per_dir: bool, out: &mut Vec<PathBuf>) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        let mut es: Vec<PathBuf> = rd.map(|e| e.unwrap().path()).collect();
-        es.sort();
-        let mut taken = false;
-        for e in es {
-            if e.is_dir() {
-                walk(&e, ext, one_per_dir, out);
-            } else if e.extension().is_some_and(|x| x == ext) && !(one_per_dir && taken) {
-                out.push(e);
-                taken = true;
-            }
-        }
-    }
     let mut v = vec![workspace().join("fixtures/cmu/02_02.amc")];
     if let Some(d) = mocap_test_support::for_tests(&workspace()) {
         walk(&d.join("cmu/asf-amc"), "amc", false, &mut v);
