@@ -144,7 +144,11 @@ pub(crate) fn plan(inputs: &[PathBuf], pick: &[&str]) -> Result<Vec<Job>> {
     if jobs.is_empty() {
         // Most likely a mistyped directory: succeeding on nothing would hide it.
         let exts: Vec<String> = pick.iter().map(|e| format!(".{e}")).collect();
-        bail!("no {} files in the inputs", exts.join(" or "));
+        let list = match exts.split_last() {
+            Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+            _ => exts.join(""),
+        };
+        bail!("no {list} files in the inputs");
     }
     Ok(jobs)
 }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use mocap_codec::WorstErrors;
 use mocap_codec::{Encoder, StreamDecoder};
-use mocap_io::{amc, asf, bvh, clip, Convention, Limits, Skeleton};
+use mocap_io::{amc, asf, bvh, Convention, Skeleton};
 use serde::Serialize;
 
 use crate::batch::{self, ratio_of, show_ratio, Batch, Done, Worst};
@@ -63,14 +63,6 @@ struct Entry<'a, T: Serialize> {
     seconds: f64,
 }
 
-/// Loads a clip, keeping the parser warnings for the report.
-fn load(path: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<(clip::Clip, Vec<String>)> {
-    let c = clip::load(path, asf, fps, &Limits::default())
-        .with_context(|| format!("cannot load {}", path.display()))?;
-    let w = c.warnings.iter().map(|w| w.to_string()).collect();
-    Ok((c, w))
-}
-
 /// One clip encoded as single-file `mocap encode` would.
 fn encode_clip(
     a: &EncodeArgs,
@@ -78,7 +70,14 @@ fn encode_clip(
     target: Target,
     input: &Path,
 ) -> Result<Done<Encoded>> {
-    let (c, warnings) = load(input, a.asf.as_deref(), a.fps)?;
+    let (c, warnings) = {
+        // `--animation` names a glTF file's animation; other inputs have one.
+        let animation = a
+            .animation
+            .as_deref()
+            .filter(|_| mocap_gltf::is_gltf_path(input));
+        common::load_quiet(input, a.asf.as_deref(), a.fps, animation)?
+    };
     let (skel, motion) = (&c.skeleton, &c.motion);
     let (cm, _) = common::cm_per_unit(a.codec.cm_per_unit, skel)?;
     let (db, _) = common::fitted_database(chosen, skel, input)?;
@@ -184,7 +183,7 @@ pub(crate) fn encode(a: &EncodeArgs) -> Result<()> {
     };
     a.codec.settings(target)?;
     let chosen = common::choose_database(&a.codec.db)?;
-    let jobs = batch::plan(&a.inputs, &["amc", "bvh"])?;
+    let jobs = batch::plan(&a.inputs, &["amc", "bvh", "glb", "gltf"])?;
     let b = batch::run(&jobs, &a.output, &a.batch, "encode", |input| {
         encode_clip(a, &chosen, target, input)
     })?;

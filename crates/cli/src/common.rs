@@ -34,6 +34,21 @@ pub(crate) fn load_with(
     fps: Option<f64>,
     animation: Option<&str>,
 ) -> Result<clip::Clip> {
+    let (c, warnings) = load_quiet(file, asf, fps, animation)?;
+    for w in &warnings {
+        eprintln!("warning: {}: {w}", file.display());
+    }
+    Ok(c)
+}
+
+/// [`load_with`] returning the reader's warnings instead of printing them
+/// (batch mode reports them per clip).
+pub(crate) fn load_quiet(
+    file: &Path,
+    asf: Option<&Path>,
+    fps: Option<f64>,
+    animation: Option<&str>,
+) -> Result<(clip::Clip, Vec<String>)> {
     check_fps(fps)?;
     if mocap_gltf::is_gltf_path(file) {
         let opts = mocap_gltf::ReadOptions::default()
@@ -43,15 +58,14 @@ pub(crate) fn load_with(
             );
         let g = mocap_gltf::read_file(file, &opts)
             .with_context(|| format!("cannot load {}", file.display()))?;
-        for w in &g.warnings {
-            eprintln!("warning: {}: {w}", file.display());
-        }
-        return Ok(clip::Clip {
+        let warnings = g.warnings.iter().map(|w| w.to_string()).collect();
+        let c = clip::Clip {
             format: Format::Bvh,
             skeleton: g.skeleton,
             motion: g.motion,
             warnings: Vec::new(),
-        });
+        };
+        return Ok((c, warnings));
     }
     if animation.is_some() {
         bail!(
@@ -61,10 +75,8 @@ pub(crate) fn load_with(
     }
     let c = clip::load(file, asf, fps, &Limits::default())
         .with_context(|| format!("cannot load {}", file.display()))?;
-    for w in &c.warnings {
-        eprintln!("warning: {}: {w}", file.display());
-    }
-    Ok(c)
+    let warnings = c.warnings.iter().map(|w| w.to_string()).collect();
+    Ok((c, warnings))
 }
 
 /// Saves a clip as `.bvh`, `.amc` (+ `.asf`) or `.glb` by the extension of

@@ -28,8 +28,8 @@ use crate::packets;
 /// Options of `mocap encode`.
 #[derive(Args, Debug)]
 pub(crate) struct EncodeArgs {
-    /// Input `.amc` or `.bvh`; several files or directories (walked for
-    /// `.amc` and `.bvh`) select batch mode.
+    /// Input `.amc`, `.bvh`, `.glb` or `.gltf`; several files or
+    /// directories (walked for those extensions) select batch mode.
     #[arg(required = true, value_name = "INPUT")]
     pub(crate) inputs: Vec<PathBuf>,
     /// Output: an `.mcz` container, or with `--stream` a packet file; in

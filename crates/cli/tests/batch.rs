@@ -232,7 +232,7 @@ fn one_file_into_a_directory_is_batch_and_single_mode_rejects_batch_options() {
     let empty = s.path("empty");
     std::fs::create_dir_all(&empty).unwrap();
     let e = fails(&["encode", &empty, "-o", &s.path("none")]);
-    assert!(e.contains("no .amc or .bvh files"), "{e}");
+    assert!(e.contains("no .amc, .bvh, .glb or .gltf files"), "{e}");
     // Several inputs need a directory, not a file name.
     let e = fails(&[
         "encode",
@@ -245,4 +245,39 @@ fn one_file_into_a_directory_is_batch_and_single_mode_rejects_batch_options() {
     ]);
     assert!(e.contains("must be a directory"), "{e}");
     assert!(!s.0.join("x.mcz").exists());
+}
+
+#[test]
+fn gltf_files_are_batch_inputs_beside_amc_and_bvh() {
+    let s = Scratch::new("batch-glb");
+    let lib = library(&s, false);
+    let glb = format!("{lib}/c/tiny.glb");
+    std::fs::create_dir_all(format!("{lib}/c")).unwrap();
+    ok(&["convert", &bvh(), "-o", &glb]);
+    let out = s.path("out");
+    // `--animation` selects the glTF file's animation and leaves the AMC and
+    // BVH inputs alone.
+    let r = ok(&[
+        "encode",
+        &lib,
+        "-o",
+        &out,
+        "--fps",
+        "30",
+        "--animation",
+        "0",
+        "--quiet",
+    ]);
+    assert_eq!(
+        names(&tree(Path::new(&out))),
+        ["a/tiny.mcz", "b/tiny.mcz", "c/tiny.mcz"]
+    );
+    assert!(r.contains("files:     3 encoded, 0 failed"), "{r}");
+    // Each file as single-file mode writes it.
+    let single = s.path("single.mcz");
+    ok(&["encode", &glb, "-o", &single, "--fps", "30"]);
+    assert_eq!(
+        std::fs::read(&single).unwrap(),
+        std::fs::read(Path::new(&out).join("c/tiny.mcz")).unwrap()
+    );
 }
