@@ -65,7 +65,12 @@ fn inspect_clip(file: &Path, asf: Option<&Path>, fps: Option<f64>) -> Result<()>
     let rot: usize = s.joints.iter().map(|j| j.rotation_dofs()).sum();
     let dofs = s.channel_count();
     println!("file:      {}", file.display());
-    println!("format:    {}", c.format);
+    if mocap_gltf::is_gltf_path(file) {
+        // The reader gives glTF skeletons the BVH convention (ZYX channels).
+        println!("format:    glTF 2.0 (read as {})", c.format);
+    } else {
+        println!("format:    {}", c.format);
+    }
     println!(
         "joints:    {} ({} with rotation DOFs)",
         s.joints.len(),

@@ -74,6 +74,8 @@ fn gltf_out_and_in() {
         out
     };
     run(&["convert", amc, "-o", &p("a.glb")]);
+    let ins = run(&["inspect", &p("a.glb")]);
+    assert!(ins.contains("format:    glTF 2.0 (read as BVH)"), "{ins}");
     run(&["encode", &p("a.glb"), "--animation", "a", "-o", &p("a.mcz")]);
     run(&["decode", &p("a.mcz"), "-o", &p("b.glb")]);
     run(&[
