@@ -1,6 +1,6 @@
 //! Written `.glb` files read back with the joint world positions of the
 //! original's forward kinematics, within 1e-3 cm on every frame, on every
-//! shared AMC clip and one BVH clip per shared BVH folder (skipped with a
+//! shared AMC and BVH clip (skipped with a
 //! printed reason when the data is absent).
 
 use std::path::{Path, PathBuf};
@@ -113,8 +113,8 @@ fn shared_amc_clips_agree_with_fk() {
 fn shared_bvh_clips_agree_with_fk() {
     let Some(d) = data() else { return };
     let mut v = Vec::new();
-    files(&d.join("cmu/bvh"), "bvh", true, &mut v);
-    files(&d.join("other-bvh"), "bvh", true, &mut v);
+    files(&d.join("cmu/bvh"), "bvh", false, &mut v);
+    files(&d.join("other-bvh"), "bvh", false, &mut v);
     assert!(!v.is_empty(), "no BVH clips under {}", d.display());
     for p in v {
         check_clip(&p);

@@ -75,14 +75,14 @@ pub fn walk(dir: &Path, ext: &str, one_per_dir: bool, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The bundled clip, every shared AMC clip and one BVH clip per shared
-/// BVH folder (the shared ones only when the data is present).
+/// The bundled clip and every shared AMC and BVH clip (the shared ones
+/// only when the data is present).
 pub fn clips() -> Vec<PathBuf> {
     let mut v = vec![workspace().join("fixtures/cmu/02_02.amc")];
     if let Some(d) = mocap_test_support::for_tests(&workspace()) {
         walk(&d.join("cmu/asf-amc"), "amc", false, &mut v);
-        walk(&d.join("cmu/bvh"), "bvh", true, &mut v);
-        walk(&d.join("other-bvh"), "bvh", true, &mut v);
+        walk(&d.join("cmu/bvh"), "bvh", false, &mut v);
+        walk(&d.join("other-bvh"), "bvh", false, &mut v);
     }
     v
 }
