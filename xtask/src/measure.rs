@@ -353,6 +353,9 @@ pub struct Timing {
     pub encode_us: f64,
     /// Decode (container to tracks and channel values), microseconds per frame.
     pub decode_us: f64,
+    /// Decode to quaternion tracks only (`Decoder::decode_tracks`, what a
+    /// renderer needs), microseconds per frame; `None` where not measured.
+    pub quats_us: Option<f64>,
 }
 
 impl Timing {
@@ -369,6 +372,7 @@ impl Timing {
             runs,
             encode_us: us(encode?),
             decode_us: us(decode?),
+            quats_us: None,
         })
     }
 }
@@ -456,7 +460,11 @@ pub fn measure(
         &settings.thresholds.body_map,
         seam_grid(&settings),
     )?;
-    let timing = Timing::per_frame(runs, te, td, clip.frames());
+    let mut timing = Timing::per_frame(runs, te, td, clip.frames());
+    if let Some(t) = &mut timing {
+        let (_, tq) = timed(runs, || Ok(decoder.decode_tracks(&enc.bytes, None)?))?;
+        t.quats_us = tq.map(|d| d.as_secs_f64() * 1e6 / clip.frames().max(1) as f64);
+    }
     let r = &enc.report;
     let mut bits_by_kind = [0.0; 7];
     for j in &r.joints {

@@ -389,6 +389,7 @@ struct Sum {
     frames: usize,
     encode_us: Option<f64>,
     decode_us: Option<f64>,
+    quats_us: Option<f64>,
 }
 
 impl Sum {
@@ -399,6 +400,13 @@ impl Sum {
         let f = frames as f64;
         self.encode_us = timing.map(|t| self.encode_us.unwrap_or(0.0) + t.encode_us * f);
         self.decode_us = timing.map(|t| self.decode_us.unwrap_or(0.0) + t.decode_us * f);
+        self.quats_us = timing
+            .and_then(|t| t.quats_us)
+            .map(|q| self.quats_us.unwrap_or(0.0) + q * f);
+    }
+
+    fn quats(&self) -> String {
+        opt(self.quats_us.map(|x| x / self.frames.max(1) as f64), 1)
     }
 
     fn cr(&self) -> f64 {
@@ -443,6 +451,7 @@ fn peers_table(t: &RatioTable) -> String {
             "ours max d lower / upper",
             "ours encode us/frame",
             "ours decode us/frame",
+            "ours decode to quaternions us/frame",
             "SZ3 B",
             "SZ3 CR",
             "SZ3 encode us/frame",
@@ -501,6 +510,7 @@ fn peers_table(t: &RatioTable) -> String {
             format!("{:.4} / {:.4}", o.errors.max_d_lower, o.errors.max_d_upper),
         ];
         row.extend(times(o.timing.as_ref()));
+        row.push(opt(o.timing.and_then(|t| t.quats_us), 1));
         for peer in Peer::ALL {
             for a_priori in [false, true] {
                 let Some(p) = r.peers.best(peer, a_priori) else {
@@ -556,6 +566,7 @@ fn peers_table(t: &RatioTable) -> String {
         String::new(),
     ];
     agg.extend(ours_payload.times());
+    agg.push(ours_payload.quats());
     for ((_, a_priori), s) in &peer_sums {
         if !a_priori {
             agg.push(s.bytes.to_string());
@@ -609,7 +620,8 @@ fn peers_table(t: &RatioTable) -> String {
          written as text). Bytes: the streams, a 4-byte length before each, and pco's 8-byte \
          grid step per group. Ours is the Table 1 row of this run: CR payload excludes the \
          embedded skeleton, CR total includes it; the peers carry no skeleton, so compare them \
-         with CR payload.\n\n{}\n\
+         with CR payload. Decode times are to the AMC channel values, as the peers' are; ours \
+         to quaternion tracks only (`Decoder::decode_tracks`, what a renderer needs) beside them.\n\n{}\n\
          A-priori bounds need no checker: from t_L alone, b = 4 asin(t / 2) / 3 per rotation \
          channel (a joint's rotation error is at most the sum of its up to 3 axis errors) and \
          b = {t_pos} cm / sqrt(3) per translation channel; the same for every clip with the same \
