@@ -151,6 +151,33 @@ fn pool_size_does_not_change_the_bytes() {
 }
 
 #[test]
+fn pool_size_does_not_change_the_stream() {
+    // The stream encoder codes a period's joints on the caller's pool too.
+    let s = Settings::default().with_intra_period(1);
+    let config = mocap_codec::stream::StreamConfig {
+        joints_per_packet: 8,
+        ..Default::default()
+    };
+    for (c, _) in clips() {
+        let on = |n: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("pool");
+            let packets = pool.install(|| common::stream_packets(&c, &s, config));
+            packets
+                .into_iter()
+                .flat_map(|p| p.bytes)
+                .collect::<Vec<u8>>()
+        };
+        let one = on(1);
+        for n in [2, 64] {
+            assert!(on(n) == one, "{}: {n} threads", c.name);
+        }
+    }
+}
+
+#[test]
 fn decoding_is_deterministic_and_matches_the_encoder() {
     for (c, with_db) in clips() {
         for t_l in [0.0025, 0.025] {

@@ -7,7 +7,7 @@ use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 
 use crate::container;
-use crate::core::encode::{Scratch, SegmentEncoder, Sink};
+use crate::core::encode::{Event, Scratch, SegmentEncoder, Sink};
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::JointReport;
 use crate::core::symbols::{register_static, Symbols};
@@ -376,11 +376,25 @@ impl<'d> StreamEncoder<'d> {
         let first = self.frames - self.open;
         let intra = self.settings.is_intra(period);
         let groups = std::mem::take(&mut self.groups);
+        // The first error in joint order, as coding joint by joint gives.
+        let mut logs = Vec::with_capacity(self.joints.len());
+        for l in self.encode_joints(&groups, len, intra) {
+            match l.transpose() {
+                Ok(events) => logs.push(events),
+                Err(e) => {
+                    self.groups = groups;
+                    return Err(e);
+                }
+            }
+        }
         for g in &groups {
             let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
             sink.rec = self.recorder.take();
             for j in g.clone() {
-                self.encode_joint(j, len, intra, &mut sink)?;
+                match logs.get(j) {
+                    Some(Some(events)) => sink.replay(j, events)?,
+                    _ => return Err(Error::internal("joint group beyond the skeleton")),
+                }
             }
             self.recorder = sink.rec.take();
             let mut payload = Vec::new();
@@ -403,62 +417,109 @@ impl<'d> StreamEncoder<'d> {
         Ok(())
     }
 
-    fn encode_joint(&mut self, j: usize, len: usize, intra: bool, sink: &mut Sink) -> Result<()> {
+    /// Codes the open period of every joint in `groups` into a log of its
+    /// symbols, per skeleton joint (`None`: in no group). Joints are coded
+    /// independently, in parallel on the caller's rayon pool with the
+    /// `parallel` feature; the logs are replayed in joint order, so the
+    /// bytes do not depend on the pool.
+    fn encode_joints(
+        &mut self,
+        groups: &[std::ops::Range<usize>],
+        len: usize,
+        intra: bool,
+    ) -> Vec<Option<Result<Vec<Event>>>> {
         let coder = SegmentEncoder {
             clip: &self.clip,
             cache: self.cache,
             symbols: &self.symbols,
         };
-        let jp = coder
-            .clip
-            .joints
-            .get(j)
-            .ok_or_else(|| Error::internal("joint group beyond the skeleton"))?;
+        let cm = self.cm;
+        let grouped = |j: usize| groups.iter().any(|g| g.contains(&j));
+        let work = |j: usize, je: &mut JointEnc, sc: &mut Scratch| {
+            grouped(j).then(|| {
+                let mut sink = Sink::logging();
+                sink.joint = j;
+                code_joint(&coder, j, je, len, intra, cm, &mut sink, sc).map(|()| sink.into_log())
+            })
+        };
+        #[cfg(feature = "parallel")]
+        if rayon::current_num_threads() > 1 {
+            use rayon::prelude::*;
+            // Scratch buffers per worker; on one thread the encoder's own.
+            return self
+                .joints
+                .par_iter_mut()
+                .enumerate()
+                .map_init(Scratch::default, |sc, (j, je)| work(j, je, sc))
+                .collect();
+        }
         let sc = &mut self.scratch;
-        let je = &mut self.joints[j];
-        sink.joint = j;
-        if jp.rot.is_some() {
-            let prev = if intra {
-                (DQuat::IDENTITY, DQuat::IDENTITY)
-            } else {
-                last_two(&je.rot_out, DQuat::IDENTITY)
-            };
-            sc.last_step = je.last_step;
-            let seg = &je.rot_in[..len.min(je.rot_in.len())];
-            let blend = if intra { 0 } else { coder.clip.seam_blend };
-            coder.rotation(j, seg, prev, blend, sink, sc, &mut je.report)?;
-            je.last_step = sc.last_step;
-            for (a, b) in je.rot_in.iter().zip(&sc.out) {
-                je.report.max_distance = je
-                    .report
-                    .max_distance
-                    .max(mocap_io::rotation::distance(*a, *b));
-            }
-            keep_tail(&mut je.rot_out, &sc.out);
-            je.rot_in.clear();
-        }
-        if jp.translation {
-            let prev = if intra {
-                (DVec3::ZERO, DVec3::ZERO)
-            } else {
-                last_two(&je.trans_out, DVec3::ZERO)
-            };
-            sc.last_tstep = je.last_tstep;
-            coder.translation(&je.trans_in[..len.min(je.trans_in.len())], prev, sink, sc)?;
-            je.last_tstep = sc.last_tstep;
-            let cm = self.cm;
-            let worst = je
-                .trans_in
-                .iter()
-                .zip(&sc.tout)
-                .map(|(a, b)| (*a - *b).length() * cm)
-                .fold(je.report.max_translation_cm.unwrap_or(0.0), f64::max);
-            je.report.max_translation_cm = Some(worst);
-            keep_tail(&mut je.trans_out, &sc.tout);
-            je.trans_in.clear();
-        }
-        Ok(())
+        self.joints
+            .iter_mut()
+            .enumerate()
+            .map(|(j, je)| work(j, je, sc))
+            .collect()
     }
+}
+
+/// Codes joint `j`'s open period (rotation and translation) into `sink`,
+/// updating its prediction state and report.
+#[allow(clippy::too_many_arguments)]
+fn code_joint(
+    coder: &SegmentEncoder<'_, '_>,
+    j: usize,
+    je: &mut JointEnc,
+    len: usize,
+    intra: bool,
+    cm: f64,
+    sink: &mut Sink,
+    sc: &mut Scratch,
+) -> Result<()> {
+    let jp = coder
+        .clip
+        .joints
+        .get(j)
+        .ok_or_else(|| Error::internal("joint group beyond the skeleton"))?;
+    if jp.rot.is_some() {
+        let prev = if intra {
+            (DQuat::IDENTITY, DQuat::IDENTITY)
+        } else {
+            last_two(&je.rot_out, DQuat::IDENTITY)
+        };
+        sc.last_step = je.last_step;
+        let seg = &je.rot_in[..len.min(je.rot_in.len())];
+        let blend = if intra { 0 } else { coder.clip.seam_blend };
+        coder.rotation(j, seg, prev, blend, sink, sc, &mut je.report)?;
+        je.last_step = sc.last_step;
+        for (a, b) in je.rot_in.iter().zip(&sc.out) {
+            je.report.max_distance = je
+                .report
+                .max_distance
+                .max(mocap_io::rotation::distance(*a, *b));
+        }
+        keep_tail(&mut je.rot_out, &sc.out);
+        je.rot_in.clear();
+    }
+    if jp.translation {
+        let prev = if intra {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            last_two(&je.trans_out, DVec3::ZERO)
+        };
+        sc.last_tstep = je.last_tstep;
+        coder.translation(&je.trans_in[..len.min(je.trans_in.len())], prev, sink, sc)?;
+        je.last_tstep = sc.last_tstep;
+        let worst = je
+            .trans_in
+            .iter()
+            .zip(&sc.tout)
+            .map(|(a, b)| (*a - *b).length() * cm)
+            .fold(je.report.max_translation_cm.unwrap_or(0.0), f64::max);
+        je.report.max_translation_cm = Some(worst);
+        keep_tail(&mut je.trans_out, &sc.tout);
+        je.trans_in.clear();
+    }
+    Ok(())
 }
 
 /// The joint groups of a skeleton: joints with channels, in order, in runs of
