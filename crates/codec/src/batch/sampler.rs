@@ -301,12 +301,46 @@ impl<'a> Sampler<'a> {
         pose.rotations.resize(count, DQuat::IDENTITY);
         pose.translations.clear();
         pose.translations.resize(count, DVec3::ZERO);
-        for j in 0..count {
-            if !self.joints[j].rot.is_empty() {
-                pose.rotations[j] = self.rotation_at(j, frame)?;
+        let seg = SegmentDecoder {
+            clip: &self.clip,
+            cache: self.cache.get(),
+            symbols: &self.symbols,
+        };
+        for (j, ji) in self.joints.iter_mut().enumerate().take(count) {
+            if !ji.rot.is_empty() {
+                let chain = Chain {
+                    seg: &seg,
+                    coeffs: &self.coeffs,
+                    segs: &ji.rot,
+                    zero: DQuat::IDENTITY,
+                };
+                pose.rotations[j] = chain.sample(
+                    frame,
+                    &mut ji.rot_tail,
+                    &mut self.sc,
+                    &mut self.tmp_rot,
+                    |s, prev, want, sc, out| {
+                        seg.rotation_frames(j, &s.head, s.len, prev, want, sc, out)
+                    },
+                )?;
             }
-            if !self.joints[j].trans.is_empty() {
-                pose.translations[j] = self.translation_at(j, frame)?;
+            if !ji.trans.is_empty() {
+                let chain = Chain {
+                    seg: &seg,
+                    coeffs: &self.coeffs,
+                    segs: &ji.trans,
+                    zero: DVec3::ZERO,
+                };
+                pose.translations[j] = chain.sample(
+                    frame,
+                    &mut ji.trans_tail,
+                    &mut self.sc,
+                    &mut self.tmp_trans,
+                    |s, prev, want, sc, out| {
+                        seg.translation_frames(&s.head, s.len, prev, want, sc, out);
+                        Ok(())
+                    },
+                )?;
             }
         }
         Ok(())
@@ -320,63 +354,6 @@ impl<'a> Sampler<'a> {
         let mut pose = SampledPose::default();
         self.sample_into(frame, &mut pose)?;
         Ok(pose)
-    }
-
-    /// Joint `j`'s rotation at `frame`.
-    fn rotation_at(&mut self, j: usize, frame: usize) -> Result<DQuat> {
-        let segs = std::mem::take(&mut self.joints[j].rot);
-        let mut tail = std::mem::take(&mut self.joints[j].rot_tail);
-        let seg = SegmentDecoder {
-            clip: &self.clip,
-            cache: self.cache.get(),
-            symbols: &self.symbols,
-        };
-        let chain = Chain {
-            seg: &seg,
-            coeffs: &self.coeffs,
-            segs: &segs,
-            zero: DQuat::IDENTITY,
-        };
-        let out = chain.sample(
-            frame,
-            &mut tail,
-            &mut self.sc,
-            &mut self.tmp_rot,
-            |s, prev, want, sc, out| seg.rotation_frames(j, &s.head, s.len, prev, want, sc, out),
-        );
-        self.joints[j].rot = segs;
-        self.joints[j].rot_tail = tail;
-        out
-    }
-
-    /// Joint `j`'s translation at `frame`.
-    fn translation_at(&mut self, j: usize, frame: usize) -> Result<DVec3> {
-        let segs = std::mem::take(&mut self.joints[j].trans);
-        let mut tail = std::mem::take(&mut self.joints[j].trans_tail);
-        let seg = SegmentDecoder {
-            clip: &self.clip,
-            cache: self.cache.get(),
-            symbols: &self.symbols,
-        };
-        let chain = Chain {
-            seg: &seg,
-            coeffs: &self.coeffs,
-            segs: &segs,
-            zero: DVec3::ZERO,
-        };
-        let out = chain.sample(
-            frame,
-            &mut tail,
-            &mut self.sc,
-            &mut self.tmp_trans,
-            |s, prev, want, sc, out| {
-                seg.translation_frames(&s.head, s.len, prev, want, sc, out);
-                Ok(())
-            },
-        );
-        self.joints[j].trans = segs;
-        self.joints[j].trans_tail = tail;
-        out
     }
 }
 
