@@ -13,7 +13,7 @@ use mocap_codec::stream::{
 };
 use mocap_codec::{PrimitiveCache, Settings};
 
-use crate::codec_args::{CodecArgs, Target};
+use crate::codec_args::{header_note, CodecArgs, HeaderArgs, Target};
 use crate::common::{self, num, ratio};
 
 /// Largest `--streams`.
@@ -33,13 +33,8 @@ pub(crate) struct BenchArgs {
     /// Joints (with channels) per segment packet; 0 = all.
     #[arg(long, value_name = "N", default_value_t = 0)]
     joints_per_packet: usize,
-    /// Repeat the header every N periods (0: only at the start).
-    #[arg(long, value_name = "N", default_value_t = 32)]
-    header_interval: usize,
-    /// Embed the skeleton in every N-th header packet (0: only the first);
-    /// the others carry its fingerprint.
-    #[arg(long, value_name = "N", default_value_t = 8)]
-    skeleton_interval: usize,
+    #[command(flatten)]
+    header: HeaderArgs,
     /// Independent streams of the clip (ids 0..N), interleaved frame by
     /// frame on one thread.
     #[arg(long, value_name = "N", default_value_t = 1)]
@@ -211,11 +206,7 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
     } else {
         format!("{} joints per packet", a.joints_per_packet)
     };
-    let header = if a.header_interval == 0 {
-        "header only at the start".to_string()
-    } else {
-        format!("header every {} periods", a.header_interval)
-    };
+    let header = header_note(a.header.header_interval);
     println!(
         "parameters: t_L {}, t_U {} x t_L, t_pos {} cm, S_M {}, intra period {}, {per}, {header}, \
          {}, {}",
@@ -325,8 +316,8 @@ fn lane<'d>(
     let config = StreamConfig {
         stream_id,
         joints_per_packet: a.joints_per_packet,
-        header_interval: a.header_interval,
-        skeleton_interval: a.skeleton_interval,
+        header_interval: a.header.header_interval,
+        skeleton_interval: a.header.skeleton_interval,
     };
     let enc = StreamEncoder::with_options(
         db,

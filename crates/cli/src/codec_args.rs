@@ -4,6 +4,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
+use mocap_codec::stream::StreamConfig;
 use mocap_codec::{ResidualMode, Settings};
 
 use crate::DbArgs;
@@ -15,6 +16,30 @@ pub(crate) struct SegmentArgs {
     /// Longest segment S_M in frames (the delay bound).
     #[arg(long, value_name = "FRAMES", default_value_t = Settings::default().segments.s_m)]
     pub sm: usize,
+}
+
+/// How often a stream repeats its header and embeds the skeleton in it:
+/// shared by the commands that make streams (`send`, `stream-bench`;
+/// `encode --stream` declares the same options, tied to `--stream`).
+#[derive(Args, Clone, Copy, Debug)]
+pub(crate) struct HeaderArgs {
+    /// Repeat the header packet every N periods so a receiver may join late
+    /// (0: only at the start).
+    #[arg(long, value_name = "N", default_value_t = StreamConfig::default().header_interval)]
+    pub header_interval: usize,
+    /// Embed the skeleton in every N-th header packet (0: only the first);
+    /// the others carry its fingerprint.
+    #[arg(long, value_name = "N", default_value_t = StreamConfig::default().skeleton_interval)]
+    pub skeleton_interval: usize,
+}
+
+/// How a header interval reads in a summary line.
+pub(crate) fn header_note(header_interval: usize) -> String {
+    if header_interval == 0 {
+        "header only at the start".to_string()
+    } else {
+        format!("header every {header_interval} periods")
+    }
 }
 
 /// Options of every command that encodes (`encode`, `stream-bench`,

@@ -63,11 +63,21 @@ pub(crate) struct EncodeArgs {
     joints_per_packet: usize,
     /// Repeat the header packet every N periods so a receiver may join late
     /// (0: only at the start).
-    #[arg(long, value_name = "N", default_value_t = 32, requires = "stream")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = StreamConfig::default().header_interval,
+        requires = "stream"
+    )]
     header_interval: usize,
     /// Embed the skeleton in every N-th header packet (0: only the first);
     /// the others carry its fingerprint.
-    #[arg(long, value_name = "N", default_value_t = 8, requires = "stream")]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = StreamConfig::default().skeleton_interval,
+        requires = "stream"
+    )]
     skeleton_interval: usize,
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
@@ -274,11 +284,7 @@ fn run_stream(
             common::plural(groups, "packet")
         )
     };
-    let repeat = if a.header_interval == 0 {
-        "header only at the start".to_string()
-    } else {
-        format!("header every {} periods", a.header_interval)
-    };
+    let repeat = crate::codec_args::header_note(a.header_interval);
     println!(
         "packets:   {} ({headers} header, {segments} segment, {ends} end), stream id {}; {layout}; {repeat}",
         packets.len(),

@@ -25,7 +25,7 @@ use mocap_codec::stream::{
 use mocap_codec::{Limits, Settings};
 use mocap_io::clip;
 
-use crate::codec_args::{CodecArgs, Target};
+use crate::codec_args::{CodecArgs, HeaderArgs, Target};
 use crate::common::{self, num};
 use crate::simulate::{check_probability, SplitMix};
 use crate::DbArgs;
@@ -74,14 +74,8 @@ pub(crate) struct SendArgs {
     /// period whose datagrams all fit `--max-datagram`.
     #[arg(long, value_name = "N", default_value_t = 0)]
     joints_per_packet: usize,
-    /// Repeat the header packet every N periods so a receiver may join late
-    /// (0: only at the start).
-    #[arg(long, value_name = "N", default_value_t = 32)]
-    header_interval: usize,
-    /// Embed the skeleton in every N-th header packet (0: only the first);
-    /// the others carry its fingerprint.
-    #[arg(long, value_name = "N", default_value_t = 8)]
-    skeleton_interval: usize,
+    #[command(flatten)]
+    header: HeaderArgs,
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0)]
     stream_id: u32,
@@ -169,8 +163,8 @@ fn encode_fitting(
     let config = |per: usize| StreamConfig {
         stream_id: a.stream_id,
         joints_per_packet: per,
-        header_interval: a.header_interval,
-        skeleton_interval: a.skeleton_interval,
+        header_interval: a.header.header_interval,
+        skeleton_interval: a.header.skeleton_interval,
     };
     let fail = || format!("cannot encode {}", a.input.display());
     let mut tried = if a.joints_per_packet > 0 {

@@ -104,7 +104,7 @@ struct Measured {
     ended: usize,
 }
 
-/// True when every joint marked decoded on `f` equals the reference frame.
+/// Joints marked decoded on `f` that differ from the reference frame.
 fn check_frame(f: &mocap_codec::Frame, reference: &StreamDecoded) -> u64 {
     let mut bad = 0;
     for (j, s) in f.status.iter().enumerate() {
@@ -128,6 +128,21 @@ fn check_frame(f: &mocap_codec::Frame, reference: &StreamDecoded) -> u64 {
         }
     }
     bad
+}
+
+impl Rx<'_> {
+    /// Takes every frame the decoder has ready, counting and checking it.
+    fn take_frames(&mut self, frame: &mut mocap_codec::Frame, reference: &StreamDecoded) {
+        while self.dec.next_frame_into(frame) {
+            self.frames += 1;
+            self.mismatched += check_frame(frame, reference);
+            if frame.is_exact() {
+                self.exact += 1;
+            } else {
+                self.concealed += 1;
+            }
+        }
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -255,15 +270,7 @@ fn receiver(
                     if matches!(r, Ok(mocap_codec::stream::Accepted::End)) {
                         s.ended = true;
                     }
-                    while s.dec.next_frame_into(&mut frame) {
-                        s.frames += 1;
-                        s.mismatched += check_frame(&frame, reference);
-                        if frame.is_exact() {
-                            s.exact += 1;
-                        } else {
-                            s.concealed += 1;
-                        }
-                    }
+                    s.take_frames(&mut frame, reference);
                 }
                 if progress || s.jitter.held() == 0 {
                     s.stalled = None;
@@ -297,15 +304,7 @@ fn receiver(
             }
         }
         s.dec.finish().ok();
-        while s.dec.next_frame_into(&mut frame) {
-            s.frames += 1;
-            s.mismatched += check_frame(&frame, reference);
-            if frame.is_exact() {
-                s.exact += 1;
-            } else {
-                s.concealed += 1;
-            }
-        }
+        s.take_frames(&mut frame, reference);
         let st = s.jitter.stats();
         m.lost += st.lost;
         m.late += st.late;

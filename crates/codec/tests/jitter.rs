@@ -4,10 +4,9 @@
 
 mod common;
 
-use common::{db, tiny_amc, Loaded, Rng};
+use common::{db, stream_packets, tiny_amc, Loaded, Rng};
 use mocap_codec::stream::{
-    Frame, JitterBuffer, JitterConfig, Packet, Pushed, StreamConfig, StreamDecoder, StreamEncoder,
-    StreamInfo,
+    Frame, JitterBuffer, JitterConfig, Packet, Pushed, StreamConfig, StreamDecoder,
 };
 use mocap_codec::Settings;
 
@@ -39,20 +38,8 @@ fn packets(c: &Loaded) -> (Vec<Packet>, usize) {
         header_interval: 3,
         ..StreamConfig::default()
     };
-    let models = mocap_codec::stream::default_stream_models().expect("models");
     let groups = mocap_codec::stream::joint_groups(&c.skeleton, 2).len();
-    let p = StreamEncoder::with_options(
-        Some(db()),
-        settings,
-        &c.skeleton,
-        StreamInfo::of(&c.motion),
-        config,
-        &models,
-    )
-    .expect("stream encoder")
-    .encode_motion(&c.motion)
-    .expect("stream encode");
-    (p, groups)
+    (stream_packets(c, &settings, config), groups)
 }
 
 /// Frames decoded from datagrams arriving in `order`, through a jitter
