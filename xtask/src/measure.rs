@@ -112,6 +112,9 @@ pub enum Variant {
     /// The paper's segmentation: cuts at zero-crossings of the angular
     /// acceleration (`Segmentation::ZeroCrossing`).
     ZeroCrossing,
+    /// Without the in-loop filter of rotation frames (`smoothing` off:
+    /// the codec before it).
+    Unfiltered,
 }
 
 impl Variant {
@@ -122,6 +125,7 @@ impl Variant {
             Variant::NoDatabase => "no DB",
             Variant::PaperCoefficients => "paper coefficients",
             Variant::ZeroCrossing => "zero-crossing segments",
+            Variant::Unfiltered => "no in-loop filter",
         }
     }
 }
@@ -146,6 +150,7 @@ impl Setup {
             Variant::NoDatabase => s.use_database = false,
             Variant::PaperCoefficients => s.residual = ResidualMode::Paper,
             Variant::ZeroCrossing => s.segments.rule = Segmentation::ZeroCrossing,
+            Variant::Unfiltered => s.smoothing = false,
         }
         s
     }
@@ -157,6 +162,7 @@ impl Setup {
             Variant::NoDatabase => "nodb",
             Variant::PaperCoefficients => "paper",
             Variant::ZeroCrossing => "zc",
+            Variant::Unfiltered => "nofilter",
         };
         format!("{v}_tl{:.0}_sm{}", self.t_l * 1e5, self.s_m)
     }

@@ -115,6 +115,8 @@ pub struct ClipResults {
     pub paper_coefficients: Row,
     /// The paper's zero-crossing segmentation, at Table 1's `t_L`.
     pub zero_crossing: Row,
+    /// Without the in-loop filter, at Table 1's `t_L`.
+    pub unfiltered: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -326,6 +328,12 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
             ..base
         })?
         .0;
+    let unfiltered = memo
+        .get(Setup {
+            variant: Variant::Unfiltered,
+            ..base
+        })?
+        .0;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;
@@ -381,6 +389,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         no_database,
         paper_coefficients,
         zero_crossing,
+        unfiltered,
         primitives_only,
         baselines,
         peers,

@@ -753,6 +753,7 @@ fn ablations_table(t: &RatioTable) -> String {
             ("no DB", &r.no_database),
             ("paper coefficients", &r.paper_coefficients),
             ("zero-crossing segments", &r.zero_crossing),
+            ("no in-loop filter", &r.unfiltered),
         ] {
             let mut cells = vec![name.clone(), label.into()];
             cells.extend(row_cells(r, row, None));
@@ -983,7 +984,9 @@ fn stream_table(t: &RatioTable) -> String {
          (a loss then drifts). Segment payloads are coded with the static stream models instead of \
          per-clip tables; framing is 2 sync bytes, kind, stream id, sequence number, length, frame \
          and joint range, CRC32. CR = raw B / bytes; batch payload and batch total (the whole \
-         `.mcz` file, skeleton embedded) are `Encoder` with the same settings. Stream decoding equals batch decoding bit for bit (tested on every clip).\n\n{}\n\
+         `.mcz` file, skeleton embedded) are `Encoder` with the same settings (in-loop filter on). Streams are not \
+         filtered: stream decoding equals batch decoding without the filter bit for bit (tested on every \
+         clip), and the smoothness columns are of that.\n\n{}\n\
          Loss: {} % of the segment packets dropped at random (seed {:#x}), intra period 1, {} joints \
          per packet; concealed joint-frames interpolated across the gap (cubic Hermite from the \
          velocities before and after it) or extrapolated with a damped velocity; d = quaternion distance to the \
@@ -1036,11 +1039,14 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
         s,
         "Codec settings: `Settings::default().with_t_l(t_L)`, otherwise default: t_U = {} t_L, root \
          translation bound {} cm, S_M = {}, {} segmentation, bounded residuals, default \
-         database, skeleton embedded.\n\n",
+         database, skeleton embedded, seam blend {} frames, in-loop filter {} (the ablations \
+         show the codec without it).\n\n",
         d.thresholds.t_u_ratio,
         d.thresholds.t_pos_cm,
         d.segments.s_m,
-        segmentation_label(&d)
+        segmentation_label(&d),
+        d.seam_blend,
+        if d.smoothing { "on" } else { "off" }
     );
     s.push_str(&db_note(t));
     s.push_str(&timing_note(t));
@@ -1217,6 +1223,12 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
             "{} paper coefficients | {}",
             e.name,
             det_row(&r, &r.paper_coefficients)
+        );
+        let _ = writeln!(
+            ab,
+            "{} no in-loop filter | {}",
+            e.name,
+            det_row(&r, &r.unfiltered)
         );
         let _ = writeln!(
             ab,

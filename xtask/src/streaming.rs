@@ -42,7 +42,8 @@ pub struct StreamSizes {
     /// skeleton included).
     pub batch_total: usize,
     /// Smoothness of the decoded stream (equal to the batch decoding of the
-    /// same settings) against the original, seams every `S_M` frames.
+    /// same settings without the in-loop filter) against the original,
+    /// seams every `S_M` frames.
     pub smooth: Smoothness,
 }
 
@@ -145,18 +146,20 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
                 row.headers += q.bytes.len();
             }
         }
-        // Stream decoding equals batch decoding bit for bit, so the batch
-        // tracks stand for the stream's.
+        // Stream decoding equals the batch decoding without the in-loop
+        // filter (streams are not filtered) bit for bit, so those tracks
+        // stand for the stream's; the sizes are of the default batch file.
+        let unfiltered = mocap_codec::Encoder::new(Some(db), s.clone().with_smoothing(false))?
+            .encode(&clip.skeleton, &clip.motion)?;
+        row.smooth = smooth(clip, &unfiltered.decoded, s.segments.s_m)?;
         row.batch_payload = if intra == 0 {
-            row.smooth = smooth(clip, &batch.decoded, s.segments.s_m)?;
             row.batch_total = batch.bytes.len();
             batch.report.payload_bytes
         } else {
             let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
                 .encode(&clip.skeleton, &clip.motion)?;
-            row.smooth = smooth(clip, &enc.decoded, s.segments.s_m)?;
             row.batch_total = enc.bytes.len();
-            batch_tracks = Some(enc.decoded);
+            batch_tracks = Some(unfiltered.decoded);
             enc.report.payload_bytes
         };
         sizes.push(row);

@@ -81,6 +81,11 @@ pub(crate) struct CodecArgs {
     /// never blended.
     #[arg(long, value_name = "N", default_value_t = Settings::default().seam_blend)]
     pub seam_blend: usize,
+    /// Turn off the in-loop filter of rotation frames (smooth motion; the
+    /// bound is checked on the filtered frames). Containers only: streams
+    /// are never filtered.
+    #[arg(long)]
+    pub no_smoothing: bool,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -115,6 +120,7 @@ impl CodecArgs {
             .with_database(!self.db.no_db)
             .with_embedded_skeleton(!self.no_skeleton)
             .with_seam_blend(self.seam_blend)
+            .with_smoothing(!self.no_smoothing)
             .with_s_m(self.segment.sm)
             .with_intra_period(self.intra_period.unwrap_or(default_intra));
         s.validate().context("bad codec options")?;

@@ -29,7 +29,8 @@ fn tiny() -> (String, String) {
 }
 
 /// Stream decoding gives exactly the batch decoding of the same settings
-/// with `--intra-period 1`, on the fixture and on a clip of many periods.
+/// with `--intra-period 1` and `--no-smoothing` (streams are not filtered),
+/// on the fixture and on a clip of many periods.
 #[test]
 fn stream_decodes_like_batch_with_intra_period_1() {
     let s = Scratch::new("stream-vs-batch");
@@ -37,7 +38,7 @@ fn stream_decodes_like_batch_with_intra_period_1() {
     for (name, clip, frames) in [("tiny", tiny(), 3usize), ("synthetic", long, 150)] {
         let mcz = s.path(&format!("{name}.mcz"));
         let mcs = s.path(&format!("{name}.mcs"));
-        encode(&clip, &mcz, &["--intra-period", "1"]);
+        encode(&clip, &mcz, &["--intra-period", "1", "--no-smoothing"]);
         let enc = encode(&clip, &mcs, &["--stream"]);
         assert!(enc.contains("packets:"), "{enc}");
         assert!(enc.contains("intra period 1"), "{enc}");

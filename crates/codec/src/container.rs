@@ -5,7 +5,7 @@
 //! ```text
 //! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
 //!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present,
-//!   bit4 seam blend present)
+//!   bit4 seam blend present, bit5 rotation tracks filtered in the loop)
 //! t_l f64 | t_u_ratio f64 | t_pos (skeleton units) f64 | s_m varint | s_min varint
 //!   [intra period varint, only with flag bit3; absent means 0]
 //!   [seam blend frames varint, only with flag bit4; absent means 0]
@@ -65,6 +65,8 @@ pub struct Header {
     pub intra_period: usize,
     /// Seam blend frames (see [`crate::Settings::seam_blend`]).
     pub seam_blend: usize,
+    /// Rotation tracks filtered in the loop (see [`crate::Settings::smoothing`]).
+    pub smoothing: bool,
     /// Database fingerprint, 0 when none was used.
     pub database: u64,
     /// Frames per second.
@@ -143,6 +145,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     }
     if h.seam_blend != 0 {
         flags |= 16;
+    }
+    if h.smoothing {
+        flags |= 32;
     }
     w.u8(flags);
     w.f64(h.t_l);
@@ -259,7 +264,7 @@ pub fn read<'a>(
         return Err(Error::Checksum { stored, computed });
     }
     let flags = r.u8("flags")?;
-    if flags & !31 != 0 {
+    if flags & !63 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
     let t_l = r.f64("t_l")?;
@@ -394,6 +399,7 @@ pub fn read<'a>(
             },
             intra_period,
             seam_blend,
+            smoothing: flags & 32 != 0,
             residual: if flags & 2 != 0 {
                 ResidualMode::Paper
             } else {

@@ -253,6 +253,21 @@ pub struct Settings {
     /// from 4.5-7.6 times that inside segments to 1.2-1.6, at no cost in
     /// ratio; longer blends smooth more and cost more.
     pub seam_blend: usize,
+    /// The decoder filters every rotation frame with its two neighbours
+    /// (`[1, 2, 1] / 4`, projected onto the joint's DOFs) wherever the
+    /// segment says so, across seams too, and the encoder checks the bound
+    /// on the filtered frames, so the guarantee holds on what is decoded; a
+    /// segment the filter would take out of bound is coded unfiltered (a
+    /// flag, about 0.1 bit); such containers also use detail step weights
+    /// retuned for the filter. Removes most of the frame-to-frame jitter
+    /// the per-frame bound leaves free. Containers only (a filtered frame
+    /// needs the next segment's first one, which a stream packet does not
+    /// have), and not with [`ResidualMode::Paper`]. Measured on the eight
+    /// CMU AMC clips at `t_L = 0.01`: accel p99 ratio 1.97-2.88 -> 1.18-2.17
+    /// and error jump p99 1.06-1.97 -> 0.94-1.73 cm, the aggregate payload
+    /// ratio 43.7 -> 43.9 (`docs/design.md`, "In-loop filter"). Off, the
+    /// codec writes what it wrote before the filter existed.
+    pub smoothing: bool,
 }
 
 impl Default for Settings {
@@ -268,6 +283,7 @@ impl Default for Settings {
             embed_skeleton: true,
             intra_period: 0,
             seam_blend: DEFAULT_SEAM_BLEND,
+            smoothing: true,
         }
     }
 }
@@ -355,6 +371,14 @@ impl Settings {
     #[must_use]
     pub fn with_intra_period(mut self, intra_period: usize) -> Self {
         self.intra_period = intra_period;
+        self
+    }
+
+    /// These settings with the in-loop filter on or off (see
+    /// [`smoothing`](Settings::smoothing)).
+    #[must_use]
+    pub fn with_smoothing(mut self, on: bool) -> Self {
+        self.smoothing = on;
         self
     }
 

@@ -143,7 +143,7 @@ fn seam_blend_in_the_header() {
     let r = decode("blend flag with 0 frames", &dec, &zero, None);
     assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
     let mut unknown = on.clone();
-    unknown[5] |= 32;
+    unknown[5] |= 64;
     re_crc(&mut unknown);
     let r = decode("unknown flag", &dec, &unknown, None);
     assert!(matches!(r, Err(Error::Unsupported(_))), "{r:?}");

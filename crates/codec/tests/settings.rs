@@ -217,10 +217,11 @@ fn constant_motion_costs_little() {
             "{}: {bits} payload bits for {joints} joints x {frames} frames",
             c.name
         );
-        // Doubling the length costs next to nothing more.
+        // Doubling the length costs next to nothing more (the entropy stream
+        // ends on a 32-bit word, so allow one).
         let longer = round_trip(&constant(&src, 2 * frames), db, &Settings::default());
         assert!(
-            longer.report.payload_bytes * 8 <= bits + joints * 4,
+            longer.report.payload_bytes * 8 <= bits + joints * 4 + 32,
             "{}: {} -> {} payload bytes when doubled",
             c.name,
             enc.report.payload_bytes,

@@ -115,6 +115,12 @@ impl ResidualCoder {
         Ok(self)
     }
 
+    /// The step multipliers per subband (see
+    /// [`with_band_weights`](Self::with_band_weights)).
+    pub fn band_weights(&self) -> &[f64] {
+        &self.band_weights
+    }
+
     /// The wavelet.
     pub fn wavelet(&self) -> Wavelet {
         self.wavelet
@@ -228,8 +234,29 @@ impl ResidualCoder {
         ws: &mut Workspace,
         mut check: impl FnMut(usize, &[f64]) -> bool,
     ) -> Result<Option<StepChoice>> {
-        let (c, w) = self.transform(res, len, ws)?;
         let ch = self.channels;
+        self.code_windowed(res, len, grid, hint, ws, |t, all| {
+            check(t, &all[ch * t..ch * t + ch])
+        })
+    }
+
+    /// As [`code`](Self::code), for a check that may read every decoded
+    /// frame: `check(frame, all)` gets the whole decoded segment
+    /// (frame-major) and judges frame `frame` (e.g. after a filter across
+    /// neighbouring frames).
+    ///
+    /// # Errors
+    /// As [`code`](Self::code).
+    pub fn code_windowed(
+        &self,
+        res: &[f64],
+        len: usize,
+        grid: &StepGrid,
+        hint: Option<u32>,
+        ws: &mut Workspace,
+        mut check: impl FnMut(usize, &[f64]) -> bool,
+    ) -> Result<Option<StepChoice>> {
+        let (c, w) = self.transform(res, len, ws)?;
         let mut dec = Vec::with_capacity(res.len());
         let mut ws2 = Workspace::new();
         // The frame that failed last is tried first: failures tend to recur
@@ -247,11 +274,11 @@ impl ResidualCoder {
                     return false;
                 }
                 let first = last_fail.min(len.saturating_sub(1));
-                if len > 0 && !check(first, &dec[ch * first..ch * first + ch]) {
+                if len > 0 && !check(first, &dec) {
                     return false;
                 }
                 for t in (0..len).filter(|&t| t != first) {
-                    if !check(t, &dec[ch * t..ch * t + ch]) {
+                    if !check(t, &dec) {
                         last_fail = t;
                         return false;
                     }
@@ -310,6 +337,28 @@ impl ResidualCoder {
         mut check: impl FnMut(usize, &[f64]) -> bool,
     ) -> Result<()> {
         let ch = self.channels;
+        self.refine_windowed(q, len, step, 0, |t, all| {
+            check(t, &all[ch * t..ch * t + ch])
+        })
+    }
+
+    /// As [`refine`](Self::refine), for a check that reads the decoded
+    /// frames up to `reach` frames either side of the one it judges
+    /// (`check(frame, all)`, as in [`code_windowed`](Self::code_windowed)):
+    /// after a change, the frames within `reach` of the changed ones are
+    /// checked again.
+    ///
+    /// # Errors
+    /// As [`refine`](Self::refine).
+    pub fn refine_windowed(
+        &self,
+        q: &mut [i32],
+        len: usize,
+        step: f64,
+        reach: usize,
+        mut check: impl FnMut(usize, &[f64]) -> bool,
+    ) -> Result<()> {
+        let ch = self.channels;
         if q.len() != len * ch {
             return Err(Error::LengthMismatch {
                 expected: len * ch,
@@ -323,12 +372,24 @@ impl ResidualCoder {
         // Synthesis vector of every coefficient position (the transform is
         // linear and per channel): one coefficient change moves the decoded
         // residual of its channel by a known vector, and only the frames in
-        // that vector's support need checking again.
+        // that vector's support (widened by `reach`) need checking again.
         let mut basis = vec![0.0; len * len];
         for (f, row) in basis.chunks_mut(len.max(1)).enumerate() {
             row[f] = 1.0;
             inverse_with(row, self.wavelet, levels, &mut ws)?;
         }
+        // Frames to check per basis row: its support widened by `reach`.
+        let spans: Vec<(usize, usize)> = basis
+            .chunks(len.max(1))
+            .map(|row| {
+                let lo = row.iter().position(|b| *b != 0.0).unwrap_or(0);
+                let hi = row.iter().rposition(|b| *b != 0.0).unwrap_or(0);
+                (
+                    lo.saturating_sub(reach),
+                    (hi + reach).min(len.saturating_sub(1)),
+                )
+            })
+            .collect();
         let original = q.to_vec();
         let mut dec = Vec::with_capacity(q.len());
         self.decode(q, len, step, &w, &mut dec, &mut ws)?;
@@ -345,19 +406,20 @@ impl ResidualCoder {
                 let (f, c) = (i / ch, i % ch);
                 let delta = f64::from(new - old) * step * w[i];
                 let row = &basis[f * len..(f + 1) * len];
-                let mut ok = true;
                 for (t, b) in row.iter().enumerate() {
                     saved[t] = dec[ch * t + c];
                     if *b != 0.0 {
                         dec[ch * t + c] += delta * b;
                     }
                 }
-                for (t, b) in row.iter().enumerate() {
-                    if *b != 0.0 && !check(t, &dec[ch * t..ch * t + ch]) {
-                        ok = false;
-                        break;
-                    }
-                }
+                let ok = if reach == 0 {
+                    row.iter()
+                        .enumerate()
+                        .all(|(t, b)| *b == 0.0 || check(t, &dec))
+                } else {
+                    let (lo, hi) = spans[f];
+                    (lo..=hi).all(|t| check(t, &dec))
+                };
                 if ok {
                     q[i] = new;
                 } else {
@@ -370,7 +432,7 @@ impl ResidualCoder {
         // The incremental sums differ from the decoder's by rounding only (far
         // below any useful bound margin); verify with the decoder's arithmetic.
         self.decode(q, len, step, &w, &mut dec, &mut ws)?;
-        if !(0..len).all(|t| check(t, &dec[ch * t..ch * t + ch])) {
+        if !(0..len).all(|t| check(t, &dec)) {
             q.copy_from_slice(&original);
         }
         Ok(())
@@ -381,15 +443,28 @@ impl ResidualCoder {
 mod tests {
     use super::*;
 
+    /// The default coder, 32 frames, a grid for bound 0.01 and a tighter
+    /// check bound.
+    fn setup() -> (ResidualCoder, usize, StepGrid, f64) {
+        (
+            ResidualCoder::default(),
+            32,
+            StepGrid::new(0.01 / 64.0, 64).unwrap(),
+            0.004,
+        )
+    }
+
+    /// A deterministic 3-channel residual of `len` frames.
+    fn signal(len: usize, amp: f64, f1: f64, f2: f64) -> Vec<f64> {
+        (0..len * 3)
+            .map(|i| amp * ((i as f64) * f1).sin() + 0.01 * ((i * i) as f64 * f2).cos())
+            .collect()
+    }
+
     #[test]
     fn refinement_keeps_the_bound_and_only_shrinks() {
-        let coder = ResidualCoder::default();
-        let len = 32;
-        let res: Vec<f64> = (0..len * 3)
-            .map(|i| 0.05 * ((i as f64) * 0.37).sin() + 0.01 * ((i * i) as f64 * 0.11).cos())
-            .collect();
-        let grid = StepGrid::new(0.01 / 64.0, 64).unwrap();
-        let bound = 0.004;
+        let (coder, len, grid, bound) = setup();
+        let res = signal(len, 0.05, 0.37, 0.11);
         let frame_ok = |f: usize, r: &[f64]| (0..3).all(|c| (res[3 * f + c] - r[c]).abs() <= bound);
         let mut ws = Workspace::new();
         let c0 = coder
@@ -416,6 +491,37 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(c2.index, c0.index);
+    }
+
+    #[test]
+    fn windowed_checks_see_the_neighbours() {
+        // A check on the average of each frame with its neighbours: the
+        // search and the refinement must leave every frame passing it.
+        let (coder, len, grid, bound) = setup();
+        let res = signal(len, 0.04, 0.21, 0.07);
+        let smooth = |v: &[f64], t: usize, c: usize| {
+            let a = v[3 * t.saturating_sub(1) + c];
+            let b = v[3 * (t + 1).min(len - 1) + c];
+            (a + 2.0 * v[3 * t + c] + b) / 4.0
+        };
+        let ok = |t: usize, all: &[f64]| {
+            (0..3).all(|c| (smooth(&res, t, c) - smooth(all, t, c)).abs() <= bound)
+        };
+        let mut ws = Workspace::new();
+        let c0 = coder
+            .code_windowed(&res, len, &grid, None, &mut ws, ok)
+            .unwrap()
+            .unwrap();
+        let step = grid.step(c0.index).unwrap();
+        let mut q = c0.quantized.clone();
+        coder.refine_windowed(&mut q, len, step, 1, ok).unwrap();
+        let nz = |v: &[i32]| v.iter().filter(|x| **x != 0).count();
+        assert!(nz(&q) < nz(&c0.quantized));
+        let mut w = Vec::new();
+        coder.weights(len, &mut w);
+        let mut dec = Vec::new();
+        coder.decode(&q, len, step, &w, &mut dec, &mut ws).unwrap();
+        assert!((0..len).all(|t| ok(t, &dec)));
     }
 
     #[test]

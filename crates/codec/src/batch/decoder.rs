@@ -10,6 +10,7 @@ use crate::batch::sampler::Sampler;
 use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
 use crate::core::decode::{SegScratch, SegmentDecoder};
+use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::ClipParams;
 use crate::core::report::JointStats;
@@ -141,7 +142,7 @@ impl<'a> Decoder<'a> {
         }
         let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
-        let symbols = register(&mut layout, h.s_m, db, &clip.db_map)?;
+        let symbols = register(&mut layout, h.s_m, db, &clip.db_map, h.smoothing)?;
         let entropy_limits = self.limits.container_entropy(values);
         let mut dec = MixedDecoder::new(parsed.payload, &layout, &entropy_limits)?;
         let mut tracks = Tracks {
@@ -199,6 +200,7 @@ fn decode_rotations(
 ) -> Result<()> {
     track.reserve_exact(n);
     let mut si = 0;
+    let mut spans = Vec::new();
     while track.len() < n {
         let len = match seg.clip.segmentation {
             Segmentation::ZeroCrossing => {
@@ -226,8 +228,16 @@ fn decode_rotations(
             last_two(track, DQuat::IDENTITY)
         };
         let blend = seg.clip.blend_frames(si);
-        seg.rotation(dec, j, len, prev, blend, sc, stats, track)?;
+        let on = seg.rotation(dec, j, len, prev, blend, sc, stats, track)?;
+        if seg.clip.smoothing {
+            let left =
+                on && seg.clip.filter_seam(si) && spans.last().is_some_and(|s: &FilterSpan| s.on);
+            spans.push(FilterSpan { len, on, left });
+        }
         si += 1;
+    }
+    if let (true, Some(rot)) = (seg.clip.smoothing, seg.clip.joints[j].rot.as_ref()) {
+        filter_track(track, &spans, &rot.dofs);
     }
     Ok(())
 }

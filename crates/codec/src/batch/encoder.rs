@@ -10,7 +10,8 @@ use mocap_segment::SegmentConfig;
 
 use crate::cache::PrimitiveCache;
 use crate::container;
-use crate::core::encode::{Event, Scratch, SegmentEncoder, Sink};
+use crate::core::encode::{Event, FilterInput, Scratch, SegmentEncoder, Sink};
+use crate::core::filter::{filter_track, FilterSpan, TrackFilter};
 use crate::core::last_two;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::{JointReport, WorstErrors};
@@ -93,7 +94,7 @@ impl<'a> Encoder<'a> {
         let header = encoder_header(st, skel, db, &info, tracks.frames);
         let clip = ClipParams::new(&header, skel, db)?;
         let mut enc = MixedEncoder::new();
-        let symbols = register(&mut enc, st.segments.s_m, db, &clip.db_map)?;
+        let symbols = register(&mut enc, st.segments.s_m, db, &clip.db_map, clip.smoothing)?;
         let mut sink = Sink::new(enc);
         sink.tally = Some(Tally::default());
         // Filled lazily, dropped with this call.
@@ -241,6 +242,8 @@ fn encode_rotations(
         }
     };
     out.reserve_exact(track.len());
+    let mut tf = TrackFilter::default();
+    let mut spans = Vec::with_capacity(segs.len());
     for (si, s) in segs.into_iter().enumerate() {
         let prev = if coder.clip.is_intra(si) {
             (DQuat::IDENTITY, DQuat::IDENTITY)
@@ -248,8 +251,25 @@ fn encode_rotations(
             last_two(out, DQuat::IDENTITY)
         };
         let blend = coder.clip.blend_frames(si);
-        coder.rotation(j, &track[s.start..s.end], prev, blend, sink, sc, rep)?;
+        let filt = FilterInput {
+            track: tf,
+            seam: coder.clip.filter_seam(si),
+            orig_prev: s.start.checked_sub(1).map_or(DQuat::IDENTITY, |i| track[i]),
+        };
+        let seg = &track[s.start..s.end];
+        let fl = coder.rotation(j, seg, prev, blend, &filt, sink, sc, rep)?;
+        tf.push(&fl, seg.len());
+        spans.push(FilterSpan {
+            len: seg.len(),
+            on: fl.on,
+            left: fl.left.is_some(),
+        });
         out.extend_from_slice(&sc.out);
+    }
+    if coder.clip.smoothing {
+        if let Some(rot) = coder.clip.joints[j].rot.as_ref() {
+            filter_track(out, &spans, &rot.dofs);
+        }
     }
     for (a, b) in track.iter().zip(out.iter()) {
         rep.max_distance = rep.max_distance.max(distance(*a, *b));

@@ -136,7 +136,7 @@ impl<'a> Sampler<'a> {
         }
         let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
-        let symbols = register(&mut layout, h.s_m, db, &clip.db_map)?;
+        let symbols = register(&mut layout, h.s_m, db, &clip.db_map, h.smoothing)?;
         let cache = match (db, cache) {
             (Some(d), Some(c)) if c.serves(d) && c.len() == h.s_m => CacheSlot::Shared(c),
             (Some(d), _) => CacheSlot::Own(PrimitiveCache::new(d, h.s_m)),
@@ -172,9 +172,9 @@ impl<'a> Sampler<'a> {
         let sc = &mut self.sc;
         let coeffs = &mut self.coeffs;
         let mut joints = vec![JointIndex::default(); self.clip.joints.len()];
-        // Blend flags depend on the last two decoded frames: only then is
-        // anything reconstructed here.
-        let track_tail = seg.clip.seam_blend > 0;
+        // Blend and filter flags depend on the last two decoded frames: only
+        // then is anything reconstructed here.
+        let track_tail = seg.clip.seam_blend > 0 || seg.clip.smoothing;
         let mut tail: Vec<DQuat> = Vec::new();
         let mut frames: Vec<DQuat> = Vec::new();
         for (j, jp) in seg.clip.joints.iter().enumerate() {
@@ -314,15 +314,29 @@ impl<'a> Sampler<'a> {
                     segs: &ji.rot,
                     zero: DQuat::IDENTITY,
                 };
-                pose.rotations[j] = chain.sample(
-                    frame,
-                    &mut ji.rot_tail,
-                    &mut self.sc,
-                    &mut self.tmp_rot,
-                    |s, prev, want, sc, out| {
+                let rebuild =
+                    |s: &SegCode, prev, want, sc: &mut SegScratch, out: &mut Vec<DQuat>| {
                         seg.rotation_frames(j, &s.head, s.len, prev, want, sc, out)
-                    },
-                )?;
+                    };
+                pose.rotations[j] = if seg.clip.smoothing {
+                    filtered_frame(
+                        &chain,
+                        j,
+                        frame,
+                        &mut ji.rot_tail,
+                        &mut self.sc,
+                        &mut self.tmp_rot,
+                        rebuild,
+                    )?
+                } else {
+                    chain.sample(
+                        frame,
+                        &mut ji.rot_tail,
+                        &mut self.sc,
+                        &mut self.tmp_rot,
+                        rebuild,
+                    )?
+                };
             }
             if !ji.trans.is_empty() {
                 let chain = Chain {
@@ -355,6 +369,18 @@ impl<'a> Sampler<'a> {
         self.sample_into(frame, &mut pose)?;
         Ok(pose)
     }
+}
+
+/// Rebuilds frames `want` of a segment from its prediction state into the
+/// output (the rotation or the translation path of [`SegmentDecoder`]).
+trait Rebuild<T>:
+    FnMut(&SegCode, (T, T), std::ops::Range<usize>, &mut SegScratch, &mut Vec<T>) -> Result<()>
+{
+}
+
+impl<T, F> Rebuild<T> for F where
+    F: FnMut(&SegCode, (T, T), std::ops::Range<usize>, &mut SegScratch, &mut Vec<T>) -> Result<()>
+{
 }
 
 /// The segments of one track and what decoding them needs; rotation and
@@ -392,14 +418,27 @@ impl<T: Copy + Default> Chain<'_, T> {
         tail: &mut Tail<T>,
         sc: &mut SegScratch,
         tmp: &mut Vec<T>,
-        mut frames: impl FnMut(
-            &SegCode,
-            (T, T),
-            std::ops::Range<usize>,
-            &mut SegScratch,
-            &mut Vec<T>,
-        ) -> Result<()>,
+        frames: impl Rebuild<T>,
     ) -> Result<T> {
+        self.sample_window(frame, 0, tail, sc, tmp, frames)?;
+        tmp.first()
+            .copied()
+            .ok_or(Error::Internal("sampled frame not decoded"))
+    }
+
+    /// As [`sample`](Self::sample), with up to `w` frames either side of
+    /// `frame` inside its segment: leaves them in `tmp` and returns the
+    /// segment's index, the position of `frame` in `tmp` and the segment's
+    /// prediction state (the track's last two frames before it).
+    fn sample_window(
+        &self,
+        frame: usize,
+        w: usize,
+        tail: &mut Tail<T>,
+        sc: &mut SegScratch,
+        tmp: &mut Vec<T>,
+        mut frames: impl Rebuild<T>,
+    ) -> Result<(usize, usize, (T, T))> {
         let si = self.segs.partition_point(|s| s.start + s.len <= frame);
         let Some(target) = self.segs.get(si) else {
             return Err(Error::Internal("frame outside the segments"));
@@ -418,7 +457,7 @@ impl<T: Copy + Default> Chain<'_, T> {
             };
             let want = if i == si {
                 let f = frame - target.start;
-                f..f + 1
+                f.saturating_sub(w)..(f + w + 1).min(s.len)
             } else {
                 s.len.saturating_sub(2)..s.len
             };
@@ -434,16 +473,57 @@ impl<T: Copy + Default> Chain<'_, T> {
                 return Err(e);
             }
             if i == si {
-                return tmp
-                    .first()
-                    .copied()
-                    .ok_or(Error::Internal("sampled frame not decoded"));
+                let f = frame - target.start;
+                return Ok((si, f - f.saturating_sub(w), prev));
             }
             keep_tail(&mut tail.frames, tmp);
             tail.after = Some(i);
         }
         Err(Error::Internal("sampled frame not decoded"))
     }
+}
+
+/// The filtered rotation of joint `j` at `frame` (see
+/// [`crate::core::filter`]): the frame and, where it is filtered, its two
+/// neighbours, the right one from the next segment at a segment's end.
+fn filtered_frame(
+    chain: &Chain<'_, DQuat>,
+    j: usize,
+    frame: usize,
+    tail: &mut Tail<DQuat>,
+    sc: &mut SegScratch,
+    tmp: &mut Vec<DQuat>,
+    mut rebuild: impl Rebuild<DQuat>,
+) -> Result<DQuat> {
+    let (si, k, prev) = chain.sample_window(frame, 1, tail, sc, tmp, &mut rebuild)?;
+    let segs = chain.segs;
+    let clip = chain.seg.clip;
+    let s = &segs[si];
+    let x = *tmp
+        .get(k)
+        .ok_or(Error::Internal("sampled frame not decoded"))?;
+    // The seam before segment `i` is open.
+    let open = |i: usize| {
+        i < segs.len() && clip.filter_seam(i) && segs[i].head.filtered && segs[i - 1].head.filtered
+    };
+    let local = frame - s.start;
+    let has_left = local > 0 || open(si);
+    let has_right = local + 1 < s.len || open(si + 1);
+    if !(s.head.filtered && has_left && has_right) {
+        return Ok(x);
+    }
+    let a = if local > 0 { tmp[k - 1] } else { prev.0 };
+    let c = if local + 1 < s.len {
+        tmp[k + 1]
+    } else {
+        chain.sample(frame + 1, tail, sc, tmp, rebuild)?
+    };
+    let dofs = &clip.joints[j]
+        .rot
+        .as_ref()
+        .ok_or(Error::Internal("rotation track without rotation DOFs"))?
+        .dofs;
+    Ok(crate::core::filter::smooth(a, x, c, dofs))
 }
 
 /// Appends the nonzero values of `q` to `coeffs` with their indices.

@@ -17,9 +17,10 @@ use crate::error::{Error, Result};
 pub(crate) struct SegScratch {
     ws: Workspace,
     /// Segment length `weights` and `classes` were computed for: they depend
-    /// only on it (the residual coder is the same for every clip), and
+    /// only on it and on the clip's band weights (`band_weights`), and
     /// almost every segment has `S_M` frames.
     band_len: Option<usize>,
+    band_weights: Vec<f64>,
     weights: Vec<f64>,
     classes: Vec<u8>,
     pred: Vec<DQuat>,
@@ -31,10 +32,12 @@ pub(crate) struct SegScratch {
 impl SegScratch {
     /// Makes `classes` and `weights` those of a `len`-frame segment.
     fn bands(&mut self, coder: &mocap_residual::ResidualCoder, len: usize) {
-        if self.band_len != Some(len) {
+        if self.band_len != Some(len) || self.band_weights != coder.band_weights() {
             coder.classes(len, &mut self.classes);
             coder.weights(len, &mut self.weights);
             self.band_len = Some(len);
+            self.band_weights.clear();
+            self.band_weights.extend_from_slice(coder.band_weights());
         }
     }
 
@@ -63,6 +66,8 @@ pub(crate) struct RotHead {
     pub(crate) blend: usize,
     /// Quantizer step when a residual follows.
     pub(crate) step: Option<f64>,
+    /// The segment's frames are filtered (see [`crate::core::filter`]).
+    pub(crate) filtered: bool,
 }
 
 impl SegmentDecoder<'_, '_> {
@@ -80,7 +85,7 @@ impl SegmentDecoder<'_, '_> {
         sc: &mut SegScratch,
         st: &mut JointStats,
         track: &mut Vec<DQuat>,
-    ) -> Result<()> {
+    ) -> Result<bool> {
         let head = self.rotation_head(dec, j, blend, || prev.0 == prev.1)?;
         if let Some(step) = head.step {
             st.residual_segments += 1;
@@ -92,7 +97,8 @@ impl SegmentDecoder<'_, '_> {
         if matches!(head.kind, Predictor::Primitive(_) | Predictor::Anchored(_)) {
             st.primitive_segments += 1;
         }
-        self.rotation_frames(j, &head, len, prev, 0..len, sc, track)
+        self.rotation_frames(j, &head, len, prev, 0..len, sc, track)?;
+        Ok(head.filtered)
     }
 
     /// The rotation parameters of joint `j` (an error for a joint without
@@ -149,12 +155,18 @@ impl SegmentDecoder<'_, '_> {
         // The mirror of the encoder: a hold after a hold is unblended and
         // sends no flag; any other blended segment says whether it is.
         let mut blend = blend;
-        if blend > 0 {
-            let hold_plain = mode == Predictor::Hold.mode(false);
-            if (hold_plain && prev_equal()) || dec.next(self.symbols.blend)? == 1 {
-                blend = 0;
-            }
+        let hold_plain = mode == Predictor::Hold.mode(false);
+        let still = hold_plain && (blend > 0 || self.clip.smoothing) && prev_equal();
+        if blend > 0 && (still || dec.next(self.symbols.blend)? == 1) {
+            blend = 0;
         }
+        // A hold after a hold reads as filtered and sends no flag.
+        let filtered = match (self.clip.smoothing, self.symbols.filter) {
+            (false, _) => false,
+            (true, _) if still => true,
+            (true, Some(m)) => dec.next(m)? == 0,
+            (true, None) => return Err(Error::internal("filter flag without a model")),
+        };
         if let (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k))) =
             (kind, self.clip.db_joint(rot))
         {
@@ -176,7 +188,12 @@ impl SegmentDecoder<'_, '_> {
         } else {
             None
         };
-        Ok(RotHead { kind, blend, step })
+        Ok(RotHead {
+            kind,
+            blend,
+            step,
+            filtered,
+        })
     }
 
     /// Appends frames `want` of the rotation segment of `len` frames of joint
@@ -320,6 +337,7 @@ impl SegmentDecoder<'_, '_> {
             kind,
             blend: 0,
             step,
+            filtered: false,
         })
     }
 

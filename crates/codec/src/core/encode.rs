@@ -9,6 +9,7 @@ use mocap_io::rotation::distance;
 use mocap_residual::{cost_estimate, StepChoice, Workspace};
 
 use crate::cache::PrimitiveCache;
+use crate::core::filter::{SegFilter, TrackFilter};
 use crate::core::params::{ClipParams, RotParams};
 use crate::core::predict::{
     apply_rotation, log, predict_rotation_with, predict_translation, Dofs, Predictor, SeamBlend,
@@ -135,6 +136,9 @@ pub(crate) struct Scratch {
     weights: Vec<f64>,
     classes: Vec<u8>,
     tpred: Vec<DVec3>,
+    /// Decoded frames of a prediction under test.
+    x: Vec<DQuat>,
+    memo: FrameMemo,
     ws: Workspace,
     /// Step index of the joint's previous rotation residual (search hint).
     pub(crate) last_step: Option<u32>,
@@ -146,6 +150,24 @@ pub(crate) struct Scratch {
 struct Candidate {
     predictor: Predictor,
     pred: Vec<DQuat>,
+}
+
+/// How a segment is coded, before anything is sent.
+struct Decision {
+    plan: Plan,
+    blend: SeamBlend,
+    /// The blend fallback flag, where one is sent.
+    flag: Option<u32>,
+    /// A hold after a hold, unblended, sent as its mode alone.
+    still: bool,
+}
+
+/// The filter inputs of one segment from its track (see
+/// [`TrackFilter::segment`]).
+pub(crate) struct FilterInput {
+    pub(crate) track: TrackFilter,
+    pub(crate) seam: bool,
+    pub(crate) orig_prev: DQuat,
 }
 
 /// How a segment is coded.
@@ -176,18 +198,21 @@ pub(crate) struct SegmentEncoder<'a, 'd> {
 impl SegmentEncoder<'_, '_> {
     /// Codes rotation segment `seg` of joint `j` predicted from the last
     /// two decoded frames, its first `blend` frames blended from their
-    /// motion; leaves the decoded segment in `sc.out`.
+    /// motion, filtered where `filt` allows (see [`crate::core::filter`]);
+    /// leaves the decoded segment (before the filter) in `sc.out` and
+    /// returns the segment's filter.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rotation(
         &self,
         j: usize,
         seg: &[DQuat],
-        (prev, prev2): (DQuat, DQuat),
+        prevs: (DQuat, DQuat),
         blend: usize,
+        filt: &FilterInput,
         sink: &mut Sink,
         sc: &mut Scratch,
         rep: &mut JointReport,
-    ) -> Result<()> {
+    ) -> Result<SegFilter> {
         let rot = self.clip.joints[j]
             .rot
             .as_ref()
@@ -201,26 +226,61 @@ impl SegmentEncoder<'_, '_> {
             sink.push(SymbolKind::Length, m, len as u32)?;
         }
         rep.segments += 1;
+        // Filtered where the bound allows it, else as decoded (and said so).
+        let attempts: &[bool] = if self.clip.smoothing {
+            &[true, false]
+        } else {
+            &[false]
+        };
+        for &on in attempts {
+            let fl = filt.track.segment(on, filt.seam, prevs, filt.orig_prev);
+            // A hold after a hold reads as filtered without a flag, so it
+            // is no choice of the unfiltered attempt.
+            let exclude_still = self.clip.smoothing && !on;
+            if let Some(d) = self.decide(rot, seg, prevs, blend, &fl, exclude_still, sc)? {
+                self.emit(j, rot, seg, prevs, d, &fl, sink, sc, rep)?;
+                return Ok(fl);
+            }
+        }
+        Err(Error::BoundNotMet(format!(
+            "joint `{}`: rotation bound {} unreachable",
+            rep.name, rot.bound
+        )))
+    }
+
+    /// How a segment is coded under filter `fl`, or `None` when nothing
+    /// meets the bound.
+    #[allow(clippy::too_many_arguments)]
+    fn decide(
+        &self,
+        rot: &RotParams,
+        seg: &[DQuat],
+        (prev, prev2): (DQuat, DQuat),
+        blend: usize,
+        fl: &SegFilter,
+        exclude_still: bool,
+        sc: &mut Scratch,
+    ) -> Result<Option<Decision>> {
+        let len = seg.len();
         let mut blend = SeamBlend::new(blend, prev, prev2);
         // A hold after a hold needs no blend (it would only add rounding) and
         // sends no flag: the most common segment of slow motion stays free.
         let still = blend.frames() > 0 && prev == prev2;
-        if still {
+        if still && !exclude_still {
             let none = SeamBlend::new(0, prev, prev2);
             sc.pred.clear();
             sc.pred.resize(len, prev);
-            if max_error(&sc.pred, seg, &rot.dofs, &none, rot.bound) <= rot.bound {
-                sink.push(
-                    SymbolKind::Mode,
-                    self.symbols.mode,
-                    Predictor::Hold.mode(false),
-                )?;
-                sc.out.clear();
-                sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
-                return Ok(());
+            if prediction_ok(&sc.pred, seg, &rot.dofs, &none, fl, rot.bound, &mut sc.x) {
+                return Ok(Some(Decision {
+                    plan: Plan::Hit(Predictor::Hold),
+                    blend: none,
+                    flag: None,
+                    still: true,
+                }));
             }
         }
-        let mut plan = self.plan(rot, seg, (prev, prev2), &blend, still, sc)?;
+        let no_still_hit = still || (exclude_still && prev == prev2);
+        let mut plan = self.plan(rot, seg, (prev, prev2), &blend, no_still_hit, fl, sc)?;
         let mut flag = None;
         if blend.frames() > 0 {
             // Coded unblended (and said so) where the blended frames cannot
@@ -233,27 +293,68 @@ impl SegmentEncoder<'_, '_> {
                 Some(Plan::Hit(_)) => false,
                 Some(Plan::Residual(..)) => {
                     let none = SeamBlend::new(0, prev, prev2);
-                    self.hit(rot, seg, (prev, prev2), &none, sc)?.is_some()
+                    self.hit(rot, seg, (prev, prev2), &none, fl, sc)?.is_some()
                 }
             };
             flag = Some(u32::from(fallback));
             if fallback {
                 blend = SeamBlend::new(0, prev, prev2);
-                plan = self.plan(rot, seg, (prev, prev2), &blend, still, sc)?;
+                plan = self.plan(rot, seg, (prev, prev2), &blend, no_still_hit, fl, sc)?;
             }
         }
-        let plan = plan.ok_or_else(|| {
-            Error::BoundNotMet(format!(
-                "joint `{}`: rotation bound {} unreachable",
-                rep.name, rot.bound
-            ))
-        })?;
+        Ok(plan.map(|plan| Decision {
+            plan,
+            blend,
+            flag,
+            still: false,
+        }))
+    }
+
+    /// Sends decision `d` and leaves the decoded segment in `sc.out`.
+    #[allow(clippy::too_many_arguments)]
+    fn emit(
+        &self,
+        j: usize,
+        rot: &RotParams,
+        seg: &[DQuat],
+        (prev, prev2): (DQuat, DQuat),
+        d: Decision,
+        fl: &SegFilter,
+        sink: &mut Sink,
+        sc: &mut Scratch,
+        rep: &mut JointReport,
+    ) -> Result<()> {
+        let len = seg.len();
+        let Decision {
+            plan,
+            blend,
+            flag,
+            still,
+        } = d;
+        if still {
+            sink.push(
+                SymbolKind::Mode,
+                self.symbols.mode,
+                Predictor::Hold.mode(false),
+            )?;
+            sc.out.clear();
+            sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+            return Ok(());
+        }
+        // The filter flag, except on a hold after a hold (read as filtered).
+        let filter_flag = |predictor: Predictor, residual: bool| {
+            let implicit = predictor == Predictor::Hold && !residual && prev == prev2;
+            (self.clip.smoothing && !implicit).then_some(u32::from(!fl.on))
+        };
         let (predictor, pred, choice) = match plan {
             Plan::Hit(c) => {
                 sink.push(SymbolKind::Mode, self.symbols.mode, c.mode(false))?;
                 self.push_primitive(sink, j, c, rep)?;
                 if let Some(f) = flag {
                     sink.push(SymbolKind::Mode, self.symbols.blend, f)?;
+                }
+                if let Some(f) = filter_flag(c, false) {
+                    sink.push(SymbolKind::Mode, self.filter_model()?, f)?;
                 }
                 sc.out.clear();
                 sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
@@ -268,6 +369,9 @@ impl SegmentEncoder<'_, '_> {
         if let Some(f) = flag {
             sink.push(SymbolKind::Mode, self.symbols.blend, f)?;
         }
+        if let Some(f) = filter_flag(predictor, true) {
+            sink.push(SymbolKind::Mode, self.filter_model()?, f)?;
+        }
         rep.residual_segments += 1;
         let StepChoice {
             index,
@@ -275,9 +379,13 @@ impl SegmentEncoder<'_, '_> {
         } = choice;
         let step = rot.grid.step(index).unwrap_or(1.0);
         if self.clip.residual == ResidualMode::Bounded {
-            self.clip.coder.refine(&mut q, len, step, |f, r| {
-                rotation_frame_ok(&rot.dofs, pred, seg, &blend, rot.bound, f, r)
-            })?;
+            let memo = &mut sc.memo;
+            memo.reset(len);
+            self.clip
+                .coder
+                .refine_windowed(&mut q, len, step, usize::from(fl.on), |f, r| {
+                    rotation_frame_ok(&rot.dofs, pred, seg, &blend, fl, rot.bound, f, r, memo)
+                })?;
         }
         sink.push(SymbolKind::Step, self.symbols.step, index)?;
         sc.last_step = Some(index);
@@ -299,6 +407,13 @@ impl SegmentEncoder<'_, '_> {
         Ok(())
     }
 
+    /// The filter flag's model (registered for filtered clips).
+    fn filter_model(&self) -> Result<ModelId> {
+        self.symbols
+            .filter
+            .ok_or_else(|| Error::internal("filter flag without a model"))
+    }
+
     /// The first candidate whose prediction is within the bound on every
     /// frame under `blend` (its prediction left in `sc.pred`).
     fn hit(
@@ -307,11 +422,12 @@ impl SegmentEncoder<'_, '_> {
         seg: &[DQuat],
         (prev, prev2): (DQuat, DQuat),
         blend: &SeamBlend,
+        fl: &SegFilter,
         sc: &mut Scratch,
     ) -> Result<Option<Predictor>> {
         for c in self.candidates(rot, seg, prev != prev2, sc)? {
             self.predict(rot, c, (prev, prev2), seg.len(), &mut sc.pred)?;
-            if max_error(&sc.pred, seg, &rot.dofs, blend, rot.bound) <= rot.bound {
+            if prediction_ok(&sc.pred, seg, &rot.dofs, blend, fl, rot.bound, &mut sc.x) {
                 return Ok(Some(c));
             }
         }
@@ -324,6 +440,7 @@ impl SegmentEncoder<'_, '_> {
     ///
     /// `still`: a hold after a hold, which the decoder reads as unblended
     /// (the caller tried it unblended), so it is no hit here.
+    #[allow(clippy::too_many_arguments)]
     fn plan(
         &self,
         rot: &RotParams,
@@ -331,6 +448,7 @@ impl SegmentEncoder<'_, '_> {
         (prev, prev2): (DQuat, DQuat),
         blend: &SeamBlend,
         still: bool,
+        fl: &SegFilter,
         sc: &mut Scratch,
     ) -> Result<Option<Plan>> {
         let len = seg.len();
@@ -340,7 +458,7 @@ impl SegmentEncoder<'_, '_> {
             self.predict(rot, c, (prev, prev2), len, &mut sc.pred)?;
             let hold_after_hold = still && c == Predictor::Hold;
             if !hold_after_hold
-                && max_error(&sc.pred, seg, &rot.dofs, blend, rot.bound) <= rot.bound
+                && prediction_ok(&sc.pred, seg, &rot.dofs, blend, fl, rot.bound, &mut sc.x)
             {
                 return Ok(Some(Plan::Hit(c)));
             }
@@ -349,7 +467,7 @@ impl SegmentEncoder<'_, '_> {
                 pred: sc.pred.clone(),
             });
         }
-        let Some(best) = self.code_candidates(rot, seg, &tried, blend, sc)? else {
+        let Some(best) = self.code_candidates(rot, seg, &tried, blend, fl, sc)? else {
             return Ok(None);
         };
         let c = tried.swap_remove(best.candidate);
@@ -408,6 +526,7 @@ impl SegmentEncoder<'_, '_> {
         seg: &[DQuat],
         tried: &[Candidate],
         blend: &SeamBlend,
+        fl: &SegFilter,
         sc: &mut Scratch,
     ) -> Result<Option<CodedCandidate>> {
         let len = seg.len();
@@ -440,19 +559,23 @@ impl SegmentEncoder<'_, '_> {
                 let r = log(p.inverse() * blend_target(blend, f, *q, rot.bound));
                 sc.res.extend_from_slice(&[r.x, r.y, r.z]);
             }
+            let memo = &mut sc.memo;
+            memo.reset(len);
             let choice = match self.clip.residual {
                 ResidualMode::Paper => Some(
                     self.clip
                         .coder
                         .code_paper(&sc.res, len, &rot.grid, &mut sc.ws)?,
                 ),
-                ResidualMode::Bounded => self.clip.coder.code(
+                ResidualMode::Bounded => self.clip.coder.code_windowed(
                     &sc.res,
                     len,
                     &rot.grid,
                     sc.last_step,
                     &mut sc.ws,
-                    |f, r| rotation_frame_ok(&rot.dofs, &c.pred, seg, blend, rot.bound, f, r),
+                    |f, r| {
+                        rotation_frame_ok(&rot.dofs, &c.pred, seg, blend, fl, rot.bound, f, r, memo)
+                    },
                 )?,
             };
             if let Some(choice) = choice {
@@ -591,34 +714,92 @@ impl SegmentEncoder<'_, '_> {
     }
 }
 
-/// The largest DOF-projected, blended error of a prediction (stops early
-/// once far over the bound: only the comparison matters then).
-fn max_error(pred: &[DQuat], orig: &[DQuat], dofs: &Dofs, blend: &SeamBlend, bound: f64) -> f64 {
-    let mut worst = 0.0f64;
-    for (f, (p, q)) in pred.iter().zip(orig).enumerate() {
-        let d = distance(blend.apply(f, dofs.project(*p), dofs), *q);
-        worst = worst.max(d);
-        if worst > bound * 64.0 {
-            break;
-        }
+/// Whether a prediction, DOF-projected, blended and filtered, is within
+/// `bound` on every frame (`x`: scratch).
+#[allow(clippy::too_many_arguments)]
+fn prediction_ok(
+    pred: &[DQuat],
+    orig: &[DQuat],
+    dofs: &Dofs,
+    blend: &SeamBlend,
+    fl: &SegFilter,
+    bound: f64,
+    x: &mut Vec<DQuat>,
+) -> bool {
+    if !fl.on {
+        // Stops at the first frame out of bound.
+        return pred
+            .iter()
+            .zip(orig)
+            .enumerate()
+            .all(|(f, (p, q))| distance(blend.apply(f, dofs.project(*p), dofs), *q) <= bound);
     }
-    worst
+    x.clear();
+    x.extend(
+        pred.iter()
+            .enumerate()
+            .map(|(f, p)| blend.apply(f, dofs.project(*p), dofs)),
+    );
+    fl.all_ok(x, orig, dofs, bound)
 }
 
-/// Whether decoded rotation residual `r` (3 values) on frame `f` keeps the
-/// DOF-projected, blended rotation within `bound` of the input.
+/// Whether the decoded rotation residual `all` (3 values per frame) keeps
+/// output frame `f`, DOF-projected, blended and filtered, within `bound` of
+/// the input.
+#[allow(clippy::too_many_arguments)]
 fn rotation_frame_ok(
     dofs: &Dofs,
     pred: &[DQuat],
     seg: &[DQuat],
     blend: &SeamBlend,
+    fl: &SegFilter,
     bound: f64,
     f: usize,
-    r: &[f64],
+    all: &[f64],
+    memo: &mut FrameMemo,
 ) -> bool {
-    let r = DVec3::new(r[0], r[1], r[2]);
-    let x = dofs.project(pred[f] * crate::core::predict::exp(r));
-    distance(blend.apply(f, x, dofs), seg[f]) <= bound
+    let x = |i: usize| {
+        let r = [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
+        memo.get(i, r, || {
+            let r = DVec3::new(r[0], r[1], r[2]);
+            blend.apply(
+                i,
+                dofs.project(pred[i] * crate::core::predict::exp(r)),
+                dofs,
+            )
+        })
+    };
+    fl.frame_ok(f, seg.len(), x, seg, dofs, bound)
+}
+
+/// The decoded frames of the residual under test, each with the residual
+/// it came from: a filtered check reads every frame three times, and a
+/// refinement step changes only a few.
+#[derive(Debug, Default)]
+pub(crate) struct FrameMemo {
+    frames: Vec<Option<([f64; 3], DQuat)>>,
+}
+
+impl FrameMemo {
+    /// Forgets everything; room for `len` frames.
+    fn reset(&mut self, len: usize) {
+        self.frames.clear();
+        self.frames.resize(len, None);
+    }
+
+    /// Frame `i` of residual `r`, computed by `make` unless known.
+    fn get(&mut self, i: usize, r: [f64; 3], make: impl FnOnce() -> DQuat) -> DQuat {
+        match self.frames.get(i) {
+            Some(Some((k, x))) if *k == r => *x,
+            _ => {
+                let x = make();
+                if let Some(slot) = self.frames.get_mut(i) {
+                    *slot = Some((r, x));
+                }
+                x
+            }
+        }
+    }
 }
 
 /// Share of the bound the blended output may keep of the continuation's

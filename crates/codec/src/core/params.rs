@@ -10,7 +10,7 @@ use mocap_residual::{ResidualCoder, StepGrid};
 
 use crate::container::{Header, MAX_HEADER_LINES, MAX_HEADER_LINE_BYTES};
 use crate::core::predict::Dofs;
-use crate::core::residual::{grid_for, residual_coder};
+use crate::core::residual::{grid_for, residual_coder_for};
 use crate::core::symbols::database_map;
 use crate::error::{Error, Result};
 use crate::settings::{is_intra, BodyGroup, ResidualMode, Segmentation, Settings};
@@ -116,6 +116,8 @@ pub(crate) fn encoder_header(
         } else {
             settings.seam_blend
         },
+        // The same: no bound would hold the filtered frames.
+        smoothing: settings.smoothing && settings.residual != ResidualMode::Paper,
         database: db.map_or(0, Database::fingerprint),
         fps: info.fps,
         frame_time: info.frame_time,
@@ -188,6 +190,9 @@ pub(crate) struct ClipParams<'d> {
     pub(crate) residual: ResidualMode,
     /// The residual coder.
     pub(crate) coder: ResidualCoder,
+    /// The in-loop filter of rotation tracks (see [`crate::core::filter`];
+    /// containers only).
+    pub(crate) smoothing: bool,
 }
 
 impl<'d> ClipParams<'d> {
@@ -231,7 +236,8 @@ impl<'d> ClipParams<'d> {
             seam_blend: h.seam_blend,
             segmentation: h.segmentation,
             residual: h.residual,
-            coder: residual_coder(),
+            coder: residual_coder_for(h.smoothing)?,
+            smoothing: h.smoothing,
         })
     }
 
@@ -249,6 +255,12 @@ impl<'d> ClipParams<'d> {
         } else {
             self.seam_blend
         }
+    }
+
+    /// Whether the filter may run across the seam before segment `index`
+    /// of a track.
+    pub(crate) fn filter_seam(&self, index: usize) -> bool {
+        self.smoothing && index > 0 && !self.is_intra(index)
     }
 
     /// The database and database joint of a rotation joint.

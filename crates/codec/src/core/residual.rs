@@ -22,6 +22,22 @@ pub fn residual_coder() -> ResidualCoder {
     ResidualCoder::default()
 }
 
+/// Detail step weights (approximation first, then the finest level up) of
+/// clips whose rotation frames are filtered in the loop: retuned with the
+/// filter (`docs/design.md`). Tied to the container flag, so containers
+/// and streams without it decode as they always did.
+pub const FILTERED_BAND_WEIGHTS: [f64; 5] = [1.0, 2.5, 2.0, 1.75, 1.5];
+
+/// The residual coder of a clip: [`residual_coder`], with
+/// [`FILTERED_BAND_WEIGHTS`] where the rotation frames are filtered.
+pub fn residual_coder_for(smoothing: bool) -> Result<ResidualCoder> {
+    if smoothing {
+        Ok(ResidualCoder::default().with_band_weights(&FILTERED_BAND_WEIGHTS)?)
+    } else {
+        Ok(residual_coder())
+    }
+}
+
 /// Coefficient context classes of [`residual_coder`]: the approximation
 /// band and each detail level.
 pub const CLASSES: u8 = 5;

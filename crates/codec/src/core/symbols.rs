@@ -49,6 +49,9 @@ registry!(MixedLayout);
 /// Frequencies of the blend fallback flag (blended, unblended).
 const BLEND_FREQUENCIES: [u64; 2] = [63, 1];
 
+/// Frequencies of the filter flag (filtered, as decoded).
+const FILTER_FREQUENCIES: [u64; 2] = [15, 1];
+
 /// Handles of every model and channel.
 #[derive(Debug, Clone)]
 pub struct Symbols {
@@ -67,6 +70,10 @@ pub struct Symbols {
     /// Per blended rotation segment: 1 when it is coded unblended (see
     /// [`Settings::seam_blend`](crate::Settings::seam_blend)).
     pub blend: ModelId,
+    /// Per rotation segment of a filtered clip: 1 when its frames are not
+    /// filtered (registered only for such clips, so other streams keep
+    /// their bytes).
+    pub filter: Option<ModelId>,
     /// Rotation residual coefficients, context-coded by subband (see
     /// [`ResidualCoder::classes`](mocap_residual::ResidualCoder::classes)).
     pub rot: CtxChannel,
@@ -90,12 +97,14 @@ pub fn database_map(skel: &Skeleton, db: Option<&Database>) -> Vec<Option<usize>
 }
 
 /// Registers everything of a clip's stream in the fixed order: models
-/// built from the data, except the primitive ids.
+/// built from the data, except the primitive ids; the filter flag's model
+/// where `smoothing`.
 pub fn register<R: Registry>(
     r: &mut R,
     s_m: usize,
     db: Option<&Database>,
     map: &[Option<usize>],
+    smoothing: bool,
 ) -> Result<Symbols> {
     let len = Some(r.data(s_m as u32 + 1)?);
     let mode = r.data(MODES)?;
@@ -104,7 +113,11 @@ pub fn register<R: Registry>(
     let tstep = r.data(GRID_LEN)?;
     let rot = r.ctx(CLASSES, 3)?;
     let trans = r.ctx(CLASSES, 3)?;
-    finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)
+    let mut s = finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)?;
+    if smoothing {
+        s.filter = Some(r.external(CategoricalModel::from_frequencies(&FILTER_FREQUENCIES)?));
+    }
+    Ok(s)
 }
 
 /// Registers everything of a stream packet: trained models only (fixed-run
@@ -158,6 +171,7 @@ fn finish_register<R: Registry>(
         tstep,
         prim,
         blend,
+        filter: None,
         rot,
         trans,
     })

@@ -482,6 +482,11 @@ impl<'d> StreamDecoder<'d> {
         if h.segmentation != crate::Segmentation::Fixed || h.frames != 0 {
             return Err(Error::malformed("stream header of a clip container"));
         }
+        if h.smoothing {
+            return Err(Error::Unsupported(
+                "in-loop filtered rotation tracks in a stream".into(),
+            ));
+        }
         let skel = parsed.skeleton;
         let db = resolve_database(h.database, self.db)?;
         let clip = ClipParams::new(&h, &skel, db)?;

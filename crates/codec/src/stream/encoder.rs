@@ -7,7 +7,8 @@ use mocap_io::{Motion, Skeleton};
 use mocap_primitives::Database;
 
 use crate::container;
-use crate::core::encode::{Event, Scratch, SegmentEncoder, Sink};
+use crate::core::encode::{Event, FilterInput, Scratch, SegmentEncoder, Sink};
+use crate::core::filter::TrackFilter;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::JointReport;
 use crate::core::symbols::{register_static, Symbols};
@@ -142,7 +143,10 @@ impl<'d> StreamEncoder<'d> {
         skeleton.validate()?;
         info.check()?;
         let db = if settings.use_database { db } else { None };
-        let header = encoder_header(&settings, skeleton, db, &info, 0);
+        let mut header = encoder_header(&settings, skeleton, db, &info, 0);
+        // A filtered frame waits for the next segment's first one, which a
+        // packet does not have: streams are not filtered.
+        header.smoothing = false;
         let clip = ClipParams::new(&header, skeleton, db)?;
         let conv = FrameConverter::new(skeleton, info.angle);
         let joints = clip
@@ -489,7 +493,13 @@ fn code_joint(
         sc.last_step = je.last_step;
         let seg = &je.rot_in[..len.min(je.rot_in.len())];
         let blend = if intra { 0 } else { coder.clip.seam_blend };
-        coder.rotation(j, seg, prev, blend, sink, sc, &mut je.report)?;
+        // Streams are not filtered (see `core::filter`).
+        let filt = FilterInput {
+            track: TrackFilter::default(),
+            seam: false,
+            orig_prev: DQuat::IDENTITY,
+        };
+        coder.rotation(j, seg, prev, blend, &filt, sink, sc, &mut je.report)?;
         je.last_step = sc.last_step;
         for (a, b) in je.rot_in.iter().zip(&sc.out) {
             je.report.max_distance = je

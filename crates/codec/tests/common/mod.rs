@@ -309,8 +309,11 @@ pub fn stream_decode(
 
 /// Clip `c` batch-encoded and decoded, checked equal to the encoder's own
 /// copy of the decoded tracks.
+/// The batch decoding a stream under `settings` must equal: the same
+/// settings without the in-loop filter, which streams do not use.
 pub fn batch_tracks(c: &Loaded, settings: &Settings) -> Tracks {
-    let enc = mocap_codec::Encoder::new(Some(db()), settings.clone())
+    let settings = settings.clone().with_smoothing(false);
+    let enc = mocap_codec::Encoder::new(Some(db()), settings)
         .expect("encoder")
         .encode(&c.skeleton, &c.motion)
         .expect("encode");

@@ -1,0 +1,98 @@
+//! The in-loop filter of rotation frames (`Settings::smoothing`): the
+//! header says whether a container uses it, the guarantee holds on the
+//! filtered frames, and it makes the decoded motion smoother at a small
+//! cost, measured on shared clips. Data tests skip when the shared data is
+//! absent.
+
+mod common;
+
+use common::{check_guarantee, cm_per_unit, data, db, Loaded};
+use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_io::smoothness::{measure, points_of_tracks};
+use mocap_io::tracks::Tracks;
+
+fn encode(c: &Loaded, s: &Settings) -> mocap_codec::Encoded {
+    Encoder::new(Some(db()), s.clone())
+        .expect("settings")
+        .encode(&c.skeleton, &c.motion)
+        .expect("encode")
+}
+
+#[test]
+fn the_header_says_whether_frames_are_filtered() {
+    // Flags at byte 5, bit 5.
+    let c = common::tiny_amc();
+    for (on, want) in [(true, 32), (false, 0)] {
+        let s = Settings::default().with_smoothing(on);
+        let enc = encode(&c, &s);
+        assert_eq!(enc.bytes[5] & 32, want, "smoothing {on}");
+        let d = Decoder::new(Some(db()))
+            .decode(&enc.bytes, None)
+            .expect("decode");
+        assert_eq!(d.header.smoothing, on);
+        assert_eq!(d.tracks, enc.decoded, "smoothing {on}");
+    }
+    // Nor with the paper's rule, which checks no bound.
+    let paper = Settings::default().with_residual(mocap_codec::ResidualMode::Paper);
+    assert_eq!(encode(&c, &paper).bytes[5] & 32, 0);
+}
+
+#[test]
+fn containers_without_the_flag_decode_as_before() {
+    // Written by the codec before the filter existed (fixtures/compat).
+    let root = common::workspace();
+    let old = std::fs::read(root.join("fixtures/compat/02_02-v1-unfiltered.mcz")).expect("read");
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let now = encode(&c, &Settings::default().with_smoothing(false));
+    assert!(now.bytes == old, "the unfiltered coder changed its bytes");
+    let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
+    assert!(!d.header.smoothing);
+    assert_eq!(d.tracks, now.decoded);
+    // The filtered container of the same clip differs and decodes to its own.
+    let on = encode(&c, &Settings::default());
+    assert_ne!(on.bytes, old);
+}
+
+#[test]
+fn filtered_clips_are_smoother_within_the_bound() {
+    let Some(data) = data() else { return };
+    // A 60 fps clip and a 120 fps one, the second of a subject the
+    // database was not trained on.
+    for (subject, name) in [("61", "61_04"), ("91", "91_04")] {
+        let c = common::shared_amc(&data, subject, name);
+        let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
+        let mut figures = Vec::new();
+        for on in [true, false] {
+            let s = Settings::default().with_smoothing(on);
+            let enc = encode(&c, &s);
+            let d = Decoder::new(Some(db()))
+                .decode(&enc.bytes, None)
+                .expect("decode");
+            assert_eq!(d.tracks, enc.decoded, "{name} smoothing {on}");
+            check_guarantee(name, &c.skeleton, &c.motion, &d.motion, &s);
+            let cm = cm_per_unit(&s, &c.skeleton);
+            let po = points_of_tracks(&c.skeleton, &original, cm).expect("points");
+            let pd = points_of_tracks(&c.skeleton, &d.tracks, cm).expect("points");
+            let m = measure(&po, &pd, s.segments.s_m).expect("smoothness");
+            figures.push((
+                enc.report.payload_bytes,
+                m.accel.all.ratio(),
+                m.jump.all.p99,
+            ));
+        }
+        let ((b_on, a_on, j_on), (b_off, a_off, j_off)) = (figures[0], figures[1]);
+        println!(
+            "{name}: payload {b_on} / {b_off} B, accel p99 ratio {a_on:.3} / {a_off:.3}, \
+             jump p99 {j_on:.3} / {j_off:.3} cm (filtered / not)"
+        );
+        assert!(a_on < 0.8 * a_off, "{name}: accel {a_on} against {a_off}");
+        assert!(j_on < j_off, "{name}: jump {j_on} against {j_off}");
+        assert!(
+            (b_on as f64) < 1.03 * b_off as f64,
+            "{name}: {b_on} B against {b_off} B"
+        );
+    }
+}
