@@ -443,8 +443,8 @@ fn print_report(r: &Report) {
         .max(5);
     println!();
     println!(
-        "{:<width$}  {:<5}  {:>8}  {:>8}  {:>9}  {:>10}  {:>6}",
-        "joint", "group", "segments", "residual", "primitive", "bits/frame", "share"
+        "{:<width$}  {:<5}  {:>8}  {:>8}  {:>9}  {:>8}  {:>10}  {:>6}",
+        "joint", "group", "segments", "residual", "primitive", "filtered", "bits/frame", "share"
     );
     for j in &r.joints {
         let bits: f64 = j.estimated_bits.iter().sum();
@@ -457,11 +457,12 @@ fn print_report(r: &Report) {
         };
         let segs = j.segments as f64;
         println!(
-            "{:<width$}  {group:<5}  {:>8}  {:>8}  {:>9}  {:>10.2}  {:>6}",
+            "{:<width$}  {group:<5}  {:>8}  {:>8}  {:>9}  {:>8}  {:>10.2}  {:>6}",
             j.name,
             j.segments,
             percent(j.residual_segments as f64, segs),
             percent(j.primitive_segments as f64, segs),
+            percent(j.filtered_segments as f64, segs),
             bits / frames,
             percent(bits, est_total)
         );

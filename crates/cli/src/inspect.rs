@@ -328,6 +328,14 @@ fn print_header(h: &Header, skel: &Skeleton, builtin: u64, frames: usize, skel_w
         }
     );
     println!(
+        "filter:     {}",
+        if h.smoothing {
+            "in the loop: rotation frames averaged with their neighbours, the bound checked on them"
+        } else {
+            "off"
+        }
+    );
+    println!(
         "residual:   {}",
         match h.residual {
             ResidualMode::Bounded => "bounded (quantizer searched so every frame meets its bound)",
@@ -397,8 +405,8 @@ fn database_for_check(
 fn print_joint_stats(d: &mocap_codec::Decoded) {
     println!();
     println!(
-        "{:<12} {:>6} {:>9} {:>9} {:>10} {:>9} {:>12}",
-        "joint", "group", "segments", "residual", "primitive", "nonzero", "translation"
+        "{:<12} {:>6} {:>9} {:>9} {:>10} {:>9} {:>9} {:>12}",
+        "joint", "group", "segments", "residual", "primitive", "filtered", "nonzero", "translation"
     );
     let pct = |a: usize, b: usize| {
         if b == 0 {
@@ -407,7 +415,7 @@ fn print_joint_stats(d: &mocap_codec::Decoded) {
             100.0 * a as f64 / b as f64
         }
     };
-    let (mut segs, mut res) = (0, 0);
+    let (mut segs, mut res, mut filt) = (0, 0, 0);
     for ((j, st), g) in d
         .skeleton
         .joints
@@ -420,6 +428,7 @@ fn print_joint_stats(d: &mocap_codec::Decoded) {
         }
         segs += st.segments;
         res += st.residual_segments;
+        filt += st.filtered_segments;
         let group = match g {
             mocap_codec::BodyGroup::Lower => "lower",
             mocap_codec::BodyGroup::Upper => "upper",
@@ -434,18 +443,21 @@ fn print_joint_stats(d: &mocap_codec::Decoded) {
             "-".to_string()
         };
         println!(
-            "{:<12} {:>6} {:>9} {:>8.1}% {:>9.1}% {:>9} {:>12}",
+            "{:<12} {:>6} {:>9} {:>8.1}% {:>9.1}% {:>8.1}% {:>9} {:>12}",
             j.name,
             group,
             st.segments,
             pct(st.residual_segments, st.segments),
             pct(st.primitive_segments, st.segments),
+            pct(st.filtered_segments, st.segments),
             st.nonzero,
             trans
         );
     }
     println!(
-        "rotation segments: {segs}, {:.1}% with a residual (per-joint bit shares: `mocap encode --report`)",
-        pct(res, segs)
+        "rotation segments: {segs}, {:.1}% with a residual, {:.1}% filtered (per-joint bit shares: \
+         `mocap encode --report`)",
+        pct(res, segs),
+        pct(filt, segs)
     );
 }

@@ -259,6 +259,7 @@ fn encode_rotations(
         let seg = &track[s.start..s.end];
         let fl = coder.rotation(j, seg, prev, blend, &filt, sink, sc, rep)?;
         tf.push(&fl, seg.len());
+        rep.filtered_segments += usize::from(fl.on);
         spans.push(FilterSpan {
             len: seg.len(),
             on: fl.on,

@@ -94,6 +94,7 @@ impl SegmentDecoder<'_, '_> {
             self.dequantize(len, step, sc)?;
         }
         st.segments += 1;
+        st.filtered_segments += usize::from(head.filtered);
         if matches!(head.kind, Predictor::Primitive(_) | Predictor::Anchored(_)) {
             st.primitive_segments += 1;
         }

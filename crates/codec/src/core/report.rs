@@ -18,6 +18,9 @@ pub struct JointReport {
     pub residual_segments: usize,
     /// Segments predicted by a database primitive.
     pub primitive_segments: usize,
+    /// Segments whose frames the decoder filters (see
+    /// [`Settings::smoothing`](crate::Settings::smoothing)).
+    pub filtered_segments: usize,
     /// Residual coefficients sent (incl. zeros).
     pub coefficients: usize,
     /// Nonzero residual coefficients.
@@ -40,6 +43,7 @@ impl JointReport {
             segments: 0,
             residual_segments: 0,
             primitive_segments: 0,
+            filtered_segments: 0,
             coefficients: 0,
             nonzero: 0,
             max_distance: 0.0,
@@ -88,6 +92,8 @@ pub struct JointStats {
     pub residual_segments: usize,
     /// Rotation segments predicted by a primitive.
     pub primitive_segments: usize,
+    /// Rotation segments whose frames are filtered in the loop.
+    pub filtered_segments: usize,
     /// Nonzero rotation residual coefficients.
     pub nonzero: usize,
     /// Translation segments, and those with a residual.
@@ -100,6 +106,7 @@ impl JointStats {
         self.segments += o.segments;
         self.residual_segments += o.residual_segments;
         self.primitive_segments += o.primitive_segments;
+        self.filtered_segments += o.filtered_segments;
         self.nonzero += o.nonzero;
         self.translation_segments.0 += o.translation_segments.0;
         self.translation_segments.1 += o.translation_segments.1;
