@@ -758,6 +758,12 @@ fn rotation_frame_ok(
     all: &[f64],
     memo: &mut FrameMemo,
 ) -> bool {
+    if !fl.on {
+        // One frame, read once: nothing to keep.
+        let r = DVec3::new(all[3 * f], all[3 * f + 1], all[3 * f + 2]);
+        let x = dofs.project(pred[f] * crate::core::predict::exp(r));
+        return distance(blend.apply(f, x, dofs), seg[f]) <= bound;
+    }
     let x = |i: usize| {
         let r = [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
         memo.get(i, r, || {
