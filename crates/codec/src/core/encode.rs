@@ -783,28 +783,33 @@ fn rotation_frame_ok(
 /// refinement step changes only a few.
 #[derive(Debug, Default)]
 pub(crate) struct FrameMemo {
-    frames: Vec<Option<([f64; 3], DQuat)>>,
+    /// The residual each frame was computed from (NaN: none yet).
+    keys: Vec<[f64; 3]>,
+    frames: Vec<DQuat>,
 }
 
 impl FrameMemo {
     /// Forgets everything; room for `len` frames.
     fn reset(&mut self, len: usize) {
+        self.keys.clear();
+        self.keys.resize(len, [f64::NAN; 3]);
         self.frames.clear();
-        self.frames.resize(len, None);
+        self.frames.resize(len, DQuat::IDENTITY);
     }
 
     /// Frame `i` of residual `r`, computed by `make` unless known.
+    #[inline]
     fn get(&mut self, i: usize, r: [f64; 3], make: impl FnOnce() -> DQuat) -> DQuat {
-        match self.frames.get(i) {
-            Some(Some((k, x))) if *k == r => *x,
-            _ => {
-                let x = make();
-                if let Some(slot) = self.frames.get_mut(i) {
-                    *slot = Some((r, x));
-                }
-                x
+        if let (Some(k), Some(x)) = (self.keys.get_mut(i), self.frames.get_mut(i)) {
+            // NaN keys never match, nor do NaN residuals (recomputed).
+            if *k == r {
+                return *x;
             }
+            *x = make();
+            *k = r;
+            return *x;
         }
+        make()
     }
 }
 
