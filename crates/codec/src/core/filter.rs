@@ -166,6 +166,10 @@ mod tests {
     use mocap_io::model::{Axis, Convention};
     use mocap_io::rotation::axis_quat;
 
+    fn span(len: usize, on: bool, left: bool) -> FilterSpan {
+        FilterSpan { len, on, left }
+    }
+
     fn track(n: usize) -> Vec<DQuat> {
         (0..n)
             .map(|i| axis_quat(Axis::X, 0.1 * i as f64 + 0.05 * (i % 3) as f64))
@@ -178,21 +182,9 @@ mod tests {
         let raw = track(12);
         // Segments of 4: filtered, filtered with the seam open, unfiltered.
         let spans = [
-            FilterSpan {
-                len: 4,
-                on: true,
-                left: false,
-            },
-            FilterSpan {
-                len: 4,
-                on: true,
-                left: true,
-            },
-            FilterSpan {
-                len: 4,
-                on: false,
-                left: false,
-            },
+            span(4, true, false),
+            span(4, true, true),
+            span(4, false, false),
         ];
         let mut t = raw.clone();
         filter_track(&mut t, &spans, &dofs);
@@ -212,18 +204,7 @@ mod tests {
         // the previous segment's last one included.
         let dofs = Dofs::new(vec![Axis::X], Convention::Acclaim);
         let raw = track(8);
-        let spans = [
-            FilterSpan {
-                len: 4,
-                on: true,
-                left: false,
-            },
-            FilterSpan {
-                len: 4,
-                on: true,
-                left: true,
-            },
-        ];
+        let spans = [span(4, true, false), span(4, true, true)];
         let mut out = raw.clone();
         filter_track(&mut out, &spans, &dofs);
         let mut tf = TrackFilter::default();
