@@ -279,6 +279,15 @@ impl Memo<'_> {
         let (r, e) = &self.rows[i];
         Ok((r.clone(), e))
     }
+
+    /// The encoding of a setup already measured.
+    fn encoded(&self, setup: Setup) -> Result<&Encoded> {
+        self.rows
+            .iter()
+            .find(|(r, _)| r.setup == setup)
+            .map(|(_, e)| e)
+            .ok_or_else(|| anyhow!("setup {setup:?} not measured"))
+    }
 }
 
 fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> Result<ClipResults> {
@@ -375,8 +384,17 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
     let peers = crate::peers::measure(clip, &base.settings(), opts.runs)?;
     let gltfpack = crate::gltfpack::measure(clip, &base.settings(), &opts.scratch)?;
-    let (_, table1) = memo.get(base)?;
-    let stream = crate::streaming::measure(clip, db, m.table1_t_l, table1)?;
+    let unfiltered_base = Setup {
+        variant: Variant::Unfiltered,
+        ..base
+    };
+    let stream = crate::streaming::measure(
+        clip,
+        db,
+        m.table1_t_l,
+        memo.encoded(base)?,
+        memo.encoded(unfiltered_base)?,
+    )?;
     Ok(ClipResults {
         frames: clip.frames(),
         fps: clip.entry.fps,

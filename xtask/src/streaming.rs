@@ -110,9 +110,16 @@ fn smooth(clip: &Loaded, tracks: &Tracks, s_m: usize) -> Result<Smoothness> {
     Ok(smoothness::measure(&clip.points_cm, &pts, s_m)?)
 }
 
-/// Measures a clip at `t_l`; `batch` is the batch encoding of the default
-/// settings at `t_l` (intra period 0), which the caller has already made.
-pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Result<StreamRow> {
+/// Measures a clip at `t_l`; `batch` and `unfiltered` are the batch
+/// encodings of the default settings at `t_l` (intra period 0) with and
+/// without the in-loop filter, which the caller has already made.
+pub fn measure(
+    clip: &Loaded,
+    db: &Database,
+    t_l: f64,
+    batch: &Encoded,
+    unfiltered: &Encoded,
+) -> Result<StreamRow> {
     let mut sizes = Vec::new();
     let mut batch_tracks = None;
     for intra in [1, 0] {
@@ -149,17 +156,18 @@ pub fn measure(clip: &Loaded, db: &Database, t_l: f64, batch: &Encoded) -> Resul
         // Stream decoding equals the batch decoding without the in-loop
         // filter (streams are not filtered) bit for bit, so those tracks
         // stand for the stream's; the sizes are of the default batch file.
-        let unfiltered = mocap_codec::Encoder::new(Some(db), s.clone().with_smoothing(false))?
-            .encode(&clip.skeleton, &clip.motion)?;
-        row.smooth = smooth(clip, &unfiltered.decoded, s.segments.s_m)?;
         row.batch_payload = if intra == 0 {
+            row.smooth = smooth(clip, &unfiltered.decoded, s.segments.s_m)?;
             row.batch_total = batch.bytes.len();
             batch.report.payload_bytes
         } else {
+            let plain = mocap_codec::Encoder::new(Some(db), s.clone().with_smoothing(false))?
+                .encode(&clip.skeleton, &clip.motion)?;
+            row.smooth = smooth(clip, &plain.decoded, s.segments.s_m)?;
             let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
                 .encode(&clip.skeleton, &clip.motion)?;
             row.batch_total = enc.bytes.len();
-            batch_tracks = Some(unfiltered.decoded);
+            batch_tracks = Some(plain.decoded);
             enc.report.payload_bytes
         };
         sizes.push(row);

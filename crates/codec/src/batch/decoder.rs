@@ -200,7 +200,7 @@ fn decode_rotations(
 ) -> Result<()> {
     track.reserve_exact(n);
     let mut si = 0;
-    let mut spans = Vec::new();
+    let mut spans: Vec<FilterSpan> = Vec::new();
     while track.len() < n {
         let len = match seg.clip.segmentation {
             Segmentation::ZeroCrossing => {
@@ -230,9 +230,12 @@ fn decode_rotations(
         let blend = seg.clip.blend_frames(si);
         let on = seg.rotation(dec, j, len, prev, blend, sc, stats, track)?;
         if seg.clip.smoothing {
-            let left =
-                on && seg.clip.filter_seam(si) && spans.last().is_some_and(|s: &FilterSpan| s.on);
-            spans.push(FilterSpan { len, on, left });
+            spans.push(FilterSpan::after(
+                spans.last(),
+                len,
+                on,
+                seg.clip.filter_seam(si),
+            ));
         }
         si += 1;
     }

@@ -11,7 +11,7 @@ use mocap_segment::SegmentConfig;
 use crate::cache::PrimitiveCache;
 use crate::container;
 use crate::core::encode::{Event, FilterInput, Scratch, SegmentEncoder, Sink};
-use crate::core::filter::{filter_track, FilterSpan, TrackFilter};
+use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::{JointReport, WorstErrors};
@@ -242,8 +242,7 @@ fn encode_rotations(
         }
     };
     out.reserve_exact(track.len());
-    let mut tf = TrackFilter::default();
-    let mut spans = Vec::with_capacity(segs.len());
+    let mut spans: Vec<FilterSpan> = Vec::with_capacity(segs.len());
     for (si, s) in segs.into_iter().enumerate() {
         let prev = if coder.clip.is_intra(si) {
             (DQuat::IDENTITY, DQuat::IDENTITY)
@@ -251,20 +250,16 @@ fn encode_rotations(
             last_two(out, DQuat::IDENTITY)
         };
         let blend = coder.clip.blend_frames(si);
+        let seam = coder.clip.filter_seam(si);
         let filt = FilterInput {
-            track: tf,
-            seam: coder.clip.filter_seam(si),
+            prev: spans.last(),
+            seam,
             orig_prev: s.start.checked_sub(1).map_or(DQuat::IDENTITY, |i| track[i]),
         };
         let seg = &track[s.start..s.end];
         let fl = coder.rotation(j, seg, prev, blend, &filt, sink, sc, rep)?;
-        tf.push(&fl, seg.len());
         rep.filtered_segments += usize::from(fl.on);
-        spans.push(FilterSpan {
-            len: seg.len(),
-            on: fl.on,
-            left: fl.left.is_some(),
-        });
+        spans.push(FilterSpan::after(spans.last(), seg.len(), fl.on, seam));
         out.extend_from_slice(&sc.out);
     }
     if coder.clip.smoothing {

@@ -504,7 +504,12 @@ fn filtered_frame(
         .ok_or(Error::Internal("sampled frame not decoded"))?;
     // The seam before segment `i` is open.
     let open = |i: usize| {
-        i < segs.len() && clip.filter_seam(i) && segs[i].head.filtered && segs[i - 1].head.filtered
+        (1..segs.len()).contains(&i)
+            && crate::core::filter::seam_open(
+                clip.filter_seam(i),
+                segs[i - 1].head.filtered,
+                segs[i].head.filtered,
+            )
     };
     let local = frame - s.start;
     let has_left = local > 0 || open(si);

@@ -9,7 +9,7 @@ use mocap_io::rotation::distance;
 use mocap_residual::{cost_estimate, StepChoice, Workspace};
 
 use crate::cache::PrimitiveCache;
-use crate::core::filter::{SegFilter, TrackFilter};
+use crate::core::filter::{FilterSpan, SegFilter};
 use crate::core::params::{ClipParams, RotParams};
 use crate::core::predict::{
     apply_rotation, log, predict_rotation_with, predict_translation, Dofs, Predictor, SeamBlend,
@@ -163,10 +163,13 @@ struct Decision {
 }
 
 /// The filter inputs of one segment from its track (see
-/// [`TrackFilter::segment`]).
-pub(crate) struct FilterInput {
-    pub(crate) track: TrackFilter,
+/// [`SegFilter::new`]).
+pub(crate) struct FilterInput<'a> {
+    /// The track's previous segment.
+    pub(crate) prev: Option<&'a FilterSpan>,
+    /// Whether the seam before the segment may be open at all.
     pub(crate) seam: bool,
+    /// The original frame before the segment.
     pub(crate) orig_prev: DQuat,
 }
 
@@ -208,7 +211,7 @@ impl SegmentEncoder<'_, '_> {
         seg: &[DQuat],
         prevs: (DQuat, DQuat),
         blend: usize,
-        filt: &FilterInput,
+        filt: &FilterInput<'_>,
         sink: &mut Sink,
         sc: &mut Scratch,
         rep: &mut JointReport,
@@ -233,7 +236,7 @@ impl SegmentEncoder<'_, '_> {
             &[false]
         };
         for &on in attempts {
-            let fl = filt.track.segment(on, filt.seam, prevs, filt.orig_prev);
+            let fl = SegFilter::new(filt.prev, on, filt.seam, prevs, filt.orig_prev);
             // A hold after a hold reads as filtered without a flag, so it
             // is no choice of the unfiltered attempt.
             let exclude_still = self.clip.smoothing && !on;
@@ -758,23 +761,21 @@ fn rotation_frame_ok(
     all: &[f64],
     memo: &mut FrameMemo,
 ) -> bool {
+    // Output frame `i` before the filter, for residual `r`.
+    let decoded = |i: usize, r: [f64; 3]| {
+        let r = DVec3::new(r[0], r[1], r[2]);
+        blend.apply(
+            i,
+            dofs.project(pred[i] * crate::core::predict::exp(r)),
+            dofs,
+        )
+    };
+    let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
     if !fl.on {
         // One frame, read once: nothing to keep.
-        let r = DVec3::new(all[3 * f], all[3 * f + 1], all[3 * f + 2]);
-        let x = dofs.project(pred[f] * crate::core::predict::exp(r));
-        return distance(blend.apply(f, x, dofs), seg[f]) <= bound;
+        return distance(decoded(f, residual(f)), seg[f]) <= bound;
     }
-    let x = |i: usize| {
-        let r = [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
-        memo.get(i, r, || {
-            let r = DVec3::new(r[0], r[1], r[2]);
-            blend.apply(
-                i,
-                dofs.project(pred[i] * crate::core::predict::exp(r)),
-                dofs,
-            )
-        })
-    };
+    let x = |i: usize| memo.get(i, residual(i), || decoded(i, residual(i)));
     fl.frame_ok(f, seg.len(), x, seg, dofs, bound)
 }
 

@@ -89,40 +89,31 @@ impl SegFilter {
     }
 }
 
-/// Per track, what the next segment's filter depends on.
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct TrackFilter {
-    /// The last segment was filtered.
-    filtered: bool,
-    /// Its last frame has its left neighbour in its run (it is filtered if
-    /// the next seam is open).
-    open: bool,
+/// Whether the seam before a segment is open (the filter runs across it):
+/// the seam may be open at all (`seam`: not the first segment, not intra,
+/// a filtered clip) and both segments are filtered.
+pub(crate) fn seam_open(seam: bool, prev_on: bool, on: bool) -> bool {
+    seam && prev_on && on
 }
 
-impl TrackFilter {
-    /// The filter of the next segment (`on`), after decoded frames
-    /// `prev2, prev` and original frame `orig_prev`; `seam` says whether the
-    /// seam may be open at all (no intra segment, not a stream, not the
-    /// first segment).
-    pub(crate) fn segment(
-        &self,
+impl SegFilter {
+    /// The filter of a segment coded filtered or not (`on`) after the
+    /// track's previous segment `prev`, with decoded frames `prev2, prev`
+    /// before it and original frame `orig_prev`; `seam` as for
+    /// [`seam_open`].
+    pub(crate) fn new(
+        prev: Option<&FilterSpan>,
         on: bool,
         seam: bool,
-        (prev, prev2): (DQuat, DQuat),
+        (last, last2): (DQuat, DQuat),
         orig_prev: DQuat,
-    ) -> SegFilter {
-        let open_seam = on && seam && self.filtered;
+    ) -> Self {
+        let open = seam_open(seam, prev.is_some_and(|p| p.on), on);
         SegFilter {
             on,
-            left: open_seam.then_some(prev),
-            back: (open_seam && self.open).then_some((prev2, orig_prev)),
+            left: open.then_some(last),
+            back: (open && prev.is_some_and(FilterSpan::open_end)).then_some((last2, orig_prev)),
         }
-    }
-
-    /// Records a coded segment of `len` frames with filter `fl`.
-    pub(crate) fn push(&mut self, fl: &SegFilter, len: usize) {
-        self.filtered = fl.on;
-        self.open = fl.on && (len >= 2 || fl.left.is_some());
     }
 }
 
@@ -135,6 +126,24 @@ pub(crate) struct FilterSpan {
     pub(crate) on: bool,
     /// Its seam with the previous segment is open.
     pub(crate) left: bool,
+}
+
+impl FilterSpan {
+    /// The span of a segment of `len` frames, filtered or not (`on`), after
+    /// the track's previous segment `prev`; `seam` as for [`seam_open`].
+    pub(crate) fn after(prev: Option<&FilterSpan>, len: usize, on: bool, seam: bool) -> Self {
+        FilterSpan {
+            len,
+            on,
+            left: seam_open(seam, prev.is_some_and(|p| p.on), on),
+        }
+    }
+
+    /// Its last frame has its left neighbour in its run (it is filtered
+    /// when the next seam is open).
+    fn open_end(&self) -> bool {
+        self.on && (self.len >= 2 || self.left)
+    }
 }
 
 /// Applies the filter to a decoded track in place (`spans` cover it in
@@ -207,16 +216,21 @@ mod tests {
         let spans = [span(4, true, false), span(4, true, true)];
         let mut out = raw.clone();
         filter_track(&mut out, &spans, &dofs);
-        let mut tf = TrackFilter::default();
-        let first = tf.segment(
+        let first = SegFilter::new(
+            None,
             true,
             false,
             (DQuat::IDENTITY, DQuat::IDENTITY),
             DQuat::IDENTITY,
         );
         assert_eq!((first.left, first.back), (None, None));
-        tf.push(&first, 4);
-        let second = tf.segment(true, true, (raw[3], raw[2]), out[3]);
+        // The decoder's spans are the encoder's.
+        assert_eq!(FilterSpan::after(None, 4, true, false).left, spans[0].left);
+        assert_eq!(
+            FilterSpan::after(Some(&spans[0]), 4, true, true).left,
+            spans[1].left
+        );
+        let second = SegFilter::new(Some(&spans[0]), true, true, (raw[3], raw[2]), out[3]);
         assert_eq!(second.left, Some(raw[3]));
         assert_eq!(second.back, Some((raw[2], out[3])));
         let seg = &raw[4..];
@@ -233,9 +247,8 @@ mod tests {
             .collect();
         assert!((0..4).all(|f| !second.frame_ok(f, 4, |i| seg[i], &far, &dofs, 1e-4)));
         // A seam after an unfiltered segment stays cut.
-        let mut cut = TrackFilter::default();
-        cut.push(&SegFilter::default(), 4);
-        let s = cut.segment(true, true, (raw[3], raw[2]), raw[3]);
+        let cut = span(4, false, false);
+        let s = SegFilter::new(Some(&cut), true, true, (raw[3], raw[2]), raw[3]);
         assert_eq!((s.left, s.back), (None, None));
     }
 }

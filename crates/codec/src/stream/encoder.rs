@@ -8,7 +8,6 @@ use mocap_primitives::Database;
 
 use crate::container;
 use crate::core::encode::{Event, FilterInput, Scratch, SegmentEncoder, Sink};
-use crate::core::filter::TrackFilter;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::JointReport;
 use crate::core::symbols::{register_static, Symbols};
@@ -495,7 +494,7 @@ fn code_joint(
         let blend = if intra { 0 } else { coder.clip.seam_blend };
         // Streams are not filtered (see `core::filter`).
         let filt = FilterInput {
-            track: TrackFilter::default(),
+            prev: None,
             seam: false,
             orig_prev: DQuat::IDENTITY,
         };
