@@ -71,14 +71,15 @@ pub(crate) struct CodecArgs {
     #[arg(long)]
     pub no_skeleton: bool,
     /// Code every N-th segment of a track without reference to earlier ones
-    /// (1: every segment, so a lost packet costs only its own frames; 0: only
+    /// (1: every segment, so a lost packet costs only its own frames and the
+    /// next packet's blended first ones; 0: only
     /// the first). Default 1 for a stream (`encode --stream`,
     /// `stream-bench`), else 0.
     #[arg(long, value_name = "N")]
     pub intra_period: Option<usize>,
     /// Blend the first N frames of each rotation segment from the previous
-    /// segment's decoded motion (smooth seams; 0: off). Intra segments are
-    /// never blended.
+    /// segment's decoded motion (smooth seams; 0: off). Intra segments after
+    /// the first are blended too unless `--no-intra-blend`.
     #[arg(long, value_name = "N", default_value_t = Settings::default().seam_blend)]
     pub seam_blend: usize,
     /// Turn off the in-loop filter of rotation frames (smooth motion; the
@@ -86,6 +87,11 @@ pub(crate) struct CodecArgs {
     /// are never filtered.
     #[arg(long)]
     pub no_smoothing: bool,
+    /// Do not blend intra segments' seams (the codec before the intra
+    /// blend: every intra seam, every stream packet's, then pops; a lost
+    /// packet touches no frame of the next one).
+    #[arg(long)]
+    pub no_intra_blend: bool,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -121,6 +127,7 @@ impl CodecArgs {
             .with_embedded_skeleton(!self.no_skeleton)
             .with_seam_blend(self.seam_blend)
             .with_smoothing(!self.no_smoothing)
+            .with_intra_blend(!self.no_intra_blend)
             .with_s_m(self.segment.sm)
             .with_intra_period(self.intra_period.unwrap_or(default_intra));
         s.validate().context("bad codec options")?;

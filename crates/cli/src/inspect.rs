@@ -322,9 +322,11 @@ fn print_header(h: &Header, skel: &Skeleton, builtin: u64, frames: usize, skel_w
     println!("S_M:        {} frames (s_min {})", h.s_m, h.s_min);
     println!(
         "seam blend: {}",
-        match h.seam_blend {
-            0 => "off".to_string(),
-            n => format!("{n} frames from the previous segment's continuation"),
+        match (h.seam_blend, h.intra_blend) {
+            (0, _) => "off".to_string(),
+            (n, false) => format!("{n} frames from the previous segment's continuation"),
+            (n, true) =>
+                format!("{n} frames from the previous segment's continuation, at intra seams too"),
         }
     );
     println!(

@@ -243,8 +243,12 @@ fn simulated_loss_is_reported_and_concealed() {
     assert_eq!(value_after(&dec, "gaps:", "gaps,"), dropped, "{dec}");
     assert_eq!(value(&dec, "rejected:"), 0.0, "{dec}");
     let concealed = value(&dec, "concealed:");
-    // Each lost packet conceals its joints (at most 2) over its 8 frames.
-    assert!(concealed > 0.0 && concealed <= dropped * 2.0 * 8.0, "{dec}");
+    // Each lost packet conceals its joints (at most 2) over its 8 frames
+    // and the next period's first 4 (a blended intra seam).
+    assert!(
+        concealed > 0.0 && concealed <= dropped * 2.0 * 12.0,
+        "{dec}"
+    );
     assert_eq!(read_decoded(&out, 30.0).frame_count(), 120);
 
     let ins = ok(&["inspect", &lossy]);

@@ -5,7 +5,8 @@
 //! ```text
 //! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
 //!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present,
-//!   bit4 seam blend present, bit5 rotation tracks filtered in the loop)
+//!   bit4 seam blend present, bit5 rotation tracks filtered in the loop,
+//!   bit6 intra seams blended)
 //! t_l f64 | t_u_ratio f64 | t_pos (skeleton units) f64 | s_m varint | s_min varint
 //!   [intra period varint, only with flag bit3; absent means 0]
 //!   [seam blend frames varint, only with flag bit4; absent means 0]
@@ -67,6 +68,8 @@ pub struct Header {
     pub seam_blend: usize,
     /// Rotation tracks filtered in the loop (see [`crate::Settings::smoothing`]).
     pub smoothing: bool,
+    /// Intra seams blended (see [`crate::Settings::intra_blend`]).
+    pub intra_blend: bool,
     /// Database fingerprint, 0 when none was used.
     pub database: u64,
     /// Frames per second.
@@ -148,6 +151,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     }
     if h.smoothing {
         flags |= 32;
+    }
+    if h.intra_blend {
+        flags |= 64;
     }
     w.u8(flags);
     w.f64(h.t_l);
@@ -264,7 +270,7 @@ pub fn read<'a>(
         return Err(Error::Checksum { stored, computed });
     }
     let flags = r.u8("flags")?;
-    if flags & !63 != 0 {
+    if flags & !127 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
     let t_l = r.f64("t_l")?;
@@ -296,6 +302,11 @@ pub fn read<'a>(
     } else {
         0
     };
+    if flags & 64 != 0 && (intra_period == 0 || seam_blend == 0) {
+        return Err(Error::malformed(
+            "intra blend flag without an intra period and a seam blend",
+        ));
+    }
     let database = r.u64("database fingerprint")?;
     let fps = r.f64("fps")?;
     let frame_time = r.f64("frame time")?;
@@ -400,6 +411,7 @@ pub fn read<'a>(
             intra_period,
             seam_blend,
             smoothing: flags & 32 != 0,
+            intra_blend: flags & 64 != 0,
             residual: if flags & 2 != 0 {
                 ResidualMode::Paper
             } else {

@@ -242,12 +242,12 @@ pub struct Settings {
     /// `t_L = 0.01` with the default database: 1 costs 9 % (61_04) to 53 %
     /// (135_04, a slow motion that Hold predicts well) of the payload.
     pub intra_period: usize,
-    /// Frames at the start of each rotation segment that has a previous one
-    /// (not intra) which the decoder blends from the continuation of the
-    /// previous segment's decoded motion towards the new segment; the
-    /// encoder checks the bound on the blended frames. Removes the pop at
-    /// segment seams; 0 turns it off. Not used with `intra_period = 1` (no
-    /// previous segment) nor with [`ResidualMode::Paper`] (no bound to
+    /// Frames at the start of each rotation segment after the first which
+    /// the decoder blends from the continuation of the previous segment's
+    /// decoded motion towards the new segment (at intra segments only with
+    /// [`intra_blend`](Settings::intra_blend)); the encoder checks the
+    /// bound on the blended frames. Removes the pop at segment seams; 0
+    /// turns it off. Not used with [`ResidualMode::Paper`] (no bound to
     /// check the blended frames against). Measured on the CMU clips at
     /// `t_L = 0.01`: 4 frames take the mean largest error jump at seams
     /// from 4.5-7.6 times that inside segments to 1.2-1.6, at no cost in
@@ -268,6 +268,21 @@ pub struct Settings {
     /// ratio 43.7 -> 43.9 (`docs/design.md`, "In-loop filter"). Off, the
     /// codec writes what it wrote before the filter existed.
     pub smoothing: bool,
+    /// Intra segments after the first are blended too: their first
+    /// [`seam_blend`](Settings::seam_blend) frames from the continuation of
+    /// the previous segment's decoded motion, as at other seams, while
+    /// their prediction stays intra (nothing else of the previous segment
+    /// is used). Without it every intra seam pops, as every stream seam did
+    /// (`intra_period = 1`). A decoder that lacks the previous segment (a
+    /// lost stream packet, a receiver joining late) conceals those frames
+    /// with the gap before them, so a loss touches `seam_blend` more frames
+    /// and no more. Only with `intra_period` above 0, `seam_blend` above 0
+    /// and bounded residuals. Measured on the eight CMU AMC clips at
+    /// `t_L = 0.01`, `intra_period = 1`, unfiltered: accel p99 ratio
+    /// 3.39-7.26 -> 2.02-2.84, seam/inside ratio 4.74-8.19 -> 1.20-1.89,
+    /// aggregate payload ratio 36.3 -> 36.8 (`docs/design.md`, "Blended
+    /// intra seams"). Off, intra segments are coded as before.
+    pub intra_blend: bool,
 }
 
 impl Default for Settings {
@@ -284,6 +299,7 @@ impl Default for Settings {
             intra_period: 0,
             seam_blend: DEFAULT_SEAM_BLEND,
             smoothing: true,
+            intra_blend: true,
         }
     }
 }
@@ -379,6 +395,14 @@ impl Settings {
     #[must_use]
     pub fn with_smoothing(mut self, on: bool) -> Self {
         self.smoothing = on;
+        self
+    }
+
+    /// These settings with intra seams blended or not (see
+    /// [`intra_blend`](Settings::intra_blend)).
+    #[must_use]
+    pub fn with_intra_blend(mut self, on: bool) -> Self {
+        self.intra_blend = on;
         self
     }
 

@@ -161,9 +161,11 @@ fn beyond_the_window_counts_as_lost_and_duplicates_are_dropped() {
     assert_eq!(s.duplicates as usize, ps.len().div_ceil(2));
     assert!(outcomes.contains(&Pushed::Late) && outcomes.contains(&Pushed::Duplicate));
 
-    // The decoder conceals exactly the lost packet's frames and joints.
+    // The decoder conceals exactly the lost packet's frames and joints, and
+    // the blended first frames of the next period of those joints (the
+    // seam blend's 4 frames: here the whole 4-frame period).
     let frames = decode(&ps, &order, Some(config));
     assert_eq!(frames.len(), 40);
     let concealed = frames.iter().filter(|f| !f.is_exact()).count();
-    assert!((1..=4).contains(&concealed), "{concealed} frames concealed");
+    assert!((1..=8).contains(&concealed), "{concealed} frames concealed");
 }

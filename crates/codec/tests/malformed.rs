@@ -142,8 +142,33 @@ fn seam_blend_in_the_header() {
     re_crc(&mut zero);
     let r = decode("blend flag with 0 frames", &dec, &zero, None);
     assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
+    // Intra seams blended (bit 6) only with an intra period and a blend.
+    let intra = encode(&a, None, Settings::default().with_intra_period(1));
+    assert_eq!(intra[5] & (64 | 16 | 8), 64 | 16 | 8);
+    let plain = encode(
+        &a,
+        None,
+        Settings::default()
+            .with_intra_period(1)
+            .with_intra_blend(false),
+    );
+    assert_eq!(
+        plain[5] & (64 | 16),
+        0,
+        "intra period 1 unblended: as before"
+    );
+    let mut stray = on.clone();
+    stray[5] |= 64;
+    re_crc(&mut stray);
+    let r = decode(
+        "intra blend flag without an intra period",
+        &dec,
+        &stray,
+        None,
+    );
+    assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
     let mut unknown = on.clone();
-    unknown[5] |= 64;
+    unknown[5] |= 128;
     re_crc(&mut unknown);
     let r = decode("unknown flag", &dec, &unknown, None);
     assert!(matches!(r, Err(Error::Unsupported(_))), "{r:?}");

@@ -57,6 +57,34 @@ fn containers_without_the_flag_decode_as_before() {
 }
 
 #[test]
+fn containers_without_blended_intra_seams_decode_as_before() {
+    // Written at intra period 1 by the codec before intra seams were
+    // blended (fixtures/compat).
+    let root = common::workspace();
+    let old = std::fs::read(root.join("fixtures/compat/02_02-v1-intra1.mcz")).expect("read");
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let s = Settings::default().with_intra_period(1);
+    let now = encode(&c, &s.clone().with_intra_blend(false));
+    assert!(
+        now.bytes == old,
+        "the unblended intra coder changed its bytes"
+    );
+    let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
+    assert!(!d.header.intra_blend);
+    assert_eq!(d.tracks, now.decoded);
+    let blended = encode(&c, &s);
+    assert_ne!(blended.bytes, old);
+    let d = Decoder::new(Some(db()))
+        .decode(&blended.bytes, None)
+        .expect("decode");
+    assert!(d.header.intra_blend);
+    assert_eq!(d.tracks, blended.decoded);
+}
+
+#[test]
 fn filtered_clips_are_smoother_within_the_bound() {
     let Some(data) = data() else { return };
     // A 60 fps clip and a 120 fps one, the second of a subject the
@@ -92,6 +120,54 @@ fn filtered_clips_are_smoother_within_the_bound() {
         assert!(j_on < j_off, "{name}: jump {j_on} against {j_off}");
         assert!(
             (b_on as f64) < 1.03 * b_off as f64,
+            "{name}: {b_on} B against {b_off} B"
+        );
+    }
+}
+
+#[test]
+fn blended_intra_seams_are_smoother_within_the_bound() {
+    let Some(data) = data() else { return };
+    // Intra period 1 (every segment intra, as streams are), unfiltered (as
+    // streams are), a 60 fps clip and a 120 fps one.
+    for (subject, name) in [("61", "61_04"), ("91", "91_04")] {
+        let c = common::shared_amc(&data, subject, name);
+        let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
+        let mut figures = Vec::new();
+        for on in [true, false] {
+            let s = Settings::default()
+                .with_intra_period(1)
+                .with_smoothing(false)
+                .with_intra_blend(on);
+            let enc = encode(&c, &s);
+            assert_eq!(enc.bytes[5] & 64 != 0, on, "{name}: the header says so");
+            let d = Decoder::new(Some(db()))
+                .decode(&enc.bytes, None)
+                .expect("decode");
+            assert_eq!(d.tracks, enc.decoded, "{name} intra blend {on}");
+            check_guarantee(name, &c.skeleton, &c.motion, &d.motion, &s);
+            let cm = cm_per_unit(&s, &c.skeleton);
+            let po = points_of_tracks(&c.skeleton, &original, cm).expect("points");
+            let pd = points_of_tracks(&c.skeleton, &d.tracks, cm).expect("points");
+            let m = measure(&po, &pd, s.segments.s_m).expect("smoothness");
+            figures.push((
+                enc.report.payload_bytes,
+                m.accel.all.ratio(),
+                m.seam_inside_ratio(),
+            ));
+        }
+        let ((b_on, a_on, s_on), (b_off, a_off, s_off)) = (figures[0], figures[1]);
+        println!(
+            "{name}: payload {b_on} / {b_off} B, accel p99 ratio {a_on:.3} / {a_off:.3}, \
+             seam/inside {s_on:.2} / {s_off:.2} (intra seams blended / not)"
+        );
+        assert!(a_on < 0.8 * a_off, "{name}: accel {a_on} against {a_off}");
+        assert!(
+            s_on < 0.5 * s_off,
+            "{name}: seam/inside {s_on} against {s_off}"
+        );
+        assert!(
+            (b_on as f64) < 1.01 * b_off as f64,
             "{name}: {b_on} B against {b_off} B"
         );
     }

@@ -178,7 +178,9 @@ fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
     let c = shared_amc(&data, "02", "02_02");
     let s = Settings::default().with_intra_period(4);
     let packets = stream_packets(&c, &s, StreamConfig::default());
-    // Drop the segment packet of period 1: periods 2 and 3 drift, 4 is intra.
+    // Drop the segment packet of period 1: periods 2 and 3 drift, 4 is
+    // intra; its first frames, a blended intra seam whose previous frames
+    // drifted, are concealed.
     let kept: Vec<&Packet> = packets
         .iter()
         .filter(|p| !(p.kind == PacketKind::Segment && p.frames.start == 32))
@@ -190,9 +192,12 @@ fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
     assert_eq!(d.status[32][root], JointStatus::Concealed);
     assert_eq!(d.status[64][root], JointStatus::Drifted);
     assert_eq!(d.status[127][root], JointStatus::Drifted);
-    assert_eq!(d.status[128][root], JointStatus::Decoded);
+    let head = s.seam_blend;
+    assert_eq!(d.status[128][root], JointStatus::Concealed);
+    assert_eq!(d.status[128 + head - 1][root], JointStatus::Concealed);
+    assert_eq!(d.status[128 + head][root], JointStatus::Decoded);
     let reference = batch_tracks(&c, &s);
-    for f in 128..d.tracks.frames {
+    for f in 128 + head..d.tracks.frames {
         assert_eq!(d.tracks.rotations[root][f], reference.rotations[root][f]);
     }
 }
@@ -236,7 +241,8 @@ fn flipped_bytes_cost_only_their_packets() {
         }
     }
     println!("05_20: {flipped} packets damaged, {concealed_frames} frames concealed");
-    assert!(concealed_frames <= flipped * s.segments.s_m);
+    // A damaged period, and the next period's blended first frames.
+    assert!(concealed_frames <= flipped * (s.segments.s_m + s.seam_blend));
 }
 
 #[test]
@@ -271,11 +277,16 @@ fn late_join_starts_at_a_repeated_header() {
         let first = packets[from + 1].frames.start;
         assert_eq!(d.first_frame, first);
         assert_eq!(d.tracks.frames, c.motion.frame_count() - first);
+        // The first period's blended first frames continue frames the
+        // receiver never had: concealed; everything after is exact.
+        let head = s.seam_blend;
+        assert!(d.status[head - 1].contains(&JointStatus::Concealed));
+        assert!(d.status[head].iter().all(|s| *s == JointStatus::Decoded));
         for (j, t) in d.tracks.rotations.iter().enumerate() {
-            assert_eq!(
-                t[..],
-                reference.rotations[j][first.min(reference.rotations[j].len())..]
-            );
+            if t.is_empty() {
+                continue;
+            }
+            assert_eq!(t[head..], reference.rotations[j][first + head..]);
         }
     };
     let bytes = |from: usize| -> Vec<u8> {

@@ -9,7 +9,7 @@ use mocap_primitives::Database;
 use crate::batch::sampler::Sampler;
 use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
-use crate::core::decode::{SegScratch, SegmentDecoder};
+use crate::core::decode::{BlendFrom, SegScratch, SegmentDecoder};
 use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::ClipParams;
@@ -228,7 +228,10 @@ fn decode_rotations(
             last_two(track, DQuat::IDENTITY)
         };
         let blend = seg.clip.blend_frames(si);
-        let on = seg.rotation(dec, j, len, prev, blend, sc, stats, track)?;
+        let from = BlendFrom::of(seg.clip, si, Some(last_two(track, DQuat::IDENTITY)));
+        let on = seg
+            .rotation(dec, j, len, prev, blend, from, sc, stats, track)?
+            .filtered;
         if seg.clip.smoothing {
             spans.push(FilterSpan::after(
                 spans.last(),

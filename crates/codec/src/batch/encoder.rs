@@ -255,6 +255,10 @@ fn encode_rotations(
             prev: spans.last(),
             seam,
             orig_prev: s.start.checked_sub(1).map_or(DQuat::IDENTITY, |i| track[i]),
+            blend_from: coder
+                .clip
+                .intra_blended(si)
+                .then(|| last_two(out, DQuat::IDENTITY)),
         };
         let seg = &track[s.start..s.end];
         let fl = coder.rotation(j, seg, prev, blend, &filt, sink, sc, rep)?;

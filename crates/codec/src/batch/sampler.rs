@@ -21,7 +21,7 @@ use mocap_primitives::Database;
 use crate::batch::decoder::resolve_database;
 use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
-use crate::core::decode::{RotHead, SegScratch, SegmentDecoder};
+use crate::core::decode::{BlendFrom, RotHead, SegScratch, SegmentDecoder};
 use crate::core::params::ClipParams;
 use crate::core::symbols::{register, Symbols};
 use crate::core::{keep_tail, last_two};
@@ -206,8 +206,9 @@ impl<'a> Sampler<'a> {
                     } else {
                         last_two(&tail, DQuat::IDENTITY)
                     };
+                    let from = BlendFrom::of(seg.clip, si, Some(last_two(&tail, DQuat::IDENTITY)));
                     let head =
-                        seg.rotation_head(dec, j, seg.clip.blend_frames(si), || prev.0 == prev.1)?;
+                        seg.rotation_head(dec, j, seg.clip.blend_frames(si), || from.equal(prev))?;
                     let c0 = coeffs.len();
                     if let Some(step) = head.step {
                         seg.read_coefficients(dec, seg.symbols.rot, len, sc)?;
@@ -219,7 +220,7 @@ impl<'a> Sampler<'a> {
                     if track_tail {
                         frames.clear();
                         let want = len.saturating_sub(2)..len;
-                        seg.rotation_frames(j, &head, len, prev, want, sc, &mut frames)?;
+                        seg.rotation_frames(j, &head, len, prev, from, want, sc, &mut frames)?;
                         keep_tail(&mut tail, &frames);
                     }
                     ji.rot.push(SegCode {
@@ -314,10 +315,16 @@ impl<'a> Sampler<'a> {
                     segs: &ji.rot,
                     zero: DQuat::IDENTITY,
                 };
-                let rebuild =
-                    |s: &SegCode, prev, want, sc: &mut SegScratch, out: &mut Vec<DQuat>| {
-                        seg.rotation_frames(j, &s.head, s.len, prev, want, sc, out)
-                    };
+                let rebuild = |i: usize,
+                               s: &SegCode,
+                               prev,
+                               before: (DQuat, DQuat),
+                               want,
+                               sc: &mut SegScratch,
+                               out: &mut Vec<DQuat>| {
+                    let from = BlendFrom::of(seg.clip, i, Some(before));
+                    seg.rotation_frames(j, &s.head, s.len, prev, from, want, sc, out)
+                };
                 pose.rotations[j] = if seg.clip.smoothing {
                     filtered_frame(
                         &chain,
@@ -350,7 +357,7 @@ impl<'a> Sampler<'a> {
                     &mut ji.trans_tail,
                     &mut self.sc,
                     &mut self.tmp_trans,
-                    |s, prev, want, sc, out| {
+                    |_, s, prev, _, want, sc, out| {
                         seg.translation_frames(&s.head, s.len, prev, want, sc, out);
                         Ok(())
                     },
@@ -371,15 +378,33 @@ impl<'a> Sampler<'a> {
     }
 }
 
-/// Rebuilds frames `want` of a segment from its prediction state into the
-/// output (the rotation or the translation path of [`SegmentDecoder`]).
+/// Rebuilds frames `want` of segment `i` from its prediction state and the
+/// track's last two frames before it (what a blended intra seam continues)
+/// into the output (the rotation or the translation path of
+/// [`SegmentDecoder`]).
 trait Rebuild<T>:
-    FnMut(&SegCode, (T, T), std::ops::Range<usize>, &mut SegScratch, &mut Vec<T>) -> Result<()>
+    FnMut(
+    usize,
+    &SegCode,
+    (T, T),
+    (T, T),
+    std::ops::Range<usize>,
+    &mut SegScratch,
+    &mut Vec<T>,
+) -> Result<()>
 {
 }
 
 impl<T, F> Rebuild<T> for F where
-    F: FnMut(&SegCode, (T, T), std::ops::Range<usize>, &mut SegScratch, &mut Vec<T>) -> Result<()>
+    F: FnMut(
+        usize,
+        &SegCode,
+        (T, T),
+        (T, T),
+        std::ops::Range<usize>,
+        &mut SegScratch,
+        &mut Vec<T>,
+    ) -> Result<()>
 {
 }
 
@@ -395,17 +420,30 @@ struct Chain<'c, T> {
 }
 
 impl<T: Copy + Default> Chain<'_, T> {
-    /// The first segment of the chain that decodes segment `si`: the
-    /// nearest intra segment at or before it whose last two frames are its
-    /// own (a 1-frame segment's state also holds the frame before it).
-    fn start(&self, si: usize) -> usize {
+    /// The first segment of the chain that decodes segment `si` from its
+    /// frame `from` on: the nearest intra segment at or before it whose
+    /// frames the chain needs are its own (a 1-frame segment's state also
+    /// holds the frame before it; a blended intra seam's first frames
+    /// continue the segment before).
+    fn start(&self, si: usize, from: usize) -> usize {
         let p = self.seg.clip.intra_period;
         let intra_at_or_before = |i: usize| if p == 0 { 0 } else { i - i % p };
         let mut b = intra_at_or_before(si);
-        while b > 0 && b < si && self.segs[b].len < 2 {
+        loop {
+            let s = &self.segs[b];
+            // The chain needs `b`'s frames from `first` on.
+            let first = if b == si {
+                from
+            } else {
+                s.len.saturating_sub(2)
+            };
+            let short = b < si && s.len < 2;
+            let blended = self.seg.clip.intra_blended(b) && first < s.head.blend;
+            if b == 0 || !(short || blended) {
+                return b;
+            }
             b = intra_at_or_before(b - 1);
         }
-        b
     }
 
     /// The track's value at `frame`: the segments from the chain's start
@@ -443,20 +481,21 @@ impl<T: Copy + Default> Chain<'_, T> {
         let Some(target) = self.segs.get(si) else {
             return Err(Error::Internal("frame outside the segments"));
         };
-        let mut first = self.start(si);
+        let f = frame - target.start;
+        let mut first = self.start(si, f.saturating_sub(w));
         match tail.after {
             Some(c) if c >= first && c < si => first = c + 1,
             _ => *tail = Tail::default(),
         }
         let channels = self.seg.clip.coder.channels();
         for (i, s) in self.segs.iter().enumerate().take(si + 1).skip(first) {
+            let before = last_two(&tail.frames, self.zero);
             let prev = if self.seg.clip.is_intra(i) {
                 (self.zero, self.zero)
             } else {
-                last_two(&tail.frames, self.zero)
+                before
             };
             let want = if i == si {
-                let f = frame - target.start;
                 f.saturating_sub(w)..(f + w + 1).min(s.len)
             } else {
                 s.len.saturating_sub(2)..s.len
@@ -467,13 +506,12 @@ impl<T: Copy + Default> Chain<'_, T> {
                     Some(step) => self.seg.dequantize(s.len, step, sc),
                     None => Ok(()),
                 })
-                .and_then(|()| frames(s, prev, want, sc, tmp));
+                .and_then(|()| frames(i, s, prev, before, want, sc, tmp));
             if let Err(e) = done {
                 *tail = Tail::default();
                 return Err(e);
             }
             if i == si {
-                let f = frame - target.start;
                 return Ok((si, f - f.saturating_sub(w), prev));
             }
             keep_tail(&mut tail.frames, tmp);

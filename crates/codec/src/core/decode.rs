@@ -56,6 +56,39 @@ pub(crate) struct SegmentDecoder<'a, 'd> {
     pub(crate) symbols: &'a Symbols,
 }
 
+/// What a rotation segment's seam blend continues.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum BlendFrom {
+    /// The prediction state (a segment predicted from the previous one).
+    Prediction,
+    /// These decoded frames before the segment (newest first): an intra
+    /// segment's blended seam ([`ClipParams::intra_blended`]).
+    Frames(DQuat, DQuat),
+    /// An intra segment's blended seam whose previous frames the decoder
+    /// lacks (a lost packet, a late join): its blend flag is read, its
+    /// first frames are left unblended for the caller to conceal.
+    Unknown,
+}
+
+impl BlendFrom {
+    /// The blend of rotation segment `index` of a track whose last two
+    /// decoded frames are `last` (`None`: unknown).
+    pub(crate) fn of(clip: &ClipParams<'_>, index: usize, last: Option<(DQuat, DQuat)>) -> Self {
+        match (clip.intra_blended(index), last) {
+            (false, _) => BlendFrom::Prediction,
+            (true, Some((a, b))) => BlendFrom::Frames(a, b),
+            (true, None) => BlendFrom::Unknown,
+        }
+    }
+
+    /// Whether prediction state `prev` reads as a hold after a hold: two
+    /// equal frames, and not an intra segment's blended seam (the encoder's
+    /// rule).
+    pub(crate) fn equal(self, prev: (DQuat, DQuat)) -> bool {
+        self == BlendFrom::Prediction && prev.0 == prev.1
+    }
+}
+
 /// The head of a segment as the stream states it: predictor, whether the
 /// seam blend applies (rotations only) and the residual's quantizer step.
 #[derive(Debug, Clone, Copy)]
@@ -72,8 +105,10 @@ pub(crate) struct RotHead {
 
 impl SegmentDecoder<'_, '_> {
     /// Decodes rotation segment of `len` frames of joint `j` predicted from
-    /// the last two decoded frames, its first `blend` frames blended from
-    /// their motion, and appends it to `track`.
+    /// prediction state `prev` (the last two decoded frames, or an intra
+    /// segment's), its first `blend` frames blended from the motion `from`
+    /// says, and appends it to `track`. Returns the segment's head (whether
+    /// it is filtered, how many frames are blended).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rotation(
         &self,
@@ -82,11 +117,12 @@ impl SegmentDecoder<'_, '_> {
         len: usize,
         prev: (DQuat, DQuat),
         blend: usize,
+        from: BlendFrom,
         sc: &mut SegScratch,
         st: &mut JointStats,
         track: &mut Vec<DQuat>,
-    ) -> Result<bool> {
-        let head = self.rotation_head(dec, j, blend, || prev.0 == prev.1)?;
+    ) -> Result<RotHead> {
+        let head = self.rotation_head(dec, j, blend, || from.equal(prev))?;
         if let Some(step) = head.step {
             st.residual_segments += 1;
             self.read_coefficients(dec, self.symbols.rot, len, sc)?;
@@ -98,8 +134,8 @@ impl SegmentDecoder<'_, '_> {
         if matches!(head.kind, Predictor::Primitive(_) | Predictor::Anchored(_)) {
             st.primitive_segments += 1;
         }
-        self.rotation_frames(j, &head, len, prev, 0..len, sc, track)?;
-        Ok(head.filtered)
+        self.rotation_frames(j, &head, len, prev, from, 0..len, sc, track)?;
+        Ok(head)
     }
 
     /// The rotation parameters of joint `j` (an error for a joint without
@@ -198,8 +234,8 @@ impl SegmentDecoder<'_, '_> {
     }
 
     /// Appends frames `want` of the rotation segment of `len` frames of joint
-    /// `j` with head `head`, predicted from the last two decoded frames
-    /// `prev`; a residual must be in `sc.res` (see
+    /// `j` with head `head`, predicted from prediction state `prev`, blended
+    /// from what `from` says; a residual must be in `sc.res` (see
     /// [`dequantize`](Self::dequantize)). Frames are computed one by one, so
     /// any subrange has the bits of the whole segment.
     #[allow(clippy::too_many_arguments)]
@@ -209,6 +245,7 @@ impl SegmentDecoder<'_, '_> {
         head: &RotHead,
         len: usize,
         (prev, prev2): (DQuat, DQuat),
+        from: BlendFrom,
         want: std::ops::Range<usize>,
         sc: &mut SegScratch,
         track: &mut Vec<DQuat>,
@@ -262,8 +299,13 @@ impl SegmentDecoder<'_, '_> {
             let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
             track.extend(pred.iter().map(|p| dofs.project(*p)));
         }
-        if head.blend > want.start {
-            let blend = SeamBlend::new(head.blend, prev, prev2);
+        let blend_from = match from {
+            BlendFrom::Prediction => Some((prev, prev2)),
+            BlendFrom::Frames(a, b) => Some((a, b)),
+            BlendFrom::Unknown => None,
+        };
+        if let (true, Some((b, b2))) = (head.blend > want.start, blend_from) {
+            let blend = SeamBlend::new(head.blend, b, b2);
             for (f, q) in (want.start..).zip(&mut track[start..]) {
                 *q = blend.apply(f, *q, dofs);
             }

@@ -160,10 +160,13 @@ struct Decision {
     flag: Option<u32>,
     /// A hold after a hold, unblended, sent as its mode alone.
     still: bool,
+    /// The prediction state is a hold after a hold (two equal frames, not
+    /// an intra segment's blended seam).
+    equal: bool,
 }
 
-/// The filter inputs of one segment from its track (see
-/// [`SegFilter::new`]).
+/// What one segment's seam sees of its track: the filter inputs (see
+/// [`SegFilter::new`]) and what an intra segment's blend continues.
 pub(crate) struct FilterInput<'a> {
     /// The track's previous segment.
     pub(crate) prev: Option<&'a FilterSpan>,
@@ -171,6 +174,10 @@ pub(crate) struct FilterInput<'a> {
     pub(crate) seam: bool,
     /// The original frame before the segment.
     pub(crate) orig_prev: DQuat,
+    /// For an intra segment whose first frames are blended
+    /// ([`ClipParams::intra_blended`]), the last two decoded frames before
+    /// it (newest first); its prediction state stays intra.
+    pub(crate) blend_from: Option<(DQuat, DQuat)>,
 }
 
 /// How a segment is coded.
@@ -240,8 +247,17 @@ impl SegmentEncoder<'_, '_> {
             // A hold after a hold reads as filtered without a flag, so it
             // is no choice of the unfiltered attempt.
             let exclude_still = self.clip.smoothing && !on;
-            if let Some(d) = self.decide(rot, seg, prevs, blend, &fl, exclude_still, sc)? {
-                self.emit(j, rot, seg, prevs, d, &fl, sink, sc, rep)?;
+            if let Some(d) = self.decide(
+                rot,
+                seg,
+                prevs,
+                blend,
+                filt.blend_from,
+                &fl,
+                exclude_still,
+                sc,
+            )? {
+                self.emit(j, rot, seg, d, &fl, sink, sc, rep)?;
                 return Ok(fl);
             }
         }
@@ -252,7 +268,7 @@ impl SegmentEncoder<'_, '_> {
     }
 
     /// How a segment is coded under filter `fl`, or `None` when nothing
-    /// meets the bound.
+    /// meets the bound; `blend_from` as in [`FilterInput`].
     #[allow(clippy::too_many_arguments)]
     fn decide(
         &self,
@@ -260,15 +276,19 @@ impl SegmentEncoder<'_, '_> {
         seg: &[DQuat],
         (prev, prev2): (DQuat, DQuat),
         blend: usize,
+        blend_from: Option<(DQuat, DQuat)>,
         fl: &SegFilter,
         exclude_still: bool,
         sc: &mut Scratch,
     ) -> Result<Option<Decision>> {
         let len = seg.len();
-        let mut blend = SeamBlend::new(blend, prev, prev2);
+        let (b, b2) = blend_from.unwrap_or((prev, prev2));
+        let mut blend = SeamBlend::new(blend, b, b2);
         // A hold after a hold needs no blend (it would only add rounding) and
         // sends no flag: the most common segment of slow motion stays free.
-        let still = blend.frames() > 0 && prev == prev2;
+        // An intra segment's equal prediction state is no hold after a hold.
+        let equal = prev == prev2 && blend_from.is_none();
+        let still = blend.frames() > 0 && equal;
         if still && !exclude_still {
             let none = SeamBlend::new(0, prev, prev2);
             sc.pred.clear();
@@ -279,10 +299,11 @@ impl SegmentEncoder<'_, '_> {
                     blend: none,
                     flag: None,
                     still: true,
+                    equal,
                 }));
             }
         }
-        let no_still_hit = still || (exclude_still && prev == prev2);
+        let no_still_hit = still || (exclude_still && equal);
         let mut plan = self.plan(rot, seg, (prev, prev2), &blend, no_still_hit, fl, sc)?;
         let mut flag = None;
         if blend.frames() > 0 {
@@ -295,13 +316,13 @@ impl SegmentEncoder<'_, '_> {
                 None => true,
                 Some(Plan::Hit(_)) => false,
                 Some(Plan::Residual(..)) => {
-                    let none = SeamBlend::new(0, prev, prev2);
+                    let none = SeamBlend::new(0, b, b2);
                     self.hit(rot, seg, (prev, prev2), &none, fl, sc)?.is_some()
                 }
             };
             flag = Some(u32::from(fallback));
             if fallback {
-                blend = SeamBlend::new(0, prev, prev2);
+                blend = SeamBlend::new(0, b, b2);
                 plan = self.plan(rot, seg, (prev, prev2), &blend, no_still_hit, fl, sc)?;
             }
         }
@@ -310,6 +331,7 @@ impl SegmentEncoder<'_, '_> {
             blend,
             flag,
             still: false,
+            equal,
         }))
     }
 
@@ -320,7 +342,6 @@ impl SegmentEncoder<'_, '_> {
         j: usize,
         rot: &RotParams,
         seg: &[DQuat],
-        (prev, prev2): (DQuat, DQuat),
         d: Decision,
         fl: &SegFilter,
         sink: &mut Sink,
@@ -333,6 +354,7 @@ impl SegmentEncoder<'_, '_> {
             blend,
             flag,
             still,
+            equal,
         } = d;
         if still {
             sink.push(
@@ -346,7 +368,7 @@ impl SegmentEncoder<'_, '_> {
         }
         // The filter flag, except on a hold after a hold (read as filtered).
         let filter_flag = |predictor: Predictor, residual: bool| {
-            let implicit = predictor == Predictor::Hold && !residual && prev == prev2;
+            let implicit = predictor == Predictor::Hold && !residual && equal;
             (self.clip.smoothing && !implicit).then_some(u32::from(!fl.on))
         };
         let (predictor, pred, choice) = match plan {

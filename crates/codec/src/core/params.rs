@@ -80,6 +80,14 @@ impl ClipInfo {
     }
 }
 
+/// Whether `settings` blend intra seams (see [`Settings::intra_blend`]).
+fn intra_blend(settings: &Settings) -> bool {
+    settings.intra_blend
+        && settings.intra_period > 0
+        && settings.seam_blend > 0
+        && settings.residual == ResidualMode::Bounded
+}
+
 /// Centimetres per skeleton unit: the setting, else the skeleton's units
 /// (ASF), else 1 (BVH files state none).
 pub(crate) fn cm_per_unit(settings: &Settings, skel: &Skeleton) -> f64 {
@@ -107,15 +115,19 @@ pub(crate) fn encoder_header(
         residual: settings.residual,
         segmentation: settings.segments.rule,
         intra_period: settings.intra_period,
-        // With every segment intra nothing is blended: say so, which keeps
-        // such streams as they were before blending existed. The paper's
-        // residual rule checks no bound, so nothing would keep the blended
-        // frames (or the residual targets moved for them) near the input.
-        seam_blend: if settings.intra_period == 1 || settings.residual == ResidualMode::Paper {
+        // With every segment intra and intra seams not blended nothing is
+        // blended: say so, which keeps such streams as they were before
+        // blending existed. The paper's residual rule checks no bound, so
+        // nothing would keep the blended frames (or the residual targets
+        // moved for them) near the input.
+        seam_blend: if (settings.intra_period == 1 && !intra_blend(settings))
+            || settings.residual == ResidualMode::Paper
+        {
             0
         } else {
             settings.seam_blend
         },
+        intra_blend: intra_blend(settings),
         // The same: no bound would hold the filtered frames.
         smoothing: settings.smoothing && settings.residual != ResidualMode::Paper,
         database: db.map_or(0, Database::fingerprint),
@@ -193,6 +205,8 @@ pub(crate) struct ClipParams<'d> {
     /// The in-loop filter of rotation tracks (see [`crate::core::filter`];
     /// containers only).
     pub(crate) smoothing: bool,
+    /// See [`Settings::intra_blend`].
+    pub(crate) intra_blend: bool,
 }
 
 impl<'d> ClipParams<'d> {
@@ -238,6 +252,7 @@ impl<'d> ClipParams<'d> {
             residual: h.residual,
             coder: residual_coder_for(h.smoothing)?,
             smoothing: h.smoothing,
+            intra_blend: h.intra_blend && h.seam_blend > 0 && h.intra_period > 0,
         })
     }
 
@@ -248,13 +263,21 @@ impl<'d> ClipParams<'d> {
     }
 
     /// Seam blend frames of rotation segment `index` of a track: none on
-    /// intra segments (no previous motion to continue).
+    /// the first segment (no previous motion to continue), nor on other
+    /// intra segments unless they are blended.
     pub(crate) fn blend_frames(&self, index: usize) -> usize {
-        if self.is_intra(index) {
+        if index == 0 || (self.is_intra(index) && !self.intra_blend) {
             0
         } else {
             self.seam_blend
         }
+    }
+
+    /// Whether rotation segment `index` is intra with its first frames
+    /// blended from the previous segment's decoded ones (see
+    /// [`Settings::intra_blend`]).
+    pub(crate) fn intra_blended(&self, index: usize) -> bool {
+        self.intra_blend && index > 0 && self.is_intra(index)
     }
 
     /// Whether the filter may run across the seam before segment `index`

@@ -127,6 +127,9 @@ pub(super) struct PeriodBuf {
     pub(super) rot: Vec<Vec<DQuat>>,
     pub(super) trans: Vec<Vec<DVec3>>,
     pub(super) status: Vec<JointStatus>,
+    /// Per joint, frames at the period's start whose status differs from
+    /// `status` (a blended intra seam after a loss), and that status.
+    pub(super) head: Vec<(usize, JointStatus)>,
 }
 
 #[derive(Debug)]
@@ -316,7 +319,15 @@ impl<'d> StreamDecoder<'d> {
                     .translations
                     .push(t.get(f).copied().unwrap_or(DVec3::ZERO));
             }
-            frame.status.extend_from_slice(&pb.status);
+            frame.status.extend(pb.status.iter().zip(&pb.head).map(
+                |(s, &(n, h))| {
+                    if f < n {
+                        h
+                    } else {
+                        *s
+                    }
+                },
+            ));
             self.ready_pos += 1;
             return true;
         }

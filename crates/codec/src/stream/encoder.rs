@@ -377,11 +377,10 @@ impl<'d> StreamEncoder<'d> {
         }
         let len = self.open;
         let first = self.frames - self.open;
-        let intra = self.settings.is_intra(period);
         let groups = std::mem::take(&mut self.groups);
         // The first error in joint order, as coding joint by joint gives.
         let mut logs = Vec::with_capacity(self.joints.len());
-        for l in self.encode_joints(&groups, len, intra) {
+        for l in self.encode_joints(&groups, len, period) {
             match l.transpose() {
                 Ok(events) => logs.push(events),
                 Err(e) => {
@@ -429,7 +428,7 @@ impl<'d> StreamEncoder<'d> {
         &mut self,
         groups: &[std::ops::Range<usize>],
         len: usize,
-        intra: bool,
+        period: usize,
     ) -> Vec<Option<Result<Vec<Event>>>> {
         let coder = SegmentEncoder {
             clip: &self.clip,
@@ -442,7 +441,7 @@ impl<'d> StreamEncoder<'d> {
             grouped(j).then(|| {
                 let mut sink = Sink::logging();
                 sink.joint = j;
-                code_joint(&coder, j, je, len, intra, cm, &mut sink, sc).map(|()| sink.into_log())
+                code_joint(&coder, j, je, len, period, cm, &mut sink, sc).map(|()| sink.into_log())
             })
         };
         #[cfg(feature = "parallel")]
@@ -473,11 +472,12 @@ fn code_joint(
     j: usize,
     je: &mut JointEnc,
     len: usize,
-    intra: bool,
+    period: usize,
     cm: f64,
     sink: &mut Sink,
     sc: &mut Scratch,
 ) -> Result<()> {
+    let intra = coder.clip.is_intra(period);
     let jp = coder
         .clip
         .joints
@@ -491,12 +491,16 @@ fn code_joint(
         };
         sc.last_step = je.last_step;
         let seg = &je.rot_in[..len.min(je.rot_in.len())];
-        let blend = if intra { 0 } else { coder.clip.seam_blend };
+        let blend = coder.clip.blend_frames(period);
         // Streams are not filtered (see `core::filter`).
         let filt = FilterInput {
             prev: None,
             seam: false,
             orig_prev: DQuat::IDENTITY,
+            blend_from: coder
+                .clip
+                .intra_blended(period)
+                .then(|| last_two(&je.rot_out, DQuat::IDENTITY)),
         };
         coder.rotation(j, seg, prev, blend, &filt, sink, sc, &mut je.report)?;
         je.last_step = sc.last_step;

@@ -26,6 +26,7 @@ pub(super) fn ensure_period(a: &mut Active<'_>, p: usize) -> Result<()> {
             rot: vec![Vec::new(); n],
             trans: vec![Vec::new(); n],
             status: vec![JointStatus::Decoded; n],
+            head: vec![(0, JointStatus::Decoded); n],
         });
     }
     Ok(())
@@ -257,15 +258,28 @@ fn conceal_track<T: Track>(before: &[T], after: &[T], frames: usize, zero: T, ou
     }
 }
 
-/// Per joint of a group, the decoded rotations and translations of the
-/// packet after a gap.
-pub(super) type After<'a> = (&'a [Vec<DQuat>], &'a [Vec<DVec3>]);
+/// The packet after a gap, per joint of its group.
+#[derive(Clone, Copy)]
+pub(super) struct After<'a> {
+    /// Decoded rotations.
+    pub(super) rot: &'a [Vec<DQuat>],
+    /// Decoded translations.
+    pub(super) trans: &'a [Vec<DVec3>],
+    /// Rotation frames at its start concealed with the gap (a blended
+    /// intra seam whose previous frames were lost, left unblended).
+    pub(super) heads: &'a [usize],
+}
 
 /// Conceals every lost period of group `g` still pending, in order, across
-/// the run of lost periods: towards `next` (per group joint: the rotations
-/// and translations of the packet that follows) or, when `next` is `None`,
-/// by damped extrapolation of the motion before.
-pub(super) fn conceal_group(a: &mut Active<'_>, g: usize, next: Option<After<'_>>) -> Result<()> {
+/// the run of lost periods: towards `next` (the packet that follows) or,
+/// when `next` is `None`, by damped extrapolation of the motion before.
+/// Returns, per joint of the group, the concealed frames of `next`'s heads
+/// (empty where there are none).
+pub(super) fn conceal_group(
+    a: &mut Active<'_>,
+    g: usize,
+    next: Option<After<'_>>,
+) -> Result<Vec<Vec<DQuat>>> {
     let range = a.groups.get(g).cloned().unwrap_or(0..0);
     let s_m = a.header.s_m;
     let lost: Vec<usize> = a
@@ -275,8 +289,9 @@ pub(super) fn conceal_group(a: &mut Active<'_>, g: usize, next: Option<After<'_>
         .filter(|(_, pb)| pb.groups.get(g) == Some(&GroupState::Lost))
         .map(|(i, _)| i)
         .collect();
+    let mut heads = vec![Vec::new(); range.len()];
     if lost.is_empty() {
-        return Ok(());
+        return Ok(heads);
     }
     // Frames to fill, across the run of lost periods (they are consecutive
     // for this group: later ones only exist when nothing arrived between).
@@ -291,12 +306,22 @@ pub(super) fn conceal_group(a: &mut Active<'_>, g: usize, next: Option<After<'_>
         if !has_rot && !has_trans {
             continue; // no channels: nothing to conceal
         }
-        let after_r = next.and_then(|n| n.0.get(k)).map_or(&[][..], |v| &v[..]);
-        let after_t = next.and_then(|n| n.1.get(k)).map_or(&[][..], |v| &v[..]);
+        let after_r = next.and_then(|n| n.rot.get(k)).map_or(&[][..], |v| &v[..]);
+        let after_t = next
+            .and_then(|n| n.trans.get(k))
+            .map_or(&[][..], |v| &v[..]);
+        let head = next
+            .and_then(|n| n.heads.get(k))
+            .map_or(0, |h| (*h).min(after_r.len()));
         r.clear();
         t.clear();
         if has_rot {
-            conceal_track(&a.last_rot[j], after_r, total, DQuat::IDENTITY, &mut r);
+            let after = &after_r[head..];
+            conceal_track(&a.last_rot[j], after, total + head, DQuat::IDENTITY, &mut r);
+            if let Some(h) = heads.get_mut(k) {
+                h.extend_from_slice(r.get(total..).unwrap_or(&[]));
+            }
+            r.truncate(total);
         }
         if has_trans {
             conceal_track(&a.last_trans[j], after_t, total, DVec3::ZERO, &mut t);
@@ -321,7 +346,17 @@ pub(super) fn conceal_group(a: &mut Active<'_>, g: usize, next: Option<After<'_>
     for &i in &lost {
         a.pending[i].groups[g] = GroupState::Concealed;
     }
-    Ok(())
+    Ok(heads)
+}
+
+/// Conceals the first `head` frames of a decoded rotation track `after`
+/// (a blended intra seam left unblended) from the history `before`, as a
+/// gap of that many frames: returns them.
+pub(super) fn conceal_head(before: &[DQuat], after: &[DQuat], head: usize) -> Vec<DQuat> {
+    let head = head.min(after.len());
+    let mut out = Vec::with_capacity(head);
+    conceal_track(before, &after[head..], head, DQuat::IDENTITY, &mut out);
+    out
 }
 
 /// Releases complete periods from the front (with `all`, incomplete ones

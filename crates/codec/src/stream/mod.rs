@@ -15,8 +15,12 @@
 //! framed with stream id, sequence number, frame and joint range and CRC32
 //! ([`packet`]). With [`Settings::intra_period`](crate::Settings::intra_period)
 //! `= 1` no segment is predicted from an earlier packet either, so a lost
-//! packet costs exactly the frames and joints it carries; with larger
-//! periods a loss drifts into later packets until the next intra segment.
+//! packet costs the frames and joints it carries and, where the next
+//! packet's seam is blended from it
+//! ([`Settings::intra_blend`](crate::Settings::intra_blend)), that packet's
+//! first `seam_blend` frames of those joints, concealed with the gap; with
+//! larger periods a loss drifts into later packets until the next intra
+//! segment.
 //! The header packet (settings, skeleton or its fingerprint, database and
 //! models fingerprints) is repeated so a receiver may join late.
 //!

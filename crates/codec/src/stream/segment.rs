@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use glam::{DQuat, DVec3};
 use mocap_entropy::MixedDecoder;
 
-use crate::core::decode::SegmentDecoder;
+use crate::core::decode::{BlendFrom, SegmentDecoder};
 use crate::core::last_two;
 use crate::core::report::JointStats;
 use crate::error::{Error, Result};
@@ -15,7 +15,8 @@ use crate::Limits;
 
 use super::decoder::{Active, Event, GroupState, JointStatus, PeriodBuf};
 use super::loss::{
-    conceal_group, emit, ensure_period, keep_history, mark_lost_through, max_gap_periods,
+    conceal_group, conceal_head, emit, ensure_period, keep_history, mark_lost_through,
+    max_gap_periods, After,
 };
 use super::packet::SegmentBody;
 
@@ -100,6 +101,10 @@ pub(super) struct DecodedSegment {
     trans: Vec<Vec<DVec3>>,
     stats: Vec<JointStats>,
     intra: bool,
+    /// Per joint of the group: rotation frames at the start blended from
+    /// the previous period's (a blended intra seam), and whether they were
+    /// left unblended because those frames were unknown.
+    heads: Vec<(usize, bool)>,
 }
 
 /// Decodes a validated segment packet without touching any state: a packet
@@ -136,6 +141,7 @@ pub(super) fn decode_segment(
     let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
     let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
     let mut stats: Vec<JointStats> = Vec::with_capacity(range.len());
+    let mut heads: Vec<(usize, bool)> = Vec::with_capacity(range.len());
     for j in range.clone() {
         let jp = seg
             .clip
@@ -144,6 +150,7 @@ pub(super) fn decode_segment(
             .ok_or_else(|| Error::malformed("joint index"))?;
         let mut st = JointStats::default();
         let mut r = Vec::new();
+        let mut head_of_joint = (0, false);
         if jp.rot.is_some() {
             let last = &a.last_rot[j];
             let pr = if intra {
@@ -155,8 +162,19 @@ pub(super) fn decode_segment(
                 (q, q)
             };
             r.reserve_exact(b.frames);
-            let blend = if intra { 0 } else { seg.clip.seam_blend };
-            seg.rotation(&mut dec, j, b.frames, pr, blend, &mut a.sc, &mut st, &mut r)?;
+            let blend = seg.clip.blend_frames(p);
+            // A blend from concealed frames would mix their error into
+            // frames coded against the true ones (which may lie far beyond
+            // the bound unblended): only exact frames are blended from.
+            let known = (prev_final && !late_start && !a.tainted[j])
+                .then(|| last_two(last, DQuat::IDENTITY));
+            let from = BlendFrom::of(seg.clip, p, known);
+            let head = seg.rotation(
+                &mut dec, j, b.frames, pr, blend, from, &mut a.sc, &mut st, &mut r,
+            )?;
+            if seg.clip.intra_blended(p) {
+                head_of_joint = (head.blend, from == BlendFrom::Unknown);
+            }
         }
         let mut t = Vec::new();
         if jp.translation {
@@ -175,6 +193,7 @@ pub(super) fn decode_segment(
         rot.push(r);
         trans.push(t);
         stats.push(st);
+        heads.push(head_of_joint);
     }
 
     dec.finish()?;
@@ -183,6 +202,7 @@ pub(super) fn decode_segment(
         trans,
         stats,
         intra,
+        heads,
     })
 }
 
@@ -257,6 +277,7 @@ pub(super) fn commit_segment(
         mut trans,
         stats,
         intra,
+        heads,
     } = decoded;
     ensure_period(a, p)?;
     let idx = p - a.base;
@@ -264,10 +285,39 @@ pub(super) fn commit_segment(
         && a.pending
             .get(idx - 1)
             .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
-    if prev_lost {
+    // Frames of a blended intra seam left unblended are concealed: with
+    // the lost period before them, or alone (a late join).
+    // (A short last period may hold fewer frames than the blend.)
+    let unblended: Vec<usize> = heads
+        .iter()
+        .zip(&rot)
+        .map(|(&(n, u), r)| if u { n.min(r.len()) } else { 0 })
+        .collect();
+    let mut concealed_heads = if prev_lost {
         // Interpolate the lost frames into this packet's: the curve joins
         // what is shown next, intra or drifted alike.
-        conceal_group(a, g, Some((&rot[..], &trans[..])))?;
+        conceal_group(
+            a,
+            g,
+            Some(After {
+                rot: &rot,
+                trans: &trans,
+                heads: &unblended,
+            }),
+        )?
+    } else {
+        Vec::new()
+    };
+    for (k, j) in range.clone().enumerate() {
+        let n = unblended.get(k).copied().unwrap_or(0);
+        if n == 0 {
+            continue;
+        }
+        let fill = match concealed_heads.get_mut(k) {
+            Some(h) if h.len() == n => std::mem::take(h),
+            _ => conceal_head(&a.last_rot[j], &rot[k], n),
+        };
+        rot[k][..n].copy_from_slice(&fill);
     }
     let pb = a
         .pending
@@ -282,6 +332,11 @@ pub(super) fn commit_segment(
             JointStatus::Drifted
         };
         pb.status[j] = status;
+        // A blended intra seam's first frames left unblended are concealed.
+        pb.head[j] = match unblended.get(k).copied().unwrap_or(0) {
+            0 => (0, JointStatus::Decoded),
+            n => (n, JointStatus::Concealed),
+        };
         let r = std::mem::take(&mut rot[k]);
         let t = std::mem::take(&mut trans[k]);
         keep_history(&mut a.last_rot[j], &r);
