@@ -84,6 +84,27 @@ fn containers_without_blended_intra_seams_decode_as_before() {
     assert_eq!(d.tracks, blended.decoded);
 }
 
+/// Encodes `c` with `s`, checks that it decodes to what the encoder
+/// reconstructed within the guarantee, and measures its smoothness against
+/// `original`.
+fn measured(
+    c: &Loaded,
+    original: &Tracks,
+    s: &Settings,
+) -> (mocap_codec::Encoded, mocap_io::smoothness::Smoothness) {
+    let enc = encode(c, s);
+    let d = Decoder::new(Some(db()))
+        .decode(&enc.bytes, None)
+        .expect("decode");
+    assert_eq!(d.tracks, enc.decoded, "{}: {s:?}", c.name);
+    check_guarantee(&c.name, &c.skeleton, &c.motion, &d.motion, s);
+    let cm = cm_per_unit(s, &c.skeleton);
+    let po = points_of_tracks(&c.skeleton, original, cm).expect("points");
+    let pd = points_of_tracks(&c.skeleton, &d.tracks, cm).expect("points");
+    let m = measure(&po, &pd, s.segments.s_m).expect("smoothness");
+    (enc, m)
+}
+
 #[test]
 fn filtered_clips_are_smoother_within_the_bound() {
     let Some(data) = data() else { return };
@@ -95,16 +116,7 @@ fn filtered_clips_are_smoother_within_the_bound() {
         let mut figures = Vec::new();
         for on in [true, false] {
             let s = Settings::default().with_smoothing(on);
-            let enc = encode(&c, &s);
-            let d = Decoder::new(Some(db()))
-                .decode(&enc.bytes, None)
-                .expect("decode");
-            assert_eq!(d.tracks, enc.decoded, "{name} smoothing {on}");
-            check_guarantee(name, &c.skeleton, &c.motion, &d.motion, &s);
-            let cm = cm_per_unit(&s, &c.skeleton);
-            let po = points_of_tracks(&c.skeleton, &original, cm).expect("points");
-            let pd = points_of_tracks(&c.skeleton, &d.tracks, cm).expect("points");
-            let m = measure(&po, &pd, s.segments.s_m).expect("smoothness");
+            let (enc, m) = measured(&c, &original, &s);
             figures.push((
                 enc.report.payload_bytes,
                 m.accel.all.ratio(),
@@ -139,17 +151,8 @@ fn blended_intra_seams_are_smoother_within_the_bound() {
                 .with_intra_period(1)
                 .with_smoothing(false)
                 .with_intra_blend(on);
-            let enc = encode(&c, &s);
+            let (enc, m) = measured(&c, &original, &s);
             assert_eq!(enc.bytes[5] & 64 != 0, on, "{name}: the header says so");
-            let d = Decoder::new(Some(db()))
-                .decode(&enc.bytes, None)
-                .expect("decode");
-            assert_eq!(d.tracks, enc.decoded, "{name} intra blend {on}");
-            check_guarantee(name, &c.skeleton, &c.motion, &d.motion, &s);
-            let cm = cm_per_unit(&s, &c.skeleton);
-            let po = points_of_tracks(&c.skeleton, &original, cm).expect("points");
-            let pd = points_of_tracks(&c.skeleton, &d.tracks, cm).expect("points");
-            let m = measure(&po, &pd, s.segments.s_m).expect("smoothness");
             figures.push((
                 enc.report.payload_bytes,
                 m.accel.all.ratio(),
