@@ -8,7 +8,7 @@ mod common;
 
 use common::{check_guarantee, cm_per_unit, data, db, Loaded};
 use mocap_codec::{Decoder, Encoder, Settings};
-use mocap_io::smoothness::{measure, points_of_tracks};
+use mocap_io::smoothness::{measure, points_of_tracks, Smoothness};
 use mocap_io::tracks::Tracks;
 
 fn encode(c: &Loaded, s: &Settings) -> mocap_codec::Encoded {
@@ -87,11 +87,7 @@ fn containers_without_blended_intra_seams_decode_as_before() {
 /// Encodes `c` with `s`, checks that it decodes to what the encoder
 /// reconstructed within the guarantee, and measures its smoothness against
 /// `original`.
-fn measured(
-    c: &Loaded,
-    original: &Tracks,
-    s: &Settings,
-) -> (mocap_codec::Encoded, mocap_io::smoothness::Smoothness) {
+fn measured(c: &Loaded, original: &Tracks, s: &Settings) -> (mocap_codec::Encoded, Smoothness) {
     let enc = encode(c, s);
     let d = Decoder::new(Some(db()))
         .decode(&enc.bytes, None)
@@ -105,25 +101,42 @@ fn measured(
     (enc, m)
 }
 
+/// [`measured`] with a setting on and off (`make(on)`), on a 60 fps clip
+/// and a 120 fps one: per clip, its name and (on, off).
+fn on_and_off(
+    data: &std::path::Path,
+    make: impl Fn(bool) -> Settings,
+) -> Vec<(String, [(mocap_codec::Encoded, Smoothness); 2])> {
+    [("61", "61_04"), ("91", "91_04")]
+        .into_iter()
+        .map(|(subject, name)| {
+            let c = common::shared_amc(data, subject, name);
+            let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
+            let on = measured(&c, &original, &make(true));
+            let off = measured(&c, &original, &make(false));
+            (name.to_string(), [on, off])
+        })
+        .collect()
+}
+
 #[test]
 fn filtered_clips_are_smoother_within_the_bound() {
     let Some(data) = data() else { return };
     // A 60 fps clip and a 120 fps one, the second of a subject the
     // database was not trained on.
-    for (subject, name) in [("61", "61_04"), ("91", "91_04")] {
-        let c = common::shared_amc(&data, subject, name);
-        let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
-        let mut figures = Vec::new();
-        for on in [true, false] {
-            let s = Settings::default().with_smoothing(on);
-            let (enc, m) = measured(&c, &original, &s);
-            figures.push((
-                enc.report.payload_bytes,
-                m.accel.all.ratio(),
-                m.jump.all.p99,
-            ));
-        }
-        let ((b_on, a_on, j_on), (b_off, a_off, j_off)) = (figures[0], figures[1]);
+    for (name, [(e_on, m_on), (e_off, m_off)]) in
+        on_and_off(&data, |on| Settings::default().with_smoothing(on))
+    {
+        let (b_on, a_on, j_on) = (
+            e_on.report.payload_bytes,
+            m_on.accel.all.ratio(),
+            m_on.jump.all.p99,
+        );
+        let (b_off, a_off, j_off) = (
+            e_off.report.payload_bytes,
+            m_off.accel.all.ratio(),
+            m_off.jump.all.p99,
+        );
         println!(
             "{name}: payload {b_on} / {b_off} B, accel p99 ratio {a_on:.3} / {a_off:.3}, \
              jump p99 {j_on:.3} / {j_off:.3} cm (filtered / not)"
@@ -141,25 +154,25 @@ fn filtered_clips_are_smoother_within_the_bound() {
 fn blended_intra_seams_are_smoother_within_the_bound() {
     let Some(data) = data() else { return };
     // Intra period 1 (every segment intra, as streams are), unfiltered (as
-    // streams are), a 60 fps clip and a 120 fps one.
-    for (subject, name) in [("61", "61_04"), ("91", "91_04")] {
-        let c = common::shared_amc(&data, subject, name);
-        let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
-        let mut figures = Vec::new();
-        for on in [true, false] {
-            let s = Settings::default()
-                .with_intra_period(1)
-                .with_smoothing(false)
-                .with_intra_blend(on);
-            let (enc, m) = measured(&c, &original, &s);
-            assert_eq!(enc.bytes[5] & 64 != 0, on, "{name}: the header says so");
-            figures.push((
-                enc.report.payload_bytes,
-                m.accel.all.ratio(),
-                m.seam_inside_ratio(),
-            ));
-        }
-        let ((b_on, a_on, s_on), (b_off, a_off, s_off)) = (figures[0], figures[1]);
+    // streams are).
+    for (name, [(e_on, m_on), (e_off, m_off)]) in on_and_off(&data, |on| {
+        Settings::default()
+            .with_intra_period(1)
+            .with_smoothing(false)
+            .with_intra_blend(on)
+    }) {
+        assert_eq!(e_on.bytes[5] & 64, 64, "{name}: the header says so");
+        assert_eq!(e_off.bytes[5] & 64, 0, "{name}: the header says so");
+        let (b_on, a_on, s_on) = (
+            e_on.report.payload_bytes,
+            m_on.accel.all.ratio(),
+            m_on.seam_inside_ratio(),
+        );
+        let (b_off, a_off, s_off) = (
+            e_off.report.payload_bytes,
+            m_off.accel.all.ratio(),
+            m_off.seam_inside_ratio(),
+        );
         println!(
             "{name}: payload {b_on} / {b_off} B, accel p99 ratio {a_on:.3} / {a_off:.3}, \
              seam/inside {s_on:.2} / {s_off:.2} (intra seams blended / not)"
