@@ -543,6 +543,7 @@ impl Digest {
                 JointStatus::Decoded => 1,
                 JointStatus::Concealed => 2,
                 JointStatus::Drifted => 3,
+                JointStatus::Recovered => 4,
             });
         }
         for (j, joint) in skel.joints.iter().enumerate() {
@@ -793,7 +794,8 @@ pub struct StreamCase {
 /// Derives a stream round-trip case from bytes: byte 0 holds joints per
 /// packet (bits 0-2), a header interval choice (bits 3-5), "drop any packet"
 /// (bit 6) and "push twice" (bit 7); the next [`DROP_MASK_BYTES`] bytes are
-/// the drop mask (little-endian); the rest is a [`roundtrip_case`], whose
+/// the drop mask (little-endian; its top bit also turns on redundant copies
+/// at 5 `t_L`); the rest is a [`roundtrip_case`], whose
 /// segmentation is forced to fixed runs (its `S_M` choice stays).
 pub fn stream_case(data: &[u8]) -> StreamCase {
     const HEADER_INTERVAL: [usize; 8] = [0, 1, 2, 3, 4, 8, 16, 32];
@@ -804,7 +806,8 @@ pub fn stream_case(data: &[u8]) -> StreamCase {
     }
     let mut case = roundtrip_case(data.get(1 + DROP_MASK_BYTES..).unwrap_or(&[]));
     case.settings.segments.rule = Segmentation::Fixed;
-    case.settings = case.settings.with_intra_period(1);
+    // Streams are never filtered: the batch reference must not be either.
+    case.settings = case.settings.with_intra_period(1).with_smoothing(false);
     StreamCase {
         case,
         config: StreamConfig {
@@ -813,6 +816,12 @@ pub fn stream_case(data: &[u8]) -> StreamCase {
             header_interval: HEADER_INTERVAL[usize::from((b0 >> 3) & 7)],
             // Every other header embeds the skeleton: both forms occur.
             skeleton_interval: 2,
+            // The drop mask's last bit also sends redundant copies.
+            redundancy: if mask[DROP_MASK_BYTES - 1] & 0x80 != 0 {
+                5
+            } else {
+                0
+            },
         },
         drop: u64::from_le_bytes(mask),
         drop_any: b0 & 0x40 != 0,
@@ -958,12 +967,18 @@ pub fn check_stream_roundtrip(sc: &StreamCase) -> Pulled {
                 );
                 continue;
             }
-            let want = if carried(i, j) {
-                JointStatus::Decoded
+            // A kept packet's frames are decoded, except its first
+            // `seam_blend` ones where its blended seam follows frames that
+            // were not (concealed with the gap); a lost packet's are
+            // concealed, or recovered from its redundant copy.
+            let s_m = case.settings.segments.s_m;
+            let head = i % s_m < case.settings.seam_blend && i >= s_m;
+            let ok = if carried(i, j) {
+                status == JointStatus::Decoded || (head && status == JointStatus::Concealed)
             } else {
-                JointStatus::Concealed
+                matches!(status, JointStatus::Concealed | JointStatus::Recovered)
             };
-            assert_eq!(status, want, "joint `{}` frame {i}", joint.name);
+            assert!(ok, "joint `{}` frame {i}: {status:?}", joint.name);
             let (q, t) = (fr.rotations[j], fr.translations[j]);
             if status == JointStatus::Decoded {
                 if joint.rotation_dofs() > 0 {

@@ -323,7 +323,7 @@ fn decode_clip(
         let scan = packets::scan(&bytes);
         let d =
             decode::decode_packets(input, &bytes, &scan, chosen.db.as_ref(), skel, a.stream_id)?;
-        let (concealed, _, _, _) = decode::status_counts(&d);
+        let concealed = decode::status_counts(&d).concealed;
         f.kind = "packets";
         f.rejected = Some(d.rejected);
         f.lost_packets = Some(EventSummary::of(&d.events).lost.len());

@@ -318,6 +318,7 @@ fn lane<'d>(
         joints_per_packet: a.joints_per_packet,
         header_interval: a.header.header_interval,
         skeleton_interval: a.header.skeleton_interval,
+        redundancy: a.header.redundancy,
     };
     let enc = StreamEncoder::with_options(
         db,

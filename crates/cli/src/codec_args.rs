@@ -31,6 +31,11 @@ pub(crate) struct HeaderArgs {
     /// the others carry its fingerprint.
     #[arg(long, value_name = "N", default_value_t = StreamConfig::default().skeleton_interval)]
     pub skeleton_interval: usize,
+    /// Send every segment packet again one period later, coded at K times
+    /// t_L, so a receiver that lost it decodes the copy instead of
+    /// concealing (0: off; costs bandwidth, see docs/streaming.md).
+    #[arg(long, value_name = "K", default_value_t = StreamConfig::default().redundancy)]
+    pub redundancy: u32,
 }
 
 /// How a header interval reads in a summary line.

@@ -177,36 +177,43 @@ impl EventSummary {
 }
 
 /// Per-status joint-frame counts over the joints with channels:
-/// (concealed, drifted, total, frames with every joint decoded).
-pub(crate) fn status_counts(d: &StreamDecoded) -> (usize, usize, usize, usize) {
+/// Joint-frames of a decoded stream by status.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct StatusCounts {
+    pub(crate) concealed: usize,
+    pub(crate) drifted: usize,
+    /// From redundant copies.
+    pub(crate) recovered: usize,
+    /// Joint-frames with channels.
+    pub(crate) total: usize,
+    /// Frames with every joint decoded.
+    pub(crate) exact: usize,
+}
+
+/// Counts the joint-frames of `d` by status.
+pub(crate) fn status_counts(d: &StreamDecoded) -> StatusCounts {
     let coded: Vec<bool> = d
         .skeleton
         .joints
         .iter()
         .map(|j| !j.channels.is_empty())
         .collect();
-    let (mut concealed, mut drifted, mut total, mut exact) = (0, 0, 0, 0);
+    let mut n = StatusCounts::default();
     for frame in &d.status {
         let mut all = true;
         for (s, _) in frame.iter().zip(&coded).filter(|(_, c)| **c) {
-            total += 1;
+            n.total += 1;
+            all &= *s == JointStatus::Decoded;
             match s {
                 JointStatus::Decoded => {}
-                JointStatus::Concealed => {
-                    concealed += 1;
-                    all = false;
-                }
-                JointStatus::Drifted => {
-                    drifted += 1;
-                    all = false;
-                }
+                JointStatus::Concealed => n.concealed += 1,
+                JointStatus::Drifted => n.drifted += 1,
+                JointStatus::Recovered => n.recovered += 1,
             }
         }
-        if all {
-            exact += 1;
-        }
+        n.exact += usize::from(all);
     }
-    (concealed, drifted, total, exact)
+    n
 }
 
 /// Prints the loss figures of a decoded packet stream, labels padded to
@@ -271,13 +278,25 @@ pub(crate) fn print_losses(d: &StreamDecoded, groups: usize, width: usize, gaps:
     if !ignored.is_empty() {
         println!("{}{} packets", label("ignored"), ignored.join(", "));
     }
-    let (concealed, drifted, total, exact) = status_counts(d);
+    let n = status_counts(d);
+    let recovered = if n.recovered > 0 {
+        format!(
+            "recovered from redundant copies {} ({}); ",
+            n.recovered,
+            percent(n.recovered as f64, n.total as f64)
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "{}{concealed} of {total} joint-frames ({}); drifted {drifted} ({}); \
-         {exact} of {} frames exact",
+        "{}{} of {} joint-frames ({}); drifted {} ({}); {recovered}{} of {} frames exact",
         label("concealed"),
-        percent(concealed as f64, total as f64),
-        percent(drifted as f64, total as f64),
+        n.concealed,
+        n.total,
+        percent(n.concealed as f64, n.total as f64),
+        n.drifted,
+        percent(n.drifted as f64, n.total as f64),
+        n.exact,
         d.status.len()
     );
 }

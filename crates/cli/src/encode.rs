@@ -79,6 +79,16 @@ pub(crate) struct EncodeArgs {
         requires = "stream"
     )]
     skeleton_interval: usize,
+    /// Send every segment packet again one period later, coded at K times
+    /// t_L, so a receiver that lost it decodes the copy instead of
+    /// concealing (0: off; costs bandwidth, see docs/streaming.md).
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = StreamConfig::default().redundancy,
+        requires = "stream"
+    )]
+    redundancy: u32,
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
     stream_id: u32,
@@ -360,6 +370,7 @@ pub(crate) fn stream_packets(
         joints_per_packet: a.joints_per_packet,
         header_interval: a.header_interval,
         skeleton_interval: a.skeleton_interval,
+        redundancy: a.redundancy,
     };
     let models = default_stream_models().context("cannot load the stream models")?;
     let mut enc = StreamEncoder::with_options(

@@ -227,6 +227,7 @@ fn inspect_packets(
     let (hn, hb) = of(PacketKind::Header);
     let (sn, sb) = of(PacketKind::Segment);
     let (en, eb) = of(PacketKind::End);
+    let (rn, rb) = of(PacketKind::Redundant);
     let payload: usize = mine.iter().map(|p| p.payload).sum();
     let header_body = |p: &packets::Item| {
         bytes
@@ -244,9 +245,14 @@ fn inspect_packets(
         (_, true) => ", identical",
         (_, false) => ", NOT identical: a decoder refuses the changed ones",
     };
+    let copies = if rn > 0 {
+        format!(", {rn} redundant ({rb} B)")
+    } else {
+        String::new()
+    };
     println!(
         "kinds:      {hn} header ({hb} B{same}), {sn} segment ({sb} B, payload {payload} B), \
-         {en} end ({eb} B)"
+         {en} end ({eb} B){copies}"
     );
     let damaged: usize = scan.damaged.iter().map(|d| d.at.len()).sum();
     if scan.damaged.is_empty() {

@@ -165,6 +165,7 @@ fn encode_fitting(
         joints_per_packet: per,
         header_interval: a.header.header_interval,
         skeleton_interval: a.header.skeleton_interval,
+        redundancy: a.header.redundancy,
     };
     let fail = || format!("cannot encode {}", a.input.display());
     let mut tried = if a.joints_per_packet > 0 {
@@ -295,7 +296,8 @@ pub(crate) fn run_send(a: &SendArgs) -> Result<()> {
         let (u_drop, u_reorder, u_dup, shift) =
             (rng.unit(), rng.unit(), rng.unit(), rng.next() % 2);
         let p = &t.packet.bytes;
-        if t.packet.kind == PacketKind::Segment && u_drop < a.loss {
+        let data = matches!(t.packet.kind, PacketKind::Segment | PacketKind::Redundant);
+        if data && u_drop < a.loss {
             dropped += 1;
         } else if u_reorder < a.reorder {
             reordered += 1;

@@ -72,22 +72,29 @@ fn describe(p: &Item, groups: bool) -> String {
         PacketKind::Segment => format!("{}..{}", p.frames.start, p.frames.end),
         PacketKind::Header => format!("header (seq {})", p.seq),
         PacketKind::End => format!("end (seq {})", p.seq),
+        PacketKind::Redundant => format!("redundant copy (seq {})", p.seq),
         _ => format!("packet seq {}", p.seq),
     }
 }
 
 /// Counts by kind: `2 header, 60 segment, 1 end`.
 fn kinds<'a>(items: impl Iterator<Item = &'a Item>) -> String {
-    let (mut h, mut s, mut e) = (0, 0, 0);
+    let (mut h, mut s, mut e, mut r) = (0, 0, 0, 0);
     for p in items {
         match p.kind {
             PacketKind::Header => h += 1,
             PacketKind::Segment => s += 1,
             PacketKind::End => e += 1,
+            PacketKind::Redundant => r += 1,
             _ => {}
         }
     }
-    format!("{h} header, {s} segment, {e} end")
+    let copies = if r > 0 {
+        format!(", {r} redundant")
+    } else {
+        String::new()
+    };
+    format!("{h} header, {s} segment, {e} end{copies}")
 }
 
 pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
@@ -125,7 +132,9 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
             out.extend_from_slice(bytes.get(d.at.clone()).unwrap_or(&[]));
         }
         let raw = bytes.get(p.at.clone()).unwrap_or(&[]);
-        if !(a.drop_all_kinds || p.kind == PacketKind::Segment) {
+        // Redundant copies are lost like the packets they copy.
+        let data = matches!(p.kind, PacketKind::Segment | PacketKind::Redundant);
+        if !(a.drop_all_kinds || data) {
             out.extend_from_slice(raw);
             kept.push(p);
             continue;
@@ -175,7 +184,7 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
     let which = if a.drop_all_kinds {
         "every packet"
     } else {
-        "each segment packet (header and end packets kept)"
+        "each segment packet (and redundant copy; header and end packets kept)"
     };
     println!(
         "channel:   loss {} for {which}, flip {} of the rest, seed {}",
@@ -184,10 +193,11 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<()> {
         a.seed
     );
     let list: Vec<String> = dropped.iter().map(|p| describe(p, groups)).collect();
-    let what = if a.drop_all_kinds {
-        "packets"
-    } else {
-        "segment packets"
+    let copies = scan.packets.iter().any(|p| p.kind == PacketKind::Redundant);
+    let what = match (a.drop_all_kinds, copies) {
+        (true, _) => "packets",
+        (false, false) => "segment packets",
+        (false, true) => "segment packets and redundant copies",
     };
     let ranges = if groups { "" } else { " frames" };
     println!(

@@ -277,7 +277,8 @@ pub struct Settings {
     /// lost stream packet, a receiver joining late) conceals those frames
     /// with the gap before them, so a loss touches `seam_blend` more frames
     /// and no more. Only with `intra_period` above 0, `seam_blend` above 0
-    /// and bounded residuals. Measured on the eight CMU AMC clips at
+    /// and at most `S_M - 2` (so no blend continues blended frames) and
+    /// bounded residuals. Measured on the eight CMU AMC clips at
     /// `t_L = 0.01`, `intra_period = 1`, unfiltered: accel p99 ratio
     /// 3.39-7.26 -> 2.02-2.84, seam/inside ratio 4.74-8.19 -> 1.20-1.89,
     /// aggregate payload ratio 36.3 -> 36.8 (`docs/design.md`, "Blended

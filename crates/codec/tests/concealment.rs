@@ -81,9 +81,15 @@ struct Clip {
 }
 
 fn prepare(c: Loaded) -> Clip {
+    prepare_with(c, 0)
+}
+
+/// [`prepare`] with redundant copies at `redundancy` times t_L (0: none).
+fn prepare_with(c: Loaded, redundancy: u32) -> Clip {
     let s = Settings::default().with_intra_period(1);
     let config = StreamConfig {
         joints_per_packet: 8,
+        redundancy,
         ..StreamConfig::default()
     };
     let packets = stream_packets(&c, &s, config);
@@ -105,7 +111,10 @@ fn measure(k: &Clip, loss: f64, seed: u64) -> Figures {
     let kept: Vec<&Packet> = k
         .packets
         .iter()
-        .filter(|p| p.kind != PacketKind::Segment || rng.unit() >= loss)
+        // Redundant copies are lost like the packets they copy.
+        .filter(|p| {
+            !matches!(p.kind, PacketKind::Segment | PacketKind::Redundant) || rng.unit() >= loss
+        })
         .collect();
     let d = stream_decode(&kept);
     assert_eq!(d.tracks.frames, k.c.motion.frame_count(), "{}", k.c.name);
@@ -255,5 +264,84 @@ fn concealment_on_every_shared_clip() {
                 f.accel_ratio
             );
         }
+    }
+}
+
+#[test]
+fn redundant_copies_replace_lost_packets() {
+    let Some(data) = data() else { return };
+    // Copies at 5 t_L (0.05 lower body, 0.10 upper), every packet kind that
+    // carries frames lost at 5 %.
+    const K: u32 = 5;
+    println!(
+        "| clip | packets B, without / with copies | joint-frames not exact | recovered | max d recovered | max d not exact, without / with | mean d not exact, without / with | gap-end jump (cm), without / with |"
+    );
+    for (amc, asf) in all_shared_amc(&data) {
+        let plain = prepare(load_amc_file(&amc, &asf));
+        let k = prepare_with(load_amc_file(&amc, &asf), K);
+        let bytes = |c: &Clip| c.packets.iter().map(|p| p.bytes.len()).sum::<usize>();
+        let s = Settings::default();
+        let mut recovered = (0usize, 0.0f64);
+        for seed in 0..SEEDS {
+            let mut rng = Rng(0x5eed_0000 + seed);
+            let kept: Vec<&Packet> = k
+                .packets
+                .iter()
+                .filter(|p| {
+                    !matches!(p.kind, PacketKind::Segment | PacketKind::Redundant)
+                        || rng.unit() >= 0.05
+                })
+                .collect();
+            let d = stream_decode(&kept);
+            for (j, track) in d.tracks.rotations.iter().enumerate() {
+                let Some(jp) = k.c.skeleton.joints.get(j) else {
+                    continue;
+                };
+                let bound = f64::from(K)
+                    * s.thresholds.t_l
+                    * match s.thresholds.body_map.group(j, &jp.name) {
+                        mocap_codec::BodyGroup::Lower => 1.0,
+                        mocap_codec::BodyGroup::Upper => s.thresholds.t_u_ratio,
+                    };
+                for (f, q) in track.iter().enumerate() {
+                    if d.status[f][j] == JointStatus::Recovered {
+                        let e = distance(*q, k.original.rotations[j][f]);
+                        assert!(
+                            e <= bound,
+                            "{}: joint {j} frame {f}: d {e} above {bound}",
+                            k.c.name
+                        );
+                        recovered.0 += 1;
+                        recovered.1 = recovered.1.max(e);
+                    }
+                }
+            }
+        }
+        let (f0, f) = (runs(&plain, 0.05), runs(&k, 0.05));
+        println!(
+            "| {} | {} / {} | {:.1} % | {} | {:.3} | {:.3} / {:.3} | {:.4} / {:.4} | {:.2} / {:.2} |",
+            k.c.name,
+            bytes(&plain),
+            bytes(&k),
+            f.share * 100.0,
+            recovered.0,
+            recovered.1,
+            f0.max_d,
+            f.max_d,
+            f0.mean_d,
+            f.mean_d,
+            f0.end_jump,
+            f.end_jump
+        );
+        // Where copies replace lost packets the errors are bounded by the
+        // copies' bound, except on double losses and the blended frames
+        // after them (concealed).
+        assert!(
+            f.mean_d <= f0.mean_d * 1.1,
+            "{}: mean d {} against {}",
+            k.c.name,
+            f.mean_d,
+            f0.mean_d
+        );
     }
 }

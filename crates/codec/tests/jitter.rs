@@ -161,11 +161,11 @@ fn beyond_the_window_counts_as_lost_and_duplicates_are_dropped() {
     assert_eq!(s.duplicates as usize, ps.len().div_ceil(2));
     assert!(outcomes.contains(&Pushed::Late) && outcomes.contains(&Pushed::Duplicate));
 
-    // The decoder conceals exactly the lost packet's frames and joints, and
-    // the blended first frames of the next period of those joints (the
-    // seam blend's 4 frames: here the whole 4-frame period).
+    // The decoder conceals exactly the lost packet's frames and joints
+    // (with S_M = 4 intra seams are not blended: a 4-frame blend would
+    // reach the frames the next blend continues).
     let frames = decode(&ps, &order, Some(config));
     assert_eq!(frames.len(), 40);
     let concealed = frames.iter().filter(|f| !f.is_exact()).count();
-    assert!((1..=8).contains(&concealed), "{concealed} frames concealed");
+    assert!((1..=4).contains(&concealed), "{concealed} frames concealed");
 }

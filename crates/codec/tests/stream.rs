@@ -545,3 +545,97 @@ fn stream_total_against_batch_total() {
         assert!(ratio > 0.8, "{}: stream CR {ratio} of batch", c.name);
     }
 }
+
+#[test]
+fn redundant_copies_are_used_only_for_lost_packets() {
+    let root = common::workspace();
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let s = Settings::default().with_intra_period(1);
+    let with = |redundancy| StreamConfig {
+        redundancy,
+        ..StreamConfig::default()
+    };
+    let plain = stream_packets(&c, &s, with(0));
+    let packets = stream_packets(&c, &s, with(5));
+    let copies = packets
+        .iter()
+        .filter(|p| p.kind == PacketKind::Redundant)
+        .count();
+    let segments = plain
+        .iter()
+        .filter(|p| p.kind == PacketKind::Segment)
+        .count();
+    assert_eq!(copies, segments, "one copy per segment packet");
+    // Nothing lost: the copies change nothing.
+    let all: Vec<&Packet> = packets.iter().collect();
+    let base: Vec<&Packet> = plain.iter().collect();
+    let (d, d0) = (stream_decode(&all), stream_decode(&base));
+    assert_eq!(d.tracks, d0.tracks);
+    assert!(d
+        .status
+        .iter()
+        .flatten()
+        .all(|s| *s == JointStatus::Decoded));
+    // The segment packet of period 3 lost: its frames come from the copy,
+    // within 5 times the bound; the rest is as without the loss except the
+    // next period's blended first frames (concealed).
+    let lost = 3 * s.segments.s_m;
+    let kept: Vec<&Packet> = packets
+        .iter()
+        .filter(|p| !(p.kind == PacketKind::Segment && p.frames.start == lost))
+        .collect();
+    let d = stream_decode(&kept);
+    let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
+    for f in 0..d.tracks.frames {
+        for (j, t) in d.tracks.rotations.iter().enumerate() {
+            let Some(q) = t.get(f) else { continue };
+            match d.status[f][j] {
+                JointStatus::Decoded => assert_eq!(*q, d0.tracks.rotations[j][f], "{j} {f}"),
+                JointStatus::Recovered => {
+                    assert!((lost..lost + s.segments.s_m).contains(&f), "frame {f}");
+                    let e = distance(*q, original.rotations[j][f]);
+                    assert!(
+                        e <= 5.0 * 2.0 * s.thresholds.t_l,
+                        "joint {j} frame {f}: {e}"
+                    );
+                }
+                JointStatus::Concealed => {
+                    let next = lost + s.segments.s_m;
+                    assert!((next..next + s.seam_blend).contains(&f), "frame {f}");
+                }
+                JointStatus::Drifted => panic!("drift at intra period 1"),
+            }
+        }
+    }
+    assert!(d.status[lost].contains(&JointStatus::Recovered));
+    assert!(d
+        .events
+        .iter()
+        .any(|e| matches!(e, Event::Recovered { .. })));
+    // A forged copy (factor 1) is an error; the decoder goes on.
+    let copy = packets
+        .iter()
+        .find(|p| p.kind == PacketKind::Redundant)
+        .expect("a copy");
+    let raw = mocap_codec::stream::packet::parse(&copy.bytes, 1 << 20).expect("parse");
+    let mut body = raw.body.to_vec();
+    body[0] = 1;
+    let forged = mocap_codec::stream::packet::write(PacketKind::Redundant, 0, raw.seq, &body);
+    let mut dec = StreamDecoder::new(Some(db())).expect("decoder");
+    dec.push_packet(&packets[0].bytes).expect("header");
+    assert!(dec.push_packet(&forged).is_err());
+    assert!(dec.push_packet(&packets[1].bytes).is_ok());
+    // Refused settings.
+    let bad = StreamEncoder::with_options(
+        Some(db()),
+        s.clone(),
+        &c.skeleton,
+        StreamInfo::of(&c.motion),
+        with(1),
+        &mocap_codec::stream::default_stream_models().expect("models"),
+    );
+    assert!(bad.is_err());
+}

@@ -80,11 +80,14 @@ impl ClipInfo {
     }
 }
 
-/// Whether `settings` blend intra seams (see [`Settings::intra_blend`]).
+/// Whether `settings` blend intra seams (see [`Settings::intra_blend`]):
+/// only where the blend leaves a run's last two frames alone, which the
+/// next blend continues, so that a loss stops at the next packet.
 fn intra_blend(settings: &Settings) -> bool {
     settings.intra_blend
         && settings.intra_period > 0
         && settings.seam_blend > 0
+        && settings.seam_blend + 2 <= settings.segments.s_m
         && settings.residual == ResidualMode::Bounded
 }
 

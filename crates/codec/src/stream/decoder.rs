@@ -21,9 +21,11 @@ use crate::Limits;
 
 use super::encoder::joint_groups;
 use super::loss::{conceal_group, emit, mark_lost_through, max_gap_periods};
-use super::models::{default_stream_models, StreamModels};
+use super::models::{default_stream_models, legacy_stream_models, StreamModels};
 use super::packet::{self, PacketKind, SegmentBody};
-use super::segment::{account_losses, commit_segment, decode_segment, validate_segment};
+use super::segment::{
+    account_losses, commit_segment, decode_segment, recover_segment, validate_segment,
+};
 
 /// How a joint's value on a frame was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -38,6 +40,9 @@ pub enum JointStatus {
     /// Decoded, but predicted from concealed frames (only when
     /// `intra_period != 1`): approximate until the next intra segment.
     Drifted,
+    /// Its packet was lost and replaced by its redundant copy (see
+    /// `StreamConfig::redundancy`): within the copy's coarser bound.
+    Recovered,
 }
 
 /// One decoded frame.
@@ -93,6 +98,14 @@ pub enum Event {
     },
     /// A packet of another stream id was ignored.
     OtherStream(u32),
+    /// A lost period of a joint group was decoded from its redundant copy
+    /// instead of concealed.
+    Recovered {
+        /// Frames recovered.
+        frames: Range<usize>,
+        /// Joints recovered (skeleton indices).
+        joints: Range<usize>,
+    },
 }
 
 /// What the decoder did with a packet.
@@ -105,6 +118,8 @@ pub enum Accepted {
     Segment,
     /// The end packet.
     End,
+    /// A redundant copy, used in place of its lost segment packet.
+    Redundant,
     /// Ignored (see the events).
     Ignored,
 }
@@ -169,6 +184,8 @@ pub(super) struct Active<'d> {
     pub(super) short_frames: usize,
     pub(super) stats: Vec<JointStats>,
     pub(super) sc: SegScratch,
+    /// The constants of redundant copies, built for the first one's factor.
+    pub(super) coarse: Option<(u32, ClipParams<'d>)>,
 }
 
 /// Decodes a stream packet by packet and hands out frames in order as soon as
@@ -407,6 +424,7 @@ impl<'d> StreamDecoder<'d> {
             PacketKind::Header => self.on_header(raw.body, raw.seq),
             PacketKind::Segment => self.on_segment(raw.body),
             PacketKind::End => self.on_end(raw.body),
+            PacketKind::Redundant => self.on_redundant(raw.body),
         };
         if let Err(e) = &r {
             self.events.push_back(Event::Rejected(e.to_string()));
@@ -482,12 +500,17 @@ impl<'d> StreamDecoder<'d> {
             return Err(Error::Mismatch("stream header changed mid-stream".into()));
         }
         let (container_bytes, models_fp, per_packet) = super::read_header_body(body)?;
-        if models_fp != self.models_fp {
-            return Err(Error::Mismatch(format!(
-                "stream coded with stream models {models_fp:016x}, decoder has {:016x}",
-                self.models_fp
-            )));
-        }
+        // Streams of earlier default models decode with those.
+        let legacy = if models_fp == self.models_fp {
+            None
+        } else {
+            Some(legacy_stream_models(models_fp).ok_or_else(|| {
+                Error::Mismatch(format!(
+                    "stream coded with stream models {models_fp:016x}, decoder has {:016x}",
+                    self.models_fp
+                ))
+            })?)
+        };
         let parsed = container::read(container_bytes, self.skeleton.as_ref(), &self.limits)?;
         let h = parsed.header;
         if h.segmentation != crate::Segmentation::Fixed || h.frames != 0 {
@@ -502,7 +525,8 @@ impl<'d> StreamDecoder<'d> {
         let db = resolve_database(h.database, self.db)?;
         let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
-        let symbols = register_static(&mut layout, &self.models, db, &clip.db_map)?;
+        let models = legacy.as_ref().unwrap_or(&self.models);
+        let symbols = register_static(&mut layout, models, db, &clip.db_map)?;
         let cache = self
             .cache
             .filter(|c| db.is_some_and(|d| c.serves(d)) && c.len() == h.s_m);
@@ -532,6 +556,7 @@ impl<'d> StreamDecoder<'d> {
             short_frames: 0,
             stats: vec![JointStats::default(); n],
             sc: SegScratch::default(),
+            coarse: None,
         });
         Ok(Accepted::Header)
     }
@@ -565,6 +590,33 @@ impl<'d> StreamDecoder<'d> {
         Ok(Accepted::End)
     }
 
+    fn on_redundant(&mut self, body: &[u8]) -> Result<Accepted> {
+        let Some(a) = self.st.as_mut() else {
+            self.events.push_back(Event::NoHeader);
+            return Ok(Accepted::Ignored);
+        };
+        let mut r = crate::bytes::ByteReader::new(body);
+        let factor = r.bounded("redundancy factor", u64::from(super::MAX_REDUNDANCY))? as u32;
+        if factor < 2 {
+            return Err(Error::malformed("redundancy factor below 2"));
+        }
+        let rest = body.get(r.pos()..).unwrap_or(&[]);
+        let b = SegmentBody::parse(rest, self.limits.max_frames, a.skeleton.joints.len())?;
+        let used = recover_segment(
+            a,
+            &b,
+            factor,
+            &self.limits,
+            &mut self.events,
+            &mut self.ready,
+        )?;
+        Ok(if used {
+            Accepted::Redundant
+        } else {
+            Accepted::Ignored
+        })
+    }
+
     fn on_segment(&mut self, body: &[u8]) -> Result<Accepted> {
         let Some(a) = self.st.as_mut() else {
             self.events.push_back(Event::NoHeader);
@@ -574,7 +626,7 @@ impl<'d> StreamDecoder<'d> {
         let Some((p, g)) = validate_segment(a, &b, &mut self.events)? else {
             return Ok(Accepted::Ignored);
         };
-        let decoded = decode_segment(a, &b, p, g, &self.limits)?;
+        let decoded = decode_segment(a, &b, p, g, &self.limits, None)?;
         // The packet is good: now account for what was lost before it, then
         // commit it.
         account_losses(a, p, g, &self.limits, &mut self.events, &mut self.ready)?;

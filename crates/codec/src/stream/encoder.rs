@@ -17,6 +17,7 @@ use crate::settings::{Segmentation, Settings};
 
 use super::models::{default_stream_models, Recorder, StreamModels};
 use super::packet::{self, Packet, PacketKind, SegmentBody};
+use std::ops::Range;
 
 /// How a stream is cut into packets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,6 +35,14 @@ pub struct StreamConfig {
     /// the skeleton from a file it has or from the next header that embeds
     /// it. Ignored when the settings do not embed the skeleton at all.
     pub skeleton_interval: usize,
+    /// Send each segment packet a second time, coded intra at this many
+    /// times the stream's `t_L` (0: not at all), one period later: a
+    /// receiver that lost the packet decodes its frames from the copy
+    /// (within the coarser bound, `JointStatus::Recovered`) instead of
+    /// concealing them. Costs bandwidth (measured in `docs/streaming.md`).
+    /// A [`JitterBuffer`](super::JitterBuffer) told the packets per period
+    /// should count the copies too.
+    pub redundancy: u32,
 }
 
 impl Default for StreamConfig {
@@ -43,6 +52,7 @@ impl Default for StreamConfig {
             joints_per_packet: 0,
             header_interval: 32,
             skeleton_interval: 8,
+            redundancy: 0,
         }
     }
 }
@@ -100,6 +110,13 @@ pub struct StreamEncoder<'d> {
     recorder: Option<Recorder>,
     payload_bytes: usize,
     finished: bool,
+    /// The constants of the redundant copies (see
+    /// [`StreamConfig::redundancy`]) and their scratch.
+    coarse: Option<ClipParams<'d>>,
+    coarse_scratch: Scratch,
+    /// Bodies of the last period's redundant copies, sent with the next
+    /// period (frames and joints they cover).
+    redundant: Vec<(Vec<u8>, Range<usize>, Range<usize>)>,
 }
 
 impl<'d> StreamEncoder<'d> {
@@ -176,6 +193,21 @@ impl<'d> StreamEncoder<'d> {
         };
         let mut layout = MixedLayout::new();
         let symbols = register_static(&mut layout, models, db, &clip.db_map)?;
+        if config.redundancy == 1 || config.redundancy > super::MAX_REDUNDANCY {
+            return Err(Error::InvalidSettings(format!(
+                "redundancy = {} must be 0 (none) or 2..={}",
+                config.redundancy,
+                super::MAX_REDUNDANCY
+            )));
+        }
+        let coarse = match config.redundancy {
+            0 => None,
+            k => Some(ClipParams::new(
+                &super::redundant_header(&header, k),
+                skeleton,
+                db,
+            )?),
+        };
         Ok(StreamEncoder {
             db,
             cache: None,
@@ -200,6 +232,9 @@ impl<'d> StreamEncoder<'d> {
             recorder: None,
             payload_bytes: 0,
             finished: false,
+            coarse,
+            coarse_scratch: Scratch::default(),
+            redundant: Vec::new(),
         })
     }
 
@@ -355,6 +390,7 @@ impl<'d> StreamEncoder<'d> {
         if self.open > 0 {
             self.close_period()?;
         }
+        self.send_redundant();
         if self.seq == 0 {
             let h = self.header_packet();
             self.out.push(h);
@@ -367,7 +403,94 @@ impl<'d> StreamEncoder<'d> {
         Ok(std::mem::take(&mut self.out))
     }
 
+    /// Sends the redundant copies of the last period.
+    fn send_redundant(&mut self) {
+        for (body, frames, joints) in std::mem::take(&mut self.redundant) {
+            let p = self.packet(PacketKind::Redundant, body, frames, joints);
+            self.out.push(p);
+        }
+    }
+
+    /// Codes the redundant copies of the open period's `len` frames of
+    /// every joint group (before the period is coded: coding consumes the
+    /// input frames).
+    fn code_redundant(
+        &mut self,
+        groups: &[Range<usize>],
+        len: usize,
+        first: usize,
+        period: usize,
+    ) -> Result<()> {
+        let Some(clip) = self.coarse.as_ref() else {
+            return Ok(());
+        };
+        let coder = SegmentEncoder {
+            clip,
+            cache: None,
+            symbols: &self.symbols,
+        };
+        let sc = &mut self.coarse_scratch;
+        let intra = clip.is_intra(period);
+        for g in groups {
+            let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+            for j in g.clone() {
+                let (Some(jp), Some(je)) = (clip.joints.get(j), self.joints.get(j)) else {
+                    return Err(Error::internal("joint group beyond the skeleton"));
+                };
+                sink.joint = j;
+                // A report nobody reads: the copies are not the stream.
+                let mut rep = JointReport::new(&jp.name, jp.group, jp.threshold);
+                if jp.rot.is_some() {
+                    sc.last_step = None;
+                    let filt = FilterInput {
+                        prev: None,
+                        seam: false,
+                        orig_prev: DQuat::IDENTITY,
+                        blend_from: None,
+                    };
+                    let seg = &je.rot_in[..len.min(je.rot_in.len())];
+                    // Predicted from the stream's own decoded frames.
+                    let prev = if intra {
+                        (DQuat::IDENTITY, DQuat::IDENTITY)
+                    } else {
+                        last_two(&je.rot_out, DQuat::IDENTITY)
+                    };
+                    coder.rotation(j, seg, prev, 0, &filt, &mut sink, sc, &mut rep)?;
+                }
+                if jp.translation {
+                    sc.last_tstep = None;
+                    let seg = &je.trans_in[..len.min(je.trans_in.len())];
+                    let prev = if intra {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    } else {
+                        last_two(&je.trans_out, DVec3::ZERO)
+                    };
+                    coder.translation(seg, prev, &mut sink, sc)?;
+                }
+            }
+            let mut payload = Vec::new();
+            sink.enc.finish_bare_into(&mut payload)?;
+            let mut w = crate::bytes::ByteWriter::default();
+            w.varint(u64::from(self.config.redundancy));
+            let mut body = w.buf;
+            SegmentBody {
+                first_frame: first,
+                frames: len,
+                first_joint: g.start,
+                joints: g.len(),
+                payload: &payload,
+            }
+            .write(&mut body);
+            self.redundant.push((body, first..first + len, g.clone()));
+        }
+        Ok(())
+    }
+
     fn close_period(&mut self) -> Result<()> {
+        // The previous period's copies go first: a receiver that lost one of
+        // its packets has the copy before this period's packet of the group
+        // makes it conceal.
+        self.send_redundant();
         let period = (self.frames - self.open) / self.settings.segments.s_m;
         let due = self.seq == 0
             || (self.config.header_interval > 0 && period % self.config.header_interval == 0);
@@ -378,6 +501,10 @@ impl<'d> StreamEncoder<'d> {
         let len = self.open;
         let first = self.frames - self.open;
         let groups = std::mem::take(&mut self.groups);
+        if let Err(e) = self.code_redundant(&groups, len, first, period) {
+            self.groups = groups;
+            return Err(e);
+        }
         // The first error in joint order, as coding joint by joint gives.
         let mut logs = Vec::with_capacity(self.joints.len());
         for l in self.encode_joints(&groups, len, period) {

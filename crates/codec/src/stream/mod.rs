@@ -70,11 +70,31 @@ mod segment;
 pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
 pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};
 pub use jitter::{JitterBuffer, JitterConfig, JitterStats, Pushed, Released};
-pub use models::{default_stream_models, train_stream_models, StreamModels};
+pub use models::{default_stream_models, legacy_stream_models, train_stream_models, StreamModels};
 pub use packet::{Packet, PacketKind, PacketReader};
 
 use crate::bytes::{ByteReader, ByteWriter};
 use crate::error::{Error, Result};
+
+/// Largest [`StreamConfig::redundancy`] factor.
+pub const MAX_REDUNDANCY: u32 = 1000;
+
+/// The header whose clip constants code the redundant copies of a stream
+/// with header `h` at `factor` times its `t_L`: each copy predicted from
+/// the stream's decoded frames before it (what a receiver that lost only
+/// that packet has), unblended.
+pub(crate) fn redundant_header(
+    h: &crate::container::Header,
+    factor: u32,
+) -> crate::container::Header {
+    crate::container::Header {
+        t_l: h.t_l * f64::from(factor),
+        intra_period: 0,
+        seam_blend: 0,
+        intra_blend: false,
+        ..h.clone()
+    }
+}
 
 /// Largest container header a header packet may carry (the skeleton is
 /// bounded separately by the decoder's limits).

@@ -148,6 +148,23 @@ pub fn default_stream_models() -> Result<StreamModels> {
     StreamModels::from_bytes(DEFAULT_STREAM_MODELS_BYTES)
 }
 
+/// Earlier default stream models, by fingerprint, so streams written with
+/// them still decode: those of the codec before intra seams were blended.
+const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[(
+    0x31ba_5f8e_79dd_208b,
+    include_bytes!("../../assets/stream-models-31ba5f8e79dd208b.mcsm"),
+)];
+
+/// The earlier default stream models with fingerprint `fingerprint`, if
+/// there were such (see [`default_stream_models`] for today's).
+pub fn legacy_stream_models(fingerprint: u64) -> Option<StreamModels> {
+    LEGACY_STREAM_MODELS
+        .iter()
+        .find(|(fp, _)| *fp == fingerprint)
+        .and_then(|(_, bytes)| StreamModels::from_bytes(bytes).ok())
+        .filter(|m| m.fingerprint() == fingerprint)
+}
+
 /// Symbol statistics gathered while encoding, to train [`StreamModels`].
 ///
 /// Keys are the ids of the packet layout (`register_static` of the core symbols):
@@ -265,4 +282,21 @@ pub fn train_stream_models(
         }
     }
     all.build()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn earlier_models_are_found_by_fingerprint() {
+        let now = default_stream_models().expect("default models");
+        for &(fp, _) in LEGACY_STREAM_MODELS {
+            let m = legacy_stream_models(fp).expect("embedded legacy models parse");
+            assert_eq!(m.fingerprint(), fp);
+            assert_ne!(fp, now.fingerprint(), "today's models are not legacy");
+        }
+        assert!(legacy_stream_models(now.fingerprint()).is_none());
+        assert!(legacy_stream_models(0).is_none());
+    }
 }

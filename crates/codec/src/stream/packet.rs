@@ -20,6 +20,12 @@
 //!   of those joints' segments (rotation, then translation, joint by joint),
 //!   coded with the stream models alone.
 //! * `2` end: total frame count varint.
+//! * `3` redundant segment (only with `StreamConfig::redundancy`): factor
+//!   varint (the copy's `t_L` is that many times the stream's) | a segment
+//!   body as above, for the period and group of a segment packet already
+//!   sent, coded intra with the coarser bound. Sent after the period's
+//!   segment packets, before the next period's; a decoder uses it only
+//!   where that segment packet was lost.
 //!
 //! A segment packet's frames are one *period* `p` (`first frame = p * S_M`);
 //! its joints are one *group*: the skeleton's joints that have channels, in
@@ -42,6 +48,8 @@ pub enum PacketKind {
     Segment,
     /// End of stream with the total frame count.
     End,
+    /// A coarser copy of a segment packet, to replace it where it is lost.
+    Redundant,
 }
 
 impl PacketKind {
@@ -50,6 +58,7 @@ impl PacketKind {
             PacketKind::Header => 0,
             PacketKind::Segment => 1,
             PacketKind::End => 2,
+            PacketKind::Redundant => 3,
         }
     }
 }
@@ -112,6 +121,7 @@ pub fn parse(bytes: &[u8], max_bytes: usize) -> Result<RawPacket<'_>> {
         0 => PacketKind::Header,
         1 => PacketKind::Segment,
         2 => PacketKind::End,
+        3 => PacketKind::Redundant,
         k => return Err(Error::Unsupported(format!("packet kind {k}"))),
     };
     let stream_id = r.bounded("stream id", u64::from(u32::MAX))? as u32;

@@ -9,6 +9,7 @@ use mocap_entropy::MixedDecoder;
 
 use crate::core::decode::{BlendFrom, SegmentDecoder};
 use crate::core::last_two;
+use crate::core::params::ClipParams;
 use crate::core::report::JointStats;
 use crate::error::{Error, Result};
 use crate::Limits;
@@ -111,16 +112,19 @@ pub(super) struct DecodedSegment {
 /// that fails (damaged payload with a valid CRC, forged fields) must leave
 /// the decoder as it was. The prediction state is what it will be once the
 /// periods before this one are final: a lost previous period is held.
+/// `coarse`: the constants of a redundant copy instead of the stream's.
 pub(super) fn decode_segment(
     a: &mut Active<'_>,
     b: &SegmentBody<'_>,
     p: usize,
     g: usize,
     limits: &Limits,
+    coarse: Option<&ClipParams<'_>>,
 ) -> Result<DecodedSegment> {
     let s_m = a.header.s_m;
     let range = b.first_joint..b.first_joint + b.joints;
-    let intra = a.clip.is_intra(p);
+    let clip = coarse.unwrap_or(&a.clip);
+    let intra = clip.is_intra(p);
     let prev_final = p == 0
         || p - 1 < a.base
         || p.checked_sub(1 + a.base)
@@ -134,7 +138,9 @@ pub(super) fn decode_segment(
     let late_start = !a.started && a.late_join;
     let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &limits.packet_entropy(s_m))?;
     let seg = SegmentDecoder {
-        clip: &a.clip,
+        clip,
+        // Primitives stretched for the stream's constants serve the copies
+        // too (they depend on the database and `S_M` alone).
         cache: a.cache,
         symbols: &a.symbols,
     };
@@ -225,7 +231,9 @@ pub(super) fn account_losses(
         if a.late_join {
             a.base = p;
             a.next = (p, 0);
-            if !intra {
+            // Nothing before this period is known: neither predictions nor
+            // blended seams may continue it.
+            if !intra || a.clip.intra_blend {
                 a.tainted.iter_mut().for_each(|t| *t = true);
             }
         }
@@ -332,10 +340,17 @@ pub(super) fn commit_segment(
             JointStatus::Drifted
         };
         pb.status[j] = status;
-        // A blended intra seam's first frames left unblended are concealed.
+        // A blended intra seam's first frames left unblended are concealed;
+        // where they reach the period's last two frames (a blend as long as
+        // the period), what continues from them is not exact either.
         pb.head[j] = match unblended.get(k).copied().unwrap_or(0) {
             0 => (0, JointStatus::Decoded),
-            n => (n, JointStatus::Concealed),
+            n => {
+                if n + 2 > rot[k].len() {
+                    a.tainted[j] = true;
+                }
+                (n, JointStatus::Concealed)
+            }
         };
         let r = std::mem::take(&mut rot[k]);
         let t = std::mem::take(&mut trans[k]);
@@ -357,4 +372,116 @@ pub(super) fn commit_segment(
         (p + 1, 0)
     };
     Ok(())
+}
+
+/// Decodes a redundant copy (factor `factor`, see
+/// `StreamConfig::redundancy`) into its period and group where that slot's
+/// segment packet was lost; returns whether it was used. A copy of a slot
+/// decoded, concealed or already released is ignored.
+pub(super) fn recover_segment(
+    a: &mut Active<'_>,
+    b: &SegmentBody<'_>,
+    factor: u32,
+    limits: &Limits,
+    events: &mut VecDeque<Event>,
+    ready: &mut VecDeque<PeriodBuf>,
+) -> Result<bool> {
+    let mut ignored = VecDeque::new();
+    let (p, g) = match validate_segment(a, b, &mut ignored)? {
+        Some(pg) => pg,
+        None => {
+            // Before the next expected slot: only a slot still lost.
+            let s_m = a.header.s_m;
+            let p = b.first_frame / s_m;
+            let range = b.first_joint..b.first_joint + b.joints;
+            let g = a
+                .groups
+                .iter()
+                .position(|r| *r == range)
+                .unwrap_or(usize::MAX);
+            let lost = p
+                .checked_sub(a.base)
+                .and_then(|i| a.pending.get(i))
+                .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
+            if !lost {
+                return Ok(false);
+            }
+            (p, g)
+        }
+    };
+    // The copy is predicted from the frames before it: usable only where
+    // they are the encoder's (the previous period of the group decoded
+    // exactly, not concealed, recovered or drifted).
+    let exact_before = p == 0
+        || p - 1 < a.base
+        || p.checked_sub(1 + a.base)
+            .and_then(|i| a.pending.get(i))
+            .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Decoded));
+    let range = b.first_joint..b.first_joint + b.joints;
+    let late_start = !a.started && a.late_join;
+    if !exact_before || late_start || range.clone().any(|j| a.tainted.get(j) != Some(&false)) {
+        return Ok(false);
+    }
+    if a.coarse.as_ref().map(|(k, _)| *k) != Some(factor) {
+        let h = super::redundant_header(&a.header, factor);
+        a.coarse = Some((factor, ClipParams::new(&h, &a.skeleton, a.clip.db)?));
+    }
+    let coarse = a.coarse.take();
+    let decoded = decode_segment(a, b, p, g, limits, coarse.as_ref().map(|(_, c)| c));
+    a.coarse = coarse;
+    let decoded = decoded?;
+    if (p, g) >= a.next {
+        // Its segment packet, and everything before it, never came.
+        account_losses(a, p, g, limits, events, ready)?;
+        mark_lost_through(a, (p, g), events)?;
+    }
+    let s_m = a.header.s_m;
+    ensure_period(a, p)?;
+    let idx = p - a.base;
+    let pb = a
+        .pending
+        .get_mut(idx)
+        .ok_or_else(|| Error::malformed("period buffer"))?;
+    if pb.groups.get(g) != Some(&GroupState::Lost) {
+        return Ok(false);
+    }
+    if pb.frames.is_some_and(|f| f != b.frames) {
+        return Err(Error::malformed_at(
+            "packets of one period disagree on its frames",
+            format!("a redundant copy of {} frames in period {p}", b.frames),
+        ));
+    }
+    pb.frames = Some(b.frames);
+    let DecodedSegment { rot, trans, .. } = decoded;
+    for ((j, r), t) in range.clone().zip(rot).zip(trans) {
+        let coded = a
+            .clip
+            .joints
+            .get(j)
+            .is_some_and(|jp| jp.rot.is_some() || jp.translation);
+        if !coded {
+            continue; // no channels: nothing was lost
+        }
+        pb.status[j] = JointStatus::Recovered;
+        pb.head[j] = (0, JointStatus::Recovered);
+        keep_history(&mut a.last_rot[j], &r);
+        keep_history(&mut a.last_trans[j], &t);
+        pb.rot[j] = r;
+        pb.trans[j] = t;
+        // Not the encoder's frames: what is predicted or blended from
+        // them is not exact either.
+        a.tainted[j] = true;
+    }
+    pb.groups[g] = GroupState::Concealed;
+    a.newest = a.newest.max(p);
+    if b.frames < s_m {
+        a.short_period = Some(p);
+        a.short_frames = b.frames;
+    }
+    events.push_back(Event::Recovered {
+        frames: b.first_frame..b.first_frame + b.frames,
+        joints: range,
+    });
+    emit(a, ready, false);
+    Ok(true)
 }
