@@ -472,15 +472,7 @@ impl<'d> StreamEncoder<'d> {
             sink.enc.finish_bare_into(&mut payload)?;
             let mut w = crate::bytes::ByteWriter::default();
             w.varint(u64::from(self.config.redundancy));
-            let mut body = w.buf;
-            SegmentBody {
-                first_frame: first,
-                frames: len,
-                first_joint: g.start,
-                joints: g.len(),
-                payload: &payload,
-            }
-            .write(&mut body);
+            let body = segment_body(w.buf, first, len, g, &payload);
             self.redundant.push((body, first..first + len, g.clone()));
         }
         Ok(())
@@ -529,15 +521,7 @@ impl<'d> StreamEncoder<'d> {
             let mut payload = Vec::new();
             sink.enc.finish_bare_into(&mut payload)?;
             self.payload_bytes += payload.len();
-            let mut body = Vec::with_capacity(payload.len() + 8);
-            SegmentBody {
-                first_frame: first,
-                frames: len,
-                first_joint: g.start,
-                joints: g.len(),
-                payload: &payload,
-            }
-            .write(&mut body);
+            let body = segment_body(Vec::new(), first, len, g, &payload);
             let p = self.packet(PacketKind::Segment, body, first..first + len, g.clone());
             self.out.push(p);
         }
@@ -589,6 +573,27 @@ impl<'d> StreamEncoder<'d> {
             .map(|(j, je)| work(j, je, sc))
             .collect()
     }
+}
+
+/// `prefix` followed by the segment body of `len` frames from `first` of
+/// joint group `g`.
+fn segment_body(
+    mut prefix: Vec<u8>,
+    first: usize,
+    len: usize,
+    g: &Range<usize>,
+    payload: &[u8],
+) -> Vec<u8> {
+    prefix.reserve(payload.len() + 8);
+    SegmentBody {
+        first_frame: first,
+        frames: len,
+        first_joint: g.start,
+        joints: g.len(),
+        payload,
+    }
+    .write(&mut prefix);
+    prefix
 }
 
 /// Codes joint `j`'s open period (rotation and translation) into `sink`,
