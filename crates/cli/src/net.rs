@@ -19,8 +19,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mocap_codec::stream::{
-    default_stream_models, joint_groups, Accepted, JitterBuffer, JitterConfig, Packet, PacketKind,
-    StreamConfig, StreamDecoder, StreamEncoder, StreamInfo,
+    default_stream_models, joint_groups, Accepted, JitterBuffer, JitterConfig, JointStatus, Packet,
+    PacketKind, StreamConfig, StreamDecoder, StreamEncoder, StreamInfo,
 };
 use mocap_codec::{Limits, Settings};
 use mocap_io::clip;
@@ -431,6 +431,9 @@ struct Counts {
     frames: u64,
     exact: u64,
     concealed: u64,
+    /// Frames not exact, some joint from a redundant copy and none
+    /// concealed.
+    recovered: u64,
 }
 
 fn ms(x: Option<f64>) -> String {
@@ -512,6 +515,7 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
         status: Vec::new(),
     };
     let mut groups_known = false;
+    let mut copies_seen = false;
     let mut heard = false;
     // Why the decoder first refused a packet: the reason a stream does not
     // decode (no skeleton, another database) when nothing else is said.
@@ -545,8 +549,16 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
                 all.add(lat);
                 second.add(lat);
             }
+            // A stream with redundant copies sends twice the packets per
+            // period: the reorder window counts them once the first copy is
+            // seen.
+            if p.kind == PacketKind::Redundant && !copies_seen {
+                jitter.set_packets_per_period(2 * dec.joint_groups().len());
+                copies_seen = true;
+            }
             if let (false, Some(h)) = (groups_known, dec.header()) {
-                jitter.set_packets_per_period(dec.joint_groups().len());
+                let per = dec.joint_groups().len();
+                jitter.set_packets_per_period(if copies_seen { 2 * per } else { per });
                 if a.hold_ms.is_none() && h.fps > 0.0 {
                     let period = h.s_m as f64 / h.fps;
                     let secs = (a.jitter_window as f64 * period).clamp(0.001, 10.0);
@@ -562,6 +574,12 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
             c.frames += 1;
             if frame.is_exact() {
                 c.exact += 1;
+            } else if frame
+                .status
+                .iter()
+                .all(|s| matches!(s, JointStatus::Decoded | JointStatus::Recovered))
+            {
+                c.recovered += 1;
             } else {
                 c.concealed += 1;
             }
@@ -691,8 +709,13 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
         counts.garbage,
         s.other_stream
     );
+    let recovered = if counts.recovered > 0 {
+        format!(", {} from redundant copies", counts.recovered)
+    } else {
+        String::new()
+    };
     println!(
-        "frames:    {} ({} exact, {} concealed)",
+        "frames:    {} ({} exact, {} concealed{recovered})",
         counts.frames, counts.exact, counts.concealed
     );
     println!(
