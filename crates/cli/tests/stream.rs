@@ -652,3 +652,61 @@ fn shared_clip_stream_with_loss() {
     let bench = run(&["stream-bench", "--streams", "2"]);
     assert!(bench.contains("400 frames (400 exact)"), "{bench}");
 }
+
+/// `--redundancy K` sends copies that `decode` uses for lost packets.
+#[test]
+fn redundant_copies_are_used_for_lost_packets() {
+    let s = Scratch::new("stream-copies");
+    let clip = synthetic_clip(&s, 120);
+    let mcs = s.path("c.mcs");
+    encode(
+        &clip,
+        &mcs,
+        &[
+            "--stream",
+            "--sm",
+            "8",
+            "--joints-per-packet",
+            "2",
+            "--redundancy",
+            "5",
+        ],
+    );
+    let ins = ok(&["inspect", &mcs]);
+    assert!(ins.contains("45 redundant"), "{ins}");
+    let lossy = s.path("lossy.mcs");
+    let sim = ok(&[
+        "simulate-loss",
+        &mcs,
+        "-o",
+        &lossy,
+        "--loss",
+        "0.2",
+        "--seed",
+        "3",
+    ]);
+    assert!(
+        sim.contains("of 90 segment packets and redundant copies"),
+        "{sim}"
+    );
+    let out = s.path("d.amc");
+    let dec = ok(&["decode", &lossy, "-o", &out]);
+    assert!(dec.contains("recovered from redundant copies"), "{dec}");
+    assert_eq!(read_decoded(&out, 30.0).frame_count(), 120);
+    // K = 1 is refused.
+    let bad = s.path("bad.mcs");
+    let err = fails(&[
+        "encode",
+        &clip.0,
+        "--asf",
+        &clip.1,
+        "--fps",
+        "30",
+        "-o",
+        &bad,
+        "--stream",
+        "--redundancy",
+        "1",
+    ]);
+    assert!(err.contains("redundancy"), "{err}");
+}
