@@ -549,16 +549,15 @@ pub(crate) fn run_receive(a: &ReceiveArgs) -> Result<()> {
                 all.add(lat);
                 second.add(lat);
             }
-            // A stream with redundant copies sends twice the packets per
-            // period: the reorder window counts them once the first copy is
-            // seen.
+            // A stream with redundant copies sends one more packet per
+            // period: the reorder window counts it once the first is seen.
             if p.kind == PacketKind::Redundant && !copies_seen {
-                jitter.set_packets_per_period(2 * dec.joint_groups().len());
+                jitter.set_packets_per_period(dec.joint_groups().len() + 1);
                 copies_seen = true;
             }
             if let (false, Some(h)) = (groups_known, dec.header()) {
-                let per = dec.joint_groups().len();
-                jitter.set_packets_per_period(if copies_seen { 2 * per } else { per });
+                let per = dec.joint_groups().len() + usize::from(copies_seen);
+                jitter.set_packets_per_period(per);
                 if a.hold_ms.is_none() && h.fps > 0.0 {
                     let period = h.s_m as f64 / h.fps;
                     let secs = (a.jitter_window as f64 * period).clamp(0.001, 10.0);

@@ -673,7 +673,8 @@ fn redundant_copies_are_used_for_lost_packets() {
         ],
     );
     let ins = ok(&["inspect", &mcs]);
-    assert!(ins.contains("45 redundant"), "{ins}");
+    // One copy packet per period, every group's copy in it.
+    assert!(ins.contains("15 redundant"), "{ins}");
     let lossy = s.path("lossy.mcs");
     let sim = ok(&[
         "simulate-loss",
@@ -686,7 +687,7 @@ fn redundant_copies_are_used_for_lost_packets() {
         "3",
     ]);
     assert!(
-        sim.contains("of 90 segment packets and redundant copies"),
+        sim.contains("of 60 segment packets and redundant copies"),
         "{sim}"
     );
     let out = s.path("d.amc");

@@ -600,16 +600,30 @@ impl<'d> StreamDecoder<'d> {
         if factor < 2 {
             return Err(Error::malformed("redundancy factor below 2"));
         }
-        let rest = body.get(r.pos()..).unwrap_or(&[]);
-        let b = SegmentBody::parse(rest, self.limits.max_frames, a.skeleton.joints.len())?;
-        let used = recover_segment(
-            a,
-            &b,
-            factor,
-            &self.limits,
-            &mut self.events,
-            &mut self.ready,
-        )?;
+        let n = a.groups.len();
+        let count = r.bounded("redundant copies", n as u64)? as usize;
+        // Parsed whole before any copy is used, so a damaged packet changes
+        // nothing (a copy whose payload does not decode stops there).
+        let mut copies = Vec::with_capacity(count);
+        for _ in 0..count {
+            let body = r.bytes("redundant copy", self.limits.max_packet_bytes as u64)?;
+            let b = SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?;
+            copies.push(b);
+        }
+        if r.remaining() != 0 {
+            return Err(Error::malformed("bytes after the redundant copies"));
+        }
+        let mut used = false;
+        for b in &copies {
+            used |= recover_segment(
+                a,
+                b,
+                factor,
+                &self.limits,
+                &mut self.events,
+                &mut self.ready,
+            )?;
+        }
         Ok(if used {
             Accepted::Redundant
         } else {

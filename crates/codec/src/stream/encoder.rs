@@ -35,13 +35,14 @@ pub struct StreamConfig {
     /// the skeleton from a file it has or from the next header that embeds
     /// it. Ignored when the settings do not embed the skeleton at all.
     pub skeleton_interval: usize,
-    /// Send each segment packet a second time, coded intra at this many
-    /// times the stream's `t_L` (0: not at all), one period later: a
+    /// Send each segment packet a second time, coded at this many times the
+    /// stream's `t_L` (0: not at all; else 2 to 1000), one period later: a
     /// receiver that lost the packet decodes its frames from the copy
     /// (within the coarser bound, `JointStatus::Recovered`) instead of
     /// concealing them. Costs bandwidth (measured in `docs/streaming.md`).
-    /// A [`JitterBuffer`](super::JitterBuffer) told the packets per period
-    /// should count the copies too.
+    /// The copies of a period travel in one packet: a
+    /// [`JitterBuffer`](super::JitterBuffer) told the packets per period
+    /// should count it too.
     pub redundancy: u32,
 }
 
@@ -114,8 +115,8 @@ pub struct StreamEncoder<'d> {
     /// [`StreamConfig::redundancy`]) and their scratch.
     coarse: Option<ClipParams<'d>>,
     coarse_scratch: Scratch,
-    /// Bodies of the last period's redundant copies, sent with the next
-    /// period (frames and joints they cover).
+    /// Segment bodies of the last period's redundant copies, per group,
+    /// sent with the next period (frames and joints they cover).
     redundant: Vec<(Vec<u8>, Range<usize>, Range<usize>)>,
 }
 
@@ -404,11 +405,23 @@ impl<'d> StreamEncoder<'d> {
     }
 
     /// Sends the redundant copies of the last period.
+    /// Sends the redundant copies of the last period, every group's in one
+    /// packet (a copy packet per group would cost as much framing again).
     fn send_redundant(&mut self) {
-        for (body, frames, joints) in std::mem::take(&mut self.redundant) {
-            let p = self.packet(PacketKind::Redundant, body, frames, joints);
-            self.out.push(p);
+        let copies = std::mem::take(&mut self.redundant);
+        let (Some(first), Some(last)) = (copies.first(), copies.last()) else {
+            return;
+        };
+        let frames = first.1.clone();
+        let joints = first.2.start..last.2.end;
+        let mut w = crate::bytes::ByteWriter::default();
+        w.varint(u64::from(self.config.redundancy));
+        w.varint(copies.len() as u64);
+        for (body, _, _) in &copies {
+            w.bytes(body);
         }
+        let p = self.packet(PacketKind::Redundant, w.buf, frames, joints);
+        self.out.push(p);
     }
 
     /// Codes the redundant copies of the open period's `len` frames of
@@ -470,9 +483,7 @@ impl<'d> StreamEncoder<'d> {
             }
             let mut payload = Vec::new();
             sink.enc.finish_bare_into(&mut payload)?;
-            let mut w = crate::bytes::ByteWriter::default();
-            w.varint(u64::from(self.config.redundancy));
-            let body = segment_body(w.buf, first, len, g, &payload);
+            let body = segment_body(Vec::new(), first, len, g, &payload);
             self.redundant.push((body, first..first + len, g.clone()));
         }
         Ok(())

@@ -20,12 +20,13 @@
 //!   of those joints' segments (rotation, then translation, joint by joint),
 //!   coded with the stream models alone.
 //! * `2` end: total frame count varint.
-//! * `3` redundant segment (only with `StreamConfig::redundancy`): factor
-//!   varint (the copy's `t_L` is that many times the stream's) | a segment
-//!   body as above, for the period and group of a segment packet already
-//!   sent, coded intra with the coarser bound. Sent after the period's
-//!   segment packets, before the next period's; a decoder uses it only
-//!   where that segment packet was lost.
+//! * `3` redundant copies (only with `StreamConfig::redundancy`): factor
+//!   varint (the copies' `t_L` is that many times the stream's) | copy
+//!   count varint | per copy, a length-prefixed segment body as above: the
+//!   period's segment packets, every group's, coded again with the coarser
+//!   bound, predicted from the stream's decoded frames before the period.
+//!   Sent after the period's segment packets, before the next period's; a
+//!   decoder uses a copy only where its segment packet was lost.
 //!
 //! A segment packet's frames are one *period* `p` (`first frame = p * S_M`);
 //! its joints are one *group*: the skeleton's joints that have channels, in
