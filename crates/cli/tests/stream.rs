@@ -24,6 +24,20 @@ fn encode(clip: &(String, String), out: &str, extra: &[&str]) -> String {
     ok(&args)
 }
 
+/// `mocap simulate-loss IN -o OUT --loss L --seed S`, its output.
+fn simulate(input: &str, out: &str, loss: &str, seed: &str) -> String {
+    ok(&[
+        "simulate-loss",
+        input,
+        "-o",
+        out,
+        "--loss",
+        loss,
+        "--seed",
+        seed,
+    ])
+}
+
 fn tiny() -> (String, String) {
     (amc(), asf())
 }
@@ -179,16 +193,7 @@ fn simulated_loss_is_reported_and_concealed() {
         &["--stream", "--sm", "8", "--joints-per-packet", "2"],
     );
     let lossy = s.path("lossy.mcs");
-    let sim = ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &lossy,
-        "--loss",
-        "0.2",
-        "--seed",
-        "3",
-    ]);
+    let sim = simulate(&mcs, &lossy, "0.2", "3");
     // 15 periods x 3 groups.
     let dropped = value(&sim, "dropped:");
     assert!(
@@ -206,31 +211,13 @@ fn simulated_loss_is_reported_and_concealed() {
 
     // The same seed gives the same file; another seed another pattern.
     let again = s.path("again.mcs");
-    ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &again,
-        "--loss",
-        "0.2",
-        "--seed",
-        "3",
-    ]);
+    simulate(&mcs, &again, "0.2", "3");
     assert_eq!(
         std::fs::read(&lossy).unwrap(),
         std::fs::read(&again).unwrap()
     );
     let other = s.path("other.mcs");
-    ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &other,
-        "--loss",
-        "0.2",
-        "--seed",
-        "4",
-    ]);
+    simulate(&mcs, &other, "0.2", "4");
     assert_ne!(
         std::fs::read(&lossy).unwrap(),
         std::fs::read(&other).unwrap()
@@ -256,30 +243,12 @@ fn simulated_loss_is_reported_and_concealed() {
 
     // No loss: the file is unchanged.
     let same = s.path("same.mcs");
-    ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &same,
-        "--loss",
-        "0",
-        "--seed",
-        "1",
-    ]);
+    simulate(&mcs, &same, "0", "1");
     assert_eq!(std::fs::read(&mcs).unwrap(), std::fs::read(&same).unwrap());
 
     // Every segment lost: still every frame, all concealed.
     let none = s.path("none.mcs");
-    let sim = ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &none,
-        "--loss",
-        "1",
-        "--seed",
-        "1",
-    ]);
+    let sim = simulate(&mcs, &none, "1", "1");
     assert!(sim.contains("dropped:   45 of 45"), "{sim}");
     let dec = ok(&["decode", &none, "-o", &out]);
     assert!(dec.contains("decoded 120 frames"), "{dec}");
@@ -634,16 +603,7 @@ fn shared_clip_stream_with_loss() {
     assert!(enc.contains("database:  built-in"), "{enc}");
     assert!(value(&enc, "max d lower:") <= 0.01, "{enc}");
     let lossy = s.path("l.mcs");
-    let sim = ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &lossy,
-        "--loss",
-        "0.1",
-        "--seed",
-        "5",
-    ]);
+    let sim = simulate(&mcs, &lossy, "0.1", "5");
     let dropped = value(&sim, "dropped:");
     let out = s.path("d.amc");
     let dec = ok(&["decode", &lossy, "-o", &out]);
@@ -676,16 +636,7 @@ fn redundant_copies_are_used_for_lost_packets() {
     // One copy packet per period, every group's copy in it.
     assert!(ins.contains("15 redundant"), "{ins}");
     let lossy = s.path("lossy.mcs");
-    let sim = ok(&[
-        "simulate-loss",
-        &mcs,
-        "-o",
-        &lossy,
-        "--loss",
-        "0.2",
-        "--seed",
-        "3",
-    ]);
+    let sim = simulate(&mcs, &lossy, "0.2", "3");
     assert!(
         sim.contains("of 60 segment packets and redundant copies"),
         "{sim}"
