@@ -434,6 +434,10 @@ pub(super) fn recover_segment(
         // Its segment packet, and everything before it, never came.
         account_losses(a, p, g, limits, events, ready)?;
         mark_lost_through(a, (p, g), events)?;
+        // After an outage the frames the copy continues are gone.
+        if range.clone().any(|j| a.tainted.get(j) != Some(&false)) {
+            return Ok(false);
+        }
     }
     let s_m = a.header.s_m;
     ensure_period(a, p)?;
