@@ -109,6 +109,7 @@ pub(crate) fn encoder_header(
     info: &ClipInfo,
     frames: usize,
 ) -> Header {
+    let intra_blended = intra_blend(settings);
     Header {
         t_l: settings.thresholds.t_l,
         t_u_ratio: settings.thresholds.t_u_ratio,
@@ -123,14 +124,14 @@ pub(crate) fn encoder_header(
         // blending existed. The paper's residual rule checks no bound, so
         // nothing would keep the blended frames (or the residual targets
         // moved for them) near the input.
-        seam_blend: if (settings.intra_period == 1 && !intra_blend(settings))
+        seam_blend: if (settings.intra_period == 1 && !intra_blended)
             || settings.residual == ResidualMode::Paper
         {
             0
         } else {
             settings.seam_blend
         },
-        intra_blend: intra_blend(settings),
+        intra_blend: intra_blended,
         // The same: no bound would hold the filtered frames.
         smoothing: settings.smoothing && settings.residual != ResidualMode::Paper,
         database: db.map_or(0, Database::fingerprint),
@@ -178,6 +179,13 @@ pub(crate) struct JointParams {
     pub(crate) rot: Option<RotParams>,
     /// Whether the joint has translation channels.
     pub(crate) translation: bool,
+}
+
+impl JointParams {
+    /// Whether the joint has any channels (anything is coded for it).
+    pub(crate) fn coded(&self) -> bool {
+        self.rot.is_some() || self.translation
+    }
 }
 
 /// A clip's constants, on both sides.
@@ -255,7 +263,7 @@ impl<'d> ClipParams<'d> {
             residual: h.residual,
             coder: residual_coder_for(h.smoothing)?,
             smoothing: h.smoothing,
-            intra_blend: h.intra_blend && h.seam_blend > 0 && h.intra_period > 0,
+            intra_blend: h.intra_blend,
         })
     }
 

@@ -404,7 +404,6 @@ impl<'d> StreamEncoder<'d> {
         Ok(std::mem::take(&mut self.out))
     }
 
-    /// Sends the redundant copies of the last period.
     /// Sends the redundant copies of the last period, every group's in one
     /// packet (a copy packet per group would cost as much framing again).
     fn send_redundant(&mut self) {
@@ -453,32 +452,18 @@ impl<'d> StreamEncoder<'d> {
                 sink.joint = j;
                 // A report nobody reads: the copies are not the stream.
                 let mut rep = JointReport::new(&jp.name, jp.group, jp.threshold);
+                // Predicted from the stream's own decoded frames.
+                let (rprev, tprev) = je.prediction(intra);
                 if jp.rot.is_some() {
                     sc.last_step = None;
-                    let filt = FilterInput {
-                        prev: None,
-                        seam: false,
-                        orig_prev: DQuat::IDENTITY,
-                        blend_from: None,
-                    };
                     let seg = &je.rot_in[..len.min(je.rot_in.len())];
-                    // Predicted from the stream's own decoded frames.
-                    let prev = if intra {
-                        (DQuat::IDENTITY, DQuat::IDENTITY)
-                    } else {
-                        last_two(&je.rot_out, DQuat::IDENTITY)
-                    };
-                    coder.rotation(j, seg, prev, 0, &filt, &mut sink, sc, &mut rep)?;
+                    let filt = stream_filter(None);
+                    coder.rotation(j, seg, rprev, 0, &filt, &mut sink, sc, &mut rep)?;
                 }
                 if jp.translation {
                     sc.last_tstep = None;
                     let seg = &je.trans_in[..len.min(je.trans_in.len())];
-                    let prev = if intra {
-                        (DVec3::ZERO, DVec3::ZERO)
-                    } else {
-                        last_two(&je.trans_out, DVec3::ZERO)
-                    };
-                    coder.translation(seg, prev, &mut sink, sc)?;
+                    coder.translation(seg, tprev, &mut sink, sc)?;
                 }
             }
             let mut payload = Vec::new();
@@ -586,6 +571,35 @@ impl<'d> StreamEncoder<'d> {
     }
 }
 
+impl JointEnc {
+    /// The prediction state of the joint's next period: its last two
+    /// decoded rotations and translations, or an intra segment's.
+    fn prediction(&self, intra: bool) -> ((DQuat, DQuat), (DVec3, DVec3)) {
+        if intra {
+            (
+                (DQuat::IDENTITY, DQuat::IDENTITY),
+                (DVec3::ZERO, DVec3::ZERO),
+            )
+        } else {
+            (
+                last_two(&self.rot_out, DQuat::IDENTITY),
+                last_two(&self.trans_out, DVec3::ZERO),
+            )
+        }
+    }
+}
+
+/// The seam inputs of a stream segment: streams are not filtered (see
+/// `core::filter`); an intra segment's blend continues `blend_from`.
+fn stream_filter(blend_from: Option<(DQuat, DQuat)>) -> FilterInput<'static> {
+    FilterInput {
+        prev: None,
+        seam: false,
+        orig_prev: DQuat::IDENTITY,
+        blend_from,
+    }
+}
+
 /// `prefix` followed by the segment body of `len` frames from `first` of
 /// joint group `g`.
 fn segment_body(
@@ -626,26 +640,18 @@ fn code_joint(
         .joints
         .get(j)
         .ok_or_else(|| Error::internal("joint group beyond the skeleton"))?;
+    let (rprev, tprev) = je.prediction(intra);
     if jp.rot.is_some() {
-        let prev = if intra {
-            (DQuat::IDENTITY, DQuat::IDENTITY)
-        } else {
-            last_two(&je.rot_out, DQuat::IDENTITY)
-        };
         sc.last_step = je.last_step;
         let seg = &je.rot_in[..len.min(je.rot_in.len())];
         let blend = coder.clip.blend_frames(period);
-        // Streams are not filtered (see `core::filter`).
-        let filt = FilterInput {
-            prev: None,
-            seam: false,
-            orig_prev: DQuat::IDENTITY,
-            blend_from: coder
+        let filt = stream_filter(
+            coder
                 .clip
                 .intra_blended(period)
                 .then(|| last_two(&je.rot_out, DQuat::IDENTITY)),
-        };
-        coder.rotation(j, seg, prev, blend, &filt, sink, sc, &mut je.report)?;
+        );
+        coder.rotation(j, seg, rprev, blend, &filt, sink, sc, &mut je.report)?;
         je.last_step = sc.last_step;
         for (a, b) in je.rot_in.iter().zip(&sc.out) {
             je.report.max_distance = je
@@ -657,13 +663,8 @@ fn code_joint(
         je.rot_in.clear();
     }
     if jp.translation {
-        let prev = if intra {
-            (DVec3::ZERO, DVec3::ZERO)
-        } else {
-            last_two(&je.trans_out, DVec3::ZERO)
-        };
         sc.last_tstep = je.last_tstep;
-        coder.translation(&je.trans_in[..len.min(je.trans_in.len())], prev, sink, sc)?;
+        coder.translation(&je.trans_in[..len.min(je.trans_in.len())], tprev, sink, sc)?;
         je.last_tstep = sc.last_tstep;
         let worst = je
             .trans_in

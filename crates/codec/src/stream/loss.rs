@@ -301,11 +301,10 @@ pub(super) fn conceal_group(
         .sum();
     let (mut r, mut t) = (Vec::new(), Vec::new());
     for (k, j) in range.clone().enumerate() {
-        let has_rot = a.clip.joints.get(j).is_some_and(|jp| jp.rot.is_some());
-        let has_trans = a.clip.joints.get(j).is_some_and(|jp| jp.translation);
-        if !has_rot && !has_trans {
+        let Some(jp) = a.clip.joints.get(j).filter(|jp| jp.coded()) else {
             continue; // no channels: nothing to conceal
-        }
+        };
+        let (has_rot, has_trans) = (jp.rot.is_some(), jp.translation);
         let after_r = next.and_then(|n| n.rot.get(k)).map_or(&[][..], |v| &v[..]);
         let after_t = next
             .and_then(|n| n.trans.get(k))

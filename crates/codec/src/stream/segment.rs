@@ -9,7 +9,7 @@ use mocap_entropy::MixedDecoder;
 
 use crate::core::decode::{BlendFrom, SegmentDecoder};
 use crate::core::last_two;
-use crate::core::params::ClipParams;
+use crate::core::params::{ClipParams, JointParams};
 use crate::core::report::JointStats;
 use crate::error::{Error, Result};
 use crate::Limits;
@@ -21,14 +21,9 @@ use super::loss::{
 };
 use super::packet::SegmentBody;
 
-/// Checks a segment packet against the stream so far: its frames fit `S_M`
-/// and every earlier packet, its joints are a packet group. Returns its
-/// (period, group), or `None` for a late packet (reported, ignored).
-pub(super) fn validate_segment(
-    a: &Active<'_>,
-    b: &SegmentBody<'_>,
-    events: &mut VecDeque<Event>,
-) -> Result<Option<(usize, usize)>> {
+/// The (period, group) a segment body covers: its frames fit `S_M`, its
+/// joints are a packet group.
+fn slot_of(a: &Active<'_>, b: &SegmentBody<'_>) -> Result<(usize, usize)> {
     let s_m = a.header.s_m;
     if b.first_frame % s_m != 0 || b.frames == 0 || b.frames > s_m {
         return Err(Error::malformed_at(
@@ -46,7 +41,19 @@ pub(super) fn validate_segment(
             format!("joints {range:?} are not a packet group"),
         )
     })?;
-    let p = b.first_frame / s_m;
+    Ok((b.first_frame / s_m, g))
+}
+
+/// Checks a segment packet against the stream so far: its frames fit `S_M`
+/// and every earlier packet, its joints are a packet group. Returns its
+/// (period, group), or `None` for a late packet (reported, ignored).
+pub(super) fn validate_segment(
+    a: &Active<'_>,
+    b: &SegmentBody<'_>,
+    events: &mut VecDeque<Event>,
+) -> Result<Option<(usize, usize)>> {
+    let s_m = a.header.s_m;
+    let (p, g) = slot_of(a, b)?;
     if (p, g) < a.next {
         events.push_back(Event::Late {
             frame: b.first_frame,
@@ -108,6 +115,34 @@ pub(super) struct DecodedSegment {
     heads: Vec<(usize, bool)>,
 }
 
+/// Whether group `g`'s period before `p` is final (decoded or concealed,
+/// or already released), so its frames are the prediction state.
+fn prev_final(a: &Active<'_>, p: usize, g: usize) -> bool {
+    p == 0
+        || p - 1 < a.base
+        || p.checked_sub(1 + a.base)
+            .and_then(|i| a.pending.get(i))
+            .is_some_and(|q| {
+                matches!(
+                    q.groups.get(g),
+                    Some(GroupState::Decoded | GroupState::Concealed)
+                )
+            })
+}
+
+/// Whether the packet at hand is the first of a receiver that joined late
+/// (nothing before it is known).
+fn late_start(a: &Active<'_>) -> bool {
+    !a.started && a.late_join
+}
+
+/// Whether joint `j`'s last frames are the encoder's: its group's previous
+/// period final (`prev_final`), not a late join's first period, nothing
+/// concealed, recovered or drifted since.
+fn exact_before(a: &Active<'_>, prev_final: bool, j: usize) -> bool {
+    prev_final && !late_start(a) && a.tainted.get(j) == Some(&false)
+}
+
 /// Decodes a validated segment packet without touching any state: a packet
 /// that fails (damaged payload with a valid CRC, forged fields) must leave
 /// the decoder as it was. The prediction state is what it will be once the
@@ -125,17 +160,8 @@ pub(super) fn decode_segment(
     let range = b.first_joint..b.first_joint + b.joints;
     let clip = coarse.unwrap_or(&a.clip);
     let intra = clip.is_intra(p);
-    let prev_final = p == 0
-        || p - 1 < a.base
-        || p.checked_sub(1 + a.base)
-            .and_then(|i| a.pending.get(i))
-            .is_some_and(|q| {
-                matches!(
-                    q.groups.get(g),
-                    Some(GroupState::Decoded | GroupState::Concealed)
-                )
-            });
-    let late_start = !a.started && a.late_join;
+    let prev_final = prev_final(a, p, g);
+    let late_start = late_start(a);
     let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &limits.packet_entropy(s_m))?;
     let seg = SegmentDecoder {
         clip,
@@ -172,8 +198,7 @@ pub(super) fn decode_segment(
             // A blend from concealed frames would mix their error into
             // frames coded against the true ones (which may lie far beyond
             // the bound unblended): only exact frames are blended from.
-            let known = (prev_final && !late_start && !a.tainted[j])
-                .then(|| last_two(last, DQuat::IDENTITY));
+            let known = exact_before(a, prev_final, j).then(|| last_two(last, DQuat::IDENTITY));
             let from = BlendFrom::of(seg.clip, p, known);
             let head = seg.rotation(
                 &mut dec, j, b.frames, pr, blend, from, &mut a.sc, &mut st, &mut r,
@@ -278,7 +303,6 @@ pub(super) fn commit_segment(
     g: usize,
     decoded: DecodedSegment,
 ) -> Result<()> {
-    let s_m = a.header.s_m;
     let range = b.first_joint..b.first_joint + b.joints;
     let DecodedSegment {
         mut rot,
@@ -361,17 +385,23 @@ pub(super) fn commit_segment(
         a.stats[j].add(&stats[k]);
     }
     pb.groups[g] = GroupState::Decoded;
-    a.newest = a.newest.max(p);
-    if b.frames < s_m {
-        a.short_period = Some(p);
-        a.short_frames = b.frames;
-    }
+    note_period(a, p, b.frames);
     a.next = if g + 1 < a.groups.len() {
         (p, g + 1)
     } else {
         (p + 1, 0)
     };
     Ok(())
+}
+
+/// Records that period `p` has `frames` frames: the newest period seen,
+/// and the short last one.
+fn note_period(a: &mut Active<'_>, p: usize, frames: usize) {
+    a.newest = a.newest.max(p);
+    if frames < a.header.s_m {
+        a.short_period = Some(p);
+        a.short_frames = frames;
+    }
 }
 
 /// Decodes a redundant copy (factor `factor`, see
@@ -386,40 +416,25 @@ pub(super) fn recover_segment(
     events: &mut VecDeque<Event>,
     ready: &mut VecDeque<PeriodBuf>,
 ) -> Result<bool> {
-    let mut ignored = VecDeque::new();
-    let (p, g) = match validate_segment(a, b, &mut ignored)? {
-        Some(pg) => pg,
-        None => {
-            // Before the next expected slot: only a slot still lost.
-            let s_m = a.header.s_m;
-            let p = b.first_frame / s_m;
-            let range = b.first_joint..b.first_joint + b.joints;
-            let g = a
-                .groups
-                .iter()
-                .position(|r| *r == range)
-                .unwrap_or(usize::MAX);
-            let lost = p
-                .checked_sub(a.base)
-                .and_then(|i| a.pending.get(i))
-                .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
-            if !lost {
-                return Ok(false);
-            }
-            (p, g)
-        }
-    };
-    // The copy is predicted from the frames before it: usable only where
-    // they are the encoder's (the previous period of the group decoded
-    // exactly, not concealed, recovered or drifted).
-    let exact_before = p == 0
-        || p - 1 < a.base
-        || p.checked_sub(1 + a.base)
+    let (p, g) = slot_of(a, b)?;
+    if (p, g) < a.next {
+        // Before the next expected slot: only a slot still lost.
+        let lost = p
+            .checked_sub(a.base)
             .and_then(|i| a.pending.get(i))
-            .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Decoded));
+            .is_some_and(|q| q.groups.get(g) == Some(&GroupState::Lost));
+        if !lost {
+            return Ok(false);
+        }
+    } else {
+        // Not yet accounted for: the checks of a segment packet.
+        validate_segment(a, b, &mut VecDeque::new())?;
+    }
+    // The copy is predicted from the frames before it: usable only where
+    // they are the encoder's.
     let range = b.first_joint..b.first_joint + b.joints;
-    let late_start = !a.started && a.late_join;
-    if !exact_before || late_start || range.clone().any(|j| a.tainted.get(j) != Some(&false)) {
+    let before = prev_final(a, p, g);
+    if !range.clone().all(|j| exact_before(a, before, j)) {
         return Ok(false);
     }
     if a.coarse.as_ref().map(|(k, _)| *k) != Some(factor) {
@@ -439,7 +454,6 @@ pub(super) fn recover_segment(
             return Ok(false);
         }
     }
-    let s_m = a.header.s_m;
     ensure_period(a, p)?;
     let idx = p - a.base;
     let pb = a
@@ -458,12 +472,7 @@ pub(super) fn recover_segment(
     pb.frames = Some(b.frames);
     let DecodedSegment { rot, trans, .. } = decoded;
     for ((j, r), t) in range.clone().zip(rot).zip(trans) {
-        let coded = a
-            .clip
-            .joints
-            .get(j)
-            .is_some_and(|jp| jp.rot.is_some() || jp.translation);
-        if !coded {
+        if !a.clip.joints.get(j).is_some_and(JointParams::coded) {
             continue; // no channels: nothing was lost
         }
         pb.status[j] = JointStatus::Recovered;
@@ -477,11 +486,7 @@ pub(super) fn recover_segment(
         a.tainted[j] = true;
     }
     pb.groups[g] = GroupState::Concealed;
-    a.newest = a.newest.max(p);
-    if b.frames < s_m {
-        a.short_period = Some(p);
-        a.short_frames = b.frames;
-    }
+    note_period(a, p, b.frames);
     events.push_back(Event::Recovered {
         frames: b.first_frame..b.first_frame + b.frames,
         joints: range,
