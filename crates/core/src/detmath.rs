@@ -15,7 +15,9 @@
 //!
 //! Basic arithmetic, `sqrt`, `abs`, `floor`, `round`, `mul_add`, `powi(2)`
 //! and `to_radians`/`to_degrees` (a multiplication by a constant) are
-//! already exact or fixed by IEEE-754 and need no wrapper.
+//! already exact or fixed by IEEE-754 and need no wrapper; [`round`] gives
+//! `f64::round`'s bits without the library call it compiles to on baseline
+//! x86-64, for inner loops.
 //!
 //! The one exception is a 32-bit x86 target without SSE2, where `f64`
 //! arithmetic itself runs on the x87 unit with extended intermediates; no
@@ -100,6 +102,27 @@ pub fn powf(x: f64, y: f64) -> f64 {
 #[inline]
 pub fn hypot(x: f64, y: f64) -> f64 {
     libm::hypot(x, y)
+}
+
+/// `v.round()` (half away from zero), the same value and sign of zero for
+/// every input, without the library call `f64::round` compiles to on
+/// targets without a rounding instruction (baseline x86-64).
+#[inline]
+pub fn round(v: f64) -> f64 {
+    // From 2^52 on every f64 is an integer; NaN and infinities take this
+    // path too (`round` returns them unchanged).
+    const TWO_52: f64 = 4_503_599_627_370_496.0;
+    let a = v.abs();
+    if v.is_nan() || a >= TWO_52 {
+        return v;
+    }
+    // Below 2^52, adding and removing 2^52 rounds to the nearest integer,
+    // ties to even (exact: the sum's ulp is 1); a tie rounded down goes up,
+    // as `round` takes ties away from zero. Float additions only, no
+    // conversion to an integer register.
+    let t = (a + TWO_52) - TWO_52;
+    let t = if a - t == 0.5 { t + 1.0 } else { t };
+    t.copysign(v)
 }
 
 #[cfg(test)]
@@ -223,5 +246,42 @@ mod tests {
             mix(powf(p, 0.37));
         }
         assert_eq!(h, 0x25ae_4b7a_e57a_5503, "fold of all results: {h:#018x}");
+    }
+
+    #[test]
+    fn round_is_f64_round() {
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..20000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let x = f64::from_bits(s);
+            vals.push(x);
+            vals.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
+        }
+        for v in vals {
+            if v.is_nan() {
+                assert!(round(v).is_nan());
+            } else {
+                assert_eq!(round(v).to_bits(), v.round().to_bits(), "{v:e}");
+            }
+        }
     }
 }

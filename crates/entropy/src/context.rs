@@ -347,6 +347,38 @@ pub(crate) fn sig_context(block: &[i32], p: &Pos, sums: &StepSums) -> usize {
     usize::from(p.sig_base) + score.min(3)
 }
 
+/// Which positions of a block of at most 127 values (so every link, the
+/// block length included, is below 128) are nonzero so far, for
+/// [`sig_context`] without bounds checks.
+#[derive(Debug, Clone)]
+pub(crate) struct SigBits([u8; 128]);
+
+impl SigBits {
+    /// Flags for a block buffer of `len` values (the positions and one past
+    /// them), if short enough.
+    #[inline(always)]
+    pub(crate) fn new(len: usize) -> Option<Self> {
+        (len <= 128).then_some(Self([0; 128]))
+    }
+
+    /// Marks position `i` nonzero.
+    #[inline(always)]
+    pub(crate) fn set(&mut self, i: usize) {
+        self.0[i & 127] = 1;
+    }
+
+    /// [`sig_context`] of `p`, for a block whose nonzero earlier positions
+    /// are the flags set.
+    #[inline(always)]
+    pub(crate) fn context(&self, p: &Pos, sums: &StepSums) -> usize {
+        // Links are below 128 here, so the mask changes nothing.
+        let [prev, parent, parent_prev, parent_next] =
+            p.links.map(|j| usize::from(self.0[j & 127]));
+        let score = sums.nonzero + 2 * prev + 2 * parent + parent_prev + parent_next;
+        usize::from(p.sig_base) + score.min(3)
+    }
+}
+
 /// Magnitude and sign contexts of a nonzero position `p` of `block` (only its earlier
 /// positions are read), with `sums` over the earlier signals of its step:
 ///
@@ -595,6 +627,8 @@ mod tests {
             assert!(matches!(cache.lookup(&cls, stride), Layout::Known(k) if k == fast));
             assert_eq!(fast.len(), n);
             let mut sums = StepSums::default();
+            // The decoder's flags of the nonzero earlier values, for blocks short enough.
+            let mut flags = SigBits::new(n + 1);
             for (i, (g, p)) in reference.iter().zip(&fast).enumerate() {
                 assert_eq!(
                     as_pos(g, i, n),
@@ -607,6 +641,12 @@ mod tests {
                 let mut later = values.clone();
                 later[i..].iter_mut().for_each(|v| *v = 99);
                 assert_eq!(sig_context(&later, p, &sums), c.sig);
+                if let Some(f) = &mut flags {
+                    assert_eq!(f.context(p, &sums), c.sig, "position {i}, flags");
+                    if values[i] != 0 {
+                        f.set(i);
+                    }
+                }
                 assert_eq!(value_contexts(&later, p, &sums), (c.mag, c.sign));
                 sums.add(values[i]);
             }

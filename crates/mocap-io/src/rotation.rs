@@ -57,29 +57,7 @@ pub fn angle_between(q1: DQuat, q2: DQuat) -> f64 {
 /// Returns `x + 2*pi*k` closest to `h`.
 fn wrap_to(x: f64, h: f64) -> f64 {
     let tau = std::f64::consts::TAU;
-    x + tau * round((h - x) / tau)
-}
-
-/// `v.round()` (half away from zero), the same value and sign of zero for
-/// every input, without the library call `f64::round` compiles to on
-/// targets without a rounding instruction (baseline x86-64), which took
-/// 10 % of the Euler back-conversion.
-#[inline]
-fn round(v: f64) -> f64 {
-    // From 2^52 on every f64 is an integer; NaN and infinities take this
-    // path too (`round` returns them unchanged).
-    const TWO_52: f64 = 4_503_599_627_370_496.0;
-    let a = v.abs();
-    if v.is_nan() || a >= TWO_52 {
-        return v;
-    }
-    // Below 2^52, adding and removing 2^52 rounds to the nearest integer,
-    // ties to even (exact: the sum's ulp is 1); a tie rounded down goes up,
-    // as `round` takes ties away from zero. Float additions only, no
-    // conversion to an integer register.
-    let t = (a + TWO_52) - TWO_52;
-    let t = if a - t == 0.5 { t + 1.0 } else { t };
-    t.copysign(v)
+    x + tau * detmath::round((h - x) / tau)
 }
 
 fn mat(q: DQuat) -> [[f64; 3]; 3] {
@@ -155,7 +133,12 @@ fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
 fn fit2_uv(q: DQuat, p: Axis, r: Axis) -> ([f64; 2], [f64; 2]) {
     let ep = p.unit();
     let er = r.unit();
-    let et = ep.cross(er);
+    fit2_uv_units(q, ep, er, ep.cross(er))
+}
+
+/// [`fit2_uv`] with the axes' unit vectors and `e_t = e_p x e_r` given.
+#[inline]
+fn fit2_uv_units(q: DQuat, ep: DVec3, er: DVec3, et: DVec3) -> ([f64; 2], [f64; 2]) {
     let vq = DVec3::new(q.x, q.y, q.z);
     let (w, a, b, c) = (q.w, vq.dot(ep), vq.dot(er), vq.dot(et));
     // A = [[w, b], [a, c]]; S = A^T A.
@@ -193,35 +176,77 @@ fn fit2_uv(q: DQuat, p: Axis, r: Axis) -> ([f64; 2], [f64; 2]) {
 /// identity for none. No trigonometry: cheap enough for inner loops.
 /// (Components are at most 1 in magnitude, so plain square roots cannot overflow.)
 pub fn project_to_axes(q: DQuat, axes: &[Axis], convention: Convention) -> DQuat {
-    let q = q.normalize();
-    match axes {
-        [] => DQuat::IDENTITY,
-        [a] => {
-            let e = a.unit();
-            let t = DVec3::new(q.x, q.y, q.z).dot(e);
-            let n = (t * t + q.w * q.w).sqrt();
-            if n < 1e-300 {
-                return DQuat::IDENTITY;
+    AxesProjection::new(axes, convention).project(q)
+}
+
+/// [`project_to_axes`] for one joint's axes, prepared once for projecting
+/// many rotations: the same bits, without sorting out the axes per call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxesProjection(Projection);
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Projection {
+    /// No rotation axes.
+    Identity,
+    /// One axis: the twist about it.
+    Twist(DVec3),
+    /// Two distinct axes in product order, `e_t = e_p x e_r`.
+    Fit { ep: DVec3, er: DVec3, et: DVec3 },
+    /// Three axes (or a repeated pair): any rotation, normalized.
+    Free,
+}
+
+impl AxesProjection {
+    /// The projection of a joint with these rotation axes (file order, under
+    /// `convention`).
+    pub fn new(axes: &[Axis], convention: Convention) -> Self {
+        Self(match axes {
+            [] => Projection::Identity,
+            [a] => Projection::Twist(a.unit()),
+            [a0, a1] => {
+                let (p, r) = match convention {
+                    Convention::Acclaim => (*a1, *a0),
+                    Convention::Bvh => (*a0, *a1),
+                };
+                if p == r {
+                    Projection::Free
+                } else {
+                    let (ep, er) = (p.unit(), r.unit());
+                    Projection::Fit {
+                        ep,
+                        er,
+                        et: ep.cross(er),
+                    }
+                }
             }
-            let v = e * (t / n);
-            DQuat::from_xyzw(v.x, v.y, v.z, q.w / n)
-        }
-        [a0, a1] => {
-            let (p, r) = match convention {
-                Convention::Acclaim => (*a1, *a0),
-                Convention::Bvh => (*a0, *a1),
-            };
-            if p == r {
-                return q;
+            _ => Projection::Free,
+        })
+    }
+
+    /// The rotation closest to `q` these axes can hold (see
+    /// [`project_to_axes`]).
+    #[inline]
+    pub fn project(&self, q: DQuat) -> DQuat {
+        match self.0 {
+            Projection::Identity => DQuat::IDENTITY,
+            Projection::Twist(e) => {
+                let q = q.normalize();
+                let t = DVec3::new(q.x, q.y, q.z).dot(e);
+                let n = (t * t + q.w * q.w).sqrt();
+                if n < 1e-300 {
+                    return DQuat::IDENTITY;
+                }
+                let v = e * (t / n);
+                DQuat::from_xyzw(v.x, v.y, v.z, q.w / n)
             }
-            let (u, v) = fit2_uv(q, p, r);
-            let ep = p.unit();
-            let er = r.unit();
-            let et = ep.cross(er);
-            let vec = ep * (u[1] * v[0]) + er * (u[0] * v[1]) + et * (u[1] * v[1]);
-            DQuat::from_xyzw(vec.x, vec.y, vec.z, u[0] * v[0]).normalize()
+            Projection::Fit { ep, er, et } => {
+                let q = q.normalize();
+                let (u, v) = fit2_uv_units(q, ep, er, et);
+                let vec = ep * (u[1] * v[0]) + er * (u[0] * v[1]) + et * (u[1] * v[1]);
+                DQuat::from_xyzw(vec.x, vec.y, vec.z, u[0] * v[0]).normalize()
+            }
+            Projection::Free => q.normalize(),
         }
-        _ => q,
     }
 }
 
@@ -375,43 +400,6 @@ pub const AXIS_ORDERS: [[Axis; 3]; 6] = [
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn round_is_f64_round() {
-        let mut vals = vec![
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.5,
-            -2.5,
-            0.49999999999999994,
-            -0.49999999999999994,
-            4_503_599_627_370_495.5,
-            -4_503_599_627_370_495.5,
-            4_503_599_627_370_496.0,
-            1e300,
-            f64::MIN_POSITIVE,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ];
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        for _ in 0..20000 {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            let x = f64::from_bits(s);
-            vals.push(x);
-            vals.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
-        }
-        for v in vals {
-            if v.is_nan() {
-                assert!(round(v).is_nan());
-            } else {
-                assert_eq!(round(v).to_bits(), v.round().to_bits(), "{v:e}");
-            }
-        }
-    }
 
     #[test]
     fn conventions_are_reverses() {

@@ -356,6 +356,24 @@ impl ResidualCoder {
         len: usize,
         step: f64,
         reach: usize,
+        check: impl FnMut(usize, &[f64]) -> bool,
+    ) -> Result<()> {
+        self.refine_windowed_in(q, len, step, reach, &mut RefineScratch::default(), check)
+    }
+
+    /// [`refine_windowed`](Self::refine_windowed) with its buffers and the
+    /// synthesis vectors of the segment length kept in `scratch` across
+    /// calls (same result).
+    ///
+    /// # Errors
+    /// As [`refine`](Self::refine).
+    pub fn refine_windowed_in(
+        &self,
+        q: &mut [i32],
+        len: usize,
+        step: f64,
+        reach: usize,
+        scratch: &mut RefineScratch,
         mut check: impl FnMut(usize, &[f64]) -> bool,
     ) -> Result<()> {
         let ch = self.channels;
@@ -365,39 +383,30 @@ impl ResidualCoder {
                 actual: q.len(),
             });
         }
-        let mut w = Vec::new();
-        self.weights(len, &mut w);
-        let mut ws = Workspace::new();
         let levels = effective_levels(len, self.levels);
-        // Synthesis vector of every coefficient position (the transform is
-        // linear and per channel): one coefficient change moves the decoded
-        // residual of its channel by a known vector, and only the frames in
-        // that vector's support (widened by `reach`) need checking again.
-        let mut basis = vec![0.0; len * len];
-        for (f, row) in basis.chunks_mut(len.max(1)).enumerate() {
-            row[f] = 1.0;
-            inverse_with(row, self.wavelet, levels, &mut ws)?;
-        }
-        // Frames to check per basis row: its support widened by `reach`.
-        let spans: Vec<(usize, usize)> = basis
-            .chunks(len.max(1))
-            .map(|row| {
-                let lo = row.iter().position(|b| *b != 0.0).unwrap_or(0);
-                let hi = row.iter().rposition(|b| *b != 0.0).unwrap_or(0);
-                (
-                    lo.saturating_sub(reach),
-                    (hi + reach).min(len.saturating_sub(1)),
-                )
-            })
-            .collect();
-        let original = q.to_vec();
-        let mut dec = Vec::with_capacity(q.len());
-        self.decode(q, len, step, &w, &mut dec, &mut ws)?;
-        let mut order: Vec<usize> = (0..q.len()).filter(|&i| q[i] != 0).collect();
+        scratch.synthesis(self.wavelet, levels, len, reach)?;
+        let RefineScratch {
+            ws,
+            basis,
+            spans,
+            weights: w,
+            dec,
+            saved,
+            original,
+            order,
+            ..
+        } = scratch;
+        self.weights(len, w);
+        original.clear();
+        original.extend_from_slice(q);
+        self.decode(q, len, step, w, dec, ws)?;
+        order.clear();
+        order.extend((0..q.len()).filter(|&i| q[i] != 0));
         order.sort_by_key(|&i| (q[i].unsigned_abs(), i));
-        let mut saved = vec![0.0; len];
+        saved.clear();
+        saved.resize(len, 0.0);
         for pass in 0..REFINE_PASSES {
-            for &i in &order {
+            for &i in order.iter() {
                 let old = q[i];
                 if old == 0 {
                     continue;
@@ -415,10 +424,10 @@ impl ResidualCoder {
                 let ok = if reach == 0 {
                     row.iter()
                         .enumerate()
-                        .all(|(t, b)| *b == 0.0 || check(t, &dec))
+                        .all(|(t, b)| *b == 0.0 || check(t, dec))
                 } else {
                     let (lo, hi) = spans[f];
-                    (lo..=hi).all(|t| check(t, &dec))
+                    (lo..=hi).all(|t| check(t, dec))
                 };
                 if ok {
                     q[i] = new;
@@ -431,10 +440,67 @@ impl ResidualCoder {
         }
         // The incremental sums differ from the decoder's by rounding only (far
         // below any useful bound margin); verify with the decoder's arithmetic.
-        self.decode(q, len, step, &w, &mut dec, &mut ws)?;
-        if !(0..len).all(|t| check(t, &dec)) {
-            q.copy_from_slice(&original);
+        self.decode(q, len, step, w, dec, ws)?;
+        if !(0..len).all(|t| check(t, dec)) {
+            q.copy_from_slice(original);
         }
+        Ok(())
+    }
+}
+
+/// Buffers of [`ResidualCoder::refine_windowed_in`], reused across segments,
+/// with the synthesis vectors of the last segment layout refined (they depend
+/// only on the wavelet, the levels and the length).
+#[derive(Debug, Clone, Default)]
+pub struct RefineScratch {
+    ws: Workspace,
+    /// Layout of the synthesis vectors below: wavelet, levels, length, reach.
+    layout: Option<(Wavelet, usize, usize, usize)>,
+    /// Synthesis vector of every coefficient position, `len` rows of `len`.
+    basis: Vec<f64>,
+    /// Frames to check per basis row: its support widened by the reach.
+    spans: Vec<(usize, usize)>,
+    weights: Vec<f64>,
+    dec: Vec<f64>,
+    saved: Vec<f64>,
+    original: Vec<i32>,
+    order: Vec<usize>,
+}
+
+impl RefineScratch {
+    /// Makes `basis` and `spans` those of this layout.
+    fn synthesis(
+        &mut self,
+        wavelet: Wavelet,
+        levels: usize,
+        len: usize,
+        reach: usize,
+    ) -> Result<()> {
+        let layout = (wavelet, levels, len, reach);
+        if self.layout == Some(layout) {
+            return Ok(());
+        }
+        self.layout = None;
+        // The transform is linear and per channel: one coefficient change
+        // moves the decoded residual of its channel by a known vector, and
+        // only the frames in that vector's support (widened by `reach`) need
+        // checking again.
+        self.basis.clear();
+        self.basis.resize(len * len, 0.0);
+        for (f, row) in self.basis.chunks_mut(len.max(1)).enumerate() {
+            row[f] = 1.0;
+            inverse_with(row, wavelet, levels, &mut self.ws)?;
+        }
+        self.spans.clear();
+        self.spans.extend(self.basis.chunks(len.max(1)).map(|row| {
+            let lo = row.iter().position(|b| *b != 0.0).unwrap_or(0);
+            let hi = row.iter().rposition(|b| *b != 0.0).unwrap_or(0);
+            (
+                lo.saturating_sub(reach),
+                (hi + reach).min(len.saturating_sub(1)),
+            )
+        }));
+        self.layout = Some(layout);
         Ok(())
     }
 }

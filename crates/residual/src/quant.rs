@@ -37,9 +37,9 @@ pub fn quantize_weighted(
         if c.abs() < ratio * s {
             0
         } else {
-            (c / s)
-                .round()
-                .clamp(-f64::from(MAX_INDEX), f64::from(MAX_INDEX)) as i32
+            // `detmath::round` is `f64::round` without the library call.
+            mocap_core::detmath::round(c / s).clamp(-f64::from(MAX_INDEX), f64::from(MAX_INDEX))
+                as i32
         }
     }));
 }

@@ -6,7 +6,7 @@
 use glam::{DQuat, DVec3};
 use mocap_entropy::{CtxChannel, MixedEncoder, ModelId};
 use mocap_io::rotation::distance;
-use mocap_residual::{cost_estimate, StepChoice, Workspace};
+use mocap_residual::{cost_estimate, RefineScratch, StepChoice, Workspace};
 
 use crate::cache::PrimitiveCache;
 use crate::core::filter::{FilterSpan, SegFilter};
@@ -140,6 +140,7 @@ pub(crate) struct Scratch {
     x: Vec<DQuat>,
     memo: FrameMemo,
     ws: Workspace,
+    refine: RefineScratch,
     /// Step index of the joint's previous rotation residual (search hint).
     pub(crate) last_step: Option<u32>,
     /// Same for translation residuals.
@@ -406,11 +407,14 @@ impl SegmentEncoder<'_, '_> {
         if self.clip.residual == ResidualMode::Bounded {
             let memo = &mut sc.memo;
             memo.reset(len);
-            self.clip
-                .coder
-                .refine_windowed(&mut q, len, step, usize::from(fl.on), |f, r| {
-                    rotation_frame_ok(&rot.dofs, pred, seg, &blend, fl, rot.bound, f, r, memo)
-                })?;
+            self.clip.coder.refine_windowed_in(
+                &mut q,
+                len,
+                step,
+                usize::from(fl.on),
+                &mut sc.refine,
+                |f, r| rotation_frame_ok(&rot.dofs, pred, seg, &blend, fl, rot.bound, f, r, memo),
+            )?;
         }
         sink.push(SymbolKind::Step, self.symbols.step, index)?;
         sc.last_step = Some(index);
@@ -716,8 +720,8 @@ impl SegmentEncoder<'_, '_> {
             .ok_or_else(|| Error::BoundNotMet(format!("translation bound {bound} unreachable")))?;
         let step = grid.step(index).unwrap_or(1.0);
         if self.clip.residual == ResidualMode::Bounded {
-            coder.refine(&mut q, len, step, |f, r| {
-                translation_frame_ok(tpred, seg, bound, f, r)
+            coder.refine_windowed_in(&mut q, len, step, 0, &mut sc.refine, |f, r| {
+                translation_frame_ok(tpred, seg, bound, f, &r[3 * f..3 * f + 3])
             })?;
         }
         sink.push(SymbolKind::TranslationSide, symbols.tstep, index)?;
@@ -797,7 +801,10 @@ fn rotation_frame_ok(
         // One frame, read once: nothing to keep.
         return distance(decoded(f, residual(f)), seg[f]) <= bound;
     }
-    let x = |i: usize| memo.get(i, residual(i), || decoded(i, residual(i)));
+    let x = |i: usize| {
+        let r = residual(i);
+        memo.get(i, r, || decoded(i, r))
+    };
     fl.frame_ok(f, seg.len(), x, seg, dofs, bound)
 }
 
@@ -806,33 +813,30 @@ fn rotation_frame_ok(
 /// refinement step changes only a few.
 #[derive(Debug, Default)]
 pub(crate) struct FrameMemo {
-    /// The residual each frame was computed from (NaN: none yet).
-    keys: Vec<[f64; 3]>,
-    frames: Vec<DQuat>,
+    /// Per frame: the residual it was computed from (NaN: none yet) and
+    /// the frame.
+    frames: Vec<([f64; 3], DQuat)>,
 }
 
 impl FrameMemo {
     /// Forgets everything; room for `len` frames.
     fn reset(&mut self, len: usize) {
-        self.keys.clear();
-        self.keys.resize(len, [f64::NAN; 3]);
         self.frames.clear();
-        self.frames.resize(len, DQuat::IDENTITY);
+        self.frames.resize(len, ([f64::NAN; 3], DQuat::IDENTITY));
     }
 
     /// Frame `i` of residual `r`, computed by `make` unless known.
-    #[inline]
+    #[inline(always)]
     fn get(&mut self, i: usize, r: [f64; 3], make: impl FnOnce() -> DQuat) -> DQuat {
-        if let (Some(k), Some(x)) = (self.keys.get_mut(i), self.frames.get_mut(i)) {
-            // NaN keys never match, nor do NaN residuals (recomputed).
-            if *k == r {
-                return *x;
-            }
+        let Some((k, x)) = self.frames.get_mut(i) else {
+            return make();
+        };
+        // NaN keys never match, nor do NaN residuals (recomputed).
+        if *k != r {
             *x = make();
             *k = r;
-            return *x;
         }
-        make()
+        *x
     }
 }
 

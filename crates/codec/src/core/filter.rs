@@ -56,6 +56,7 @@ impl SegFilter {
     /// Whether output frame `f` of a `len`-frame segment is within `bound`
     /// of `orig[f]`, given the decoded (blended, projected) frames `x(i)`;
     /// on the first frame also the previous segment's last output frame.
+    #[inline(always)]
     pub(crate) fn frame_ok(
         &self,
         f: usize,

@@ -4,6 +4,7 @@
 
 use glam::{DQuat, DVec3};
 use mocap_core::detmath;
+use mocap_io::rotation::AxesProjection;
 use mocap_io::{Axis, Convention};
 
 use crate::error::Result;
@@ -71,19 +72,21 @@ pub fn exp(v: DVec3) -> DQuat {
 /// checked error is the error of what the output file will hold.
 #[derive(Debug, Clone)]
 pub struct Dofs {
-    axes: Vec<Axis>,
-    convention: Convention,
+    projection: AxesProjection,
 }
 
 impl Dofs {
     /// DOFs with these rotation axes (file order) under a convention.
     pub fn new(axes: Vec<Axis>, convention: Convention) -> Self {
-        Dofs { axes, convention }
+        Dofs {
+            projection: AxesProjection::new(&axes, convention),
+        }
     }
 
     /// The rotation the joint's own DOFs can hold closest to `q`.
+    #[inline]
     pub fn project(&self, q: DQuat) -> DQuat {
-        mocap_io::rotation::project_to_axes(q, &self.axes, self.convention)
+        self.projection.project(q)
     }
 }
 

@@ -2,8 +2,8 @@
 //! decoding of a block.
 
 use crate::context::{
-    sig_context, value_contexts, Pos, Positions, StepSums, GT_FLAGS, MAG_CONTEXTS, MAX_CLASSES,
-    SIGN_CONTEXTS, SIG_PER_CLASS,
+    sig_context, value_contexts, Pos, Positions, SigBits, StepSums, GT_FLAGS, MAG_CONTEXTS,
+    MAX_CLASSES, SIGN_CONTEXTS, SIG_PER_CLASS,
 };
 use crate::model::{Ans, Binary, CodingModel, Raw};
 use crate::tokens::{uint_extra_bits, uint_join, uint_split, MAG_TOKENS};
@@ -298,20 +298,31 @@ pub(super) fn decode_ctx_block(
     block: &mut [i32],
 ) -> core::result::Result<(), (usize, Error)> {
     let mut sums = StepSums::default();
+    // Blocks whose links are all below 128 (the codec's have 96 values) keep which
+    // positions are nonzero in a fixed array, read without bounds checks.
+    let mut sig = SigBits::new(block.len());
     for (i, p) in positions.enumerate() {
         sums.enter(&p);
-        let v = decode_ctx_value(coder, raw, models, block, &p, &sums).map_err(|e| (i, e))?;
+        let c = match &sig {
+            Some(bits) => bits.context(&p, &sums),
+            None => sig_context(block, &p, &sums),
+        };
+        let v = decode_ctx_value(coder, raw, models, block, &p, &sums, c).map_err(|e| (i, e))?;
         if v != 0 {
             sums.add(v);
             if let Some(slot) = block.get_mut(i) {
                 *slot = v;
+            }
+            if let Some(bits) = &mut sig {
+                bits.set(i);
             }
         }
     }
     Ok(())
 }
 
-/// Decodes position `p` of a context-channel block whose earlier values are in `block`.
+/// Decodes position `p` of a context-channel block whose earlier values are in `block`, with
+/// significance context `sig_ctx` (its [`sig_context`]).
 #[inline(always)]
 fn decode_ctx_value(
     coder: &mut Ans,
@@ -320,8 +331,9 @@ fn decode_ctx_value(
     block: &[i32],
     p: &Pos,
     sums: &StepSums,
+    sig_ctx: usize,
 ) -> Result<i32> {
-    if models.decode_sig(coder, sig_context(block, p, sums))? == 0 {
+    if models.decode_sig(coder, sig_ctx)? == 0 {
         return Ok(0);
     }
     let (mag, sign) = value_contexts(block, p, sums);
