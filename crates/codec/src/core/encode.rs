@@ -139,6 +139,7 @@ pub(crate) struct Scratch {
     /// Decoded frames of a prediction under test.
     x: Vec<DQuat>,
     memo: FrameMemo,
+    near: NearTarget,
     ws: Workspace,
     refine: RefineScratch,
     /// Step index of the joint's previous rotation residual (search hint).
@@ -405,16 +406,29 @@ impl SegmentEncoder<'_, '_> {
         } = choice;
         let step = rot.grid.step(index).unwrap_or(1.0);
         if self.clip.residual == ResidualMode::Bounded {
-            let memo = &mut sc.memo;
-            memo.reset(len);
-            self.clip.coder.refine_windowed_in(
-                &mut q,
-                len,
-                step,
-                usize::from(fl.on),
-                &mut sc.refine,
-                |f, r| rotation_frame_ok(&rot.dofs, pred, seg, &blend, fl, rot.bound, f, r, memo),
-            )?;
+            let check = FrameCheck {
+                dofs: &rot.dofs,
+                pred,
+                seg,
+                blend: &blend,
+                fl,
+                bound: rot.bound,
+            };
+            // The residual the search coded, for the sufficient test.
+            residual_target(pred, seg, &blend, rot.bound, &mut sc.res);
+            sc.near.prepare(&sc.res, &check);
+            let unrefined = q.clone();
+            self.refine(&check, &mut q, step, sc)?;
+            // The sufficient test passes only frames the exact test passes
+            // near a joint's DOFs, not everywhere; the refined coefficients
+            // are checked exactly, and should they fail, the search's choice
+            // (checked exactly in `code_candidates`) is refined again with
+            // exact tests alone.
+            if !self.exactly_ok(&check, &q, step, sc)? {
+                q.copy_from_slice(&unrefined);
+                sc.near.clear();
+                self.refine(&check, &mut q, step, sc)?;
+            }
         }
         sink.push(SymbolKind::Step, self.symbols.step, index)?;
         sc.last_step = Some(index);
@@ -433,6 +447,31 @@ impl SegmentEncoder<'_, '_> {
             .decode(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
         apply_rotation(pred, &sc.dec, &rot.dofs, &mut sc.out);
         blend.apply_all(&mut sc.out, &rot.dofs);
+        Ok(())
+    }
+
+    /// Refines the coefficients `q` of a residual coded at `step` (see
+    /// `ResidualCoder::refine_windowed_in`) against `check`, with the
+    /// sufficient test `sc.near`.
+    fn refine(
+        &self,
+        check: &FrameCheck<'_>,
+        q: &mut [i32],
+        step: f64,
+        sc: &mut Scratch,
+    ) -> Result<()> {
+        let len = check.seg.len();
+        let memo = &mut sc.memo;
+        memo.reset(len);
+        let near = &sc.near;
+        self.clip.coder.refine_windowed_in(
+            q,
+            len,
+            step,
+            usize::from(check.fl.on),
+            &mut sc.refine,
+            |f, r| check.frame_ok(f, r, memo, near),
+        )?;
         Ok(())
     }
 
@@ -496,7 +535,7 @@ impl SegmentEncoder<'_, '_> {
                 pred: sc.pred.clone(),
             });
         }
-        let Some(best) = self.code_candidates(rot, seg, &tried, blend, fl, sc)? else {
+        let Some(best) = self.code_candidates(rot, seg, &tried, blend, fl, sc, false)? else {
             return Ok(None);
         };
         let c = tried.swap_remove(best.candidate);
@@ -549,6 +588,12 @@ impl SegmentEncoder<'_, '_> {
 
     /// Codes the residual of the most promising candidates (lowest residual
     /// energy) and returns the cheapest that meets the bound.
+    ///
+    /// The searches use the sufficient test unless `exact`; the choice is
+    /// then checked exactly, and should it fail, every candidate is coded
+    /// again with exact tests alone, so the bound never rests on the
+    /// sufficient test.
+    #[allow(clippy::too_many_arguments)]
     fn code_candidates(
         &self,
         rot: &RotParams,
@@ -557,6 +602,7 @@ impl SegmentEncoder<'_, '_> {
         blend: &SeamBlend,
         fl: &SegFilter,
         sc: &mut Scratch,
+        exact: bool,
     ) -> Result<Option<CodedCandidate>> {
         let len = seg.len();
         let mut by_energy: Vec<(f64, usize)> = tried
@@ -583,29 +629,39 @@ impl SegmentEncoder<'_, '_> {
             if !keep.contains(&ti) {
                 continue;
             }
-            sc.res.clear();
-            for (f, (p, q)) in c.pred.iter().zip(seg).enumerate() {
-                let r = log(p.inverse() * blend_target(blend, f, *q, rot.bound));
-                sc.res.extend_from_slice(&[r.x, r.y, r.z]);
-            }
+            residual_target(&c.pred, seg, blend, rot.bound, &mut sc.res);
             let memo = &mut sc.memo;
             memo.reset(len);
+            let check = FrameCheck {
+                dofs: &rot.dofs,
+                pred: &c.pred,
+                seg,
+                blend,
+                fl,
+                bound: rot.bound,
+            };
             let choice = match self.clip.residual {
                 ResidualMode::Paper => Some(
                     self.clip
                         .coder
                         .code_paper(&sc.res, len, &rot.grid, &mut sc.ws)?,
                 ),
-                ResidualMode::Bounded => self.clip.coder.code_windowed(
-                    &sc.res,
-                    len,
-                    &rot.grid,
-                    sc.last_step,
-                    &mut sc.ws,
-                    |f, r| {
-                        rotation_frame_ok(&rot.dofs, &c.pred, seg, blend, fl, rot.bound, f, r, memo)
-                    },
-                )?,
+                ResidualMode::Bounded => {
+                    let near = &mut sc.near;
+                    if exact {
+                        near.clear();
+                    } else {
+                        near.prepare(&sc.res, &check);
+                    }
+                    self.clip.coder.code_windowed(
+                        &sc.res,
+                        len,
+                        &rot.grid,
+                        sc.last_step,
+                        &mut sc.ws,
+                        |f, r| check.frame_ok(f, r, memo, near),
+                    )?
+                }
             };
             if let Some(choice) = choice {
                 let side = if matches!(
@@ -626,7 +682,40 @@ impl SegmentEncoder<'_, '_> {
                 }
             }
         }
+        if let (Some(b), false, ResidualMode::Bounded) = (&best, exact, self.clip.residual) {
+            let c = &tried[b.candidate];
+            let check = FrameCheck {
+                dofs: &rot.dofs,
+                pred: &c.pred,
+                seg,
+                blend,
+                fl,
+                bound: rot.bound,
+            };
+            let step = rot.grid.step(b.choice.index).unwrap_or(1.0);
+            if !self.exactly_ok(&check, &b.choice.quantized, step, sc)? {
+                return self.code_candidates(rot, seg, tried, blend, fl, sc, true);
+            }
+        }
         Ok(best)
+    }
+
+    /// Whether coefficients `q` at `step` pass `check` on every frame, by
+    /// the exact test alone.
+    fn exactly_ok(
+        &self,
+        check: &FrameCheck<'_>,
+        q: &[i32],
+        step: f64,
+        sc: &mut Scratch,
+    ) -> Result<bool> {
+        let len = check.seg.len();
+        self.clip.coder.weights(len, &mut sc.weights);
+        self.clip
+            .coder
+            .decode(q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
+        sc.memo.reset(len);
+        Ok((0..len).all(|f| check.exact(f, &sc.dec, &mut sc.memo)))
     }
 
     fn push_primitive(
@@ -772,40 +861,188 @@ fn prediction_ok(
     fl.all_ok(x, orig, dofs, bound)
 }
 
-/// Whether the decoded rotation residual `all` (3 values per frame) keeps
-/// output frame `f`, DOF-projected, blended and filtered, within `bound` of
-/// the input.
-#[allow(clippy::too_many_arguments)]
-fn rotation_frame_ok(
-    dofs: &Dofs,
+/// The residual coded for prediction `pred` of segment `seg` under
+/// `blend` (3 values per frame, into `out`).
+fn residual_target(
     pred: &[DQuat],
     seg: &[DQuat],
     blend: &SeamBlend,
-    fl: &SegFilter,
     bound: f64,
-    f: usize,
-    all: &[f64],
-    memo: &mut FrameMemo,
-) -> bool {
-    // Output frame `i` before the filter, for residual `r`.
-    let decoded = |i: usize, r: [f64; 3]| {
-        let r = DVec3::new(r[0], r[1], r[2]);
-        blend.apply(
-            i,
-            dofs.project(pred[i] * crate::core::predict::exp(r)),
-            dofs,
-        )
-    };
-    let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
-    if !fl.on {
-        // One frame, read once: nothing to keep.
-        return distance(decoded(f, residual(f)), seg[f]) <= bound;
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    for (f, (p, q)) in pred.iter().zip(seg).enumerate() {
+        let r = log(p.inverse() * blend_target(blend, f, *q, bound));
+        out.extend_from_slice(&[r.x, r.y, r.z]);
     }
-    let x = |i: usize| {
-        let r = residual(i);
-        memo.get(i, r, || decoded(i, r))
-    };
-    fl.frame_ok(f, seg.len(), x, seg, dofs, bound)
+}
+
+/// What a rotation segment's frames are checked against: decoded residuals
+/// are applied to the prediction, DOF-projected, blended and filtered, and
+/// every output frame must be within `bound` of the input.
+struct FrameCheck<'a> {
+    dofs: &'a Dofs,
+    pred: &'a [DQuat],
+    seg: &'a [DQuat],
+    blend: &'a SeamBlend,
+    fl: &'a SegFilter,
+    bound: f64,
+}
+
+impl FrameCheck<'_> {
+    /// Output frame `i` before the filter, for residual `r`.
+    #[inline]
+    fn decoded(&self, i: usize, r: [f64; 3]) -> DQuat {
+        let r = DVec3::new(r[0], r[1], r[2]);
+        self.blend.apply(
+            i,
+            self.dofs
+                .project(self.pred[i] * crate::core::predict::exp(r)),
+            self.dofs,
+        )
+    }
+
+    /// Whether the decoded rotation residual `all` (3 values per frame)
+    /// keeps output frame `f` within the bound: first by `near`'s sufficient
+    /// test, else exactly.
+    fn frame_ok(&self, f: usize, all: &[f64], memo: &mut FrameMemo, near: &NearTarget) -> bool {
+        if near.proves(f, all, self.fl.on, self.bound) {
+            return true;
+        }
+        self.exact(f, all, memo)
+    }
+
+    /// The exact test of [`frame_ok`](Self::frame_ok).
+    fn exact(&self, f: usize, all: &[f64], memo: &mut FrameMemo) -> bool {
+        let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
+        if !self.fl.on {
+            // One frame, read once: nothing to keep.
+            return distance(self.decoded(f, residual(f)), self.seg[f]) <= self.bound;
+        }
+        let x = |i: usize| {
+            let r = residual(i);
+            memo.get(i, r, || self.decoded(i, r))
+        };
+        self.fl
+            .frame_ok(f, self.seg.len(), x, self.seg, self.dofs, self.bound)
+    }
+
+    /// The largest distance to the input that the test of frame `f` compares
+    /// with the bound, for the decoded frames `frames` (infinite for NaN).
+    fn distance(&self, f: usize, frames: &[DQuat]) -> f64 {
+        let d = if self.fl.on {
+            self.fl
+                .frame_distance(f, frames.len(), |i| frames[i], self.seg, self.dofs)
+        } else {
+            distance(frames[f], self.seg[f])
+        };
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            d
+        }
+    }
+}
+
+/// How far a change of the residual moves a checked output frame, per unit
+/// of the change's largest length on the frames the check reads (the frame
+/// and, filtered, its neighbours), in the quaternion distance: the
+/// exponential moves a unit quaternion by at most half its argument's
+/// change, multiplying by the prediction is an isometry, and the DOF
+/// projection, the seam blend and the filter move frames near a joint's
+/// DOFs by about as much as their input. A fifth above one half: random
+/// segments break 0.45 and keep 0.5 (`tests`), and on every shared clip the
+/// bytes equal those of exact tests alone. Far from a joint's DOFs the
+/// projection can jump, so the choice never rests on it (see
+/// [`NearTarget`]).
+const NEAR_LIPSCHITZ: f64 = 0.6;
+
+/// Absolute slack below the bound the sufficient test keeps (rounding).
+const NEAR_SLACK: f64 = 1e-12;
+
+/// A fast test of the bound for residuals near the one the search started
+/// from (the target): a trial's frame passes when the target's distance on
+/// it plus [`NEAR_LIPSCHITZ`] times the trial's largest residual change on
+/// the frames its check reads stays below the bound; otherwise the exact
+/// test decides. Most frames of a passing trial skip the exponential, the
+/// projection and the filter. It only decides passes, and the encoder
+/// checks the coefficients it keeps with the exact test (coding them again
+/// without this test should they fail), so the bound holds whatever it
+/// answers; where it answers as the exact test would, which is everywhere
+/// on the shared clips, the bytes are those of the exact test.
+#[derive(Debug, Default)]
+pub(crate) struct NearTarget {
+    /// The target residual, 3 values per frame.
+    target: Vec<f64>,
+    /// Per frame, the target's largest distance the frame's test compares.
+    dist: Vec<f64>,
+    /// Decoded target frames (scratch).
+    frames: Vec<DQuat>,
+}
+
+impl NearTarget {
+    /// Takes `target` as the residual near which trials are tested.
+    fn prepare(&mut self, target: &[f64], check: &FrameCheck<'_>) {
+        let len = check.seg.len();
+        self.target.clear();
+        self.target.extend_from_slice(target);
+        self.frames.clear();
+        self.frames.extend(
+            (0..len)
+                .map(|i| check.decoded(i, [target[3 * i], target[3 * i + 1], target[3 * i + 2]])),
+        );
+        self.dist.clear();
+        for f in 0..len {
+            let d = check.distance(f, &self.frames);
+            self.dist.push(d);
+        }
+    }
+
+    /// Proves nothing until prepared again.
+    fn clear(&mut self) {
+        self.dist.clear();
+    }
+
+    /// Whether frame `f` of residual `all` is proven within `bound`.
+    #[inline]
+    fn proves(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> bool {
+        #[cfg(test)]
+        if !self.dist.is_empty() && tests::ALWAYS_PROVEN.load(std::sync::atomic::Ordering::Relaxed)
+        {
+            return true;
+        }
+        self.test(f, all, filtered, bound)
+    }
+
+    /// The test of [`proves`](Self::proves).
+    #[inline]
+    fn test(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> bool {
+        let Some(&d) = self.dist.get(f) else {
+            return false;
+        };
+        let slack = (bound - NEAR_SLACK - d) / NEAR_LIPSCHITZ;
+        // NaN slack (a NaN target distance is infinite) proves nothing either.
+        if slack.is_nan() || slack <= 0.0 {
+            return false;
+        }
+        let len = self.dist.len();
+        let (lo, hi) = if filtered {
+            (f.saturating_sub(1), (f + 1).min(len - 1))
+        } else {
+            (f, f)
+        };
+        let (Some(a), Some(t)) = (
+            all.get(3 * lo..3 * hi + 3),
+            self.target.get(3 * lo..3 * hi + 3),
+        ) else {
+            return false;
+        };
+        let limit = slack * slack;
+        a.chunks_exact(3).zip(t.chunks_exact(3)).all(|(a, t)| {
+            let (x, y, z) = (a[0] - t[0], a[1] - t[1], a[2] - t[2]);
+            x * x + y * y + z * z <= limit
+        })
+    }
 }
 
 /// The decoded frames of the residual under test, each with the residual
@@ -868,4 +1105,138 @@ fn blend_target(blend: &SeamBlend, f: usize, q: DQuat, bound: f64) -> DQuat {
 /// Whether decoded translation residual `r` on frame `f` is within `bound`.
 fn translation_frame_ok(pred: &[DVec3], seg: &[DVec3], bound: f64, f: usize, r: &[f64]) -> bool {
     (pred[f] + DVec3::new(r[0], r[1], r[2]) - seg[f]).length() <= bound
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::predict::exp;
+    use mocap_io::{Axis, Convention};
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    /// Makes every prepared sufficient test claim a pass (a wrong test), to
+    /// exercise the exact check behind it. Other tests encoding meanwhile
+    /// get the exact coder's bytes, which are theirs.
+    pub(super) static ALWAYS_PROVEN: AtomicBool = AtomicBool::new(false);
+
+    #[test]
+    fn a_wrong_sufficient_test_cannot_break_the_bound() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cmu/");
+        let clip = mocap_io::clip::load(
+            std::path::Path::new(&format!("{dir}02_02.amc")),
+            None,
+            None,
+            &mocap_io::Limits::default(),
+        )
+        .expect("fixture");
+        let encode = || {
+            crate::Encoder::new(None, crate::Settings::default())
+                .and_then(|e| e.encode(&clip.skeleton, &clip.motion))
+                .expect("encode")
+        };
+        let right = encode();
+        ALWAYS_PROVEN.store(true, Ordering::Relaxed);
+        let wrong = encode();
+        ALWAYS_PROVEN.store(false, Ordering::Relaxed);
+        // Every coded segment failed its exact check and was coded again exactly.
+        assert_eq!(wrong.bytes, right.bytes);
+        assert!(right.report.max_distance_lower <= 0.01);
+    }
+
+    /// Uniform in `[-1, 1)`, reproducibly.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+
+        fn vec(&mut self, scale: f64) -> DVec3 {
+            DVec3::new(self.next(), self.next(), self.next()) * scale
+        }
+    }
+
+    #[test]
+    fn the_sufficient_test_passes_only_frames_the_exact_test_passes() {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let len = 32;
+        let (mut proven, mut exact_only) = (0usize, 0usize);
+        let axes_sets = [
+            vec![Axis::X],
+            vec![Axis::Z, Axis::X],
+            vec![Axis::Y, Axis::X],
+            vec![Axis::Z, Axis::Y, Axis::X],
+        ];
+        for case in 0..400 {
+            let axes = axes_sets[case % 4].clone();
+            let convention = if case % 8 < 4 {
+                Convention::Acclaim
+            } else {
+                Convention::Bvh
+            };
+            let dofs = Dofs::new(axes, convention);
+            let bound = if case % 3 == 0 { 0.02 } else { 0.01 };
+            // A smooth input motion on the joint's DOFs and a prediction off it.
+            let (start, speed) = (rng.vec(2.0), rng.vec(0.06));
+            let seg: Vec<DQuat> = (0..len)
+                .map(|f| dofs.project(exp(start + speed * f as f64)))
+                .collect();
+            let drift = rng.vec(0.3);
+            let pred: Vec<DQuat> = (0..len)
+                .map(|f| seg[f] * exp(drift * (f as f64 / len as f64) + rng.vec(0.01)))
+                .collect();
+            let (prev, prev2) = (
+                dofs.project(exp(start - speed) * exp(rng.vec(0.01))),
+                dofs.project(exp(start - speed * 2.0) * exp(rng.vec(0.01))),
+            );
+            let blend = SeamBlend::new(if case % 2 == 0 { 4 } else { 0 }, prev, prev2);
+            let fl = SegFilter {
+                on: case % 5 != 0,
+                left: Some(prev),
+                back: Some((prev2, exp(start - speed))),
+            };
+            let check = FrameCheck {
+                dofs: &dofs,
+                pred: &pred,
+                seg: &seg,
+                blend: &blend,
+                fl: &fl,
+                bound,
+            };
+            let mut target = Vec::new();
+            residual_target(&pred, &seg, &blend, bound, &mut target);
+            let mut near = NearTarget::default();
+            near.prepare(&target, &check);
+            let mut memo = FrameMemo::default();
+            for trial in 0..20 {
+                // Perturbations from far inside the bound to well past it.
+                let scale = bound * 0.2 * f64::from(trial);
+                let all: Vec<f64> = target
+                    .chunks_exact(3)
+                    .flat_map(|t| {
+                        let d = rng.vec(scale);
+                        [t[0] + d.x, t[1] + d.y, t[2] + d.z]
+                    })
+                    .collect();
+                memo.reset(len);
+                for f in 0..len {
+                    let exact = check.exact(f, &all, &mut memo);
+                    if near.test(f, &all, fl.on, bound) {
+                        assert!(exact, "case {case}, trial {trial}, frame {f}");
+                        proven += 1;
+                    } else if exact {
+                        exact_only += 1;
+                    }
+                }
+            }
+        }
+        // Both paths are exercised.
+        assert!(
+            proven > 10_000 && exact_only > 10_000,
+            "{proven} / {exact_only}"
+        );
+    }
 }

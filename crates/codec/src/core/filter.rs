@@ -61,11 +61,26 @@ impl SegFilter {
         &self,
         f: usize,
         len: usize,
-        mut x: impl FnMut(usize) -> DQuat,
+        x: impl FnMut(usize) -> DQuat,
         orig: &[DQuat],
         dofs: &Dofs,
         bound: f64,
     ) -> bool {
+        // NaN distances fail.
+        self.frame_distance(f, len, x, orig, dofs) <= bound
+    }
+
+    /// The largest distance to `orig[f]` that [`frame_ok`](Self::frame_ok)
+    /// compares with the bound on frame `f` (NaN propagates).
+    #[inline(always)]
+    pub(crate) fn frame_distance(
+        &self,
+        f: usize,
+        len: usize,
+        mut x: impl FnMut(usize) -> DQuat,
+        orig: &[DQuat],
+        dofs: &Dofs,
+    ) -> f64 {
         let xf = x(f);
         let y = match (self.on && f + 1 < len, f, self.left) {
             (true, 0, Some(l)) => smooth(l, xf, x(1), dofs),
@@ -75,12 +90,15 @@ impl SegFilter {
                 smooth(a, xf, c, dofs)
             }
         };
-        if distance(y, orig[f]) > bound {
-            return false;
-        }
-        match (f, self.on, self.left, self.back) {
-            (0, true, Some(l), Some((l2, o))) => distance(smooth(l2, l, xf, dofs), o) <= bound,
-            _ => true,
+        let main = distance(y, orig[f]);
+        let back = match (f, self.on, self.left, self.back) {
+            (0, true, Some(l), Some((l2, o))) => distance(smooth(l2, l, xf, dofs), o),
+            _ => 0.0,
+        };
+        if main.is_nan() || back.is_nan() {
+            f64::NAN
+        } else {
+            main.max(back)
         }
     }
 
