@@ -140,6 +140,8 @@ pub(crate) struct Scratch {
     x: Vec<DQuat>,
     memo: FrameMemo,
     near: NearTarget,
+    /// The references of the search's choice, for its refinement.
+    chosen: ChosenReferences,
     ws: Workspace,
     refine: RefineScratch,
     /// Step index of the joint's previous rotation residual (search hint).
@@ -414,9 +416,18 @@ impl SegmentEncoder<'_, '_> {
                 fl,
                 bound: rot.bound,
             };
-            // The residual the search coded, for the sufficient test.
-            residual_target(pred, seg, &blend, rot.bound, &mut sc.res);
-            sc.near.prepare(&sc.res, &check);
+            // The refinement's trials are compared with the residual the
+            // search coded (the target) and with the search's choice, whose
+            // exact distances the search's check left (else computed here).
+            if !sc.chosen.take_into(&mut sc.near, predictor, index, &q) {
+                residual_target(pred, seg, &blend, rot.bound, &mut sc.res);
+                sc.near.prepare(&sc.res, &check);
+                self.clip.coder.weights(len, &mut sc.weights);
+                self.clip
+                    .coder
+                    .decode(&q, len, step, &sc.weights, &mut sc.dec, &mut sc.ws)?;
+                sc.near.add(&sc.dec, &check);
+            }
             let unrefined = q.clone();
             self.refine(&check, &mut q, step, sc)?;
             // The sufficient test passes only frames the exact test passes
@@ -625,6 +636,7 @@ impl SegmentEncoder<'_, '_> {
             .map(|x| x.1)
             .collect();
         let mut best: Option<CodedCandidate> = None;
+        sc.chosen.valid = false;
         for (ti, c) in tried.iter().enumerate() {
             if !keep.contains(&ti) {
                 continue;
@@ -674,6 +686,9 @@ impl SegmentEncoder<'_, '_> {
                 };
                 let cost = cost_estimate(&choice.quantized) + side;
                 if best.as_ref().map_or(true, |b| cost < b.cost) {
+                    // Keep this candidate's target distances for its
+                    // refinement (the next candidate prepares anew).
+                    sc.chosen.keep_target(&mut sc.near);
                     best = Some(CodedCandidate {
                         cost,
                         candidate: ti,
@@ -693,9 +708,25 @@ impl SegmentEncoder<'_, '_> {
                 bound: rot.bound,
             };
             let step = rot.grid.step(b.choice.index).unwrap_or(1.0);
-            if !self.exactly_ok(&check, &b.choice.quantized, step, sc)? {
+            let len = seg.len();
+            self.clip.coder.weights(len, &mut sc.weights);
+            self.clip.coder.decode(
+                &b.choice.quantized,
+                len,
+                step,
+                &sc.weights,
+                &mut sc.dec,
+                &mut sc.ws,
+            )?;
+            // The exact test of every frame, its distances kept as the
+            // refinement's second reference.
+            if !sc.chosen.choice.set(&sc.dec, &check, &mut sc.near.frames) {
                 return self.code_candidates(rot, seg, tried, blend, fl, sc, true);
             }
+            sc.chosen.valid = true;
+            sc.chosen.predictor = Some(c.predictor);
+            sc.chosen.index = b.choice.index;
+            sc.chosen.quantized.clone_from(&b.choice.quantized);
         }
         Ok(best)
     }
@@ -972,49 +1003,139 @@ const NEAR_SLACK: f64 = 1e-12;
 /// on the shared clips, the bytes are those of the exact test.
 #[derive(Debug, Default)]
 pub(crate) struct NearTarget {
-    /// The target residual, 3 values per frame.
-    target: Vec<f64>,
-    /// Per frame, the target's largest distance the frame's test compares.
-    dist: Vec<f64>,
-    /// Decoded target frames (scratch).
+    /// The residuals trials are compared with; the first `used` hold.
+    refs: [NearReference; 2],
+    used: usize,
+    /// Decoded reference frames (scratch).
     frames: Vec<DQuat>,
 }
 
+/// The search's choice and its target as references for its refinement
+/// (see [`NearTarget`]), valid for the choice they were made for.
+#[derive(Debug, Default)]
+pub(crate) struct ChosenReferences {
+    target: NearReference,
+    choice: NearReference,
+    /// Set when the search's choice was checked exactly.
+    valid: bool,
+    predictor: Option<Predictor>,
+    index: u32,
+    quantized: Vec<i32>,
+}
+
+impl ChosenReferences {
+    /// Keeps `near`'s first reference (the target of the candidate that
+    /// became the best) in exchange for a buffer.
+    fn keep_target(&mut self, near: &mut NearTarget) {
+        if near.used > 0 {
+            if let Some(r) = near.refs.first_mut() {
+                std::mem::swap(r, &mut self.target);
+            }
+        }
+    }
+
+    /// Makes both references `near`'s when they were made for this choice
+    /// (predictor, step index, coefficients); `false` otherwise.
+    fn take_into(
+        &mut self,
+        near: &mut NearTarget,
+        predictor: Predictor,
+        index: u32,
+        q: &[i32],
+    ) -> bool {
+        if !(self.valid
+            && self.predictor == Some(predictor)
+            && self.index == index
+            && self.quantized == q)
+        {
+            return false;
+        }
+        self.valid = false;
+        let [a, b] = &mut near.refs;
+        std::mem::swap(a, &mut self.target);
+        std::mem::swap(b, &mut self.choice);
+        near.used = 2;
+        true
+    }
+}
+
+/// A residual whose exact distances are known.
+#[derive(Debug, Default)]
+struct NearReference {
+    /// The residual, 3 values per frame.
+    residual: Vec<f64>,
+    /// Per frame, the residual's largest distance the frame's test compares.
+    dist: Vec<f64>,
+}
+
 impl NearTarget {
-    /// Takes `target` as the residual near which trials are tested.
+    /// Takes `target` as the one residual near which trials are tested.
     fn prepare(&mut self, target: &[f64], check: &FrameCheck<'_>) {
-        let len = check.seg.len();
-        self.target.clear();
-        self.target.extend_from_slice(target);
-        self.frames.clear();
-        self.frames.extend(
-            (0..len)
-                .map(|i| check.decoded(i, [target[3 * i], target[3 * i + 1], target[3 * i + 2]])),
-        );
-        self.dist.clear();
-        for f in 0..len {
-            let d = check.distance(f, &self.frames);
-            self.dist.push(d);
+        self.used = 0;
+        self.add(target, check);
+    }
+
+    /// Adds `residual` as a second reference (the refinement's start, whose
+    /// trials are nearer to it than to the target); ignored when full.
+    fn add(&mut self, residual: &[f64], check: &FrameCheck<'_>) {
+        if let Some(r) = self.refs.get_mut(self.used) {
+            r.set(residual, check, &mut self.frames);
+            self.used += 1;
         }
     }
 
     /// Proves nothing until prepared again.
     fn clear(&mut self) {
-        self.dist.clear();
+        self.used = 0;
     }
 
     /// Whether frame `f` of residual `all` is proven within `bound`.
     #[inline]
     fn proves(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> bool {
         #[cfg(test)]
-        if !self.dist.is_empty() && tests::ALWAYS_PROVEN.load(std::sync::atomic::Ordering::Relaxed)
-        {
+        if self.used > 0 && tests::ALWAYS_PROVEN.load(std::sync::atomic::Ordering::Relaxed) {
             return true;
         }
         self.test(f, all, filtered, bound)
     }
 
-    /// The test of [`proves`](Self::proves).
+    /// The test of [`proves`](Self::proves): any reference proves it.
+    #[inline]
+    fn test(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> bool {
+        self.refs
+            .get(..self.used)
+            .unwrap_or(&[])
+            .iter()
+            .any(|r| r.test(f, all, filtered, bound))
+    }
+}
+
+impl NearReference {
+    /// Takes `residual` as the reference and computes its distances
+    /// (`frames`: scratch); returns whether every frame passes the exact
+    /// test (the distance comparison of [`FrameCheck::exact`]).
+    fn set(&mut self, residual: &[f64], check: &FrameCheck<'_>, frames: &mut Vec<DQuat>) -> bool {
+        let len = check.seg.len();
+        self.residual.clear();
+        self.residual.extend_from_slice(residual);
+        frames.clear();
+        frames.extend((0..len).map(|i| {
+            check.decoded(
+                i,
+                [residual[3 * i], residual[3 * i + 1], residual[3 * i + 2]],
+            )
+        }));
+        self.dist.clear();
+        let mut ok = true;
+        for f in 0..len {
+            let d = check.distance(f, frames);
+            ok &= d <= check.bound;
+            self.dist.push(d);
+        }
+        ok
+    }
+
+    /// [`NearTarget::test`] against this reference alone.
     #[inline]
     fn test(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> bool {
         let Some(&d) = self.dist.get(f) else {
@@ -1033,7 +1154,7 @@ impl NearTarget {
         };
         let (Some(a), Some(t)) = (
             all.get(3 * lo..3 * hi + 3),
-            self.target.get(3 * lo..3 * hi + 3),
+            self.residual.get(3 * lo..3 * hi + 3),
         ) else {
             return false;
         };
