@@ -1,26 +1,37 @@
 //! The versioned container around a coded clip.
 //!
-//! Layout (little-endian; `varint` = unsigned LEB128):
+//! Layout, version 2 (little-endian; `varint` = unsigned LEB128; `num` = a
+//! positive number: tag u8, 0 = f64 follows, 1..=23 = the decimal `m / 10^(tag - 1)`
+//! with `m` a varint in 1..2^53, computed as that one f64 division):
 //!
 //! ```text
 //! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
 //!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present,
 //!   bit4 seam blend present, bit5 rotation tracks filtered in the loop,
 //!   bit6 intra seams blended)
-//! t_l f64 | t_u_ratio f64 | t_pos (skeleton units) f64 | s_m varint | s_min varint
+//! t_l num | t_u_ratio num | t_pos (skeleton units) num | s_m varint | s_min varint
 //!   [intra period varint, only with flag bit3; absent means 0]
 //!   [seam blend frames varint, only with flag bit4; absent means 0]
-//! database fingerprint u64 (0: no database used)
-//! fps f64 | frame_time f64 | frames varint | angle unit u8 | first AMC frame number varint
+//! database u8: 0 none, 1 fingerprint u64 follows, 2 the built-in database of
+//!   format 2 (fingerprint e5c2065272888ae5)
+//! fps num | frame_time: tag 24 = exactly 1 / fps, else a num | frames varint
+//!   | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
 //!   embedded, kind 0/1: raw length varint | deflated text (length-prefixed)
 //!   embedded, kind 2/3: compact skeleton (length-prefixed, see `skeleton`)
 //!   else (kind 0/1):    skeleton fingerprint u64
-//! AMC header: line count varint | lines (length-prefixed)
+//! AMC header: line count varint | per line a tag u8: 0 text (length-prefixed),
+//!   1 ":FULLY-SPECIFIED", 2 ":DEGREES", 3 ":RADIANS", 4 "#!OML:ASF " then the
+//!   rest (length-prefixed)
 //! body groups: ceil(joints / 8) bytes, bit set = upper body
 //! payload: length-prefixed mixed entropy stream
 //! CRC32 (IEEE) of everything before it, u32
 //! ```
+//!
+//! Version 1 (still read) has the same fields in plain form: every `num` and
+//! the frame time an f64, the database fingerprint a u64, every AMC header
+//! line length-prefixed text. Version 2 saves 58 B on a CMU AMC clip (its
+//! fixed header is about 110 B, most of it the AMC file's first line).
 //!
 //! The skeleton travels in the compact form of [`crate::skeleton`] when that
 //! gives it back exactly and is smaller, else as the text this project's own
@@ -38,8 +49,81 @@ use crate::Limits;
 
 /// Container magic bytes.
 pub const MAGIC: [u8; 4] = *b"MOCZ";
-/// Container format version.
-pub const VERSION: u8 = 1;
+/// Container format version written.
+pub const VERSION: u8 = 2;
+/// The first version, still read.
+const VERSION_1: u8 = 1;
+/// Database fingerprint a version-2 container names by tag 2 alone.
+pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
+/// Exact powers of ten for the decimal numbers (10^22 is the last exact f64).
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+/// Largest decimal mantissa (every integer below it is an exact f64).
+const MAX_MANTISSA: u64 = 1 << 53;
+/// Frame-time tag: exactly `1 / fps`.
+const RECIPROCAL_TAG: u8 = 24;
+/// AMC header lines with a code of their own (tags 1..=3).
+const AMC_LINES: [&str; 3] = [":FULLY-SPECIFIED", ":DEGREES", ":RADIANS"];
+/// AMC header line prefix with a code of its own (tag 4).
+const AMC_PREFIX: &str = "#!OML:ASF ";
+
+/// The shortest decimal `m / 10^e` that is exactly `v` (writers' side of
+/// `num`).
+fn short_decimal(v: f64) -> Option<(u64, u8)> {
+    if !(v.is_finite() && v > 0.0) {
+        return None;
+    }
+    for (e, p) in POW10.iter().enumerate() {
+        let m = (v * p).round();
+        if m >= 1.0 && m < MAX_MANTISSA as f64 && m / p == v {
+            return Some((m as u64, e as u8));
+        }
+    }
+    None
+}
+
+/// Writes a `num`.
+fn write_num(w: &mut ByteWriter, v: f64) {
+    match short_decimal(v) {
+        Some((m, e)) => {
+            w.u8(e + 1);
+            w.varint(m);
+        }
+        None => {
+            w.u8(0);
+            w.f64(v);
+        }
+    }
+}
+
+/// Reads the rest of a `num` whose tag is `tag`.
+fn read_num_tagged(r: &mut ByteReader<'_>, tag: u8, what: &'static str) -> Result<f64> {
+    match tag {
+        0 => r.f64(what),
+        1..=23 => {
+            let m = r.varint(what)?;
+            if m == 0 || m >= MAX_MANTISSA {
+                return Err(Error::malformed_at(
+                    "decimal mantissa out of range",
+                    format!("{what}: decimal mantissa {m}"),
+                ));
+            }
+            Ok(m as f64 / POW10[usize::from(tag - 1)])
+        }
+        t => Err(Error::malformed_at(
+            "unknown number form",
+            format!("{what}: number tag {t}"),
+        )),
+    }
+}
+
+/// Reads a `num`.
+fn read_num(r: &mut ByteReader<'_>, what: &'static str) -> Result<f64> {
+    let tag = r.u8(what)?;
+    read_num_tagged(r, tag, what)
+}
 /// Most AMC header lines a container carries.
 pub const MAX_HEADER_LINES: usize = 4096;
 /// Longest AMC header line a container carries.
@@ -156,9 +240,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
         flags |= 64;
     }
     w.u8(flags);
-    w.f64(h.t_l);
-    w.f64(h.t_u_ratio);
-    w.f64(h.t_pos);
+    write_num(&mut w, h.t_l);
+    write_num(&mut w, h.t_u_ratio);
+    write_num(&mut w, h.t_pos);
     w.varint(h.s_m as u64);
     w.varint(h.s_min as u64);
     if h.intra_period != 0 {
@@ -167,9 +251,20 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if h.seam_blend != 0 {
         w.varint(h.seam_blend as u64);
     }
-    w.u64(h.database);
-    w.f64(h.fps);
-    w.f64(h.frame_time);
+    match h.database {
+        0 => w.u8(0),
+        BUILTIN_DATABASE_V2 => w.u8(2),
+        fp => {
+            w.u8(1);
+            w.u64(fp);
+        }
+    }
+    write_num(&mut w, h.fps);
+    if h.frame_time == 1.0 / h.fps {
+        w.u8(RECIPROCAL_TAG);
+    } else {
+        write_num(&mut w, h.frame_time);
+    }
     w.varint(h.frames as u64);
     w.u8(match h.angle {
         AngleUnit::Degrees => 0,
@@ -205,7 +300,15 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     };
     w.varint(h.amc_header.len() as u64);
     for l in &h.amc_header {
-        w.bytes(l.as_bytes());
+        if let Some(i) = AMC_LINES.iter().position(|k| k == l) {
+            w.u8(i as u8 + 1);
+        } else if let Some(rest) = l.strip_prefix(AMC_PREFIX) {
+            w.u8(4);
+            w.bytes(rest.as_bytes());
+        } else {
+            w.u8(0);
+            w.bytes(l.as_bytes());
+        }
     }
     let mut bits = vec![0u8; h.groups.len().div_ceil(8)];
     for (i, g) in h.groups.iter().enumerate() {
@@ -260,11 +363,12 @@ pub fn read<'a>(
     let mut r = ByteReader::new(body);
     r.take(4, "magic")?;
     let version = r.u8("version")?;
-    if version != VERSION {
+    if version != VERSION && version != VERSION_1 {
         return Err(Error::Unsupported(format!(
-            "container version {version} (this decoder reads {VERSION})"
+            "container version {version} (this decoder reads {VERSION_1} and {VERSION})"
         )));
     }
+    let v1 = version == VERSION_1;
     let computed = crc32fast::hash(body);
     if computed != stored {
         return Err(Error::Checksum { stored, computed });
@@ -273,9 +377,16 @@ pub fn read<'a>(
     if flags & !127 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
-    let t_l = r.f64("t_l")?;
-    let t_u_ratio = r.f64("t_u_ratio")?;
-    let t_pos = r.f64("t_pos")?;
+    let num = |r: &mut ByteReader<'_>, what: &'static str| {
+        if v1 {
+            r.f64(what)
+        } else {
+            read_num(r, what)
+        }
+    };
+    let t_l = num(&mut r, "t_l")?;
+    let t_u_ratio = num(&mut r, "t_u_ratio")?;
+    let t_pos = num(&mut r, "t_pos")?;
     if !(t_l > 0.0 && t_u_ratio > 0.0 && t_pos > 0.0) {
         return Err(Error::malformed("non-positive thresholds"));
     }
@@ -307,9 +418,30 @@ pub fn read<'a>(
             "intra blend flag without an intra period and a seam blend",
         ));
     }
-    let database = r.u64("database fingerprint")?;
-    let fps = r.f64("fps")?;
-    let frame_time = r.f64("frame time")?;
+    let database = if v1 {
+        r.u64("database fingerprint")?
+    } else {
+        match r.u8("database")? {
+            0 => 0,
+            1 => r.u64("database fingerprint")?,
+            2 => BUILTIN_DATABASE_V2,
+            t => {
+                return Err(Error::malformed_at(
+                    "unknown database tag",
+                    format!("database tag {t}"),
+                ))
+            }
+        }
+    };
+    let fps = num(&mut r, "fps")?;
+    let frame_time = if v1 {
+        r.f64("frame time")?
+    } else {
+        match r.u8("frame time")? {
+            RECIPROCAL_TAG => 1.0 / fps,
+            tag => read_num_tagged(&mut r, tag, "frame time")?,
+        }
+    };
     if !(fps > 0.0 && frame_time > 0.0) {
         return Err(Error::malformed("non-positive frame rate"));
     }
@@ -373,10 +505,25 @@ pub fn read<'a>(
     let lines = r.bounded("AMC header lines", MAX_HEADER_LINES as u64)? as usize;
     let mut amc_header = Vec::with_capacity(lines.min(64));
     for _ in 0..lines {
+        let tag = if v1 { 0 } else { r.u8("AMC header line")? };
+        let prefix = match tag {
+            0 => "",
+            1..=3 => {
+                amc_header.push(AMC_LINES[usize::from(tag - 1)].to_string());
+                continue;
+            }
+            4 => AMC_PREFIX,
+            t => {
+                return Err(Error::malformed_at(
+                    "unknown AMC header line tag",
+                    format!("AMC header line tag {t}"),
+                ))
+            }
+        };
         let b = r.bytes("AMC header line", MAX_HEADER_LINE_BYTES as u64)?;
         let s =
             std::str::from_utf8(b).map_err(|_| Error::malformed("AMC header line is not UTF-8"))?;
-        amc_header.push(s.to_string());
+        amc_header.push(format!("{prefix}{s}"));
     }
     let nj = skeleton.joints.len();
     let bits = r.take(nj.div_ceil(8), "body groups")?;
@@ -432,4 +579,145 @@ pub fn read<'a>(
         skeleton,
         payload,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn num_bytes(v: f64) -> Vec<u8> {
+        let mut w = ByteWriter::default();
+        write_num(&mut w, v);
+        w.buf
+    }
+
+    #[test]
+    fn numbers_come_back_bit_for_bit_and_short_decimals_are_short() {
+        let values = [
+            0.01,
+            2.0,
+            120.0,
+            1.0 / 120.0,
+            0.1 / 5.6444,
+            0.3,
+            1.0 / 3.0,
+            123_456.789,
+            1e-300,
+            5e-324,
+            f64::MIN_POSITIVE,
+            1e300,
+            f64::MAX,
+            9_007_199_254_740_991.0,
+            9_007_199_254_740_992.0,
+        ];
+        for v in values {
+            let b = num_bytes(v);
+            let mut r = ByteReader::new(&b);
+            let back = read_num(&mut r, "v").expect("read");
+            assert_eq!(back.to_bits(), v.to_bits(), "{v}");
+            assert_eq!(r.remaining(), 0, "{v}");
+        }
+        for (v, n) in [(0.01, 2), (2.0, 2), (120.0, 2), (0.1, 2), (0.008333, 3)] {
+            assert_eq!(num_bytes(v).len(), n, "{v}");
+        }
+        // Not a short decimal: the f64 itself.
+        assert_eq!(num_bytes(1.0 / 3.0).len(), 9);
+    }
+
+    #[test]
+    fn malformed_numbers_are_errors() {
+        let two_53 = [3, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x80, 0x10];
+        let inf = [0, 0, 0, 0, 0, 0, 0, 0xf0, 0x7f];
+        let cases: [&[u8]; 5] = [&[1, 0], &[25, 1], &two_53, &inf, &[2]];
+        for b in cases {
+            let mut r = ByteReader::new(b);
+            assert!(read_num(&mut r, "v").is_err(), "{b:?}");
+        }
+    }
+
+    fn fixture() -> (Header, Skeleton, Vec<u8>) {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cmu/");
+        let clip = mocap_io::clip::load(
+            std::path::Path::new(&format!("{dir}02_02.amc")),
+            None,
+            None,
+            &mocap_io::Limits::default(),
+        )
+        .expect("fixture");
+        let db = crate::default_database().expect("database");
+        let enc = crate::Encoder::new(Some(&db), crate::Settings::default())
+            .and_then(|e| e.encode(&clip.skeleton, &clip.motion))
+            .expect("encode");
+        let p = read(&enc.bytes, None, &Limits::default()).expect("read");
+        (p.header, clip.skeleton, p.payload.to_vec())
+    }
+
+    #[test]
+    fn every_header_form_comes_back() {
+        let (h, skel, payload) = fixture();
+        let lines = |l: &[&str]| l.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let variants = [
+            h.clone(),
+            Header {
+                amc_header: lines(&[
+                    "#!OML:ASF x.ASF",
+                    "#!OML:ASF ",
+                    ":FULLY-SPECIFIED",
+                    ":DEGREES",
+                    ":RADIANS",
+                    ":DEGREES ",
+                    "",
+                    "# other",
+                ]),
+                database: 0,
+                fps: 29.97,
+                frame_time: 0.0333667,
+                ..h.clone()
+            },
+            Header {
+                database: 0x0123_4567_89ab_cdef,
+                fps: 1.0 / 3.0,
+                frame_time: 3.0,
+                t_l: 1.0 / 7.0,
+                ..h.clone()
+            },
+        ];
+        for v in variants {
+            let (bytes, _) = write(&v, &skel, &payload).expect("write");
+            let back = read(&bytes, None, &Limits::default()).expect("read");
+            assert_eq!(back.header, v);
+            assert_eq!(back.payload, &payload[..]);
+        }
+        // The default clip's built-in database and frame time take a byte each.
+        assert_eq!(h.database, BUILTIN_DATABASE_V2);
+        assert_eq!(h.frame_time, 1.0 / h.fps);
+    }
+
+    #[test]
+    fn unknown_tags_are_errors() {
+        let (h, skel, payload) = fixture();
+        let (bytes, _) = write(&h, &skel, &payload).expect("write");
+        // The database tag follows the thresholds, s_m, s_min and the seam
+        // blend: find it by writing a header with another database.
+        let other = Header {
+            database: 0,
+            ..h.clone()
+        };
+        let (b0, _) = write(&other, &skel, &payload).expect("write");
+        let at = bytes
+            .iter()
+            .zip(&b0)
+            .position(|(a, b)| a != b)
+            .expect("differs");
+        assert_eq!((bytes[at], b0[at]), (2, 0));
+        let mut bad = bytes.clone();
+        bad[at] = 3;
+        let n = bad.len() - 4;
+        let crc = crc32fast::hash(&bad[..n]);
+        bad[n..].copy_from_slice(&crc.to_le_bytes());
+        assert!(matches!(
+            read(&bad, None, &Limits::default()),
+            Err(Error::Malformed { .. })
+        ));
+    }
 }

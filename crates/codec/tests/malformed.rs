@@ -115,7 +115,8 @@ fn fixture_streams_decode() {
 #[test]
 fn seam_blend_in_the_header() {
     // Flags at byte 5; with the defaults (no intra period) the seam blend
-    // varint follows t_l, t_u_ratio, t_pos, s_m and s_min at byte 32.
+    // varint follows t_l, t_u_ratio, t_pos, s_m and s_min: the first byte
+    // after the flags where the two containers differ.
     let a = common::tiny_amc();
     let dec = Decoder::new(None);
     let off = encode(
@@ -129,7 +130,10 @@ fn seam_blend_in_the_header() {
     assert_eq!(off[5] & 16, 0, "no blend, no flag: containers as before");
     let on = encode(&a, None, Settings::default());
     assert_eq!(on[5] & 16, 16);
-    assert_eq!(usize::from(on[32]), Settings::default().seam_blend);
+    let at = (6..on.len().min(off.len()))
+        .find(|&i| on[i] != off[i])
+        .expect("the containers differ after the flags");
+    assert_eq!(usize::from(on[at]), Settings::default().seam_blend);
     for (what, bytes, want) in [
         ("off", &off, 0),
         ("on", &on, Settings::default().seam_blend),
@@ -138,7 +142,7 @@ fn seam_blend_in_the_header() {
         assert_eq!(d.header.seam_blend, want, "{what}");
     }
     let mut zero = on.clone();
-    zero[32] = 0;
+    zero[at] = 0;
     re_crc(&mut zero);
     let r = decode("blend flag with 0 frames", &dec, &zero, None);
     assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");

@@ -37,6 +37,17 @@ fn the_header_says_whether_frames_are_filtered() {
     assert_eq!(encode(&c, &paper).bytes[5] & 32, 0);
 }
 
+/// The same header fields and payload bytes: the stored container is of
+/// format version 1, today's coder writes version 2 (a compact header).
+fn assert_same_content(now: &[u8], old: &[u8], what: &str) {
+    let limits = mocap_codec::Limits::default();
+    let a = mocap_codec::container::read(now, None, &limits).expect("read new");
+    let b = mocap_codec::container::read(old, None, &limits).expect("read old");
+    assert_eq!((old[4], now[4]), (1, mocap_codec::container::VERSION));
+    assert_eq!(a.header, b.header, "{what}: header");
+    assert!(a.payload == b.payload, "{what} changed its payload");
+}
+
 #[test]
 fn containers_without_the_flag_decode_as_before() {
     // Written by the codec before the filter existed (fixtures/compat).
@@ -47,7 +58,7 @@ fn containers_without_the_flag_decode_as_before() {
         &root.join("fixtures/cmu/02.asf"),
     );
     let now = encode(&c, &Settings::default().with_smoothing(false));
-    assert!(now.bytes == old, "the unfiltered coder changed its bytes");
+    assert_same_content(&now.bytes, &old, "the unfiltered coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert!(!d.header.smoothing);
     assert_eq!(d.tracks, now.decoded);
@@ -68,10 +79,7 @@ fn containers_without_blended_intra_seams_decode_as_before() {
     );
     let s = Settings::default().with_intra_period(1);
     let now = encode(&c, &s.clone().with_intra_blend(false));
-    assert!(
-        now.bytes == old,
-        "the unblended intra coder changed its bytes"
-    );
+    assert_same_content(&now.bytes, &old, "the unblended intra coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert!(!d.header.intra_blend);
     assert_eq!(d.tracks, now.decoded);
