@@ -30,7 +30,7 @@
 //!
 //! Version 1 (still read) has the same fields in plain form: every `num` and
 //! the frame time an f64, the database fingerprint a u64, every AMC header
-//! line length-prefixed text. Version 2 saves 58 B on a CMU AMC clip (its
+//! line length-prefixed text. Version 2 saves 56 B on a CMU AMC clip (its
 //! fixed header is about 110 B, most of it the AMC file's first line).
 //!
 //! The skeleton travels in the compact form of [`crate::skeleton`] when that
@@ -636,14 +636,7 @@ mod tests {
     }
 
     fn fixture() -> (Header, Skeleton, Vec<u8>) {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cmu/");
-        let clip = mocap_io::clip::load(
-            std::path::Path::new(&format!("{dir}02_02.amc")),
-            None,
-            None,
-            &mocap_io::Limits::default(),
-        )
-        .expect("fixture");
+        let clip = crate::test_clip();
         let db = crate::default_database().expect("database");
         let enc = crate::Encoder::new(Some(&db), crate::Settings::default())
             .and_then(|e| e.encode(&clip.skeleton, &clip.motion))

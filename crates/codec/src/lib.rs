@@ -96,3 +96,16 @@ pub fn default_database() -> Result<primitives::Database> {
         &Limits::default().primitives,
     )?)
 }
+
+/// The bundled CMU clip (02_02) for unit tests.
+#[cfg(test)]
+pub(crate) fn test_clip() -> mocap_io::clip::Clip {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cmu/");
+    mocap_io::clip::load(
+        std::path::Path::new(&format!("{dir}02_02.amc")),
+        None,
+        None,
+        &mocap_io::Limits::default(),
+    )
+    .expect("fixture")
+}

@@ -408,14 +408,7 @@ impl SegmentEncoder<'_, '_> {
         } = choice;
         let step = rot.grid.step(index).unwrap_or(1.0);
         if self.clip.residual == ResidualMode::Bounded {
-            let check = FrameCheck {
-                dofs: &rot.dofs,
-                pred,
-                seg,
-                blend: &blend,
-                fl,
-                bound: rot.bound,
-            };
+            let check = FrameCheck::new(rot, pred, seg, &blend, fl);
             // The refinement's trials are compared with the residual the
             // search coded (the target) and with the search's choice, whose
             // exact distances the search's check left (else computed here).
@@ -644,14 +637,7 @@ impl SegmentEncoder<'_, '_> {
             residual_target(&c.pred, seg, blend, rot.bound, &mut sc.res);
             let memo = &mut sc.memo;
             memo.reset(len);
-            let check = FrameCheck {
-                dofs: &rot.dofs,
-                pred: &c.pred,
-                seg,
-                blend,
-                fl,
-                bound: rot.bound,
-            };
+            let check = FrameCheck::new(rot, &c.pred, seg, blend, fl);
             let choice = match self.clip.residual {
                 ResidualMode::Paper => Some(
                     self.clip
@@ -699,14 +685,7 @@ impl SegmentEncoder<'_, '_> {
         }
         if let (Some(b), false, ResidualMode::Bounded) = (&best, exact, self.clip.residual) {
             let c = &tried[b.candidate];
-            let check = FrameCheck {
-                dofs: &rot.dofs,
-                pred: &c.pred,
-                seg,
-                blend,
-                fl,
-                bound: rot.bound,
-            };
+            let check = FrameCheck::new(rot, &c.pred, seg, blend, fl);
             let step = rot.grid.step(b.choice.index).unwrap_or(1.0);
             let len = seg.len();
             self.clip.coder.weights(len, &mut sc.weights);
@@ -920,7 +899,26 @@ struct FrameCheck<'a> {
     bound: f64,
 }
 
-impl FrameCheck<'_> {
+impl<'a> FrameCheck<'a> {
+    /// The check of a rotation segment `seg` of a joint with `rot`,
+    /// predicted by `pred`.
+    fn new(
+        rot: &'a RotParams,
+        pred: &'a [DQuat],
+        seg: &'a [DQuat],
+        blend: &'a SeamBlend,
+        fl: &'a SegFilter,
+    ) -> Self {
+        FrameCheck {
+            dofs: &rot.dofs,
+            pred,
+            seg,
+            blend,
+            fl,
+            bound: rot.bound,
+        }
+    }
+
     /// Output frame `i` before the filter, for residual `r`.
     #[inline]
     fn decoded(&self, i: usize, r: [f64; 3]) -> DQuat {
@@ -1242,14 +1240,7 @@ mod tests {
 
     #[test]
     fn a_wrong_sufficient_test_cannot_break_the_bound() {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/cmu/");
-        let clip = mocap_io::clip::load(
-            std::path::Path::new(&format!("{dir}02_02.amc")),
-            None,
-            None,
-            &mocap_io::Limits::default(),
-        )
-        .expect("fixture");
+        let clip = crate::test_clip();
         let encode = || {
             crate::Encoder::new(None, crate::Settings::default())
                 .and_then(|e| e.encode(&clip.skeleton, &clip.motion))
