@@ -374,7 +374,29 @@ impl ResidualCoder {
         step: f64,
         reach: usize,
         scratch: &mut RefineScratch,
+        check: impl FnMut(usize, &[f64]) -> bool,
+    ) -> Result<()> {
+        self.refine_windowed_observed(q, len, step, reach, scratch, check, |_, _| {})
+    }
+
+    /// [`refine_windowed_in`](Self::refine_windowed_in) that also tells
+    /// `accepted(frames, all)` about every change it keeps: the frames it
+    /// checked for it (every frame whose check reads a changed value) and
+    /// the decoded values after it (a caller may keep what its checks found
+    /// on those frames). Same result.
+    ///
+    /// # Errors
+    /// As [`refine`](Self::refine).
+    #[allow(clippy::too_many_arguments)]
+    pub fn refine_windowed_observed(
+        &self,
+        q: &mut [i32],
+        len: usize,
+        step: f64,
+        reach: usize,
+        scratch: &mut RefineScratch,
         mut check: impl FnMut(usize, &[f64]) -> bool,
+        mut accepted: impl FnMut(std::ops::RangeInclusive<usize>, &[f64]),
     ) -> Result<()> {
         let ch = self.channels;
         if q.len() != len * ch {
@@ -421,16 +443,17 @@ impl ResidualCoder {
                         dec[ch * t + c] += delta * b;
                     }
                 }
+                let (lo, hi) = spans[f];
                 let ok = if reach == 0 {
                     row.iter()
                         .enumerate()
                         .all(|(t, b)| *b == 0.0 || check(t, dec))
                 } else {
-                    let (lo, hi) = spans[f];
                     (lo..=hi).all(|t| check(t, dec))
                 };
                 if ok {
                     q[i] = new;
+                    accepted(lo..=hi, dec);
                 } else {
                     for (t, v) in saved.iter().enumerate() {
                         dec[ch * t + c] = *v;
@@ -588,6 +611,58 @@ mod tests {
         let mut dec = Vec::new();
         coder.decode(&q, len, step, &w, &mut dec, &mut ws).unwrap();
         assert!((0..len).all(|t| ok(t, &dec)));
+    }
+
+    #[test]
+    fn observed_refinement_reports_every_kept_change() {
+        // Same result as without an observer, and the frames it reports
+        // for each kept change hold every value that changed.
+        let (coder, len, grid, bound) = setup();
+        let res = signal(len, 0.04, 0.21, 0.07);
+        let ok = |t: usize, all: &[f64]| {
+            (0..3).all(|c| (res[3 * t + c] - all[3 * t + c]).abs() <= bound)
+        };
+        let mut ws = Workspace::new();
+        let c0 = coder
+            .code_windowed(&res, len, &grid, None, &mut ws, ok)
+            .unwrap()
+            .unwrap();
+        let step = grid.step(c0.index).unwrap();
+        for reach in [0, 1] {
+            let mut plain = c0.quantized.clone();
+            coder
+                .refine_windowed(&mut plain, len, step, reach, ok)
+                .unwrap();
+            let mut q = c0.quantized.clone();
+            let mut w = Vec::new();
+            coder.weights(len, &mut w);
+            let mut state = Vec::new();
+            coder
+                .decode(&q, len, step, &w, &mut state, &mut ws)
+                .unwrap();
+            let mut kept = 0;
+            coder
+                .refine_windowed_observed(
+                    &mut q,
+                    len,
+                    step,
+                    reach,
+                    &mut RefineScratch::default(),
+                    ok,
+                    |frames, all| {
+                        for (t, (a, b)) in all.chunks(3).zip(state.chunks_mut(3)).enumerate() {
+                            if a != b {
+                                assert!(frames.contains(&t), "reach {reach}: frame {t}");
+                            }
+                            b.copy_from_slice(a);
+                        }
+                        kept += 1;
+                    },
+                )
+                .unwrap();
+            assert_eq!(q, plain, "reach {reach}");
+            assert!(kept > 0, "reach {reach}");
+        }
     }
 
     #[test]

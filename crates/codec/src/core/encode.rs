@@ -142,6 +142,8 @@ pub(crate) struct Scratch {
     near: NearTarget,
     /// The references of the search's choice, for its refinement.
     chosen: ChosenReferences,
+    /// The refinement's moving reference.
+    moving: MovingReference,
     ws: Workspace,
     refine: RefineScratch,
     /// Step index of the joint's previous rotation residual (search hint).
@@ -468,13 +470,36 @@ impl SegmentEncoder<'_, '_> {
         let memo = &mut sc.memo;
         memo.reset(len);
         let near = &sc.near;
-        self.clip.coder.refine_windowed_in(
+        // The moving reference: the refinement's accepted state, with an
+        // upper bound of each frame's distance (what its last check found),
+        // starting from the search's choice (the second reference).
+        let moving = &mut sc.moving;
+        let on = near.used == 2;
+        moving.on = false;
+        if let (true, Some(choice)) = (on, near.refs.get(1)) {
+            moving.reference.residual.clone_from(&choice.residual);
+            moving.reference.dist.clone_from(&choice.dist);
+            moving.pending.clear();
+            moving.pending.resize(len, f64::INFINITY);
+            moving.on = true;
+        }
+        let moving = std::cell::RefCell::new(moving);
+        let filtered = check.fl.on;
+        self.clip.coder.refine_windowed_observed(
             q,
             len,
             step,
-            usize::from(check.fl.on),
+            usize::from(filtered),
             &mut sc.refine,
-            |f, r| check.frame_ok(f, r, memo, near),
+            |f, r| {
+                let mut m = moving.borrow_mut();
+                let u = check.frame_bound(f, r, memo, near, &m);
+                if let Some(p) = m.pending.get_mut(f) {
+                    *p = u;
+                }
+                u <= check.bound
+            },
+            |frames, r| moving.borrow_mut().accept(frames, r, filtered),
         )?;
         Ok(())
     }
@@ -941,6 +966,57 @@ impl<'a> FrameCheck<'a> {
         self.exact(f, all, memo)
     }
 
+    /// An upper bound of frame `f`'s distance that decides as
+    /// [`frame_ok`](Self::frame_ok) does (at most the bound exactly when it
+    /// passes): a proof's bound from `near` or `moving`, else the exact
+    /// distance (infinite for NaN).
+    fn frame_bound(
+        &self,
+        f: usize,
+        all: &[f64],
+        memo: &mut FrameMemo,
+        near: &NearTarget,
+        moving: &MovingReference,
+    ) -> f64 {
+        let filtered = self.fl.on;
+        #[cfg(test)]
+        if near.used > 0 && tests::ALWAYS_PROVEN.load(std::sync::atomic::Ordering::Relaxed) {
+            return 0.0;
+        }
+        if moving.on {
+            if let Some(u) = moving.reference.bound_of(f, all, filtered, self.bound) {
+                return u;
+            }
+        }
+        for r in near.refs.get(..near.used).unwrap_or(&[]) {
+            if let Some(u) = r.bound_of(f, all, filtered, self.bound) {
+                return u;
+            }
+        }
+        self.exact_distance(f, all, memo)
+    }
+
+    /// The distance [`exact`](Self::exact) compares with the bound
+    /// (infinite for NaN).
+    fn exact_distance(&self, f: usize, all: &[f64], memo: &mut FrameMemo) -> f64 {
+        let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
+        let d = if !self.fl.on {
+            distance(self.decoded(f, residual(f)), self.seg[f])
+        } else {
+            let x = |i: usize| {
+                let r = residual(i);
+                memo.get(i, r, || self.decoded(i, r))
+            };
+            self.fl
+                .frame_distance(f, self.seg.len(), x, self.seg, self.dofs)
+        };
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            d
+        }
+    }
+
     /// The exact test of [`frame_ok`](Self::frame_ok).
     fn exact(&self, f: usize, all: &[f64], memo: &mut FrameMemo) -> bool {
         let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
@@ -1057,6 +1133,46 @@ impl ChosenReferences {
     }
 }
 
+/// The refinement's accepted state as a reference: its residual and an
+/// upper bound of each frame's distance (exact where the exact test ran, a
+/// proof's bound elsewhere), with the bounds the current trial's checks found.
+#[derive(Debug, Default)]
+pub(crate) struct MovingReference {
+    reference: NearReference,
+    pending: Vec<f64>,
+    on: bool,
+}
+
+impl MovingReference {
+    /// Takes a kept change: frames `frames` were checked for it (for an
+    /// unfiltered check, only those whose residual changed), `all` is the
+    /// residual after it.
+    fn accept(&mut self, frames: std::ops::RangeInclusive<usize>, all: &[f64], filtered: bool) {
+        if !self.on {
+            return;
+        }
+        let r = &mut self.reference;
+        for f in frames {
+            let (Some(new), Some(old), Some(d), Some(p)) = (
+                all.get(3 * f..3 * f + 3),
+                r.residual.get_mut(3 * f..3 * f + 3),
+                r.dist.get_mut(f),
+                self.pending.get(f),
+            ) else {
+                // Out of step with the segment: prove nothing more.
+                self.on = false;
+                return;
+            };
+            // Unfiltered, a frame whose residual did not change was not
+            // checked and keeps its distance.
+            if filtered || new != old {
+                old.copy_from_slice(new);
+                *d = *p;
+            }
+        }
+    }
+}
+
 /// A residual whose exact distances are known.
 #[derive(Debug, Default)]
 struct NearReference {
@@ -1109,6 +1225,38 @@ impl NearTarget {
 }
 
 impl NearReference {
+    /// The upper bound of frame `f`'s distance this reference proves for
+    /// residual `all`, when it proves one below the bound: its distance plus
+    /// [`NEAR_LIPSCHITZ`] times the largest change on the frames read.
+    #[inline]
+    fn bound_of(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> Option<f64> {
+        let &d = self.dist.get(f)?;
+        let slack = (bound - NEAR_SLACK - d) / NEAR_LIPSCHITZ;
+        if slack.is_nan() || slack <= 0.0 {
+            return None;
+        }
+        let len = self.dist.len();
+        let (lo, hi) = if filtered {
+            (f.saturating_sub(1), (f + 1).min(len - 1))
+        } else {
+            (f, f)
+        };
+        let a = all.get(3 * lo..3 * hi + 3)?;
+        let t = self.residual.get(3 * lo..3 * hi + 3)?;
+        let limit = slack * slack;
+        let mut worst = 0.0f64;
+        for (a, t) in a.chunks_exact(3).zip(t.chunks_exact(3)) {
+            let (x, y, z) = (a[0] - t[0], a[1] - t[1], a[2] - t[2]);
+            let c = x * x + y * y + z * z;
+            // NaN proves nothing.
+            if c.is_nan() || c > limit {
+                return None;
+            }
+            worst = worst.max(c);
+        }
+        Some(d + NEAR_LIPSCHITZ * worst.sqrt())
+    }
+
     /// Takes `residual` as the reference and computes its distances
     /// (`frames`: scratch); returns whether every frame passes the exact
     /// test (the distance comparison of [`FrameCheck::exact`]).
@@ -1336,8 +1484,15 @@ mod tests {
                 memo.reset(len);
                 for f in 0..len {
                     let exact = check.exact(f, &all, &mut memo);
-                    if near.test(f, &all, fl.on, bound) {
+                    // The refinement's form of the test proves the same
+                    // frames, with an upper bound of their distance.
+                    let u = near.refs[0].bound_of(f, &all, fl.on, bound);
+                    assert_eq!(u.is_some(), near.test(f, &all, fl.on, bound));
+                    if let Some(u) = u {
                         assert!(exact, "case {case}, trial {trial}, frame {f}");
+                        let d = check.exact_distance(f, &all, &mut memo);
+                        assert!(d <= u + 1e-12, "case {case}, trial {trial}, frame {f}");
+                        assert!(u <= bound, "case {case}, trial {trial}, frame {f}");
                         proven += 1;
                     } else if exact {
                         exact_only += 1;
