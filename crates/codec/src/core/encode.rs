@@ -1225,13 +1225,21 @@ impl NearTarget {
 }
 
 impl NearReference {
-    /// The upper bound of frame `f`'s distance this reference proves for
-    /// residual `all`, when it proves one below the bound: its distance plus
-    /// [`NEAR_LIPSCHITZ`] times the largest change on the frames read.
+    /// What a proof of frame `f` for residual `all` compares: the
+    /// reference's distance, the squared change allowed, and the trial's and
+    /// the reference's residuals on the frames the check reads; `None` when
+    /// there is no slack (or a NaN) to prove anything with.
     #[inline]
-    fn bound_of(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> Option<f64> {
+    fn window<'s>(
+        &'s self,
+        f: usize,
+        all: &'s [f64],
+        filtered: bool,
+        bound: f64,
+    ) -> Option<(f64, f64, &'s [f64], &'s [f64])> {
         let &d = self.dist.get(f)?;
         let slack = (bound - NEAR_SLACK - d) / NEAR_LIPSCHITZ;
+        // NaN slack (a NaN target distance is infinite) proves nothing either.
         if slack.is_nan() || slack <= 0.0 {
             return None;
         }
@@ -1243,7 +1251,15 @@ impl NearReference {
         };
         let a = all.get(3 * lo..3 * hi + 3)?;
         let t = self.residual.get(3 * lo..3 * hi + 3)?;
-        let limit = slack * slack;
+        Some((d, slack * slack, a, t))
+    }
+
+    /// The upper bound of frame `f`'s distance this reference proves for
+    /// residual `all`, when it proves one below the bound: its distance plus
+    /// [`NEAR_LIPSCHITZ`] times the largest change on the frames read.
+    #[inline]
+    fn bound_of(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> Option<f64> {
+        let (d, limit, a, t) = self.window(f, all, filtered, bound)?;
         let mut worst = 0.0f64;
         for (a, t) in a.chunks_exact(3).zip(t.chunks_exact(3)) {
             let (x, y, z) = (a[0] - t[0], a[1] - t[1], a[2] - t[2]);
@@ -1284,27 +1300,9 @@ impl NearReference {
     /// [`NearTarget::test`] against this reference alone.
     #[inline]
     fn test(&self, f: usize, all: &[f64], filtered: bool, bound: f64) -> bool {
-        let Some(&d) = self.dist.get(f) else {
+        let Some((_, limit, a, t)) = self.window(f, all, filtered, bound) else {
             return false;
         };
-        let slack = (bound - NEAR_SLACK - d) / NEAR_LIPSCHITZ;
-        // NaN slack (a NaN target distance is infinite) proves nothing either.
-        if slack.is_nan() || slack <= 0.0 {
-            return false;
-        }
-        let len = self.dist.len();
-        let (lo, hi) = if filtered {
-            (f.saturating_sub(1), (f + 1).min(len - 1))
-        } else {
-            (f, f)
-        };
-        let (Some(a), Some(t)) = (
-            all.get(3 * lo..3 * hi + 3),
-            self.residual.get(3 * lo..3 * hi + 3),
-        ) else {
-            return false;
-        };
-        let limit = slack * slack;
         a.chunks_exact(3).zip(t.chunks_exact(3)).all(|(a, t)| {
             let (x, y, z) = (a[0] - t[0], a[1] - t[1], a[2] - t[2]);
             x * x + y * y + z * z <= limit
