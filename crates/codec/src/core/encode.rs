@@ -470,21 +470,12 @@ impl SegmentEncoder<'_, '_> {
         let memo = &mut sc.memo;
         memo.reset(len);
         let near = &sc.near;
-        // The moving reference: the refinement's accepted state, with an
-        // upper bound of each frame's distance (what its last check found),
-        // starting from the search's choice (the second reference).
-        let moving = &mut sc.moving;
-        let on = near.used == 2;
-        moving.on = false;
-        if let (true, Some(choice)) = (on, near.refs.get(1)) {
-            moving.reference.residual.clone_from(&choice.residual);
-            moving.reference.dist.clone_from(&choice.dist);
-            moving.pending.clear();
-            moving.pending.resize(len, f64::INFINITY);
-            moving.on = true;
-        }
-        let moving = std::cell::RefCell::new(moving);
         let filtered = check.fl.on;
+        // Starts at the search's choice (the second reference), when there
+        // is one.
+        sc.moving
+            .start(near.refs.get(1).filter(|_| near.used == 2), len, filtered);
+        let moving = std::cell::RefCell::new(&mut sc.moving);
         self.clip.coder.refine_windowed_observed(
             q,
             len,
@@ -499,7 +490,7 @@ impl SegmentEncoder<'_, '_> {
                 }
                 u <= check.bound
             },
-            |frames, r| moving.borrow_mut().accept(frames, r, filtered),
+            |frames, r| moving.borrow_mut().accept(frames, r),
         )?;
         Ok(())
     }
@@ -1000,46 +991,36 @@ impl<'a> FrameCheck<'a> {
     /// (infinite for NaN).
     fn exact_distance(&self, f: usize, all: &[f64], memo: &mut FrameMemo) -> f64 {
         let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
-        let d = if !self.fl.on {
-            distance(self.decoded(f, residual(f)), self.seg[f])
-        } else {
-            let x = |i: usize| {
-                let r = residual(i);
-                memo.get(i, r, || self.decoded(i, r))
-            };
-            self.fl
-                .frame_distance(f, self.seg.len(), x, self.seg, self.dofs)
-        };
-        if d.is_nan() {
-            f64::INFINITY
-        } else {
-            d
-        }
-    }
-
-    /// The exact test of [`frame_ok`](Self::frame_ok).
-    fn exact(&self, f: usize, all: &[f64], memo: &mut FrameMemo) -> bool {
-        let residual = |i: usize| [all[3 * i], all[3 * i + 1], all[3 * i + 2]];
         if !self.fl.on {
             // One frame, read once: nothing to keep.
-            return distance(self.decoded(f, residual(f)), self.seg[f]) <= self.bound;
+            return self.distance_of(f, |i| self.decoded(i, residual(i)));
         }
-        let x = |i: usize| {
+        self.distance_of(f, |i| {
             let r = residual(i);
             memo.get(i, r, || self.decoded(i, r))
-        };
-        self.fl
-            .frame_ok(f, self.seg.len(), x, self.seg, self.dofs, self.bound)
+        })
+    }
+
+    /// The exact test of [`frame_ok`](Self::frame_ok) (NaN fails).
+    fn exact(&self, f: usize, all: &[f64], memo: &mut FrameMemo) -> bool {
+        self.exact_distance(f, all, memo) <= self.bound
     }
 
     /// The largest distance to the input that the test of frame `f` compares
     /// with the bound, for the decoded frames `frames` (infinite for NaN).
     fn distance(&self, f: usize, frames: &[DQuat]) -> f64 {
+        self.distance_of(f, |i| frames[i])
+    }
+
+    /// The distance the test of frame `f` compares with the bound, for the
+    /// decoded frames `x` gives (infinite for NaN).
+    #[inline]
+    fn distance_of(&self, f: usize, mut x: impl FnMut(usize) -> DQuat) -> f64 {
         let d = if self.fl.on {
             self.fl
-                .frame_distance(f, frames.len(), |i| frames[i], self.seg, self.dofs)
+                .frame_distance(f, self.seg.len(), x, self.seg, self.dofs)
         } else {
-            distance(frames[f], self.seg[f])
+            distance(x(f), self.seg[f])
         };
         if d.is_nan() {
             f64::INFINITY
@@ -1141,13 +1122,28 @@ pub(crate) struct MovingReference {
     reference: NearReference,
     pending: Vec<f64>,
     on: bool,
+    /// Whether the check reads each frame's neighbours.
+    filtered: bool,
 }
 
 impl MovingReference {
+    /// Starts a refinement of `len` frames at `from` (off without it).
+    fn start(&mut self, from: Option<&NearReference>, len: usize, filtered: bool) {
+        self.on = false;
+        if let Some(r) = from {
+            self.reference.residual.clone_from(&r.residual);
+            self.reference.dist.clone_from(&r.dist);
+            self.pending.clear();
+            self.pending.resize(len, f64::INFINITY);
+            self.filtered = filtered;
+            self.on = true;
+        }
+    }
+
     /// Takes a kept change: frames `frames` were checked for it (for an
     /// unfiltered check, only those whose residual changed), `all` is the
     /// residual after it.
-    fn accept(&mut self, frames: std::ops::RangeInclusive<usize>, all: &[f64], filtered: bool) {
+    fn accept(&mut self, frames: std::ops::RangeInclusive<usize>, all: &[f64]) {
         if !self.on {
             return;
         }
@@ -1165,7 +1161,7 @@ impl MovingReference {
             };
             // Unfiltered, a frame whose residual did not change was not
             // checked and keeps its distance.
-            if filtered || new != old {
+            if self.filtered || new != old {
                 old.copy_from_slice(new);
                 *d = *p;
             }
