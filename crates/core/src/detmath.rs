@@ -42,6 +42,54 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     libm::sincos(x)
 }
 
+/// [`sin_cos`] of four arguments: the same bits lane by lane. Where every
+/// argument needs no range reduction (`2^-27 sqrt 2 <= |x| <= pi/4`, as
+/// half-angles of small rotations), the polynomial kernels run on all four
+/// at once, branch-free; a lane outside that range goes through
+/// [`sin_cos`].
+#[inline]
+pub fn sin_cos_4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    // The kernels of musl's (FreeBSD msun's) `__sin` and `__cos` with no
+    // reduction tail, operation for operation, as `libm` evaluates them.
+    // Developed at SunPro, a Sun Microsystems, Inc. business; permission to
+    // use, copy, modify, and distribute this software is freely granted,
+    // provided that this notice is preserved.
+    let s1 = f64::from_bits(0xbfc55555_55555549);
+    let s2 = f64::from_bits(0x3f811111_1110f8a6);
+    let s3 = f64::from_bits(0xbf2a01a0_19c161d5);
+    let s4 = f64::from_bits(0x3ec71de3_57b1fe7d);
+    let s5 = f64::from_bits(0xbe5ae5e6_8a2b9ceb);
+    let s6 = f64::from_bits(0x3de5d93a_5acfd57c);
+    let c1 = f64::from_bits(0x3fa55555_5555554c);
+    let c2 = f64::from_bits(0xbf56c16c_16c15177);
+    let c3 = f64::from_bits(0x3efa01a0_19cb1590);
+    let c4 = f64::from_bits(0xbe927e4f_809c52ad);
+    let c5 = f64::from_bits(0x3e21ee9e_bdb4b1c4);
+    let c6 = f64::from_bits(0xbda8fae9_be8838d4);
+    let mut s = [0.0; 4];
+    let mut c = [0.0; 4];
+    for i in 0..4 {
+        let x = x[i];
+        let z = x * x;
+        let w = z * z;
+        let r = s2 + z * (s3 + z * s4) + z * w * (s5 + z * s6);
+        let v = z * x;
+        s[i] = x + v * (s1 + z * r);
+        let r = z * (c1 + z * (c2 + z * c3)) + w * w * (c4 + z * (c5 + z * c6));
+        let hz = 0.5 * z;
+        let w = 1.0 - hz;
+        c[i] = w + (((1.0 - w) - hz) + (z * r - x * 0.0));
+    }
+    for i in 0..4 {
+        // The bounds of `sin_cos`'s kernel-only path, on the high word of |x|.
+        let high = (x[i].to_bits() >> 32) as u32 & 0x7fff_ffff;
+        if !(0x3e46_a09e..=0x3fe9_21fb).contains(&high) {
+            (s[i], c[i]) = sin_cos(x[i]);
+        }
+    }
+    (s, c)
+}
+
 /// Arctangent of `x`, in `[-pi/2, pi/2]`.
 #[inline]
 pub fn atan(x: f64) -> f64 {
@@ -169,6 +217,36 @@ mod tests {
                 (s.to_bits(), c.to_bits()),
                 (sin(x).to_bits(), cos(x).to_bits())
             );
+        }
+    }
+
+    #[test]
+    fn four_lanes_give_the_bits_of_one() {
+        // The kernel's range and its edges, tiny and large arguments, and
+        // lanes that mix them (which fall back lane by lane).
+        let xs: Vec<f64> = grid(-1.0, 1.0, 4_001)
+            .chain(grid(-1e-7, 1e-7, 400))
+            .chain([
+                0.0,
+                -0.0,
+                1e-300,
+                1.5e-8,
+                2.2e-8,
+                PI / 4.0,
+                -PI / 4.0,
+                PI / 4.0 + 1e-6,
+                3.0,
+            ])
+            .chain([f64::NAN, f64::INFINITY])
+            .collect();
+        for c in xs.windows(4) {
+            let x = [c[0], c[1], c[2], c[3]];
+            let (s, k) = sin_cos_4(x);
+            for i in 0..4 {
+                let (ws, wk) = sin_cos(x[i]);
+                assert_eq!(s[i].to_bits(), ws.to_bits(), "sin {}", x[i]);
+                assert_eq!(k[i].to_bits(), wk.to_bits(), "cos {}", x[i]);
+            }
         }
     }
 

@@ -248,6 +248,143 @@ impl AxesProjection {
             Projection::Free => q.normalize(),
         }
     }
+
+    /// Projects every rotation of `qs` in place: the bits of
+    /// [`project`](Self::project) on each, computed four at a time without
+    /// branches so the square roots and divisions of neighbouring frames
+    /// overlap (they bound the cost of a frame-by-frame projection).
+    pub fn project_slice(&self, qs: &mut [DQuat]) {
+        let mut chunks = qs.chunks_exact_mut(LANES);
+        for c in &mut chunks {
+            let c: &mut [DQuat; LANES] = c.try_into().expect("chunk of LANES");
+            self.project_lanes(c);
+        }
+        let rest = chunks.into_remainder();
+        if !rest.is_empty() {
+            let mut c = [DQuat::IDENTITY; LANES];
+            c[..rest.len()].copy_from_slice(rest);
+            self.project_lanes(&mut c);
+            rest.copy_from_slice(&c[..rest.len()]);
+        }
+    }
+
+    /// [`project`](Self::project) on four rotations, lane by lane: the same
+    /// operations in the same order, the branches turned into selects.
+    #[inline]
+    fn project_lanes(&self, c: &mut [DQuat; LANES]) {
+        let mut l = Lanes::load(c);
+        match self.0 {
+            Projection::Identity => {
+                c.fill(DQuat::IDENTITY);
+                return;
+            }
+            Projection::Free => l.normalize(),
+            Projection::Twist(e) => {
+                l.normalize();
+                for i in 0..LANES {
+                    let (x, y, z, w) = (l.x[i], l.y[i], l.z[i], l.w[i]);
+                    let t = x * e.x + y * e.y + z * e.z;
+                    let n = (t * t + w * w).sqrt();
+                    let tiny = n < 1e-300;
+                    let k = t / n;
+                    l.x[i] = if tiny { 0.0 } else { e.x * k };
+                    l.y[i] = if tiny { 0.0 } else { e.y * k };
+                    l.z[i] = if tiny { 0.0 } else { e.z * k };
+                    l.w[i] = if tiny { 1.0 } else { w / n };
+                }
+            }
+            Projection::Fit { ep, er, et } => {
+                l.normalize();
+                for i in 0..LANES {
+                    let (x, y, z, w) = (l.x[i], l.y[i], l.z[i], l.w[i]);
+                    let a = x * ep.x + y * ep.y + z * ep.z;
+                    let b = x * er.x + y * er.y + z * er.z;
+                    let c = x * et.x + y * et.y + z * et.z;
+                    let s00 = w * w + a * a;
+                    let s01 = w * b + a * c;
+                    let s11 = b * b + c * c;
+                    let half = 0.5 * (s00 - s11);
+                    let lam = 0.5 * (s00 + s11) + (half * half + s01 * s01).sqrt();
+                    let first = s00 >= s11;
+                    let v0 = if first { lam - s11 } else { s01 };
+                    let v1 = if first { s01 } else { lam - s00 };
+                    let n = (v0 * v0 + v1 * v1).sqrt();
+                    let vn = n > 1e-300;
+                    let (v0, v1) = (if vn { v0 / n } else { 1.0 }, if vn { v1 / n } else { 0.0 });
+                    let u0 = w * v0 + b * v1;
+                    let u1 = a * v0 + c * v1;
+                    let m = (u0 * u0 + u1 * u1).sqrt();
+                    let um = m > 1e-300;
+                    let (u0, u1) = (if um { u0 / m } else { 1.0 }, if um { u1 / m } else { 0.0 });
+                    let (kp, kr, kt) = (u1 * v0, u0 * v1, u1 * v1);
+                    l.x[i] = ep.x * kp + er.x * kr + et.x * kt;
+                    l.y[i] = ep.y * kp + er.y * kr + et.y * kt;
+                    l.z[i] = ep.z * kp + er.z * kr + et.z * kt;
+                    l.w[i] = u0 * v0;
+                }
+                l.normalize();
+            }
+        }
+        l.store(c);
+    }
+}
+
+/// Normalizes every rotation of `qs` in place: the bits of
+/// `DQuat::normalize` on each, four at a time.
+pub fn normalize_slice(qs: &mut [DQuat]) {
+    let mut chunks = qs.chunks_exact_mut(LANES);
+    for c in &mut chunks {
+        let c: &mut [DQuat; LANES] = c.try_into().expect("chunk of LANES");
+        let mut l = Lanes::load(c);
+        l.normalize();
+        l.store(c);
+    }
+    for q in chunks.into_remainder() {
+        *q = q.normalize();
+    }
+}
+
+/// Rotations [`AxesProjection::project_slice`] works on at once.
+const LANES: usize = 4;
+
+/// Four quaternions by component, for loops the compiler can vectorize.
+struct Lanes {
+    x: [f64; LANES],
+    y: [f64; LANES],
+    z: [f64; LANES],
+    w: [f64; LANES],
+}
+
+impl Lanes {
+    #[inline(always)]
+    fn load(c: &[DQuat; LANES]) -> Self {
+        Lanes {
+            x: c.map(|q| q.x),
+            y: c.map(|q| q.y),
+            z: c.map(|q| q.z),
+            w: c.map(|q| q.w),
+        }
+    }
+
+    #[inline(always)]
+    fn store(&self, c: &mut [DQuat; LANES]) {
+        for (i, q) in c.iter_mut().enumerate() {
+            *q = DQuat::from_xyzw(self.x[i], self.y[i], self.z[i], self.w[i]);
+        }
+    }
+
+    /// `DQuat::normalize`'s operations: a multiply by the reciprocal length.
+    #[inline(always)]
+    fn normalize(&mut self) {
+        for i in 0..LANES {
+            let (x, y, z, w) = (self.x[i], self.y[i], self.z[i], self.w[i]);
+            let r = 1.0 / (x * x + y * y + z * z + w * w).sqrt();
+            self.x[i] = x * r;
+            self.y[i] = y * r;
+            self.z[i] = z * r;
+            self.w[i] = w * r;
+        }
+    }
 }
 
 /// Best fit of `q ~ R_p(x) R_r(y)` (product order) as angles.
@@ -458,6 +595,66 @@ mod tests {
                             assert!(distance(euler_to_quat(&o, &free, conv), q) < 1e-12);
                             assert!(free[1].abs() <= std::f64::consts::FRAC_PI_2 + 1e-12);
                         }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn projecting_a_slice_gives_the_bits_of_one_by_one() {
+        // Arbitrary rotations, unnormalized ones, and the degenerate cases
+        // the selects stand in for (zero, a rotation the axes cannot hold).
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut qs: Vec<DQuat> = (0..403)
+            .map(|i| {
+                let q = DQuat::from_xyzw(next(), next(), next(), next());
+                if i % 7 == 0 {
+                    q * 3.0
+                } else {
+                    q
+                }
+            })
+            .collect();
+        qs.extend([
+            DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0),
+            DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0),
+            DQuat::from_xyzw(0.0, 1.0, 0.0, 0.0),
+            DQuat::from_xyzw(0.0, 0.0, 1.0, 0.0),
+            DQuat::from_xyzw(0.0, 0.0, 0.0, -1.0),
+            DQuat::from_xyzw(-0.0, 0.5, -0.5, 0.0),
+        ]);
+        let sets: [&[Axis]; 7] = [
+            &[],
+            &[Axis::X],
+            &[Axis::Z],
+            &[Axis::X, Axis::Y],
+            &[Axis::Z, Axis::X],
+            &[Axis::Y, Axis::Y],
+            &[Axis::Z, Axis::Y, Axis::X],
+        ];
+        for axes in sets {
+            for conv in [Convention::Acclaim, Convention::Bvh] {
+                let p = AxesProjection::new(axes, conv);
+                for len in [0, 1, 3, 4, 5, qs.len()] {
+                    let mut got = qs[..len].to_vec();
+                    p.project_slice(&mut got);
+                    let mut unit = qs[..len].to_vec();
+                    normalize_slice(&mut unit);
+                    for (q, u) in qs.iter().zip(&unit) {
+                        assert_eq!(
+                            u.to_array().map(f64::to_bits),
+                            q.normalize().to_array().map(f64::to_bits)
+                        );
+                    }
+                    for (q, g) in qs.iter().zip(&got) {
+                        let want = p.project(*q);
+                        let bits = |q: DQuat| q.to_array().map(f64::to_bits);
+                        assert_eq!(bits(*g), bits(want), "{axes:?} {conv:?} {q:?}");
                     }
                 }
             }

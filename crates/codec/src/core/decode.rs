@@ -7,7 +7,9 @@ use mocap_residual::Workspace;
 
 use crate::cache::PrimitiveCache;
 use crate::core::params::{ClipParams, RotParams};
-use crate::core::predict::{exp, predict_rotation_with, predict_translation, Predictor, SeamBlend};
+use crate::core::predict::{
+    compose, predict_rotation_with, predict_translation, Predictor, SeamBlend,
+};
 use crate::core::report::JointStats;
 use crate::core::symbols::Symbols;
 use crate::error::{Error, Result};
@@ -280,24 +282,22 @@ impl SegmentDecoder<'_, '_> {
         if head.step.is_some() {
             // The arithmetic of `apply_rotation`, per frame.
             let res = sc.res.get(3 * want.start..3 * want.end).unwrap_or(&[]);
-            let res = res.chunks_exact(3);
             if hold {
-                track.extend(res.map(|r| dofs.project(prev * exp(DVec3::new(r[0], r[1], r[2])))));
+                compose(|_| prev, res, track);
             } else {
                 let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
-                track.extend(
-                    pred.iter()
-                        .zip(res)
-                        .map(|(p, r)| dofs.project(*p * exp(DVec3::new(r[0], r[1], r[2])))),
-                );
+                let res = res.get(..3 * pred.len()).unwrap_or(res);
+                compose(|i| pred[i], res, track);
             }
+            dofs.project_slice(&mut track[start..]);
         } else if hold {
             // Every frame is the same projection: computed once.
             let q = dofs.project(prev);
             track.extend(std::iter::repeat(q).take(want.len()));
         } else {
             let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
-            track.extend(pred.iter().map(|p| dofs.project(*p)));
+            track.extend_from_slice(pred);
+            dofs.project_slice(&mut track[start..]);
         }
         let blend_from = match from {
             BlendFrom::Prediction => Some((prev, prev2)),
@@ -305,10 +305,7 @@ impl SegmentDecoder<'_, '_> {
             BlendFrom::Unknown => None,
         };
         if let (true, Some((b, b2))) = (head.blend > want.start, blend_from) {
-            let blend = SeamBlend::new(head.blend, b, b2);
-            for (f, q) in (want.start..).zip(&mut track[start..]) {
-                *q = blend.apply(f, *q, dofs);
-            }
+            SeamBlend::new(head.blend, b, b2).apply_from(want.start, &mut track[start..], dofs);
         }
         Ok(())
     }

@@ -26,16 +26,22 @@ pub(crate) fn smooth(a: DQuat, b: DQuat, c: DQuat, dofs: &Dofs) -> DQuat {
     if a == b && b == c {
         return b;
     }
+    dofs.project(average(a, b, c))
+}
+
+/// The `[1, 2, 1]` sum of three frames, signs aligned to the middle one:
+/// what [`smooth`] projects.
+#[inline]
+fn average(a: DQuat, b: DQuat, c: DQuat) -> DQuat {
     let a = if a.dot(b) < 0.0 { -a } else { a };
     let c = if c.dot(b) < 0.0 { -c } else { c };
     // Component by component, in a fixed order: the same bits everywhere.
-    let q = DQuat::from_xyzw(
+    DQuat::from_xyzw(
         (a.x + 2.0 * b.x) + c.x,
         (a.y + 2.0 * b.y) + c.y,
         (a.z + 2.0 * b.z) + c.z,
         (a.w + 2.0 * b.w) + c.w,
-    );
-    dofs.project(q)
+    )
 }
 
 /// What the filter means for one segment being coded.
@@ -168,23 +174,36 @@ impl FilterSpan {
 /// Applies the filter to a decoded track in place (`spans` cover it in
 /// order).
 pub(crate) fn filter_track(track: &mut [DQuat], spans: &[FilterSpan], dofs: &Dofs) {
+    // Every frame is filtered from the unfiltered ones around it; the sums
+    // are formed first and projected run by run, several frames at once.
+    let raw = track.to_vec();
     let mut start = 0;
-    let mut before: Option<DQuat> = None;
+    let mut run: Option<usize> = None;
     for (k, s) in spans.iter().enumerate() {
         let right_open = spans.get(k + 1).is_some_and(|n| n.left);
         let end = (start + s.len).min(track.len());
         for t in start..end {
-            let raw = track[t];
             let has_left = t > start || s.left;
             let has_right = t + 1 < end || right_open;
-            if s.on && has_left && has_right && t + 1 < track.len() {
-                if let Some(a) = before {
-                    track[t] = smooth(a, raw, track[t + 1], dofs);
+            let (a, b) = (t.checked_sub(1).map(|p| raw[p]), raw[t]);
+            let c = raw.get(t + 1).copied();
+            match (s.on && has_left && has_right, a, c) {
+                // A still stretch stays as it is (see `smooth`).
+                (true, Some(a), Some(c)) if !(a == b && b == c) => {
+                    track[t] = average(a, b, c);
+                    run.get_or_insert(t);
+                }
+                _ => {
+                    if let Some(r) = run.take() {
+                        dofs.project_slice(&mut track[r..t]);
+                    }
                 }
             }
-            before = Some(raw);
         }
         start = end;
+    }
+    if let Some(r) = run {
+        dofs.project_slice(&mut track[r..start]);
     }
 }
 

@@ -4,7 +4,7 @@
 
 use glam::{DQuat, DVec3};
 use mocap_core::detmath;
-use mocap_io::rotation::AxesProjection;
+use mocap_io::rotation::{normalize_slice, AxesProjection};
 use mocap_io::{Axis, Convention};
 
 use crate::error::Result;
@@ -68,6 +68,44 @@ pub fn exp(v: DVec3) -> DQuat {
     DQuat::from_xyzw(v.x * k, v.y * k, v.z * k, c)
 }
 
+/// `p(i) * exp(r_i)` for every frame `i` of the rotation residual `res`
+/// (3 values per frame), appended to `out`: the bits of [`exp`] and the
+/// product frame by frame, four frames at once.
+pub fn compose(p: impl Fn(usize) -> DQuat, res: &[f64], out: &mut Vec<DQuat>) {
+    let r = |i: usize| DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]);
+    compose_with(p, r, res.len() / 3, out);
+}
+
+/// [`compose`] of `n` frames with rotation vectors `r(i)`.
+pub fn compose_with(
+    p: impl Fn(usize) -> DQuat,
+    r: impl Fn(usize) -> DVec3,
+    n: usize,
+    out: &mut Vec<DQuat>,
+) {
+    let full = n - n % 4;
+    for i in (0..full).step_by(4) {
+        let v: [DVec3; 4] = std::array::from_fn(|l| r(i + l));
+        let a = v.map(|v| (v.x * v.x + v.y * v.y + v.z * v.z).sqrt());
+        // A lane `exp` takes as the identity gets any argument.
+        let tiny = a.map(|a| a < 1e-300);
+        let half: [f64; 4] = std::array::from_fn(|l| if tiny[l] { 0.5 } else { a[l] * 0.5 });
+        let (s, co) = detmath::sin_cos_4(half);
+        for l in 0..4 {
+            let e = if tiny[l] {
+                DQuat::IDENTITY
+            } else {
+                let k = s[l] / a[l];
+                DQuat::from_xyzw(v[l].x * k, v[l].y * k, v[l].z * k, co[l])
+            };
+            out.push(p(i + l) * e);
+        }
+    }
+    for i in full..n {
+        out.push(p(i) * exp(r(i)));
+    }
+}
+
 /// A joint's rotation DOFs: decoded rotations are projected onto them so the
 /// checked error is the error of what the output file will hold.
 #[derive(Debug, Clone)]
@@ -87,6 +125,13 @@ impl Dofs {
     #[inline]
     pub fn project(&self, q: DQuat) -> DQuat {
         self.projection.project(q)
+    }
+
+    /// [`project`](Self::project) on every rotation of `qs`, in place (the
+    /// same bits, several frames at once).
+    #[inline]
+    pub fn project_slice(&self, qs: &mut [DQuat]) {
+        self.projection.project_slice(qs);
     }
 }
 
@@ -120,9 +165,8 @@ pub fn predict_rotation_with(
         Predictor::Hold => out.extend(std::iter::repeat(prev).take(len)),
         Predictor::Extrapolate => {
             let w = log(prev2.inverse() * prev);
-            for i in 0..len {
-                out.push((prev * exp(w * (0.5 * (i + 1) as f64))).normalize());
-            }
+            compose_with(|_| prev, |i| w * (0.5 * (i + 1) as f64), len, out);
+            normalize_slice(out);
         }
         Predictor::Primitive(_) | Predictor::Anchored(_) => {
             let Some(prim) = primitive else {
@@ -138,8 +182,9 @@ pub fn predict_rotation_with(
             if let (Predictor::Anchored(_), Some(&first)) = (p, prim.first()) {
                 let base = prev * first.inverse();
                 for q in out.iter_mut() {
-                    *q = (base * *q).normalize();
+                    *q = base * *q;
                 }
+                normalize_slice(out);
             }
         }
     }
@@ -233,26 +278,44 @@ impl SeamBlend {
     /// Output frame `f` for the decoded, DOF-projected frame `x`.
     pub fn apply(&self, f: usize, x: DQuat, dofs: &Dofs) -> DQuat {
         match self.at(f) {
-            Some((c, a)) => dofs.project((c * exp(log(c.inverse() * x) * a)).normalize()),
+            Some(_) => dofs.project(self.unprojected(f, x)),
+            None => x,
+        }
+    }
+
+    /// Frame `f`'s blend of `x` before the projection (`x` itself where
+    /// `f` is not blended).
+    #[inline]
+    fn unprojected(&self, f: usize, x: DQuat) -> DQuat {
+        match self.at(f) {
+            Some((c, a)) => (c * exp(log(c.inverse() * x) * a)).normalize(),
             None => x,
         }
     }
 
     /// Applies the blend to a decoded, DOF-projected segment.
     pub fn apply_all(&self, out: &mut [DQuat], dofs: &Dofs) {
-        for (f, q) in out.iter_mut().enumerate().take(self.frames) {
-            *q = self.apply(f, *q, dofs);
+        self.apply_from(0, out, dofs);
+    }
+
+    /// Applies the blend to decoded, DOF-projected frames `first..` of a
+    /// segment, held in `out`: the bits of [`apply`](Self::apply) on each,
+    /// the blended frames projected together.
+    pub fn apply_from(&self, first: usize, out: &mut [DQuat], dofs: &Dofs) {
+        let n = self.frames.saturating_sub(first).min(out.len());
+        let blended = &mut out[..n];
+        for (f, q) in (first..).zip(blended.iter_mut()) {
+            *q = self.unprojected(f, *q);
         }
+        dofs.project_slice(blended);
     }
 }
 
 /// Applies a decoded rotation residual to a prediction and projects to DOFs.
 pub fn apply_rotation(pred: &[DQuat], res: &[f64], dofs: &Dofs, out: &mut Vec<DQuat>) {
     out.clear();
-    for (i, p) in pred.iter().enumerate() {
-        let r = DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]);
-        out.push(dofs.project(*p * exp(r)));
-    }
+    compose(|i| pred[i], &res[..3 * pred.len()], out);
+    dofs.project_slice(out);
 }
 
 #[cfg(test)]
