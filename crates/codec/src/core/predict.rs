@@ -73,15 +73,16 @@ pub fn exp(v: DVec3) -> DQuat {
 /// product frame by frame, four frames at once.
 pub fn compose(p: impl Fn(usize) -> DQuat, res: &[f64], out: &mut Vec<DQuat>) {
     let r = |i: usize| DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]);
-    compose_with(p, r, res.len() / 3, out);
+    compose_with(p, r, res.len() / 3, |_, q| out.push(q));
 }
 
-/// [`compose`] of `n` frames with rotation vectors `r(i)`.
+/// [`compose`] of `n` frames with rotation vectors `r(i)`, each product
+/// handed to `emit` with its frame, in frame order.
 pub fn compose_with(
     p: impl Fn(usize) -> DQuat,
     r: impl Fn(usize) -> DVec3,
     n: usize,
-    out: &mut Vec<DQuat>,
+    mut emit: impl FnMut(usize, DQuat),
 ) {
     let full = n - n % 4;
     for i in (0..full).step_by(4) {
@@ -98,11 +99,11 @@ pub fn compose_with(
                 let k = s[l] / a[l];
                 DQuat::from_xyzw(v[l].x * k, v[l].y * k, v[l].z * k, co[l])
             };
-            out.push(p(i + l) * e);
+            emit(i + l, p(i + l) * e);
         }
     }
     for i in full..n {
-        out.push(p(i) * exp(r(i)));
+        emit(i, p(i) * exp(r(i)));
     }
 }
 
@@ -165,7 +166,12 @@ pub fn predict_rotation_with(
         Predictor::Hold => out.extend(std::iter::repeat(prev).take(len)),
         Predictor::Extrapolate => {
             let w = log(prev2.inverse() * prev);
-            compose_with(|_| prev, |i| w * (0.5 * (i + 1) as f64), len, out);
+            compose_with(
+                |_| prev,
+                |i| w * (0.5 * (i + 1) as f64),
+                len,
+                |_, q| out.push(q),
+            );
             normalize_slice(out);
         }
         Predictor::Primitive(_) | Predictor::Anchored(_) => {
@@ -241,10 +247,12 @@ impl SeamBlend {
             cont: [DQuat::IDENTITY; CACHED_FRAMES],
         };
         if frames > 0 {
-            b.velocity = log(prev2.inverse() * prev);
-            for f in 0..frames.min(CACHED_FRAMES) {
-                b.cont[f] = b.continuation(f);
-            }
+            let v = log(prev2.inverse() * prev);
+            b.velocity = v;
+            // `continuation` for the cached frames, four at once.
+            let n = frames.min(CACHED_FRAMES);
+            compose_with(|_| prev, |f| v * (f + 1) as f64, n, |f, q| b.cont[f] = q);
+            normalize_slice(&mut b.cont[..n]);
         }
         b
     }
@@ -304,7 +312,18 @@ impl SeamBlend {
     pub fn apply_from(&self, first: usize, out: &mut [DQuat], dofs: &Dofs) {
         let n = self.frames.saturating_sub(first).min(out.len());
         let blended = &mut out[..n];
-        for (f, q) in (first..).zip(blended.iter_mut()) {
+        // `unprojected` frame by frame: the logarithms one by one, the
+        // exponentials and products four at once.
+        let mut from = [(DQuat::IDENTITY, DVec3::ZERO); CACHED_FRAMES];
+        for (i, x) in blended.iter().enumerate().take(CACHED_FRAMES) {
+            if let Some((c, a)) = self.at(first + i) {
+                from[i] = (c, log(c.inverse() * *x) * a);
+            }
+        }
+        let lanes = n.min(CACHED_FRAMES);
+        compose_with(|i| from[i].0, |i| from[i].1, lanes, |i, q| blended[i] = q);
+        normalize_slice(&mut blended[..lanes]);
+        for (f, q) in (first..).zip(blended.iter_mut()).skip(lanes) {
             *q = self.unprojected(f, *q);
         }
         dofs.project_slice(blended);
