@@ -29,6 +29,8 @@ pub(crate) struct SegScratch {
     res: Vec<f64>,
     q: Vec<i32>,
     tpred: Vec<DVec3>,
+    /// A whole track before the filter (`filter_track`'s scratch).
+    pub(crate) unfiltered: Vec<DQuat>,
 }
 
 impl SegScratch {

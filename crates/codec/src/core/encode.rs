@@ -131,6 +131,8 @@ pub(crate) struct Scratch {
     pub(crate) out: Vec<DQuat>,
     /// The decoded translation segment after a call.
     pub(crate) tout: Vec<DVec3>,
+    /// A whole track before the filter (`filter_track`'s scratch).
+    pub(crate) unfiltered: Vec<DQuat>,
     res: Vec<f64>,
     dec: Vec<f64>,
     weights: Vec<f64>,
@@ -369,7 +371,8 @@ impl SegmentEncoder<'_, '_> {
                 Predictor::Hold.mode(false),
             )?;
             sc.out.clear();
-            sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+            sc.out.extend_from_slice(&sc.pred);
+            rot.dofs.project_slice(&mut sc.out);
             return Ok(());
         }
         // The filter flag, except on a hold after a hold (read as filtered).
@@ -388,7 +391,8 @@ impl SegmentEncoder<'_, '_> {
                     sink.push(SymbolKind::Mode, self.filter_model()?, f)?;
                 }
                 sc.out.clear();
-                sc.out.extend(sc.pred.iter().map(|p| rot.dofs.project(*p)));
+                sc.out.extend_from_slice(&sc.pred);
+                rot.dofs.project_slice(&mut sc.out);
                 blend.apply_all(&mut sc.out, &rot.dofs);
                 return Ok(());
             }
@@ -878,12 +882,11 @@ fn prediction_ok(
             .enumerate()
             .all(|(f, (p, q))| distance(blend.apply(f, dofs.project(*p), dofs), *q) <= bound);
     }
+    // Every frame is read: projected and blended all at once.
     x.clear();
-    x.extend(
-        pred.iter()
-            .enumerate()
-            .map(|(f, p)| blend.apply(f, dofs.project(*p), dofs)),
-    );
+    x.extend_from_slice(pred);
+    dofs.project_slice(x);
+    blend.apply_all(x, dofs);
     fl.all_ok(x, orig, dofs, bound)
 }
 

@@ -173,10 +173,17 @@ impl FilterSpan {
 
 /// Applies the filter to a decoded track in place (`spans` cover it in
 /// order).
-pub(crate) fn filter_track(track: &mut [DQuat], spans: &[FilterSpan], dofs: &Dofs) {
-    // Every frame is filtered from the unfiltered ones around it; the sums
-    // are formed first and projected run by run, several frames at once.
-    let raw = track.to_vec();
+pub(crate) fn filter_track(
+    track: &mut [DQuat],
+    spans: &[FilterSpan],
+    dofs: &Dofs,
+    raw: &mut Vec<DQuat>,
+) {
+    // Every frame is filtered from the unfiltered ones around it (kept in
+    // `raw`); the sums are formed first and projected run by run, several
+    // frames at once.
+    raw.clear();
+    raw.extend_from_slice(track);
     let mut start = 0;
     let mut run: Option<usize> = None;
     for (k, s) in spans.iter().enumerate() {
@@ -234,7 +241,7 @@ mod tests {
             span(4, false, false),
         ];
         let mut t = raw.clone();
-        filter_track(&mut t, &spans, &dofs);
+        filter_track(&mut t, &spans, &dofs, &mut Vec::new());
         let s = |i: usize| smooth(raw[i - 1], raw[i], raw[i + 1], &dofs);
         assert_eq!(t[0], raw[0], "a track's first frame has no left neighbour");
         for (i, q) in t.iter().enumerate().take(7).skip(1) {
@@ -253,7 +260,7 @@ mod tests {
         let raw = track(8);
         let spans = [span(4, true, false), span(4, true, true)];
         let mut out = raw.clone();
-        filter_track(&mut out, &spans, &dofs);
+        filter_track(&mut out, &spans, &dofs, &mut Vec::new());
         let first = SegFilter::new(
             None,
             true,
