@@ -1039,12 +1039,14 @@ impl<'a> FrameCheck<'a> {
 /// exponential moves a unit quaternion by at most half its argument's
 /// change, multiplying by the prediction is an isometry, and the DOF
 /// projection, the seam blend and the filter move frames near a joint's
-/// DOFs by about as much as their input. A fifth above one half: random
-/// segments break 0.45 and keep 0.5 (`tests`), and on every shared clip the
-/// bytes equal those of exact tests alone. Far from a joint's DOFs the
-/// projection can jump, so the choice never rests on it (see
-/// [`NearTarget`]).
-const NEAR_LIPSCHITZ: f64 = 0.6;
+/// DOFs by about as much as their input. One half, the exponential's own
+/// constant: random segments break 0.45 and keep 0.5 (`tests`), and on
+/// every clip of the golden manifest the bytes equal those of exact tests
+/// alone. (0.6 proved fewer frames: 9 % slower on 61_04; 0.45 is slower
+/// still, its wrong proofs failing the exact checks of the choice.) Far
+/// from a joint's DOFs the projection can jump, so the choice never rests
+/// on it (see [`NearTarget`]).
+const NEAR_LIPSCHITZ: f64 = 0.5;
 
 /// Absolute slack below the bound the sufficient test keeps (rounding).
 const NEAR_SLACK: f64 = 1e-12;
