@@ -380,6 +380,51 @@ mod tests {
     }
 
     #[test]
+    fn four_frame_forms_give_the_bits_of_one_frame_forms() {
+        let bits = |q: DQuat| q.to_array().map(f64::to_bits);
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        // Rotation vectors of every size the kernel sees and some it does
+        // not (zero, tiny, past a half-turn), so lanes fall back one by one.
+        let mut res = Vec::new();
+        for i in 0..203 {
+            let scale = [0.0, 1e-9, 0.01, 0.3, 2.0, 5.0][i % 6];
+            res.extend([next() * scale, next() * scale, next() * scale]);
+        }
+        let pred: Vec<DQuat> = (0..203)
+            .map(|_| DQuat::from_xyzw(next(), next(), next(), next()).normalize())
+            .collect();
+        let mut out = Vec::new();
+        compose(|i| pred[i], &res, &mut out);
+        assert_eq!(out.len(), pred.len());
+        for (i, q) in out.iter().enumerate() {
+            let r = DVec3::new(res[3 * i], res[3 * i + 1], res[3 * i + 2]);
+            assert_eq!(bits(*q), bits(pred[i] * exp(r)), "frame {i}");
+        }
+        // The seam blend: its continuations and its blended frames.
+        let d = Dofs::new(vec![Axis::Z, Axis::X], Convention::Acclaim);
+        for frames in [1, 4, 7, 10] {
+            let blend = SeamBlend::new(frames, pred[1], pred[0]);
+            for f in 0..frames.min(CACHED_FRAMES) {
+                assert_eq!(bits(blend.cont[f]), bits(blend.continuation(f)));
+            }
+            for first in [0, 1, 3] {
+                let mut x: Vec<DQuat> = pred[2..14].to_vec();
+                d.project_slice(&mut x);
+                let mut got = x.clone();
+                blend.apply_from(first, &mut got, &d);
+                for (i, (g, x)) in got.iter().zip(&x).enumerate() {
+                    let want = blend.apply(first + i, *x, &d);
+                    assert_eq!(bits(*g), bits(want), "{frames} frames, from {first}, {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn extrapolation_continues_half_rate() {
         let a = mocap_io::rotation::axis_quat(Axis::Z, 0.1);
         let b = mocap_io::rotation::axis_quat(Axis::Z, 0.2);
