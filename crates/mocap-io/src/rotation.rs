@@ -90,7 +90,10 @@ fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
     };
     let m = mat(q);
     let a0 = detmath::atan2(-s * m[j][k], m[k][k]);
-    let cos_b = detmath::hypot(m[j][k], m[k][k]);
+    // Only whether |cos b| is below 1e-3 matters, and the hypotenuse is at
+    // least the larger leg (within an ulp): it is computed only near there.
+    let (cj, ck) = (m[j][k], m[k][k]);
+    let near_lock = cj.abs().max(ck.abs()) < 2e-3 && detmath::hypot(cj, ck) < 1e-3;
     // The other Tait-Bryan branch is (a + pi, pi - b, c + pi): the same rotation.
     let v1 = rest(a0);
     let v2 = [v1[0] + pi, pi - v1[1], v1[2] + pi];
@@ -107,9 +110,20 @@ fn decompose3(q: DQuat, ax: [Axis; 3], hint: Option<[f64; 3]>) -> [f64; 3] {
         (w, d)
     };
     let (w1, d1) = near(v1);
-    let (w2, d2) = near(v2);
-    let (best, best_d) = if d2 < d1 { (w2, d2) } else { (w1, d1) };
-    if cos_b < 1e-3 {
+    // With the hint within 1 rad of the first branch (d1 < 1, as between
+    // consecutive frames), the second branch's first angle is at least
+    // pi - 1 from it, so d2 > (pi - 1)^2 > d1 and its wraps need not run.
+    let (best, best_d) = if d1 < 1.0 {
+        (w1, d1)
+    } else {
+        let (w2, d2) = near(v2);
+        if d2 < d1 {
+            (w2, d2)
+        } else {
+            (w1, d1)
+        }
+    };
+    if near_lock {
         // Near gimbal lock `a` is ill-conditioned; the hint's own value is as
         // valid as any (when it reproduces the rotation) and keeps the round
         // trip of the original values exact.
@@ -598,6 +612,67 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// `decompose3` as first written: both branches wrapped and compared,
+    /// the gimbal test on the hypotenuse itself.
+    fn decompose3_reference(q: DQuat, ax: [Axis; 3], h: [f64; 3]) -> [f64; 3] {
+        let (i, j, k) = (ax[0].index(), ax[1].index(), ax[2].index());
+        let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+        let rest = |a: f64| -> [f64; 3] {
+            let n = mat(axis_quat(ax[0], -a) * q);
+            [
+                a,
+                detmath::atan2(s * n[i][k], n[k][k]),
+                detmath::atan2(s * n[j][i], n[j][j]),
+            ]
+        };
+        let m = mat(q);
+        let cos_b = detmath::hypot(m[j][k], m[k][k]);
+        let v1 = rest(detmath::atan2(-s * m[j][k], m[k][k]));
+        let pi = std::f64::consts::PI;
+        let v2 = [v1[0] + pi, pi - v1[1], v1[2] + pi];
+        let near = |v: [f64; 3]| {
+            let w = [0, 1, 2].map(|t| wrap_to(v[t], h[t]));
+            (w, (0..3).map(|t| (w[t] - h[t]).powi(2)).sum::<f64>())
+        };
+        let ((w1, d1), (w2, d2)) = (near(v1), near(v2));
+        let (best, best_d) = if d2 < d1 { (w2, d2) } else { (w1, d1) };
+        if cos_b < 1e-3 {
+            let (w3, d3) = near(rest(h[0]));
+            let back = axis_quat(ax[0], w3[0]) * axis_quat(ax[1], w3[1]) * axis_quat(ax[2], w3[2]);
+            if distance(back, q) <= 1e-12 && d3 < best_d {
+                return w3;
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn decompose3_skips_only_work_that_cannot_change_its_result() {
+        let mut seed = 0x853c_49e6_748f_ea9b_u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for case in 0..6000 {
+            let o = AXIS_ORDERS[case % 6];
+            // Middle angles near gimbal lock too, and hints near, far and
+            // half a turn away from the angles.
+            let b = if case % 5 == 0 {
+                half_pi - next().abs() * 2e-3
+            } else {
+                next() * 3.0
+            };
+            let ang = [next() * 4.0, b, next() * 4.0];
+            let q = euler_to_quat(&o, &ang, Convention::Bvh);
+            let spread = [1e-3, 0.3, 0.9, 2.0, 7.0][case % 5];
+            let h = [0, 1, 2].map(|t| ang[t] + next() * spread);
+            let got = decompose3(q, o, Some(h)).map(f64::to_bits);
+            let want = decompose3_reference(q, o, h).map(f64::to_bits);
+            assert_eq!(got, want, "{o:?} {ang:?} {h:?}");
         }
     }
 
