@@ -309,32 +309,13 @@ impl AxesProjection {
             }
             Projection::Fit { ep, er, et } => {
                 l.normalize();
+                let [u0, u1, v0, v1] = l.fit_uv(ep, er, et);
                 for i in 0..LANES {
-                    let (x, y, z, w) = (l.x[i], l.y[i], l.z[i], l.w[i]);
-                    let a = x * ep.x + y * ep.y + z * ep.z;
-                    let b = x * er.x + y * er.y + z * er.z;
-                    let c = x * et.x + y * et.y + z * et.z;
-                    let s00 = w * w + a * a;
-                    let s01 = w * b + a * c;
-                    let s11 = b * b + c * c;
-                    let half = 0.5 * (s00 - s11);
-                    let lam = 0.5 * (s00 + s11) + (half * half + s01 * s01).sqrt();
-                    let first = s00 >= s11;
-                    let v0 = if first { lam - s11 } else { s01 };
-                    let v1 = if first { s01 } else { lam - s00 };
-                    let n = (v0 * v0 + v1 * v1).sqrt();
-                    let vn = n > 1e-300;
-                    let (v0, v1) = (if vn { v0 / n } else { 1.0 }, if vn { v1 / n } else { 0.0 });
-                    let u0 = w * v0 + b * v1;
-                    let u1 = a * v0 + c * v1;
-                    let m = (u0 * u0 + u1 * u1).sqrt();
-                    let um = m > 1e-300;
-                    let (u0, u1) = (if um { u0 / m } else { 1.0 }, if um { u1 / m } else { 0.0 });
-                    let (kp, kr, kt) = (u1 * v0, u0 * v1, u1 * v1);
+                    let (kp, kr, kt) = (u1[i] * v0[i], u0[i] * v1[i], u1[i] * v1[i]);
                     l.x[i] = ep.x * kp + er.x * kr + et.x * kt;
                     l.y[i] = ep.y * kp + er.y * kr + et.y * kt;
                     l.z[i] = ep.z * kp + er.z * kr + et.z * kt;
-                    l.w[i] = u0 * v0;
+                    l.w[i] = u0[i] * v0[i];
                 }
                 l.normalize();
             }
@@ -385,6 +366,39 @@ impl Lanes {
         for (i, q) in c.iter_mut().enumerate() {
             *q = DQuat::from_xyzw(self.x[i], self.y[i], self.z[i], self.w[i]);
         }
+    }
+
+    /// [`fit2_uv_units`] on every lane (unit quaternions): `[u0, u1, v0, v1]`.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // one lane of several arrays per step
+    fn fit_uv(&self, ep: DVec3, er: DVec3, et: DVec3) -> [[f64; LANES]; 4] {
+        let mut out = [[0.0; LANES]; 4];
+        for i in 0..LANES {
+            let (x, y, z, w) = (self.x[i], self.y[i], self.z[i], self.w[i]);
+            let a = x * ep.x + y * ep.y + z * ep.z;
+            let b = x * er.x + y * er.y + z * er.z;
+            let c = x * et.x + y * et.y + z * et.z;
+            let s00 = w * w + a * a;
+            let s01 = w * b + a * c;
+            let s11 = b * b + c * c;
+            let half = 0.5 * (s00 - s11);
+            let lam = 0.5 * (s00 + s11) + (half * half + s01 * s01).sqrt();
+            let first = s00 >= s11;
+            let v0 = if first { lam - s11 } else { s01 };
+            let v1 = if first { s01 } else { lam - s00 };
+            let n = (v0 * v0 + v1 * v1).sqrt();
+            let vn = n > 1e-300;
+            let (v0, v1) = (if vn { v0 / n } else { 1.0 }, if vn { v1 / n } else { 0.0 });
+            let u0 = w * v0 + b * v1;
+            let u1 = a * v0 + c * v1;
+            let m = (u0 * u0 + u1 * u1).sqrt();
+            let um = m > 1e-300;
+            out[0][i] = if um { u0 / m } else { 1.0 };
+            out[1][i] = if um { u1 / m } else { 0.0 };
+            out[2][i] = v0;
+            out[3][i] = v1;
+        }
+        out
     }
 
     /// `DQuat::normalize`'s operations: a multiply by the reciprocal length.
@@ -537,6 +551,41 @@ impl EulerAxes {
     }
 }
 
+impl EulerAxes {
+    /// The part of [`convert`](Self::convert) that needs no hint, for four
+    /// rotations at once: for two axes, the fit's angles before their wrap
+    /// (the fit computed as [`AxesProjection::project_slice`] does, four at
+    /// a time); `None` for other axis counts.
+    pub(crate) fn fit2_angles_4(&self, qs: &[DQuat; LANES]) -> Option<[[f64; 2]; LANES]> {
+        if self.n != 2 {
+            return None;
+        }
+        let (ep, er) = (self.prod[0].unit(), self.prod[1].unit());
+        let mut l = Lanes::load(qs);
+        l.normalize();
+        let [u0, u1, v0, v1] = l.fit_uv(ep, er, ep.cross(er));
+        Some(std::array::from_fn(|i| {
+            [
+                2.0 * detmath::atan2(u1[i], u0[i]),
+                2.0 * detmath::atan2(v1[i], v0[i]),
+            ]
+        }))
+    }
+
+    /// [`convert`](Self::convert) of a two-axis rotation from its
+    /// [`fit2_angles_4`](Self::fit2_angles_4) angles: the same values.
+    pub(crate) fn convert_fit2(&self, xy: [f64; 2], hint: Option<&[f64]>, out: &mut [f64]) {
+        let src = |t: usize| Self::src(self.convention, 2, t);
+        let r = match hint {
+            // Each angle is free up to 2*pi for the rotation it makes.
+            Some(h) => [wrap_to(xy[0], h[src(0)]), wrap_to(xy[1], h[src(1)])],
+            None => [wrap_to(xy[0], 0.0), wrap_to(xy[1], 0.0)],
+        };
+        out[src(0)] = r[0];
+        out[src(1)] = r[1];
+    }
+}
+
 /// The six orders of three distinct axes (every Tait-Bryan order), in a
 /// fixed order formats may index.
 pub const AXIS_ORDERS: [[Axis; 3]; 6] = [
@@ -647,6 +696,41 @@ mod tests {
             }
         }
         best
+    }
+
+    #[test]
+    fn two_axis_fits_four_at_once_convert_as_one() {
+        let mut seed = 0x5851_f42d_4c95_7f2d_u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for conv in [Convention::Acclaim, Convention::Bvh] {
+            for axes in [[Axis::X, Axis::Y], [Axis::Z, Axis::X], [Axis::Y, Axis::Z]] {
+                let e = EulerAxes::new(&axes, conv).expect("two distinct axes");
+                for _ in 0..300 {
+                    let qs: [DQuat; 4] = std::array::from_fn(|_| {
+                        DQuat::from_xyzw(next(), next(), next(), next()) * 1.5
+                    });
+                    let fits = e.fit2_angles_4(&qs).expect("two axes");
+                    for (q, xy) in qs.iter().zip(fits) {
+                        let h = [next() * 7.0, next() * 7.0];
+                        for hint in [None, Some(&h[..])] {
+                            let (mut got, mut want) = ([0.0; 2], [0.0; 2]);
+                            e.convert_fit2(xy, hint, &mut got);
+                            e.convert(*q, hint, &mut want);
+                            assert_eq!(
+                                got.map(f64::to_bits),
+                                want.map(f64::to_bits),
+                                "{axes:?} {q:?}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        let three = EulerAxes::new(&[Axis::X, Axis::Y, Axis::Z], Convention::Bvh).expect("axes");
+        assert!(three.fit2_angles_4(&[DQuat::IDENTITY; 4]).is_none());
     }
 
     #[test]

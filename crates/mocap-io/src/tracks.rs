@@ -231,8 +231,17 @@ impl Tracks {
         for (j, l) in lay.iter().enumerate() {
             // Checked once per joint, not per frame (the bits of `quat_to_euler`).
             let euler = EulerAxes::new(&l.rot_axes, skel.convention);
+            let track = &self.rotations[j];
+            // Two-axis fits, four frames at once (they need no hint).
+            let mut fits = None;
             for f in 0..self.frames {
-                if let Some(&q) = self.rotations[j].get(f) {
+                if let (0, Some(e)) = (f % 4, euler) {
+                    let four: [DQuat; 4] = std::array::from_fn(|i| {
+                        track.get(f + i).copied().unwrap_or(DQuat::IDENTITY)
+                    });
+                    fits = e.fit2_angles_4(&four);
+                }
+                if let Some(&q) = track.get(f) {
                     let n = l.rot_axes.len();
                     let have_hint = match reference {
                         Some(r) => {
@@ -258,7 +267,10 @@ impl Tracks {
                             skel.joints[j].name
                         )));
                     };
-                    e.convert(q, h, &mut out[..n]);
+                    match fits {
+                        Some(xy) => e.convert_fit2(xy[f % 4], h, &mut out[..n]),
+                        None => e.convert(q, h, &mut out[..n]),
+                    }
                     for (t, &i) in l.rot_idx.iter().enumerate() {
                         m.values[f * c + i] = angle.from_radians(out[t]);
                     }
