@@ -664,6 +664,14 @@ mod tests {
         }
     }
 
+    /// A deterministic stream of values in `[-1, 1)` (a 64-bit LCG).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
     /// `decompose3` as first written: both branches wrapped and compared,
     /// the gimbal test on the hypotenuse itself.
     fn decompose3_reference(q: DQuat, ax: [Axis; 3], h: [f64; 3]) -> [f64; 3] {
@@ -700,11 +708,7 @@ mod tests {
 
     #[test]
     fn two_axis_fits_four_at_once_convert_as_one() {
-        let mut seed = 0x5851_f42d_4c95_7f2d_u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(0x5851_f42d_4c95_7f2d_u64);
         for conv in [Convention::Acclaim, Convention::Bvh] {
             for axes in [[Axis::X, Axis::Y], [Axis::Z, Axis::X], [Axis::Y, Axis::Z]] {
                 let e = EulerAxes::new(&axes, conv).expect("two distinct axes");
@@ -735,11 +739,7 @@ mod tests {
 
     #[test]
     fn decompose3_skips_only_work_that_cannot_change_its_result() {
-        let mut seed = 0x853c_49e6_748f_ea9b_u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(0x853c_49e6_748f_ea9b_u64);
         let half_pi = std::f64::consts::FRAC_PI_2;
         for case in 0..6000 {
             let o = AXIS_ORDERS[case % 6];
@@ -764,11 +764,7 @@ mod tests {
     fn projecting_a_slice_gives_the_bits_of_one_by_one() {
         // Arbitrary rotations, unnormalized ones, and the degenerate cases
         // the selects stand in for (zero, a rotation the axes cannot hold).
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15_u64);
         let mut qs: Vec<DQuat> = (0..403)
             .map(|i| {
                 let q = DQuat::from_xyzw(next(), next(), next(), next());
