@@ -233,9 +233,10 @@ impl Tracks {
             let euler = EulerAxes::new(&l.rot_axes, skel.convention);
             let track = &self.rotations[j];
             // Two-axis fits, four frames at once (they need no hint).
+            let two_axes = euler.filter(|e| e.len() == 2 && !track.is_empty());
             let mut fits = None;
             for f in 0..self.frames {
-                if let (0, Some(e)) = (f % 4, euler) {
+                if let (0, Some(e)) = (f % 4, two_axes) {
                     let four: [DQuat; 4] = std::array::from_fn(|i| {
                         track.get(f + i).copied().unwrap_or(DQuat::IDENTITY)
                     });

@@ -282,7 +282,7 @@ impl SegmentDecoder<'_, '_> {
         // frames in place.
         let start = track.len();
         if head.step.is_some() {
-            // The arithmetic of `apply_rotation`, per frame.
+            // The arithmetic of `apply_rotation`.
             let res = sc.res.get(3 * want.start..3 * want.end).unwrap_or(&[]);
             if hold {
                 compose(|_| prev, res, track);
