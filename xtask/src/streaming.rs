@@ -139,8 +139,11 @@ pub fn measure(
         for q in &p {
             if q.kind == PacketKind::Segment {
                 let raw = mocap_codec::stream::packet::parse(&q.bytes, usize::MAX)?;
-                let body = mocap_codec::stream::packet::SegmentBody::parse(
-                    raw.body,
+                let groups = mocap_codec::stream::joint_groups(&clip.skeleton, 0);
+                let body = mocap_codec::stream::packet::segment_body(
+                    &raw,
+                    s.segments.s_m,
+                    &groups,
                     usize::MAX,
                     usize::MAX,
                 )?;

@@ -327,7 +327,7 @@ fn run_stream(
     println!(
         "bytes:     segments {payload} B (entropy-coded payload), headers {header_bytes} B \
          ({}; {skel_note}), framing {framing} B (sync, kind, ids, lengths, \
-         frame and joint ranges, CRC; end packet)",
+         periods, CRC; end packet)",
         common::plural(headers, "packet")
     );
     println!("intra:     {}", intra_note(settings.intra_period));

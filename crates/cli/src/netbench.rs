@@ -382,9 +382,8 @@ pub(crate) fn run(a: &NetBenchArgs) -> Result<()> {
     }
     schedule.sort_unstable();
     let reframed = |id: u32, i: usize| -> Result<Vec<u8>> {
-        let p = &timed[i].packet;
-        let raw = packet::parse(&p.bytes, usize::MAX)?;
-        Ok(packet::write(p.kind, id, p.seq, raw.body))
+        let raw = packet::parse(&timed[i].packet.bytes, usize::MAX)?;
+        Ok(packet::with_stream_id(&raw, id))
     };
 
     let socket = UdpSocket::bind("127.0.0.1:0").context("cannot open the receiving socket")?;

@@ -6,8 +6,8 @@ use std::ops::Range;
 
 use anyhow::{anyhow, Result};
 use mocap_codec::container::{self, Header};
-use mocap_codec::stream::packet::{self, PacketReader, SegmentBody, SYNC};
-use mocap_codec::stream::PacketKind;
+use mocap_codec::stream::packet::{self, PacketReader, SYNC};
+use mocap_codec::stream::{joint_groups, PacketKind};
 use mocap_codec::Limits;
 use mocap_io::Skeleton;
 
@@ -65,6 +65,9 @@ pub(crate) fn scan(bytes: &[u8]) -> Scan {
     let limits = Limits::default();
     let mut out = Scan::default();
     let mut reader = PacketReader::new(bytes, limits.max_packet_bytes);
+    // Per stream id, S_M and the joint groups of its first readable header:
+    // what resolves a segment packet in the period form to frames and joints.
+    let mut layouts: BTreeMap<u32, (usize, Vec<Range<usize>>)> = BTreeMap::new();
     loop {
         let start = reader.position();
         let Some(next) = reader.next() else { break };
@@ -86,10 +89,27 @@ pub(crate) fn scan(bytes: &[u8]) -> Scan {
                     end_frames: None,
                 };
                 match raw.kind {
-                    PacketKind::Segment => {
-                        if let Ok(b) =
-                            SegmentBody::parse(raw.body, limits.max_frames, limits.max_joints)
+                    PacketKind::Header => {
+                        if let std::collections::btree_map::Entry::Vacant(e) =
+                            layouts.entry(raw.stream_id)
                         {
+                            if let Ok(h) = read_header(p, None) {
+                                let groups = joint_groups(&h.skeleton, h.joints_per_packet);
+                                e.insert((h.header.s_m, groups));
+                            }
+                        }
+                    }
+                    PacketKind::Segment => {
+                        let (s_m, groups) = layouts
+                            .get(&raw.stream_id)
+                            .map_or((1, &[][..]), |(s, g)| (*s, &g[..]));
+                        if let Ok(b) = packet::segment_body(
+                            &raw,
+                            s_m,
+                            groups,
+                            limits.max_frames,
+                            limits.max_joints,
+                        ) {
                             item.frames = b.first_frame..b.first_frame.saturating_add(b.frames);
                             item.joints = b.first_joint..b.first_joint.saturating_add(b.joints);
                             item.payload = b.payload.len();

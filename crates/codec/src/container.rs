@@ -323,6 +323,18 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     Ok((w.buf, skeleton_bytes))
 }
 
+/// The lines of `amc_header` that a container codes in one byte each (the
+/// standard keywords such as `:FULLY-SPECIFIED`), in order: what a stream's
+/// repeated headers keep, leaving free text (the `#!OML:ASF` line with its
+/// path) to the headers that embed the skeleton.
+pub fn keyword_amc_lines(amc_header: &[String]) -> Vec<String> {
+    amc_header
+        .iter()
+        .filter(|l| AMC_LINES.contains(&l.as_str()))
+        .cloned()
+        .collect()
+}
+
 /// A parsed container: header, skeleton and the payload bytes.
 #[derive(Debug, Clone)]
 pub struct Parsed<'a> {

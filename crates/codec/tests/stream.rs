@@ -311,6 +311,25 @@ fn late_join_starts_at_a_repeated_header() {
         .unwrap();
     assert_eq!(d.rejected, 0);
     check(&d, headers[1]);
+    // The free-text AMC lines come with the next header that embeds the
+    // skeleton; a receiver with no such header has the keyword lines alone.
+    assert_eq!(d.motion.amc_header, c.motion.amc_header);
+    assert!(c.motion.amc_header.iter().any(|l| l.starts_with('#')));
+    // Up to the next header embedding the skeleton.
+    let cut: usize = packets[headers[1]..headers[2]]
+        .iter()
+        .map(|p| p.bytes.len())
+        .sum();
+    let d = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .with_skeleton(c.skeleton.clone())
+        .decode_all(&bytes(headers[1])[..cut])
+        .unwrap();
+    assert_eq!(
+        d.motion.amc_header,
+        mocap_codec::container::keyword_amc_lines(&c.motion.amc_header)
+    );
+    assert!(!d.motion.amc_header.iter().any(|l| l.starts_with('#')));
     // From the start both forms are one header.
     let d = stream_decode(&packets.iter().collect::<Vec<_>>());
     assert_eq!(d.rejected, 0);
@@ -524,10 +543,17 @@ fn stream_total_against_batch_total() {
             .filter(|p| p.kind == PacketKind::Segment)
             .map(|p| {
                 let raw = mocap_codec::stream::packet::parse(&p.bytes, 1 << 20).unwrap();
-                mocap_codec::stream::packet::SegmentBody::parse(raw.body, usize::MAX, usize::MAX)
-                    .unwrap()
-                    .payload
-                    .len()
+                let groups = mocap_codec::stream::joint_groups(&c.skeleton, 0);
+                mocap_codec::stream::packet::segment_body(
+                    &raw,
+                    s.segments.s_m,
+                    &groups,
+                    usize::MAX,
+                    usize::MAX,
+                )
+                .unwrap()
+                .payload
+                .len()
             })
             .sum();
         let raw = c.motion.raw_bytes() as f64;
@@ -638,4 +664,47 @@ fn redundant_copies_are_used_only_for_lost_packets() {
         &mocap_codec::stream::default_stream_models().expect("models"),
     );
     assert!(bad.is_err());
+}
+
+/// A packet file written before segment packets took the period form
+/// (ranges form, symbol counts, the single-class stream models; see
+/// fixtures/compat) decodes to the frames today's stream of the clip decodes
+/// to, and today's stream is smaller.
+#[test]
+fn streams_of_the_ranges_form_still_decode() {
+    let root = common::workspace();
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let old = std::fs::read(root.join("fixtures/compat/02_02-stream-ranges.mcs")).expect("read");
+    let forms: Vec<_> = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
+        .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
+        .filter(|p| p.kind == PacketKind::Segment)
+        .map(|p| p.form)
+        .collect();
+    assert!(!forms.is_empty());
+    assert!(forms
+        .iter()
+        .all(|f| *f == Some(mocap_codec::stream::packet::SegmentForm::Ranges)));
+    let d_old = mocap_codec::stream::StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&old)
+        .expect("the earlier stream decodes");
+    let s = Settings::default().with_intra_period(1);
+    let new = stream_packets(&c, &s, StreamConfig::default());
+    let d_new = stream_decode(&new.iter().collect::<Vec<_>>());
+    assert_eq!(d_old.tracks, d_new.tracks);
+    assert!(d_old
+        .status
+        .iter()
+        .flatten()
+        .all(|s| *s == JointStatus::Decoded));
+    assert_eq!(d_old.motion.amc_header, c.motion.amc_header);
+    let new_bytes: usize = new.iter().map(|p| p.bytes.len()).sum();
+    assert!(
+        new_bytes < old.len(),
+        "{new_bytes} B now, {} B before",
+        old.len()
+    );
 }

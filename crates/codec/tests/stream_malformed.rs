@@ -4,7 +4,7 @@
 mod common;
 
 use common::{db, tiny_amc};
-use mocap_codec::stream::packet::{self, PacketKind, SegmentBody};
+use mocap_codec::stream::packet::{self, PacketKind, PeriodBody, SegmentBody, SegmentForm};
 use mocap_codec::stream::{Event, Packet, StreamConfig, StreamDecoder, StreamEncoder, StreamInfo};
 use mocap_codec::{Error, Limits, Settings};
 use proptest::prelude::*;
@@ -58,27 +58,56 @@ fn header_bytes(p: &[Packet]) -> Vec<u8> {
 #[test]
 fn forged_frame_number_allocates_nothing_large() {
     let p = longer_packets();
-    let mut dec = StreamDecoder::new(Some(db())).unwrap();
-    dec.push_packet(&header_bytes(&p)).unwrap();
     let seg = p.iter().find(|p| p.kind == PacketKind::Segment).unwrap();
     let raw = packet::parse(&seg.bytes, 1 << 20).unwrap();
-    let body = SegmentBody::parse(raw.body, usize::MAX, usize::MAX).unwrap();
-    for first in [16 * 1000, 16 * 600_000, 16 * 1_000_000_000] {
-        let forged = SegmentBody {
-            first_frame: first,
-            ..body
-        };
-        let mut b = Vec::new();
-        forged.write(&mut b);
-        let bytes = packet::write(PacketKind::Segment, 0, raw.seq + 1, &b);
-        let _ = dec.push_packet(&bytes);
-        assert!(
-            dec.state_bytes() < 256 * 1024,
-            "state {} after a forged frame {first}",
-            dec.state_bytes()
-        );
-        while dec.next_frame().is_some() {}
+    assert_eq!(
+        raw.form,
+        Some(SegmentForm::Period),
+        "encoders write the period form"
+    );
+    let body = PeriodBody::parse(raw.body, SegmentForm::Period, 16, usize::MAX, 1).unwrap();
+    let payload = body.payload;
+    let mut sized = Vec::new();
+    // The same segment in the ranges form: its payload with the length in front.
+    write_varint(&mut sized, payload.len());
+    sized.extend_from_slice(payload);
+    for ranges in [false, true] {
+        let mut dec = StreamDecoder::new(Some(db())).unwrap();
+        dec.push_packet(&header_bytes(&p)).unwrap();
+        for period in [1000, 600_000, 1_000_000_000] {
+            let mut b = Vec::new();
+            let bytes = if ranges {
+                SegmentBody {
+                    first_frame: period * 16,
+                    frames: 16,
+                    first_joint: seg.joints.start,
+                    joints: seg.joints.len(),
+                    payload: &sized,
+                    payload_to_end: false,
+                }
+                .write(&mut b);
+                packet::write(PacketKind::Segment, 0, raw.seq + 1, &b)
+            } else {
+                PeriodBody { period, ..body }.write(1, &mut b);
+                packet::write_period(0, raw.seq + 1, false, &b)
+            };
+            let _ = dec.push_packet(&bytes);
+            assert!(
+                dec.state_bytes() < 256 * 1024,
+                "state {} after a forged period {period} (ranges form: {ranges})",
+                dec.state_bytes()
+            );
+            while dec.next_frame().is_some() {}
+        }
     }
+}
+
+fn write_varint(out: &mut Vec<u8>, mut v: usize) {
+    while v >= 0x80 {
+        out.push((v as u8 & 0x7f) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
 }
 
 #[test]

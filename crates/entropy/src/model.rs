@@ -648,10 +648,21 @@ pub(crate) fn read_payload(r: &mut Reader<'_>, limits: &Limits) -> Result<Ans> {
     Ans::from_compressed(buf).map_err(|_| Error::Malformed("entropy payload ends in a zero word"))
 }
 
-/// Writes a bare ANS payload: `varint n`, then the `n` bytes of the words as little-endian
-/// `u32`s in order, without the trailing zero bytes (the last word is nonzero, so at most
-/// its three high bytes are dropped, and the last stored byte is nonzero).
+/// Writes a bare ANS payload: `varint n`, then the `n` bytes of
+/// [`write_bare_words`].
 pub(crate) fn write_bare_payload(out: &mut Vec<u8>, coder: Ans) -> Result<()> {
+    let mut bytes = Vec::new();
+    write_bare_words(&mut bytes, coder)?;
+    write_varint(out, bytes.len() as u64);
+    out.extend_from_slice(&bytes);
+    Ok(())
+}
+
+/// Writes the words of a bare ANS payload as little-endian `u32`s in order, without the
+/// trailing zero bytes (the last word is nonzero, so at most its three high bytes are
+/// dropped, and the last stored byte is nonzero). Nothing states the length: the caller's
+/// framing does.
+pub(crate) fn write_bare_words(out: &mut Vec<u8>, coder: Ans) -> Result<()> {
     let words = coder
         .into_compressed()
         .map_err(|_| Error::Coder("could not flush the coder"))?;
@@ -659,7 +670,6 @@ pub(crate) fn write_bare_payload(out: &mut Vec<u8>, coder: Ans) -> Result<()> {
         .last()
         .map_or(0, |&w| 4 - (w.leading_zeros() / 8) as usize);
     let len = words.len().saturating_sub(1) * 4 + last_len;
-    write_varint(out, len as u64);
     out.reserve(len);
     let start = out.len();
     for w in words {
@@ -673,6 +683,15 @@ pub(crate) fn write_bare_payload(out: &mut Vec<u8>, coder: Ans) -> Result<()> {
 /// length and `limits`.
 pub(crate) fn read_bare_payload(r: &mut Reader<'_>, limits: &Limits) -> Result<Ans> {
     let len = r.varint("payload length")?;
+    check_bare_len(len, limits)?;
+    if len > r.remaining() as u64 {
+        return Err(Error::Truncated("entropy payload"));
+    }
+    let raw = r.bytes(len as usize, "entropy payload")?;
+    read_bare_words(raw, limits)
+}
+
+fn check_bare_len(len: u64, limits: &Limits) -> Result<()> {
     if len > limits.max_payload_bytes {
         return Err(Error::LimitExceeded {
             what: "payload bytes",
@@ -680,10 +699,12 @@ pub(crate) fn read_bare_payload(r: &mut Reader<'_>, limits: &Limits) -> Result<A
             limit: limits.max_payload_bytes,
         });
     }
-    if len > r.remaining() as u64 {
-        return Err(Error::Truncated("entropy payload"));
-    }
-    let raw = r.bytes(len as usize, "entropy payload")?;
+    Ok(())
+}
+
+/// Reads the words written by [`write_bare_words`]: all of `raw`, bounded by `limits`.
+pub(crate) fn read_bare_words(raw: &[u8], limits: &Limits) -> Result<Ans> {
+    check_bare_len(raw.len() as u64, limits)?;
     // One representation per payload: the encoder drops every trailing zero byte.
     if raw.last() == Some(&0) {
         return Err(Error::Malformed("bare payload ends in a zero byte"));

@@ -684,6 +684,106 @@ fn bare_streams_round_trip_and_stay_small() {
 }
 
 #[test]
+fn unsized_bare_streams_are_the_bare_bytes_without_their_length() {
+    let models = wavelet_models(40, 20);
+    let (layout, ids, ch) = external_layout(&models);
+    let limits = Limits::default();
+    let mut rng = XorShift::new(43);
+    let blocks: Vec<Block> = (0..3).map(|_| wavelet_block(&mut rng, 16)).collect();
+    let mut enc = MixedEncoder::with_layout(layout.clone());
+    enc.push(ids, 2).unwrap();
+    for (values, classes) in &blocks {
+        enc.push_coeffs_ctx(ch, values, classes).unwrap();
+    }
+    let sized = enc.clone().finish_bare().unwrap();
+    let mut unsized_ = Vec::new();
+    enc.finish_bare_unsized_into(&mut unsized_).unwrap();
+    // The sized form adds a one-byte length (below 128) and the symbol count.
+    assert!(sized[0] < 0x80);
+    assert!(
+        unsized_.len() + 2 <= sized.len(),
+        "{} vs {}",
+        unsized_.len(),
+        sized.len()
+    );
+    let mut dec = MixedDecoder::new_bare_unsized(&unsized_, &layout, &limits).unwrap();
+    assert_eq!(dec.next(ids).unwrap(), 2);
+    let mut out = Vec::new();
+    for (values, classes) in &blocks {
+        out.clear();
+        dec.next_coeffs_ctx(ch, classes, &mut out).unwrap();
+        assert_eq!(&out, values);
+    }
+    assert_eq!(
+        dec.len(),
+        1 + blocks.iter().map(|b| b.0.len() as u64).sum::<u64>()
+    );
+    assert_eq!(dec.finish().unwrap(), unsized_.len());
+
+    // Empty: no bytes at all.
+    let mut empty = Vec::new();
+    MixedEncoder::with_layout(layout.clone())
+        .finish_bare_unsized_into(&mut empty)
+        .unwrap();
+    assert!(empty.is_empty());
+    let dec = MixedDecoder::new_bare_unsized(&empty, &layout, &limits).unwrap();
+    assert!(dec.is_empty());
+    dec.finish().unwrap();
+    // Symbols of cumulative frequency 0 leave the coder empty: no bytes, yet three symbols
+    // to read (a count would have made the payload nonempty).
+    let mut enc = MixedEncoder::with_layout(layout.clone());
+    for _ in 0..3 {
+        enc.push(ids, 0).unwrap();
+    }
+    let mut zeros = Vec::new();
+    enc.finish_bare_unsized_into(&mut zeros).unwrap();
+    assert!(zeros.is_empty(), "{zeros:?}");
+    let mut dec = MixedDecoder::new_bare_unsized(&zeros, &layout, &limits).unwrap();
+    for _ in 0..3 {
+        assert_eq!(dec.next(ids).unwrap(), 0);
+    }
+    assert_eq!(dec.len(), 3);
+    dec.finish().unwrap();
+
+    // Hostile input: truncations never panic and mostly fail (without a count a few decode
+    // to other values: the enclosing framing's checksum is what catches those), a zero tail
+    // is malformed, the length is bounded by the limits.
+    let mut failed = 0;
+    for len in 0..unsized_.len() {
+        let r = MixedDecoder::new_bare_unsized(&unsized_[..len], &layout, &limits).and_then(
+            |mut dec| {
+                dec.next(ids)?;
+                let mut out = Vec::new();
+                for (_, classes) in &blocks {
+                    dec.next_coeffs_ctx(ch, classes, &mut out)?;
+                }
+                dec.finish()
+            },
+        );
+        failed += usize::from(r.is_err());
+    }
+    assert!(
+        failed * 4 >= unsized_.len() * 3,
+        "{failed} of {} truncations failed",
+        unsized_.len()
+    );
+    let mut zero_tail = unsized_.clone();
+    zero_tail.push(0);
+    assert!(matches!(
+        MixedDecoder::new_bare_unsized(&zero_tail, &layout, &limits),
+        Err(Error::Malformed(_))
+    ));
+    let tight = Limits {
+        max_payload_bytes: 8,
+        ..Limits::default()
+    };
+    assert!(matches!(
+        MixedDecoder::new_bare_unsized(&unsized_, &layout, &tight),
+        Err(Error::LimitExceeded { .. })
+    ));
+}
+
+#[test]
 fn bare_framing_needs_external_models_only() {
     let models = wavelet_models(50, 3);
     let with = |add: &dyn Fn(&mut MixedEncoder)| {

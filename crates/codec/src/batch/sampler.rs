@@ -211,7 +211,7 @@ impl<'a> Sampler<'a> {
                         seg.rotation_head(dec, j, seg.clip.blend_frames(si), || from.equal(prev))?;
                     let c0 = coeffs.len();
                     if let Some(step) = head.step {
-                        seg.read_coefficients(dec, seg.symbols.rot, len, sc)?;
+                        seg.read_coefficients(dec, seg.symbols.rot_of(j), len, sc)?;
                         store(coeffs, sc.coefficients_mut());
                         if track_tail {
                             seg.dequantize(len, step, sc)?;

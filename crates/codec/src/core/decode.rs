@@ -129,7 +129,7 @@ impl SegmentDecoder<'_, '_> {
         let head = self.rotation_head(dec, j, blend, || from.equal(prev))?;
         if let Some(step) = head.step {
             st.residual_segments += 1;
-            self.read_coefficients(dec, self.symbols.rot, len, sc)?;
+            self.read_coefficients(dec, self.symbols.rot_of(j), len, sc)?;
             st.nonzero += sc.q.iter().filter(|v| **v != 0).count();
             self.dequantize(len, step, sc)?;
         }
@@ -172,7 +172,7 @@ impl SegmentDecoder<'_, '_> {
         prev_equal: impl FnOnce() -> bool,
     ) -> Result<RotHead> {
         let (name, rot) = self.rot_params(j)?;
-        let mode = dec.next(self.symbols.mode)?;
+        let mode = dec.next(self.symbols.mode_of(j))?;
         let kind = match mode / 2 {
             0 => Predictor::Hold,
             1 => Predictor::Extrapolate,

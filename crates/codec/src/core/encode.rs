@@ -367,7 +367,7 @@ impl SegmentEncoder<'_, '_> {
         if still {
             sink.push(
                 SymbolKind::Mode,
-                self.symbols.mode,
+                self.symbols.mode_of(j),
                 Predictor::Hold.mode(false),
             )?;
             sc.out.clear();
@@ -382,7 +382,7 @@ impl SegmentEncoder<'_, '_> {
         };
         let (predictor, pred, choice) = match plan {
             Plan::Hit(c) => {
-                sink.push(SymbolKind::Mode, self.symbols.mode, c.mode(false))?;
+                sink.push(SymbolKind::Mode, self.symbols.mode_of(j), c.mode(false))?;
                 self.push_primitive(sink, j, c, rep)?;
                 if let Some(f) = flag {
                     sink.push(SymbolKind::Mode, self.symbols.blend, f)?;
@@ -399,7 +399,11 @@ impl SegmentEncoder<'_, '_> {
             Plan::Residual(c, choice) => (c.predictor, c.pred, choice),
         };
         let pred = &pred;
-        sink.push(SymbolKind::Mode, self.symbols.mode, predictor.mode(true))?;
+        sink.push(
+            SymbolKind::Mode,
+            self.symbols.mode_of(j),
+            predictor.mode(true),
+        )?;
         self.push_primitive(sink, j, predictor, rep)?;
         if let Some(f) = flag {
             sink.push(SymbolKind::Mode, self.symbols.blend, f)?;
@@ -445,7 +449,7 @@ impl SegmentEncoder<'_, '_> {
         self.clip.coder.classes(len, &mut sc.classes);
         sink.coeffs(
             SymbolKind::RotationCoeffs,
-            self.symbols.rot,
+            self.symbols.rot_of(j),
             &q,
             &sc.classes,
         )?;

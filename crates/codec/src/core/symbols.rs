@@ -79,6 +79,24 @@ pub struct Symbols {
     pub rot: CtxChannel,
     /// Translation residual coefficients, likewise.
     pub trans: CtxChannel,
+    /// Per skeleton joint, the model of its rotation modes where it is not
+    /// `mode` (stream packets: one trained model per joint class).
+    pub mode_by_joint: Vec<ModelId>,
+    /// Per skeleton joint, its rotation coefficient channel where it is not
+    /// `rot` (likewise).
+    pub rot_by_joint: Vec<CtxChannel>,
+}
+
+impl Symbols {
+    /// The rotation mode model of joint `j`.
+    pub fn mode_of(&self, j: usize) -> ModelId {
+        self.mode_by_joint.get(j).copied().unwrap_or(self.mode)
+    }
+
+    /// The rotation coefficient channel of joint `j`.
+    pub fn rot_of(&self, j: usize) -> CtxChannel {
+        self.rot_by_joint.get(j).copied().unwrap_or(self.rot)
+    }
 }
 
 /// For each skeleton joint, the database joint whose primitives it uses:
@@ -122,19 +140,40 @@ pub fn register<R: Registry>(
 
 /// Registers everything of a stream packet: trained models only (fixed-run
 /// segmentation, so no lengths).
+/// The models of joint classes (see [`crate::stream::models::JointClass`])
+/// of every skeleton joint, in that order: `classes[j]` is joint `j`'s.
 pub fn register_static<R: Registry>(
     r: &mut R,
     models: &crate::stream::StreamModels,
     db: Option<&Database>,
     map: &[Option<usize>],
+    classes: &[crate::stream::models::JointClass],
 ) -> Result<Symbols> {
-    let mode = r.external(models.mode.clone());
+    let modes: Vec<ModelId> = models.mode.iter().map(|m| r.external(m.clone())).collect();
     let step = r.external(models.step.clone());
     let tmode = r.external(models.tmode.clone());
     let tstep = r.external(models.tstep.clone());
-    let rot = r.external_ctx(models.rot.clone())?;
+    let mut rots = Vec::with_capacity(models.rot.len());
+    for m in &models.rot {
+        rots.push(r.external_ctx(m.clone())?);
+    }
     let trans = r.external_ctx(models.trans.clone())?;
-    finish_register(r, db, map, None, [mode, step, tmode, tstep], rot, trans)
+    let (Some(&mode), Some(&rot)) = (modes.first(), rots.first()) else {
+        return Err(crate::error::Error::internal(
+            "stream models without classes",
+        ));
+    };
+    let mut s = finish_register(r, db, map, None, [mode, step, tmode, tstep], rot, trans)?;
+    // Models of a single class serve every joint.
+    s.mode_by_joint = classes
+        .iter()
+        .filter_map(|c| modes.get(c.mode).or(modes.first()).copied())
+        .collect();
+    s.rot_by_joint = classes
+        .iter()
+        .filter_map(|c| rots.get(c.rot).or(rots.first()).copied())
+        .collect();
+    Ok(s)
 }
 
 fn finish_register<R: Registry>(
@@ -174,5 +213,7 @@ fn finish_register<R: Registry>(
         filter: None,
         rot,
         trans,
+        mode_by_joint: Vec::new(),
+        rot_by_joint: Vec::new(),
     })
 }

@@ -422,7 +422,7 @@ impl<'d> StreamDecoder<'d> {
         self.seq = Some(self.seq.map_or(raw.seq, |s| s.max(raw.seq)));
         let r = match raw.kind {
             PacketKind::Header => self.on_header(raw.body, raw.seq),
-            PacketKind::Segment => self.on_segment(raw.body),
+            PacketKind::Segment => self.on_segment(&raw),
             PacketKind::End => self.on_end(raw.body),
             PacketKind::Redundant => self.on_redundant(raw.body),
         };
@@ -490,10 +490,16 @@ impl<'d> StreamDecoder<'d> {
                 let plain = |h: &Header| Header {
                     skeleton_embedded: false,
                     skeleton_bytes: 0,
+                    amc_header: container::keyword_amc_lines(&h.amc_header),
                     ..h.clone()
                 };
                 if m == m0 && per == per0 && plain(&parsed.header) == plain(&a.header) {
                     a.header_alt = Some(body.to_vec());
+                    // A receiver that started at a repeat takes the free-text
+                    // lines from the header that embeds the skeleton.
+                    if parsed.header.skeleton_embedded {
+                        a.header.amc_header = parsed.header.amc_header;
+                    }
                     return Ok(Accepted::Header);
                 }
             }
@@ -526,7 +532,8 @@ impl<'d> StreamDecoder<'d> {
         let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
         let models = legacy.as_ref().unwrap_or(&self.models);
-        let symbols = register_static(&mut layout, models, db, &clip.db_map)?;
+        let classes = super::models::joint_classes(&skel, &h.groups);
+        let symbols = register_static(&mut layout, models, db, &clip.db_map, &classes)?;
         let cache = self
             .cache
             .filter(|c| db.is_some_and(|d| c.serves(d)) && c.len() == h.s_m);
@@ -631,12 +638,18 @@ impl<'d> StreamDecoder<'d> {
         })
     }
 
-    fn on_segment(&mut self, body: &[u8]) -> Result<Accepted> {
+    fn on_segment(&mut self, raw: &packet::RawPacket<'_>) -> Result<Accepted> {
         let Some(a) = self.st.as_mut() else {
             self.events.push_back(Event::NoHeader);
             return Ok(Accepted::Ignored);
         };
-        let b = SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?;
+        let b = packet::segment_body(
+            raw,
+            a.header.s_m,
+            &a.groups,
+            self.limits.max_frames,
+            a.skeleton.joints.len(),
+        )?;
         let Some((p, g)) = validate_segment(a, &b, &mut self.events)? else {
             return Ok(Accepted::Ignored);
         };

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::settings::{Segmentation, Settings};
 
 use super::models::{default_stream_models, Recorder, StreamModels};
-use super::packet::{self, Packet, PacketKind, SegmentBody};
+use super::packet::{self, Packet, PacketKind, PeriodBody, SegmentBody};
 use std::ops::Range;
 
 /// How a stream is cut into packets.
@@ -183,8 +183,11 @@ impl<'d> StreamEncoder<'d> {
         let (container, _) = container::write(&header, skeleton, &[])?;
         let header_body = super::write_header_body(&container, models.fingerprint(), &config);
         let header_ref_body = if header.skeleton_embedded {
+            // Free-text AMC lines ride only with the skeleton (they are
+            // about 75 B of a repeat's 140 on a CMU clip).
             let by_ref = container::Header {
                 skeleton_embedded: false,
+                amc_header: container::keyword_amc_lines(&header.amc_header),
                 ..header.clone()
             };
             let (c, _) = container::write(&by_ref, skeleton, &[])?;
@@ -193,7 +196,8 @@ impl<'d> StreamEncoder<'d> {
             None
         };
         let mut layout = MixedLayout::new();
-        let symbols = register_static(&mut layout, models, db, &clip.db_map)?;
+        let classes = super::models::joint_classes(skeleton, &header.groups);
+        let symbols = register_static(&mut layout, models, db, &clip.db_map, &classes)?;
         if config.redundancy == 1 || config.redundancy > super::MAX_REDUNDANCY {
             return Err(Error::InvalidSettings(format!(
                 "redundancy = {} must be 0 (none) or 2..={}",
@@ -331,7 +335,13 @@ impl<'d> StreamEncoder<'d> {
         let seq = self.seq;
         self.seq += 1;
         Packet {
-            bytes: packet::write(kind, self.config.stream_id, seq, &body),
+            // Segment packets name their period and group (the period form).
+            bytes: if kind == PacketKind::Segment {
+                let short = frames.len() < self.settings.segments.s_m;
+                packet::write_period(self.config.stream_id, seq, short, &body)
+            } else {
+                packet::write(kind, self.config.stream_id, seq, &body)
+            },
             kind,
             stream_id: self.config.stream_id,
             seq,
@@ -504,7 +514,8 @@ impl<'d> StreamEncoder<'d> {
                 }
             }
         }
-        for g in &groups {
+        let s_m = self.settings.segments.s_m;
+        for (gi, g) in groups.iter().enumerate() {
             let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
             sink.rec = self.recorder.take();
             for j in g.clone() {
@@ -515,9 +526,16 @@ impl<'d> StreamEncoder<'d> {
             }
             self.recorder = sink.rec.take();
             let mut payload = Vec::new();
-            sink.enc.finish_bare_into(&mut payload)?;
+            sink.enc.finish_bare_unsized_into(&mut payload)?;
             self.payload_bytes += payload.len();
-            let body = segment_body(Vec::new(), first, len, g, &payload);
+            let mut body = Vec::with_capacity(payload.len() + 4);
+            PeriodBody {
+                period,
+                group: gi,
+                short: (len < s_m).then_some(len),
+                payload: &payload,
+            }
+            .write(groups.len(), &mut body);
             let p = self.packet(PacketKind::Segment, body, first..first + len, g.clone());
             self.out.push(p);
         }
@@ -616,6 +634,7 @@ fn segment_body(
         first_joint: g.start,
         joints: g.len(),
         payload,
+        payload_to_end: false,
     }
     .write(&mut prefix);
     prefix

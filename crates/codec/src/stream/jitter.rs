@@ -50,7 +50,7 @@ use std::collections::{BTreeMap, VecDeque};
 use crate::error::Result;
 use crate::Limits;
 
-use super::packet::{self, PacketKind, SegmentBody};
+use super::packet::{self, PacketKind};
 
 /// Options of a [`JitterBuffer`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -141,8 +141,9 @@ struct Held {
     kind: PacketKind,
     stream_id: u32,
     tag: u64,
-    /// First frame of a segment packet (to learn packets per period).
-    first_frame: Option<usize>,
+    /// Period of a segment packet ([`packet::period_key`], to learn packets
+    /// per period).
+    period: Option<u64>,
     /// Arrival order, to count repaired reorderings.
     arrival: u64,
 }
@@ -163,7 +164,7 @@ pub struct JitterBuffer {
     recent: VecDeque<bool>,
     per_period: usize,
     /// First frame and count of the run of segment packets released last.
-    run: Option<(usize, usize)>,
+    run: Option<(u64, usize)>,
     last_arrival: u64,
     arrivals: u64,
     flushing: bool,
@@ -292,10 +293,7 @@ impl JitterBuffer {
             self.stats.overflow += 1;
             return Ok(Pushed::Overflow);
         }
-        let first_frame = (raw.kind == PacketKind::Segment)
-            .then(|| SegmentBody::parse(raw.body, usize::MAX, usize::MAX).ok())
-            .flatten()
-            .map(|b| b.first_frame);
+        let period = packet::period_key(&raw);
         self.arrivals += 1;
         self.held.insert(
             raw.seq,
@@ -304,7 +302,7 @@ impl JitterBuffer {
                 kind: raw.kind,
                 stream_id: raw.stream_id,
                 tag,
-                first_frame,
+                period,
                 arrival: self.arrivals,
             },
         );
@@ -350,7 +348,7 @@ impl JitterBuffer {
             self.stats.reordered += 1;
         }
         self.last_arrival = self.last_arrival.max(h.arrival);
-        self.learn(h.first_frame);
+        self.learn(h.period);
         self.stats.released += 1;
         Some(Released {
             bytes: h.bytes,
@@ -384,8 +382,8 @@ impl JitterBuffer {
 
     /// Learns packets per period from runs of segment packets of one
     /// period, unless it was given.
-    fn learn(&mut self, first_frame: Option<usize>) {
-        let Some(f) = first_frame else {
+    fn learn(&mut self, period: Option<u64>) {
+        let Some(f) = period else {
             return;
         };
         let count = match self.run {
@@ -405,15 +403,14 @@ mod tests {
 
     fn seg(seq: u64, period: usize) -> Vec<u8> {
         let mut body = Vec::new();
-        SegmentBody {
-            first_frame: period * 4,
-            frames: 4,
-            first_joint: 0,
-            joints: 1,
+        packet::PeriodBody {
+            period,
+            group: 0,
+            short: None,
             payload: &[1, 2, 3],
         }
-        .write(&mut body);
-        packet::write(PacketKind::Segment, 7, seq, &body)
+        .write(1, &mut body);
+        packet::write_period(7, seq, false, &body)
     }
 
     fn header(seq: u64, id: u32) -> Vec<u8> {

@@ -6,13 +6,24 @@
 //! model trained from real motion and known to both sides; the stream header
 //! pins them by fingerprint.
 //!
+//! Joints differ in their statistics by what the skeleton says of them, so
+//! rotation modes and rotation coefficients have a model per joint class
+//! ([`JointClass`]: rotation DOFs, children and body group for modes; DOFs
+//! and body group for coefficients), which both sides derive from the
+//! skeleton and the header's body groups.
+//!
 //! Serialized form (little-endian):
 //!
 //! ```text
-//! magic "MCSM" | version u8 (1)
-//! mode, step, tmode, tstep: categorical models (mocap-entropy `CategoricalModel::write_to`)
-//! rot, trans: context-channel models (mocap-entropy `CtxModelSet::write_to`)
+//! magic "MCSM" | version u8 (2)
+//! mode class count u8 | mode models | step, tmode, tstep: categorical models
+//!   (mocap-entropy `CategoricalModel::write_to`)
+//! rotation class count u8 | rotation models | trans: context-channel models
+//!   (mocap-entropy `CtxModelSet::write_to`)
 //! ```
+//!
+//! Version 1 (streams of earlier releases) has one mode and one rotation
+//! model and no counts.
 
 use std::collections::BTreeMap;
 
@@ -21,25 +32,68 @@ use mocap_entropy::{CategoricalModel, CtxChannel, CtxModelSet, CtxTrainer, Model
 use crate::core::predict::{MODES, TMODES};
 use crate::core::residual::{CLASSES, GRID_LEN};
 use crate::error::{Error, Result};
+use crate::settings::BodyGroup;
 
 /// Magic bytes of serialized stream models.
 pub const MAGIC: [u8; 4] = *b"MCSM";
 /// Format version of serialized stream models.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
+
+/// Rotation mode classes: rotation DOFs (1, 2, 3) x children (none, one,
+/// more) x body group (lower, upper).
+pub const MODE_CLASSES: usize = 18;
+/// Rotation coefficient classes: rotation DOFs (1, 2, 3) x body group.
+pub const ROT_CLASSES: usize = 6;
+
+/// The model classes of a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct JointClass {
+    /// Index of its rotation mode model (`< MODE_CLASSES`).
+    pub mode: usize,
+    /// Index of its rotation coefficient model (`< ROT_CLASSES`).
+    pub rot: usize,
+}
+
+/// The classes of every joint of `skel` whose body groups are `groups`
+/// (per joint, as the container header has them; a missing one reads as
+/// lower body).
+pub fn joint_classes(skel: &mocap_io::Skeleton, groups: &[BodyGroup]) -> Vec<JointClass> {
+    let mut children = vec![0usize; skel.joints.len()];
+    for j in &skel.joints {
+        if let Some(c) = j.parent.and_then(|p| children.get_mut(p)) {
+            *c += 1;
+        }
+    }
+    skel.joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            let dof = j.rotation_dofs().clamp(1, 3) - 1;
+            let upper = usize::from(groups.get(i) == Some(&BodyGroup::Upper));
+            let kids = children.get(i).copied().unwrap_or(0).min(2);
+            JointClass {
+                mode: (dof * 3 + kids) * 2 + upper,
+                rot: dof * 2 + upper,
+            }
+        })
+        .collect()
+}
 
 /// The trained models every packet is coded with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StreamModels {
-    /// Rotation segment modes.
-    pub mode: CategoricalModel,
+    /// Rotation segment modes, per mode class of [`JointClass`] (one model
+    /// serves every joint in version-1 models).
+    pub mode: Vec<CategoricalModel>,
     /// Rotation quantizer step indices.
     pub step: CategoricalModel,
     /// Translation segment modes.
     pub tmode: CategoricalModel,
     /// Translation quantizer step indices.
     pub tstep: CategoricalModel,
-    /// Rotation residual coefficients.
-    pub rot: CtxModelSet,
+    /// Rotation residual coefficients, per rotation class of [`JointClass`]
+    /// (likewise).
+    pub rot: Vec<CtxModelSet>,
     /// Translation residual coefficients.
     pub trans: CtxModelSet,
 }
@@ -61,11 +115,26 @@ impl StreamModels {
     /// Appends the serialized form.
     pub fn write_to(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(&MAGIC);
-        out.push(VERSION);
-        for m in [&self.mode, &self.step, &self.tmode, &self.tstep] {
+        // Models of one class each are written as version 1, so the
+        // earlier models keep their bytes and fingerprint.
+        let v1 = self.mode.len() == 1 && self.rot.len() == 1;
+        out.push(if v1 { 1 } else { VERSION });
+        if !v1 {
+            out.push(self.mode.len() as u8);
+        }
+        for m in self
+            .mode
+            .iter()
+            .chain([&self.step, &self.tmode, &self.tstep])
+        {
             m.write_to(out);
         }
-        self.rot.write_to(out);
+        if !v1 {
+            out.push(self.rot.len() as u8);
+        }
+        for m in &self.rot {
+            m.write_to(out);
+        }
         self.trans.write_to(out);
     }
 
@@ -81,14 +150,29 @@ impl StreamModels {
         if bytes.len() < 5 || bytes[..4] != MAGIC {
             return Err(Error::malformed("not stream models (bad magic)"));
         }
-        if bytes[4] != VERSION {
+        let version = bytes[4];
+        if version != 1 && version != VERSION {
             return Err(Error::Unsupported(format!(
-                "stream models version {} (this build reads {VERSION})",
-                bytes[4]
+                "stream models version {version} (this build reads 1 and {VERSION})"
             )));
         }
         let limits = mocap_entropy::Limits::default();
         let mut pos = 5;
+        // Version 2 states its class counts (bounded by the classes there are).
+        let count = |pos: &mut usize, max: usize, what: &'static str| -> Result<usize> {
+            if version == 1 {
+                return Ok(1);
+            }
+            let n = usize::from(*bytes.get(*pos).ok_or(Error::malformed(what))?);
+            *pos += 1;
+            if n == 0 || n > max {
+                return Err(Error::malformed_at(
+                    what,
+                    format!("{n} stream model classes (1 to {max})"),
+                ));
+            }
+            Ok(n)
+        };
         let cat = |pos: &mut usize, want: u32| -> Result<CategoricalModel> {
             let rest = bytes.get(*pos..).unwrap_or(&[]);
             let (m, used) = CategoricalModel::read_from(rest, &limits)?;
@@ -104,7 +188,10 @@ impl StreamModels {
             *pos += used;
             Ok(m)
         };
-        let mode = cat(&mut pos, MODES)?;
+        let modes = count(&mut pos, MODE_CLASSES, "stream mode class count")?;
+        let mode = (0..modes)
+            .map(|_| cat(&mut pos, MODES))
+            .collect::<Result<Vec<_>>>()?;
         let step = cat(&mut pos, GRID_LEN)?;
         let tmode = cat(&mut pos, TMODES)?;
         let tstep = cat(&mut pos, GRID_LEN)?;
@@ -119,7 +206,10 @@ impl StreamModels {
             *pos += used;
             Ok(m)
         };
-        let rot = ctx(&mut pos)?;
+        let rots = count(&mut pos, ROT_CLASSES, "stream rotation class count")?;
+        let rot = (0..rots)
+            .map(|_| ctx(&mut pos))
+            .collect::<Result<Vec<_>>>()?;
         let trans = ctx(&mut pos)?;
         if pos != bytes.len() {
             return Err(Error::malformed_at(
@@ -149,11 +239,18 @@ pub fn default_stream_models() -> Result<StreamModels> {
 }
 
 /// Earlier default stream models, by fingerprint, so streams written with
-/// them still decode: those of the codec before intra seams were blended.
-const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[(
-    0x31ba_5f8e_79dd_208b,
-    include_bytes!("../../assets/stream-models-31ba5f8e79dd208b.mcsm"),
-)];
+/// them still decode: those of the codec before intra seams were blended,
+/// and those before joint classes.
+const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[
+    (
+        0x31ba_5f8e_79dd_208b,
+        include_bytes!("../../assets/stream-models-31ba5f8e79dd208b.mcsm"),
+    ),
+    (
+        0x1218_eb8d_eafe_88d5,
+        include_bytes!("../../assets/stream-models-1218eb8deafe88d5.mcsm"),
+    ),
+];
 
 /// The earlier default stream models with fingerprint `fingerprint`, if
 /// there were such (see [`default_stream_models`] for today's).
@@ -167,14 +264,16 @@ pub fn legacy_stream_models(fingerprint: u64) -> Option<StreamModels> {
 
 /// Symbol statistics gathered while encoding, to train [`StreamModels`].
 ///
-/// Keys are the ids of the packet layout (`register_static` of the core symbols):
-/// models 0..4 are mode, step, tmode, tstep; context channels 0 and 1 are
-/// rotation and translation coefficients. Primitive ids keep the database's
-/// own frequencies and are not recorded.
+/// Keys are the ids of the layout of packets coded with models of every
+/// class ([`StreamModels::untrained`]; `register_static` of the core
+/// symbols): models `0..MODE_CLASSES` are the mode classes, then step, tmode,
+/// tstep; context channels `0..ROT_CLASSES` are the rotation classes, then
+/// translation coefficients. Primitive ids keep the database's own
+/// frequencies and are not recorded.
 #[derive(Debug, Clone)]
 pub struct Recorder {
     counts: BTreeMap<u16, Vec<u64>>,
-    rot: CtxTrainer,
+    rot: Vec<CtxTrainer>,
     trans: CtxTrainer,
 }
 
@@ -184,19 +283,22 @@ impl Default for Recorder {
         let t = || CtxTrainer::new(CLASSES, 3).unwrap_or_else(|_| unreachable!());
         Recorder {
             counts: BTreeMap::new(),
-            rot: t(),
+            rot: (0..ROT_CLASSES).map(|_| t()).collect(),
             trans: t(),
         }
     }
 }
 
+/// Model ids of the step, tmode and tstep models after the mode classes.
+const STEP_ID: u16 = MODE_CLASSES as u16;
+
 impl Recorder {
     pub(crate) fn symbol(&mut self, model: ModelId, symbol: u32) {
         let alphabet = match model.0 {
-            0 => MODES,
-            1 => GRID_LEN,
-            2 => TMODES,
-            3 => GRID_LEN,
+            m if m < STEP_ID => MODES,
+            STEP_ID => GRID_LEN,
+            m if m == STEP_ID + 1 => TMODES,
+            m if m == STEP_ID + 2 => GRID_LEN,
             _ => return,
         };
         let c = self
@@ -209,10 +311,11 @@ impl Recorder {
     }
 
     pub(crate) fn block(&mut self, ch: CtxChannel, values: &[i32], classes: &[u8]) -> Result<()> {
-        match ch.0 {
-            0 => self.rot.observe(values, classes)?,
-            1 => self.trans.observe(values, classes)?,
-            _ => {}
+        let k = usize::from(ch.0);
+        if let Some(t) = self.rot.get_mut(k) {
+            t.observe(values, classes)?;
+        } else if k == ROT_CLASSES {
+            self.trans.observe(values, classes)?;
         }
         Ok(())
     }
@@ -225,7 +328,9 @@ impl Recorder {
                 *a += b;
             }
         }
-        self.rot.merge(&other.rot)?;
+        for (a, b) in self.rot.iter_mut().zip(&other.rot) {
+            a.merge(b)?;
+        }
         self.trans.merge(&other.trans)?;
         Ok(())
     }
@@ -243,11 +348,17 @@ impl Recorder {
             Ok(CategoricalModel::from_frequencies(&f)?)
         };
         Ok(StreamModels {
-            mode: cat(0, MODES)?,
-            step: cat(1, GRID_LEN)?,
-            tmode: cat(2, TMODES)?,
-            tstep: cat(3, GRID_LEN)?,
-            rot: self.rot.build()?,
+            mode: (0..STEP_ID)
+                .map(|k| cat(k, MODES))
+                .collect::<Result<Vec<_>>>()?,
+            step: cat(STEP_ID, GRID_LEN)?,
+            tmode: cat(STEP_ID + 1, TMODES)?,
+            tstep: cat(STEP_ID + 2, GRID_LEN)?,
+            rot: self
+                .rot
+                .iter()
+                .map(|t| t.build().map_err(Error::from))
+                .collect::<Result<Vec<_>>>()?,
             trans: self.trans.build()?,
         })
     }
@@ -287,6 +398,67 @@ pub fn train_stream_models(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn joint_classes_follow_dofs_children_and_group() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/asf-amc");
+        let skel = mocap_io::asf::read(
+            format!("{dir}/tiny.asf").as_ref(),
+            &mocap_io::Limits::default(),
+        )
+        .expect("tiny skeleton");
+        let groups: Vec<BodyGroup> = skel
+            .joints
+            .iter()
+            .map(|j| {
+                if j.name == "spine" {
+                    BodyGroup::Upper
+                } else {
+                    BodyGroup::Lower
+                }
+            })
+            .collect();
+        let classes = joint_classes(&skel, &groups);
+        let of = |name: &str| {
+            let i = skel.joints.iter().position(|j| j.name == name).unwrap();
+            (classes[i].mode, classes[i].rot)
+        };
+        // (DOFs - 1) * 3 + children (at most 2), then the group; coefficients
+        // by (DOFs - 1) and the group.
+        assert_eq!(of("root"), ((2 * 3 + 2) * 2, 2 * 2));
+        assert_eq!(of("thigh"), ((2 * 3 + 1) * 2, 2 * 2));
+        assert_eq!(of("shin"), (2, 0));
+        assert_eq!(of("foot"), (3 * 2, 2));
+        assert_eq!(of("spine"), (3 * 2 + 1, 2 + 1));
+        assert!(classes
+            .iter()
+            .all(|c| c.mode < MODE_CLASSES && c.rot < ROT_CLASSES));
+    }
+
+    #[test]
+    fn class_models_round_trip_and_bad_counts_are_errors() {
+        let now = default_stream_models().expect("default models");
+        assert_eq!(now.mode.len(), MODE_CLASSES);
+        assert_eq!(now.rot.len(), ROT_CLASSES);
+        let bytes = now.to_bytes();
+        assert_eq!(bytes[4], VERSION);
+        assert_eq!(StreamModels::from_bytes(&bytes).unwrap(), now);
+        // The mode class count is the byte after the version.
+        for bad in [0u8, MODE_CLASSES as u8 + 1] {
+            let mut b = bytes.clone();
+            b[5] = bad;
+            assert!(StreamModels::from_bytes(&b).is_err(), "{bad}");
+        }
+        for cut in [5, 6, bytes.len() / 2, bytes.len() - 1] {
+            assert!(StreamModels::from_bytes(&bytes[..cut]).is_err(), "{cut}");
+        }
+        let mut b = bytes.clone();
+        b[4] = 3;
+        assert!(matches!(
+            StreamModels::from_bytes(&b),
+            Err(Error::Unsupported(_))
+        ));
+    }
 
     #[test]
     fn earlier_models_are_found_by_fingerprint() {

@@ -8,6 +8,9 @@
 //! body length varint | body | CRC32 (IEEE) of everything before it, u32
 //! ```
 //!
+//! The kind byte's bit `0x10` says the stream id is 0 and left out (what
+//! encoders write for stream 0, the default); its low four bits are the kind.
+//!
 //! Bodies by kind:
 //!
 //! * `0` header: the stream's container header (a `MOCZ` container with
@@ -15,10 +18,19 @@
 //!   frame rate, skeleton or its fingerprint, body groups), length-prefixed;
 //!   stream-models fingerprint u64; joints per packet varint. Repeated every
 //!   `header_interval` periods so a receiver may join late.
-//! * `1` segment: first frame varint | frame count varint (1..=S_M) |
-//!   first joint varint | joint count varint | the bare mixed entropy stream
-//!   of those joints' segments (rotation, then translation, joint by joint),
-//!   coded with the stream models alone.
+//! * `4` segment, period form (what encoders write): period varint |
+//!   group varint (only in streams of more than one joint group) | the bare
+//!   mixed entropy stream of the group's segments (rotation, then
+//!   translation, joint by joint), coded with the stream models alone, to
+//!   the end of the body (its length is the body's). The period has `S_M`
+//!   frames. The stream header gives `S_M` and the groups, so the packet
+//!   need not repeat its frame and joint ranges.
+//! * `5` segment, period form of a short last period: as `4` with the
+//!   frame count varint (1..S_M) after the group.
+//! * `1` segment, ranges form (streams of earlier versions; the redundant
+//!   copies): first frame varint | frame count varint (1..=S_M) |
+//!   first joint varint | joint count varint | the bare entropy stream with
+//!   its byte length in front.
 //! * `2` end: total frame count varint.
 //! * `3` redundant copies (only with `StreamConfig::redundancy`): factor
 //!   varint (the copies' `t_L` is that many times the stream's) | copy
@@ -31,6 +43,8 @@
 //! A segment packet's frames are one *period* `p` (`first frame = p * S_M`);
 //! its joints are one *group*: the skeleton's joints that have channels, in
 //! order, cut into runs of `joints per packet`.
+
+use std::ops::Range;
 
 use crate::bytes::{ByteReader, ByteWriter};
 use crate::error::{Error, Result};
@@ -64,6 +78,25 @@ impl PacketKind {
     }
 }
 
+/// Kind-byte flag: stream id 0, not written.
+const NO_STREAM_ID: u8 = 0x10;
+
+/// Wire kinds of a segment packet in the period form (whole, short).
+const PERIOD_FORM: u8 = 4;
+const SHORT_PERIOD_FORM: u8 = 5;
+
+/// How a segment packet's body names its frames and joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum SegmentForm {
+    /// A [`SegmentBody`]: frame and joint ranges (wire kind 1).
+    Ranges,
+    /// A [`PeriodBody`] of `S_M` frames (wire kind 4).
+    Period,
+    /// A [`PeriodBody`] of a short last period (wire kind 5).
+    ShortPeriod,
+}
+
 /// An encoded packet and what it covers.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Packet {
@@ -94,15 +127,48 @@ pub struct RawPacket<'a> {
     pub body: &'a [u8],
     /// Bytes the whole packet takes.
     pub len: usize,
+    /// How a segment packet's body reads (`None` for other kinds).
+    pub form: Option<SegmentForm>,
 }
 
-/// Writes a packet around `body`.
+/// Writes a packet around `body` (a segment body in the ranges form,
+/// [`SegmentBody`], for [`PacketKind::Segment`]).
 pub fn write(kind: PacketKind, stream_id: u32, seq: u64, body: &[u8]) -> Vec<u8> {
+    write_code(kind.code(), stream_id, seq, body)
+}
+
+/// Writes a segment packet around the bytes of a [`PeriodBody`], of a
+/// short period when `short`.
+pub fn write_period(stream_id: u32, seq: u64, short: bool, body: &[u8]) -> Vec<u8> {
+    let code = if short {
+        SHORT_PERIOD_FORM
+    } else {
+        PERIOD_FORM
+    };
+    write_code(code, stream_id, seq, body)
+}
+
+/// The packet `raw` again (same kind, form, sequence number and body) as a
+/// packet of stream `stream_id`.
+pub fn with_stream_id(raw: &RawPacket<'_>, stream_id: u32) -> Vec<u8> {
+    let code = match raw.form {
+        Some(SegmentForm::Period) => PERIOD_FORM,
+        Some(SegmentForm::ShortPeriod) => SHORT_PERIOD_FORM,
+        _ => raw.kind.code(),
+    };
+    write_code(code, stream_id, raw.seq, raw.body)
+}
+
+fn write_code(code: u8, stream_id: u32, seq: u64, body: &[u8]) -> Vec<u8> {
     let mut w = ByteWriter::default();
     w.buf.reserve(body.len() + 16);
     w.buf.extend_from_slice(&SYNC);
-    w.u8(kind.code());
-    w.varint(u64::from(stream_id));
+    if stream_id == 0 {
+        w.u8(code | NO_STREAM_ID);
+    } else {
+        w.u8(code);
+        w.varint(u64::from(stream_id));
+    }
     w.varint(seq);
     w.bytes(body);
     let crc = crc32fast::hash(&w.buf);
@@ -117,15 +183,21 @@ pub fn parse(bytes: &[u8], max_bytes: usize) -> Result<RawPacket<'_>> {
     if r.take(2, "packet sync")? != SYNC {
         return Err(Error::malformed("no packet sync bytes"));
     }
-    let code = r.u8("packet kind")?;
+    let byte = r.u8("packet kind")?;
+    let code = byte & !NO_STREAM_ID;
     let kind = match code {
         0 => PacketKind::Header,
         1 => PacketKind::Segment,
         2 => PacketKind::End,
         3 => PacketKind::Redundant,
+        PERIOD_FORM | SHORT_PERIOD_FORM => PacketKind::Segment,
         k => return Err(Error::Unsupported(format!("packet kind {k}"))),
     };
-    let stream_id = r.bounded("stream id", u64::from(u32::MAX))? as u32;
+    let stream_id = if byte & NO_STREAM_ID != 0 {
+        0
+    } else {
+        r.bounded("stream id", u64::from(u32::MAX))? as u32
+    };
     let seq = r.varint("sequence number")?;
     let body = r.bytes("packet body", max_bytes as u64)?;
     let end = r.pos();
@@ -148,6 +220,12 @@ pub fn parse(bytes: &[u8], max_bytes: usize) -> Result<RawPacket<'_>> {
         seq,
         body,
         len,
+        form: match code {
+            1 => Some(SegmentForm::Ranges),
+            PERIOD_FORM => Some(SegmentForm::Period),
+            SHORT_PERIOD_FORM => Some(SegmentForm::ShortPeriod),
+            _ => None,
+        },
     })
 }
 
@@ -214,7 +292,8 @@ impl<'a> Iterator for PacketReader<'a> {
     }
 }
 
-/// Body of a segment packet, parsed.
+/// Body of a segment packet, parsed, with its frames and joints as ranges
+/// (either form, see [`segment_body`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SegmentBody<'a> {
     /// First frame.
@@ -225,12 +304,16 @@ pub struct SegmentBody<'a> {
     pub first_joint: usize,
     /// Joints.
     pub joints: usize,
-    /// Bare mixed entropy stream.
+    /// Bare mixed entropy stream: with its byte length in front, or without
+    /// it when `payload_to_end` (the period form, where it ends the body).
     pub payload: &'a [u8],
+    /// Whether `payload` runs to the end of the body without a length.
+    pub payload_to_end: bool,
 }
 
 impl<'a> SegmentBody<'a> {
-    /// Writes the body.
+    /// Writes the body in the ranges form (wire kind 1); `payload` is
+    /// written as it is.
     pub fn write(&self, out: &mut Vec<u8>) {
         let mut w = ByteWriter::default();
         w.varint(self.first_frame as u64);
@@ -241,7 +324,8 @@ impl<'a> SegmentBody<'a> {
         out.extend_from_slice(self.payload);
     }
 
-    /// Parses a body; counts are bounded by the caller's limits.
+    /// Parses a body in the ranges form; counts are bounded by the caller's
+    /// limits.
     pub fn parse(body: &'a [u8], max_frames: usize, max_joints: usize) -> Result<Self> {
         let mut r = ByteReader::new(body);
         let first_frame = r.bounded("first frame", max_frames as u64)? as usize;
@@ -255,6 +339,243 @@ impl<'a> SegmentBody<'a> {
             first_joint,
             joints,
             payload,
+            payload_to_end: false,
         })
+    }
+}
+
+/// Body of a segment packet in the period form (wire kinds 4 and 5): one
+/// period of one joint group, named by their indices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PeriodBody<'a> {
+    /// Period (its first frame is `period * S_M`).
+    pub period: usize,
+    /// Joint group.
+    pub group: usize,
+    /// Frames when fewer than `S_M` (the stream's last period, wire kind 5),
+    /// else `None`.
+    pub short: Option<usize>,
+    /// Bare mixed entropy stream, to the end of the body.
+    pub payload: &'a [u8],
+}
+
+impl<'a> PeriodBody<'a> {
+    /// Writes the body for a stream of `groups` joint groups (the group is
+    /// written only when there are several). Wrap it with [`write_period`],
+    /// short when `self.short` is.
+    pub fn write(&self, groups: usize, out: &mut Vec<u8>) {
+        let mut w = ByteWriter::default();
+        w.varint(self.period as u64);
+        if groups > 1 {
+            w.varint(self.group as u64);
+        }
+        if let Some(n) = self.short {
+            w.varint(n as u64);
+        }
+        out.extend_from_slice(&w.buf);
+        out.extend_from_slice(self.payload);
+    }
+
+    /// Parses the body of a segment packet of form `form` (either period
+    /// form) of a stream of `s_m` frames per period, at most `max_frames`
+    /// frames and `groups` joint groups.
+    pub fn parse(
+        body: &'a [u8],
+        form: SegmentForm,
+        s_m: usize,
+        max_frames: usize,
+        groups: usize,
+    ) -> Result<Self> {
+        let mut r = ByteReader::new(body);
+        let period = r.bounded("period", (max_frames / s_m.max(1)) as u64)? as usize;
+        let group = if groups > 1 {
+            r.bounded("group", groups as u64 - 1)? as usize
+        } else {
+            0
+        };
+        let short = match form {
+            SegmentForm::ShortPeriod => {
+                let n = r.bounded("frame count", s_m as u64)? as usize;
+                // One representation: a whole period is never stated as short.
+                if n == 0 || n >= s_m {
+                    return Err(Error::malformed_at(
+                        "short period frame count out of range",
+                        format!("short period of {n} frames with S_M = {s_m}"),
+                    ));
+                }
+                Some(n)
+            }
+            SegmentForm::Period => None,
+            SegmentForm::Ranges => {
+                return Err(Error::malformed("a ranges body read as a period body"))
+            }
+        };
+        Ok(PeriodBody {
+            period,
+            group,
+            short,
+            payload: body.get(r.pos()..).unwrap_or(&[]),
+        })
+    }
+
+    /// The frames and joints it covers in a stream of `s_m` frames per
+    /// period and segment packet `groups`.
+    pub fn resolve(&self, s_m: usize, groups: &[Range<usize>]) -> Result<SegmentBody<'a>> {
+        let g = groups.get(self.group).ok_or_else(|| {
+            Error::malformed_at(
+                "segment group beyond the stream's groups",
+                format!("group {} of {}", self.group, groups.len()),
+            )
+        })?;
+        Ok(SegmentBody {
+            first_frame: self.period.saturating_mul(s_m),
+            frames: self.short.unwrap_or(s_m),
+            first_joint: g.start,
+            joints: g.len(),
+            payload: self.payload,
+            payload_to_end: true,
+        })
+    }
+}
+
+/// A value that the segment packets of one period share and no other
+/// period's do, read without the stream header: the period in the period
+/// form, the first frame in the ranges form (a stream uses one form).
+/// `None` for other kinds and unreadable bodies.
+pub fn period_key(raw: &RawPacket<'_>) -> Option<u64> {
+    raw.form
+        .and_then(|_| ByteReader::new(raw.body).varint("period").ok())
+}
+
+/// The body of segment packet `raw` in either form, with its frames and
+/// joints as ranges, for a stream of `s_m` frames per period and segment
+/// packet `groups`; counts are bounded by `max_frames` and `max_joints`.
+pub fn segment_body<'a>(
+    raw: &RawPacket<'a>,
+    s_m: usize,
+    groups: &[Range<usize>],
+    max_frames: usize,
+    max_joints: usize,
+) -> Result<SegmentBody<'a>> {
+    match raw.form {
+        Some(SegmentForm::Ranges) => SegmentBody::parse(raw.body, max_frames, max_joints),
+        Some(form) => {
+            PeriodBody::parse(raw.body, form, s_m, max_frames, groups.len())?.resolve(s_m, groups)
+        }
+        None => Err(Error::malformed("not a segment packet")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn groups() -> Vec<Range<usize>> {
+        vec![1..4, 4..9, 9..10]
+    }
+
+    #[test]
+    fn period_bodies_round_trip_in_both_lengths() {
+        let payload = [7u8, 1, 9];
+        for (group, short, groups) in [(0, None, 1), (2, None, 3), (1, Some(5), 3), (0, Some(1), 1)]
+        {
+            let b = PeriodBody {
+                period: 300,
+                group,
+                short,
+                payload: &payload,
+            };
+            let mut body = Vec::new();
+            b.write(groups, &mut body);
+            // Period 2 B, the group only with several groups, the frames only when short.
+            let expected = 2 + usize::from(groups > 1) + usize::from(short.is_some()) + 3;
+            assert_eq!(body.len(), expected);
+            let bytes = write_period(5, 77, short.is_some(), &body);
+            let raw = parse(&bytes, 1 << 16).unwrap();
+            assert_eq!(raw.kind, PacketKind::Segment);
+            assert_eq!(period_key(&raw), Some(300));
+            let form = raw.form.unwrap();
+            let back = PeriodBody::parse(raw.body, form, 16, 1 << 20, groups).unwrap();
+            assert_eq!(back, b);
+            let gs = &groups_of(groups);
+            let s = segment_body(&raw, 16, gs, 1 << 20, 64).unwrap();
+            assert_eq!(s.first_frame, 300 * 16);
+            assert_eq!(s.frames, short.unwrap_or(16));
+            assert_eq!(s.first_joint..s.first_joint + s.joints, gs[group]);
+            assert!(s.payload_to_end);
+            assert_eq!(s.payload, &payload);
+            // Another stream id keeps the form and the body.
+            let again = with_stream_id(&raw, 9);
+            let r2 = parse(&again, 1 << 16).unwrap();
+            assert_eq!(
+                (r2.stream_id, r2.form, r2.body, r2.seq),
+                (9, raw.form, raw.body, 77)
+            );
+        }
+    }
+
+    fn groups_of(n: usize) -> Vec<Range<usize>> {
+        if n == 1 {
+            std::iter::once(0..10).collect()
+        } else {
+            groups()
+        }
+    }
+
+    #[test]
+    fn malformed_period_bodies_are_errors() {
+        fn parse_body(bytes: &[u8], form: SegmentForm, groups: usize) -> Result<PeriodBody<'_>> {
+            PeriodBody::parse(bytes, form, 16, 1 << 20, groups)
+        }
+        // A group beyond the stream's groups, in the body and when resolved.
+        assert!(parse_body(&[3, 3, 1], SegmentForm::Period, 3).is_err());
+        let b = parse_body(&[3, 1], SegmentForm::Period, 2).unwrap();
+        assert!(b.resolve(16, &groups()[..1]).is_err());
+        // A short period of 0 or of S_M frames or more.
+        for n in [0u8, 16, 17] {
+            assert!(
+                parse_body(&[3, n, 1], SegmentForm::ShortPeriod, 1).is_err(),
+                "{n}"
+            );
+        }
+        // A period past the frame limit.
+        assert!(PeriodBody::parse(&[0x80, 0x10, 1], SegmentForm::Period, 16, 1000, 1).is_err());
+        // Truncated.
+        assert!(parse_body(&[], SegmentForm::Period, 1).is_err());
+        assert!(parse_body(&[3], SegmentForm::ShortPeriod, 1).is_err());
+        // The ranges form is not a period body.
+        assert!(parse_body(&[3, 1], SegmentForm::Ranges, 1).is_err());
+    }
+
+    #[test]
+    fn stream_id_zero_is_a_flag_and_others_are_written() {
+        for id in [0u32, 1, 300, u32::MAX] {
+            let bytes = write(PacketKind::End, id, 4, &[9]);
+            let raw = parse(&bytes, 64).unwrap();
+            assert_eq!(
+                (raw.kind, raw.stream_id, raw.seq, raw.body),
+                (PacketKind::End, id, 4, &[9][..])
+            );
+            assert_eq!(raw.form, None);
+            assert_eq!(bytes[2] & NO_STREAM_ID != 0, id == 0);
+        }
+        // Stream 0 written out in full (as earlier encoders did) still reads.
+        let mut old = SYNC.to_vec();
+        old.extend_from_slice(&[2, 0, 4, 1, 9]);
+        let crc = crc32fast::hash(&old);
+        old.extend_from_slice(&crc.to_le_bytes());
+        let raw = parse(&old, 64).unwrap();
+        assert_eq!((raw.kind, raw.stream_id, raw.seq), (PacketKind::End, 0, 4));
+        // Unknown kinds, with or without the flag, are unsupported.
+        for code in [6u8, 0x16, 0x20] {
+            let mut b = SYNC.to_vec();
+            b.extend_from_slice(&[code, 0, 1, 9]);
+            let crc = crc32fast::hash(&b);
+            b.extend_from_slice(&crc.to_le_bytes());
+            assert!(
+                matches!(parse(&b, 64), Err(Error::Unsupported(_))),
+                "{code:#x}"
+            );
+        }
     }
 }

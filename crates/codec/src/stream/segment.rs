@@ -162,7 +162,12 @@ pub(super) fn decode_segment(
     let intra = clip.is_intra(p);
     let prev_final = prev_final(a, p, g);
     let late_start = late_start(a);
-    let mut dec = MixedDecoder::new_bare(b.payload, &a.layout, &limits.packet_entropy(s_m))?;
+    let el = limits.packet_entropy(s_m);
+    let mut dec = if b.payload_to_end {
+        MixedDecoder::new_bare_unsized(b.payload, &a.layout, &el)?
+    } else {
+        MixedDecoder::new_bare(b.payload, &a.layout, &el)?
+    };
     let seg = SegmentDecoder {
         clip,
         // Primitives stretched for the stream's constants serve the copies

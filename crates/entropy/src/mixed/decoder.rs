@@ -5,7 +5,9 @@ use std::sync::Arc;
 
 use crate::bytes::Reader;
 use crate::context::{GeometryCache, Layout, Positions};
-use crate::model::{coder_exhausted, read_bare_payload, read_payload, Ans, CodingModel, Raw};
+use crate::model::{
+    coder_exhausted, read_bare_payload, read_bare_words, read_payload, Ans, CodingModel, Raw,
+};
 use crate::{CategoricalModel, Error, Limits, Result, StreamKind, FORMAT_VERSION};
 
 use super::ctx::{check_classes, decode_ctx_block, CtxSource};
@@ -37,7 +39,10 @@ pub struct MixedDecoder<'a> {
     pub(super) coder: Ans,
     pub(super) raw: Raw,
     pub(super) remaining: u64,
+    /// The stated count; for an uncounted stream, the limit it is read within.
     total: u64,
+    /// Whether the stream states its symbol count.
+    counted: bool,
     encoded_len: usize,
     input: PhantomData<&'a [u8]>,
 }
@@ -65,7 +70,7 @@ impl<'a> MixedDecoder<'a> {
             });
         }
         let coder = read_payload(&mut r, limits)?;
-        Self::open(coder, r.position(), layout, limits, true)
+        Self::open(coder, r.position(), layout, limits, true, true)
     }
 
     /// Opens a stream written by [`MixedEncoder::finish_bare_into`](crate::MixedEncoder::finish_bare_into) at the start of `bytes`
@@ -80,21 +85,40 @@ impl<'a> MixedDecoder<'a> {
         layout.check_bare()?;
         let mut r = Reader::new(bytes);
         let coder = read_bare_payload(&mut r, limits)?;
-        Self::open(coder, r.position(), layout, limits, false)
+        Self::open(coder, r.position(), layout, limits, false, true)
+    }
+
+    /// Opens a stream written by
+    /// [`MixedEncoder::finish_bare_unsized_into`](crate::MixedEncoder::finish_bare_unsized_into):
+    /// all of `bytes`, whose length the caller's framing gives. Otherwise as
+    /// [`new_bare`](Self::new_bare), except that the stream states no symbol count: the
+    /// caller reads what it knows is there, at most `limits.max_symbols`, and
+    /// [`finish`](Self::finish) checks only that the payload was consumed exactly.
+    pub fn new_bare_unsized(
+        bytes: &'a [u8],
+        layout: &MixedLayout,
+        limits: &Limits,
+    ) -> Result<Self> {
+        layout.check()?;
+        layout.check_bare()?;
+        let coder = read_bare_words(bytes, limits)?;
+        Self::open(coder, bytes.len(), layout, limits, false, false)
     }
 
     /// Reads the header inside the payload and sets up the models; `framed` streams carry
-    /// the layout fingerprint when the layout has external models.
+    /// the layout fingerprint when the layout has external models, `counted` ones their
+    /// symbol count.
     fn open(
         mut coder: Ans,
         encoded_len: usize,
         layout: &MixedLayout,
         limits: &Limits,
         framed: bool,
+        counted: bool,
     ) -> Result<Self> {
         let raw = if framed { Raw::Scaled } else { Raw::Exact };
         let empty = coder_exhausted(&coder);
-        let total = read_total(&mut coder, raw, empty, layout, limits, framed)?;
+        let total = read_total(&mut coder, raw, empty, layout, limits, framed, counted)?;
         let mut models = Vec::with_capacity(layout.models.len());
         for slot in &layout.models {
             models.push(match slot {
@@ -144,22 +168,30 @@ impl<'a> MixedDecoder<'a> {
             raw,
             remaining: total,
             total,
+            counted,
             encoded_len,
             input: PhantomData,
         })
     }
 
-    /// Number of symbols plus coefficient values in the stream.
+    /// Number of symbols plus coefficient values in the stream (of a stream that states no
+    /// count, [`new_bare_unsized`](Self::new_bare_unsized), those decoded so far).
     pub fn len(&self) -> u64 {
-        self.total
+        if self.counted {
+            self.total
+        } else {
+            self.total - self.remaining
+        }
     }
 
-    /// True if the stream holds nothing.
+    /// True if the stream holds nothing (of a stream that states no count: if nothing was
+    /// decoded from it yet).
     pub fn is_empty(&self) -> bool {
-        self.total == 0
+        self.len() == 0
     }
 
-    /// Number of symbols plus coefficient values not yet decoded.
+    /// Number of symbols plus coefficient values not yet decoded (of a stream that states
+    /// no count, how many more the limits allow).
     pub fn remaining(&self) -> u64 {
         self.remaining
     }
@@ -258,7 +290,7 @@ impl<'a> MixedDecoder<'a> {
     /// Checks that everything was read and the payload was consumed exactly (which catches
     /// many, not all, corruptions); returns [`encoded_len`](Self::encoded_len).
     pub fn finish(self) -> Result<usize> {
-        if self.remaining > 0 {
+        if self.counted && self.remaining > 0 {
             return Err(Error::Incomplete {
                 remaining: self.remaining,
             });
@@ -272,7 +304,8 @@ impl<'a> MixedDecoder<'a> {
 
 /// Checks the layout's data-model alphabets against `limits`, then reads the symbol count
 /// and, where the stream carries one, checks the layout fingerprint (an `empty` payload holds
-/// neither: its count is 0).
+/// neither: its count is 0). A stream that is not `counted` is read within
+/// `limits.max_symbols`.
 fn read_total(
     coder: &mut Ans,
     raw: Raw,
@@ -280,6 +313,7 @@ fn read_total(
     layout: &MixedLayout,
     limits: &Limits,
     framed: bool,
+    counted: bool,
 ) -> Result<u64> {
     let limit = u64::from(limits.max_alphabet);
     for slot in &layout.models {
@@ -292,6 +326,11 @@ fn read_total(
                 });
             }
         }
+    }
+    // An uncounted payload may be empty and still hold symbols (those of
+    // cumulative frequency 0 leave an empty coder empty).
+    if !counted {
+        return Ok(limits.max_symbols);
     }
     if empty {
         return Ok(0);

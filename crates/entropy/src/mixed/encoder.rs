@@ -3,7 +3,7 @@
 
 use crate::bytes::write_varint;
 use crate::context::{GeometryCache, Layout, Positions};
-use crate::model::{write_bare_payload, write_payload, Ans, CodingModel, Raw};
+use crate::model::{write_bare_payload, write_bare_words, write_payload, Ans, CodingModel, Raw};
 use crate::{CategoricalModel, CtxModelSet, Error, Result, StreamKind, FORMAT_VERSION};
 
 use super::ctx::{check_classes, ctx_symbols, ctx_symbols_at, CtxCounts, CtxModels, CtxSource};
@@ -252,7 +252,7 @@ impl MixedEncoder {
             write_varint(out, 0);
             return Ok(());
         }
-        let coder = self.encode(true)?;
+        let coder = self.encode(true, true)?;
         write_payload(out, coder)
     }
 
@@ -276,22 +276,37 @@ impl MixedEncoder {
     /// ([`MixedLayout::supports_bare`]); otherwise this fails with [`Error::BareLayout`] and
     /// appends nothing.
     pub fn finish_bare_into(self, out: &mut Vec<u8>) -> Result<()> {
+        write_bare_payload(out, self.bare_coder(true)?)
+    }
+
+    /// The coder of a bare stream, after the layout checks; `counted`
+    /// streams state their symbol count.
+    fn bare_coder(self, counted: bool) -> Result<Ans> {
         self.layout.check()?;
         self.layout.check_bare()?;
-        let coder = if self.total == 0 {
-            Ans::new()
+        if self.total == 0 {
+            Ok(Ans::new())
         } else {
-            self.encode(false)?
-        };
-        write_bare_payload(out, coder)
+            self.encode(false, counted)
+        }
+    }
+
+    /// Encodes the stream in the bare framing without its byte length and without its symbol
+    /// count and appends it to `out`: for a container that states the length itself (a
+    /// packet whose payload runs to its end) and a caller that knows what to read. Read it with
+    /// [`MixedDecoder::new_bare_unsized`](crate::MixedDecoder::new_bare_unsized) on exactly
+    /// these bytes; an empty stream is no bytes. Fails as
+    /// [`finish_bare_into`](Self::finish_bare_into) does.
+    pub fn finish_bare_unsized_into(self, out: &mut Vec<u8>) -> Result<()> {
+        write_bare_words(out, self.bare_coder(false)?)
     }
 
     /// Codes the header and every item of a non-empty stream; `framed` streams carry the
     /// layout fingerprint when the layout has external models and code raw fields at 24-bit
     /// precision, bare ones code them exactly.
-    fn encode(self, framed: bool) -> Result<Ans> {
+    fn encode(self, framed: bool, counted: bool) -> Result<Ans> {
         let raw = if framed { Raw::Scaled } else { Raw::Exact };
-        let (header, models) = self.write_header(framed)?;
+        let (header, models) = self.write_header(framed, counted)?;
         let mut coder = Ans::new();
         // Context blocks are met last to first; `ctx_end` is the end of the current one.
         let mut ctx_end = self.ctx_values.len();
@@ -358,9 +373,11 @@ impl MixedEncoder {
 
     /// Builds the header fields in read order (symbol count, fingerprint, then the tables of
     /// the data models and channels) and the models the items are coded with.
-    fn write_header(&self, framed: bool) -> Result<(Fields, Models)> {
+    fn write_header(&self, framed: bool, counted: bool) -> Result<(Fields, Models)> {
         let mut header = Fields::default();
-        header.put_eg0(self.total);
+        if counted {
+            header.put_eg0(self.total);
+        }
         if framed && self.layout.has_external_models() {
             header.put(u64::from(self.layout.fingerprint()), 32);
         }
