@@ -87,7 +87,32 @@ impl Sink {
         Ok(())
     }
 
-    fn push(&mut self, kind: SymbolKind, model: ModelId, symbol: u32) -> Result<()> {
+    /// Codes logged symbols as [`replay`](Self::replay) does, with model
+    /// `mode.0` and channel `rot.0` replaced by `mode.1` and `rot.1`.
+    pub(crate) fn replay_mapped(
+        &mut self,
+        joint: usize,
+        events: &[Event],
+        mode: (ModelId, ModelId),
+        rot: (CtxChannel, CtxChannel),
+    ) -> Result<()> {
+        self.joint = joint;
+        for e in events {
+            match e {
+                Event::Symbol(kind, model, symbol) => {
+                    let m = if *model == mode.0 { mode.1 } else { *model };
+                    self.push(*kind, m, *symbol)?
+                }
+                Event::Coeffs(kind, ch, values, classes) => {
+                    let c = if *ch == rot.0 { rot.1 } else { *ch };
+                    self.coeffs(*kind, c, values, classes)?
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub(crate) fn push(&mut self, kind: SymbolKind, model: ModelId, symbol: u32) -> Result<()> {
         if let Some(log) = &mut self.log {
             log.push(Event::Symbol(kind, model, symbol));
             return Ok(());

@@ -85,6 +85,11 @@ pub struct Symbols {
     /// Per skeleton joint, its rotation coefficient channel where it is not
     /// `rot` (likewise).
     pub rot_by_joint: Vec<CtxChannel>,
+    /// Stream packets whose models have a pooled alternative to the class
+    /// models: the model of a packet's first symbol (0: its joints are coded
+    /// with the class models, these symbols; 1: with the pooled ones) and the
+    /// symbols of the pooled choice.
+    pub pooled: Option<(ModelId, Box<Symbols>)>,
 }
 
 impl Symbols {
@@ -150,6 +155,7 @@ pub fn register_static<R: Registry>(
     classes: &[crate::stream::models::JointClass],
 ) -> Result<Symbols> {
     let modes: Vec<ModelId> = models.mode.iter().map(|m| r.external(m.clone())).collect();
+    let mode_pooled = models.mode_pooled.as_ref().map(|m| r.external(m.clone()));
     let step = r.external(models.step.clone());
     let tmode = r.external(models.tmode.clone());
     let tstep = r.external(models.tstep.clone());
@@ -157,6 +163,10 @@ pub fn register_static<R: Registry>(
     for m in &models.rot {
         rots.push(r.external_ctx(m.clone())?);
     }
+    let rot_pooled = match &models.rot_pooled {
+        Some(m) => Some(r.external_ctx(m.clone())?),
+        None => None,
+    };
     let trans = r.external_ctx(models.trans.clone())?;
     let (Some(&mode), Some(&rot)) = (modes.first(), rots.first()) else {
         return Err(crate::error::Error::internal(
@@ -173,6 +183,13 @@ pub fn register_static<R: Registry>(
         .iter()
         .filter_map(|c| rots.get(c.rot).or(rots.first()).copied())
         .collect();
+    if let (Some(pm), Some(pr)) = (mode_pooled, rot_pooled) {
+        let flag = r.external(CategoricalModel::from_frequencies(&[1, 1])?);
+        let mut p = s.clone();
+        p.mode_by_joint = vec![pm; classes.len()];
+        p.rot_by_joint = vec![pr; classes.len()];
+        s.pooled = Some((flag, Box::new(p)));
+    }
     Ok(s)
 }
 
@@ -215,5 +232,6 @@ fn finish_register<R: Registry>(
         trans,
         mode_by_joint: Vec::new(),
         rot_by_joint: Vec::new(),
+        pooled: None,
     })
 }

@@ -11,6 +11,7 @@ use crate::core::encode::{Event, FilterInput, Scratch, SegmentEncoder, Sink};
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::JointReport;
 use crate::core::symbols::{register_static, Symbols};
+use crate::core::tally::SymbolKind;
 use crate::core::{keep_tail, last_two};
 use crate::error::{Error, Result};
 use crate::settings::{Segmentation, Settings};
@@ -455,6 +456,10 @@ impl<'d> StreamEncoder<'d> {
         let intra = clip.is_intra(period);
         for g in groups {
             let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+            // Copies are coded with the class models.
+            if let Some((flag, _)) = &self.symbols.pooled {
+                sink.push(SymbolKind::Mode, *flag, 0)?;
+            }
             for j in g.clone() {
                 let (Some(jp), Some(je)) = (clip.joints.get(j), self.joints.get(j)) else {
                     return Err(Error::internal("joint group beyond the skeleton"));
@@ -518,15 +523,39 @@ impl<'d> StreamEncoder<'d> {
         for (gi, g) in groups.iter().enumerate() {
             let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
             sink.rec = self.recorder.take();
+            let pooled = self.symbols.pooled.as_ref();
+            if let Some((flag, _)) = pooled {
+                sink.push(SymbolKind::Mode, *flag, 0)?;
+            }
+            let mut events = Vec::with_capacity(g.len());
             for j in g.clone() {
                 match logs.get(j) {
-                    Some(Some(events)) => sink.replay(j, events)?,
+                    Some(Some(e)) => events.push((j, e)),
                     _ => return Err(Error::internal("joint group beyond the skeleton")),
                 }
+            }
+            for &(j, e) in &events {
+                sink.replay(j, e)?;
             }
             self.recorder = sink.rec.take();
             let mut payload = Vec::new();
             sink.enc.finish_bare_unsized_into(&mut payload)?;
+            // The pooled models where they code the packet smaller (a
+            // skeleton unlike the training clips').
+            if let Some((flag, p)) = pooled {
+                let mut alt = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+                alt.push(SymbolKind::Mode, *flag, 1)?;
+                for &(j, e) in &events {
+                    let mode = (self.symbols.mode_of(j), p.mode_of(j));
+                    let rot = (self.symbols.rot_of(j), p.rot_of(j));
+                    alt.replay_mapped(j, e, mode, rot)?;
+                }
+                let mut other = Vec::new();
+                alt.enc.finish_bare_unsized_into(&mut other)?;
+                if other.len() < payload.len() {
+                    payload = other;
+                }
+            }
             self.payload_bytes += payload.len();
             let mut body = Vec::with_capacity(payload.len() + 4);
             PeriodBody {

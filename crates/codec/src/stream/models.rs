@@ -10,20 +10,23 @@
 //! rotation modes and rotation coefficients have a model per joint class
 //! ([`JointClass`]: rotation DOFs, children and body group for modes; DOFs
 //! and body group for coefficients), which both sides derive from the
-//! skeleton and the header's body groups.
+//! skeleton and the header's body groups. The classes' statistics summed
+//! give a pooled mode and a pooled coefficient model too: every packet says
+//! in its first symbol which of the two sets codes it, so a skeleton unlike
+//! the training clips' is not held to classes that do not fit it.
 //!
 //! Serialized form (little-endian):
 //!
 //! ```text
 //! magic "MCSM" | version u8 (2)
-//! mode class count u8 | mode models | step, tmode, tstep: categorical models
-//!   (mocap-entropy `CategoricalModel::write_to`)
-//! rotation class count u8 | rotation models | trans: context-channel models
-//!   (mocap-entropy `CtxModelSet::write_to`)
+//! mode class count u8 | mode models | pooled mode model | step, tmode, tstep:
+//!   categorical models (mocap-entropy `CategoricalModel::write_to`)
+//! rotation class count u8 | rotation models | pooled rotation model | trans:
+//!   context-channel models (mocap-entropy `CtxModelSet::write_to`)
 //! ```
 //!
 //! Version 1 (streams of earlier releases) has one mode and one rotation
-//! model and no counts.
+//! model, no counts and no pooled models.
 
 use std::collections::BTreeMap;
 
@@ -85,6 +88,9 @@ pub struct StreamModels {
     /// Rotation segment modes, per mode class of [`JointClass`] (one model
     /// serves every joint in version-1 models).
     pub mode: Vec<CategoricalModel>,
+    /// Rotation segment modes of every class pooled: a packet may choose
+    /// the pooled models over the class models (`None` in version 1).
+    pub mode_pooled: Option<CategoricalModel>,
     /// Rotation quantizer step indices.
     pub step: CategoricalModel,
     /// Translation segment modes.
@@ -94,6 +100,8 @@ pub struct StreamModels {
     /// Rotation residual coefficients, per rotation class of [`JointClass`]
     /// (likewise).
     pub rot: Vec<CtxModelSet>,
+    /// Rotation residual coefficients of every class pooled (likewise).
+    pub rot_pooled: Option<CtxModelSet>,
     /// Translation residual coefficients.
     pub trans: CtxModelSet,
 }
@@ -115,24 +123,25 @@ impl StreamModels {
     /// Appends the serialized form.
     pub fn write_to(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(&MAGIC);
-        // Models of one class each are written as version 1, so the
-        // earlier models keep their bytes and fingerprint.
-        let v1 = self.mode.len() == 1 && self.rot.len() == 1;
+        // Models without classes are written as version 1, so the earlier
+        // models keep their bytes and fingerprint.
+        let v1 = self.mode_pooled.is_none() || self.rot_pooled.is_none();
         out.push(if v1 { 1 } else { VERSION });
         if !v1 {
             out.push(self.mode.len() as u8);
         }
-        for m in self
-            .mode
-            .iter()
-            .chain([&self.step, &self.tmode, &self.tstep])
-        {
+        let pooled = self.mode_pooled.as_ref().filter(|_| !v1);
+        for m in self.mode.iter().chain(pooled) {
+            m.write_to(out);
+        }
+        for m in [&self.step, &self.tmode, &self.tstep] {
             m.write_to(out);
         }
         if !v1 {
             out.push(self.rot.len() as u8);
         }
-        for m in &self.rot {
+        let pooled = self.rot_pooled.as_ref().filter(|_| !v1);
+        for m in self.rot.iter().chain(pooled) {
             m.write_to(out);
         }
         self.trans.write_to(out);
@@ -192,6 +201,10 @@ impl StreamModels {
         let mode = (0..modes)
             .map(|_| cat(&mut pos, MODES))
             .collect::<Result<Vec<_>>>()?;
+        let mode_pooled = match version {
+            1 => None,
+            _ => Some(cat(&mut pos, MODES)?),
+        };
         let step = cat(&mut pos, GRID_LEN)?;
         let tmode = cat(&mut pos, TMODES)?;
         let tstep = cat(&mut pos, GRID_LEN)?;
@@ -210,6 +223,10 @@ impl StreamModels {
         let rot = (0..rots)
             .map(|_| ctx(&mut pos))
             .collect::<Result<Vec<_>>>()?;
+        let rot_pooled = match version {
+            1 => None,
+            _ => Some(ctx(&mut pos)?),
+        };
         let trans = ctx(&mut pos)?;
         if pos != bytes.len() {
             return Err(Error::malformed_at(
@@ -219,10 +236,12 @@ impl StreamModels {
         }
         Ok(StreamModels {
             mode,
+            mode_pooled,
             step,
             tmode,
             tstep,
             rot,
+            rot_pooled,
             trans,
         })
     }
@@ -266,9 +285,11 @@ pub fn legacy_stream_models(fingerprint: u64) -> Option<StreamModels> {
 ///
 /// Keys are the ids of the layout of packets coded with models of every
 /// class ([`StreamModels::untrained`]; `register_static` of the core
-/// symbols): models `0..MODE_CLASSES` are the mode classes, then step, tmode,
-/// tstep; context channels `0..ROT_CLASSES` are the rotation classes, then
-/// translation coefficients. Primitive ids keep the database's own
+/// symbols): models `0..MODE_CLASSES` are the mode classes, then the pooled
+/// mode model, step, tmode, tstep; context channels `0..ROT_CLASSES` are the
+/// rotation classes, then the pooled one and translation coefficients. The
+/// class models' symbols are recorded (training codes every packet with
+/// them); the pooled models are built from their sums. Primitive ids keep the database's own
 /// frequencies and are not recorded.
 #[derive(Debug, Clone)]
 pub struct Recorder {
@@ -289,13 +310,14 @@ impl Default for Recorder {
     }
 }
 
-/// Model ids of the step, tmode and tstep models after the mode classes.
-const STEP_ID: u16 = MODE_CLASSES as u16;
+/// Model ids of the step, tmode and tstep models after the mode classes and
+/// the pooled mode model.
+const STEP_ID: u16 = MODE_CLASSES as u16 + 1;
 
 impl Recorder {
     pub(crate) fn symbol(&mut self, model: ModelId, symbol: u32) {
         let alphabet = match model.0 {
-            m if m < STEP_ID => MODES,
+            m if m < MODE_CLASSES as u16 => MODES,
             STEP_ID => GRID_LEN,
             m if m == STEP_ID + 1 => TMODES,
             m if m == STEP_ID + 2 => GRID_LEN,
@@ -311,10 +333,12 @@ impl Recorder {
     }
 
     pub(crate) fn block(&mut self, ch: CtxChannel, values: &[i32], classes: &[u8]) -> Result<()> {
+        // Channels: the rotation classes, the pooled rotation channel (not
+        // recorded: its statistics are the classes'), translations.
         let k = usize::from(ch.0);
         if let Some(t) = self.rot.get_mut(k) {
             t.observe(values, classes)?;
-        } else if k == ROT_CLASSES {
+        } else if k == ROT_CLASSES + 1 {
             self.trans.observe(values, classes)?;
         }
         Ok(())
@@ -347,10 +371,24 @@ impl Recorder {
             }
             Ok(CategoricalModel::from_frequencies(&f)?)
         };
+        // The pooled models count every class's symbols.
+        let mut pooled_modes = vec![1u64; MODES as usize];
+        for k in 0..MODE_CLASSES as u16 {
+            if let Some(c) = self.counts.get(&k) {
+                for (a, b) in pooled_modes.iter_mut().zip(c) {
+                    *a += b;
+                }
+            }
+        }
+        let mut pooled_rot = CtxTrainer::new(CLASSES, 3)?;
+        for t in &self.rot {
+            pooled_rot.merge(t)?;
+        }
         Ok(StreamModels {
-            mode: (0..STEP_ID)
+            mode: (0..MODE_CLASSES as u16)
                 .map(|k| cat(k, MODES))
                 .collect::<Result<Vec<_>>>()?,
+            mode_pooled: Some(CategoricalModel::from_frequencies(&pooled_modes)?),
             step: cat(STEP_ID, GRID_LEN)?,
             tmode: cat(STEP_ID + 1, TMODES)?,
             tstep: cat(STEP_ID + 2, GRID_LEN)?,
@@ -359,6 +397,7 @@ impl Recorder {
                 .iter()
                 .map(|t| t.build().map_err(Error::from))
                 .collect::<Result<Vec<_>>>()?,
+            rot_pooled: Some(pooled_rot.build()?),
             trans: self.trans.build()?,
         })
     }
@@ -440,6 +479,7 @@ mod tests {
         let now = default_stream_models().expect("default models");
         assert_eq!(now.mode.len(), MODE_CLASSES);
         assert_eq!(now.rot.len(), ROT_CLASSES);
+        assert!(now.mode_pooled.is_some() && now.rot_pooled.is_some());
         let bytes = now.to_bytes();
         assert_eq!(bytes[4], VERSION);
         assert_eq!(StreamModels::from_bytes(&bytes).unwrap(), now);

@@ -168,12 +168,17 @@ pub(super) fn decode_segment(
     } else {
         MixedDecoder::new_bare(b.payload, &a.layout, &el)?
     };
+    // The packet's first symbol chooses the class or the pooled models.
+    let symbols = match &a.symbols.pooled {
+        Some((flag, pooled)) if dec.next(*flag)? == 1 => &**pooled,
+        _ => &a.symbols,
+    };
     let seg = SegmentDecoder {
         clip,
         // Primitives stretched for the stream's constants serve the copies
         // too (they depend on the database and `S_M` alone).
         cache: a.cache,
-        symbols: &a.symbols,
+        symbols,
     };
     let mut rot: Vec<Vec<DQuat>> = Vec::with_capacity(range.len());
     let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
