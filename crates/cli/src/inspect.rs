@@ -211,6 +211,9 @@ fn inspect_packets(
     }
     let models_note = match default_stream_models() {
         Ok(m) if m.fingerprint() == sh.models => "the built-in stream models",
+        Ok(_) if mocap_codec::stream::legacy_stream_models(sh.models).is_some() => {
+            "the built-in stream models of an earlier version"
+        }
         Ok(_) => "not the built-in stream models",
         Err(_) => "built-in stream models unavailable",
     };

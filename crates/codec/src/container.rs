@@ -472,7 +472,7 @@ pub fn read<'a>(
     let kind = r.u8("skeleton kind")?;
     let embedded = flags & 1 != 0;
     // The compact kinds exist only embedded.
-    if kind > 3 || (kind > 1 && !embedded) {
+    if kind > 4 || (kind > 1 && !embedded) {
         return Err(Error::malformed_at(
             "unknown skeleton kind",
             format!("skeleton kind {kind}"),

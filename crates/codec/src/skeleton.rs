@@ -14,8 +14,13 @@
 //! Every number goes to three streams, since the text it came from is
 //! decimal: the shortest decimal form `m * 10^e` of the `f64` gives a tag
 //! `1 + zz(e)` (tag 0: the raw bits, 8 bytes in `lows`, for what has no such
-//! form, e.g. `-0`), `zz(m) >> 16` as a varint in `highs` and the low 16
-//! bits of `zz(m)` in `lows`. Tags and highs repeat a lot and deflate well;
+//! form), `zz(m) >> 16` as a varint in `highs` and the low 16 bits of
+//! `zz(m)` in `lows`. In the BVH form with zero tags (kind 4, what encoders
+//! write) tag 1 is `+0`, tag 2 is `-0`, both with nothing in `highs` and
+//! `lows`, and a decimal's tag is `3 + zz(e)`: about half the numbers of a
+//! BVH hierarchy are zeros, and a `-0` (which has no decimal form) took 8
+//! bytes. (The ASF form keeps plain tags: its template already leaves out
+//! the zeros CMU skeletons share, and zero tags saved nothing there.) Tags and highs repeat a lot and deflate well;
 //! lows are near random and are kept apart so they do not dilute the rest.
 //! Decoding prints `m e e` and parses it, which gives back the same bits.
 //!
@@ -53,7 +58,10 @@
 //!
 //! The structure stream of a BVH skeleton (kind 3): joint count varint, then
 //! per joint its name, the parent (as above, not for the root), 3 offset
-//! numbers, channels, tip flag u8 and 3 tip numbers when set.
+//! numbers, channels, tip flag u8 and 3 tip numbers when set. Kind 4 (with
+//! zero tags) puts a name code varint before each name: 0 = the name
+//! follows; `k` = the name is joint `i - k`'s mirrored (`Left`/`Right`,
+//! `L`/`R`, `.l`/`.r`, ... swapped, see `mirrored`), and no name follows.
 //!
 //! The built-in template is the CMU (VICON) layout: bone names, hierarchy,
 //! DOFs, limits, axis orders and the axis angles and bone directions that
@@ -81,6 +89,9 @@ use crate::Limits;
 pub const KIND_ASF: u8 = 2;
 /// Container skeleton kind of the compact BVH form.
 pub const KIND_BVH: u8 = 3;
+/// The compact BVH form with zero tags and mirrored names (what encoders
+/// write).
+pub const KIND_BVH_ZEROS: u8 = 4;
 
 /// Most DOFs (and limits) a bone may list in the compact form.
 const MAX_DOFS: u64 = 6;
@@ -143,14 +154,27 @@ struct Out {
     tags: ByteWriter,
     highs: ByteWriter,
     lows: Vec<u8>,
+    /// Zeros as tags alone (kind 4).
+    zeros: bool,
 }
 
 impl Out {
+    fn with_zero_tags() -> Self {
+        Out {
+            zeros: true,
+            ..Out::default()
+        }
+    }
     fn num(&mut self, x: f64) {
+        if self.zeros && x == 0.0 {
+            self.tags.varint(if x.is_sign_negative() { 2 } else { 1 });
+            return;
+        }
+        let first = if self.zeros { 3 } else { 1 };
         match decimal(x) {
             Some((m, e)) => {
                 let u = zigzag(m);
-                self.tags.varint(1 + zigzag(e));
+                self.tags.varint(first + zigzag(e));
                 self.highs.varint(u >> 16);
                 self.lows.extend_from_slice(&(u as u16).to_le_bytes());
             }
@@ -249,6 +273,8 @@ struct In<'a> {
     highs: ByteReader<'a>,
     lows: ByteReader<'a>,
     max_string: u64,
+    /// Zeros as tags alone (kind 4).
+    zeros: bool,
 }
 
 impl<'a> In<'a> {
@@ -267,6 +293,7 @@ impl<'a> In<'a> {
             highs: ByteReader::new(highs),
             lows: ByteReader::new(lows),
             max_string,
+            zeros: false,
         })
     }
     fn num(&mut self) -> Result<f64> {
@@ -274,7 +301,16 @@ impl<'a> In<'a> {
         if tag == 0 {
             return Ok(f64::from_bits(self.lows.u64("skeleton number bits")?));
         }
-        let e = unzigzag(tag - 1);
+        let first = if self.zeros {
+            match tag {
+                1 => return Ok(0.0),
+                2 => return Ok(-0.0),
+                _ => 3,
+            }
+        } else {
+            1
+        };
+        let e = unzigzag(tag - first);
         let high = self
             .highs
             .bounded("skeleton number mantissa", u64::MAX >> 16)?;
@@ -612,7 +648,7 @@ pub fn encode(skel: &Skeleton) -> Option<(u8, Vec<u8>)> {
                 on.filter(|b| b.len() <= alone.len()).unwrap_or(alone),
             )
         }
-        Convention::Bvh => (KIND_BVH, encode_bvh(skel)),
+        Convention::Bvh => (KIND_BVH_ZEROS, encode_bvh(skel)),
     };
     let limits = Limits::default();
     let (back, fp) = decode(kind, &bytes, &limits).ok()?;
@@ -682,9 +718,11 @@ pub fn decode(kind: u8, bytes: &[u8], limits: &Limits) -> Result<(Skeleton, u64)
         }
     };
     let mut r = In::new(head, lows, limits.max_skeleton_bytes)?;
+    r.zeros = kind == KIND_BVH_ZEROS;
+    let bvh = kind == KIND_BVH || kind == KIND_BVH_ZEROS;
     let mut skel = match kind {
         KIND_ASF => decode_asf(&mut r, limits)?,
-        KIND_BVH => decode_bvh(&mut r, limits)?,
+        KIND_BVH | KIND_BVH_ZEROS => decode_bvh(&mut r, limits, kind == KIND_BVH_ZEROS)?,
         k => {
             return Err(Error::malformed_at(
                 "unknown skeleton kind",
@@ -693,14 +731,14 @@ pub fn decode(kind: u8, bytes: &[u8], limits: &Limits) -> Result<(Skeleton, u64)
         }
     };
     r.done()?;
-    if kind == KIND_ASF {
+    if !bvh {
         mocap_io::asf::rebuild_geometry(&mut skel);
     }
     let invalid =
         |e: Error| Error::malformed_at("compact skeleton is not a valid skeleton", e.to_string());
     skel.validate().map_err(|e| invalid(e.into()))?;
     let (_, text) = skeleton_text(&skel).map_err(invalid)?;
-    if kind == KIND_BVH {
+    if bvh {
         // The BVH writer does not re-read its text; the decoded skeleton must
         // be the one its text parses to, as with the text form.
         let io_limits = limits.skeleton_io();
@@ -1086,11 +1124,62 @@ fn decode_asf(r: &mut In<'_>, limits: &Limits) -> Result<Skeleton> {
     Ok(skel)
 }
 
+/// The other side's name of a joint by the first rule that applies:
+/// `Left`/`Right`, `left`/`right` swapped once, else a leading `L`/`R`/`l`/`r`
+/// swapped, else a `_L_`/`_R_` or a trailing `.l`/`.r` swapped. `None` when no
+/// rule applies.
+fn mirrored(name: &str) -> Option<String> {
+    for (a, b) in [
+        ("Left", "Right"),
+        ("Right", "Left"),
+        ("left", "right"),
+        ("right", "left"),
+    ] {
+        if name.contains(a) {
+            return Some(name.replacen(a, b, 1));
+        }
+    }
+    let mut c = name.chars();
+    let swap = match c.next() {
+        Some('L') => Some('R'),
+        Some('R') => Some('L'),
+        Some('l') => Some('r'),
+        Some('r') => Some('l'),
+        _ => None,
+    };
+    if let Some(first) = swap {
+        return Some(std::iter::once(first).chain(c).collect());
+    }
+    for (a, b) in [("_L_", "_R_"), ("_R_", "_L_")] {
+        if name.contains(a) {
+            return Some(name.replacen(a, b, 1));
+        }
+    }
+    for (a, b) in [(".l", ".r"), (".r", ".l")] {
+        if let Some(stem) = name.strip_suffix(a) {
+            return Some(format!("{stem}{b}"));
+        }
+    }
+    None
+}
+
 fn encode_bvh(skel: &Skeleton) -> Vec<u8> {
-    let mut o = Out::default();
+    let mut o = Out::with_zero_tags();
     o.s.varint(skel.joints.len() as u64);
     for (i, j) in skel.joints.iter().enumerate() {
-        o.string(&j.name);
+        // A name is the mirror of an earlier joint's (code: how far back)
+        // or written out (code 0): left and right limbs name each other.
+        let back = skel.joints[..i]
+            .iter()
+            .rev()
+            .position(|k| mirrored(&k.name).as_deref() == Some(j.name.as_str()));
+        match back {
+            Some(b) => o.s.varint(b as u64 + 1),
+            None => {
+                o.s.varint(0);
+                o.string(&j.name);
+            }
+        }
         if i > 0 {
             o.s.varint((i - 1).saturating_sub(j.parent.unwrap_or(0)) as u64);
         }
@@ -1104,11 +1193,25 @@ fn encode_bvh(skel: &Skeleton) -> Vec<u8> {
     o.finish()
 }
 
-fn decode_bvh(r: &mut In<'_>, limits: &Limits) -> Result<Skeleton> {
+/// Decodes the BVH form; `mirrors` in kind 4, where a name may be an
+/// earlier joint's mirrored.
+fn decode_bvh(r: &mut In<'_>, limits: &Limits, mirrors: bool) -> Result<Skeleton> {
     let n = r.s.bounded("skeleton joints", limits.max_joints as u64)? as usize;
-    let mut joints = Vec::new();
+    let mut joints: Vec<Joint> = Vec::new();
     for i in 0..n {
-        let name = r.string()?;
+        let code = if mirrors {
+            r.s.bounded("skeleton name code", i as u64)? as usize
+        } else {
+            0
+        };
+        let name = if code == 0 {
+            r.string()?
+        } else {
+            joints
+                .get(i - code)
+                .and_then(|k| mirrored(&k.name))
+                .ok_or_else(|| Error::malformed("skeleton name mirrors a name with no mirror"))?
+        };
         let parent = if i == 0 { None } else { Some(r.parent(i)?) };
         let mut j = Joint::new(name, parent, glam::DVec3::from_array(r.nums()?));
         j.channels = r.channels()?;
@@ -1129,6 +1232,61 @@ fn decode_bvh(r: &mut In<'_>, limits: &Limits) -> Result<Skeleton> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mirrored_names_swap_sides() {
+        for (a, b) in [
+            ("LeftUpLeg", Some("RightUpLeg")),
+            ("RightHandIndex1", Some("LeftHandIndex1")),
+            ("lefttoebase", Some("righttoebase")),
+            ("LHipJoint", Some("RHipJoint")),
+            ("rCollar", Some("lCollar")),
+            ("CC_Base_L_Thigh", Some("CC_Base_R_Thigh")),
+            ("oris06.l", Some("oris06.r")),
+            ("Hips", None),
+            ("", None),
+        ] {
+            assert_eq!(mirrored(a).as_deref(), b, "{a}");
+        }
+    }
+
+    #[test]
+    fn bvh_zeros_and_mirrored_names_round_trip() {
+        let text = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0.00000 -0.00000 0\n\t\
+                    CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n\t\
+                    JOINT LeftUpLeg\n\t{\n\t\tOFFSET 1.25 -0.00000 0.5\n\t\t\
+                    CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tEnd Site\n\t\t{\n\t\t\t\
+                    OFFSET 0 -40 0\n\t\t}\n\t}\n\tJOINT RightUpLeg\n\t{\n\t\t\
+                    OFFSET -1.25 -0.00000 0.5\n\t\t\
+                    CHANNELS 3 Zrotation Xrotation Yrotation\n\t}\n\tJOINT Rightmost\n\t{\n\t\t\
+                    OFFSET 0 1e-300 -2.5e300\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t}\n}\n\
+                    MOTION\nFrames: 1\nFrame Time: 0.5\n0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n";
+        let skel = mocap_io::bvh::parse_str(text, &mocap_io::Limits::default())
+            .expect("parse")
+            .skeleton;
+        let (kind, bytes) = encode(&skel).expect("compact form");
+        assert_eq!(kind, KIND_BVH_ZEROS);
+        let (back, fp) = decode(kind, &bytes, &Limits::default()).expect("decode");
+        assert_eq!(back, skel);
+        assert!(back.joints[0].offset.y.is_sign_negative());
+        let (_, text) = skeleton_text(&skel).expect("text");
+        assert_eq!(fp, fnv1a(text.as_bytes()));
+        // A name code pointing past the first joint, or at a name with no
+        // mirror, is an error, not a panic: every truncation and byte flip too.
+        for cut in 0..bytes.len() {
+            assert!(
+                decode(kind, &bytes[..cut], &Limits::default()).is_err(),
+                "{cut}"
+            );
+        }
+        for i in 0..bytes.len() {
+            for bit in 0..8 {
+                let mut b = bytes.clone();
+                b[i] ^= 1 << bit;
+                let _ = decode(kind, &b, &Limits::default());
+            }
+        }
+    }
 
     #[test]
     fn decimal_round_trips_bits() {

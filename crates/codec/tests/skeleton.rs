@@ -72,6 +72,10 @@ fn shared_skeletons_round_trip_small() {
         let (n, t) = (round_trip(&rel, &c.skeleton), text_bytes(&c.skeleton));
         println!("BVH {rel}: text {t} B, compact {n} B");
         assert!(n < t, "{rel}: compact {n} B, text {t} B");
+        // The CMU conversions' own rigs (31 joints, MotionBuilder names).
+        if rel.starts_with("cmu/bvh/cgspeed-max/") || rel.starts_with("cmu/bvh/cgspeed-mb/") {
+            assert!(n <= 400, "{rel}: {n} B");
+        }
     }
 }
 
@@ -223,4 +227,34 @@ fn text_form_containers_still_read() {
         );
         assert!(back.header.skeleton_bytes > new.header.skeleton_bytes);
     }
+}
+
+/// A container whose BVH skeleton is in the compact form before zero tags
+/// and mirrored names (kind 3; fixtures/compat) decodes to the skeleton and
+/// motion it did, and today's container of the clip is smaller.
+#[test]
+fn kind_3_bvh_skeletons_still_read() {
+    use mocap_codec::{Decoder, Encoder, Settings};
+    let root = common::workspace();
+    let old = std::fs::read(root.join("fixtures/compat/tiny-bvh-kind3.mcz")).expect("read");
+    let c = common::tiny_bvh();
+    let now = Encoder::new(Some(common::db()), Settings::default())
+        .expect("settings")
+        .encode(&c.skeleton, &c.motion)
+        .expect("encode");
+    let dec = Decoder::new(Some(common::db()));
+    let (a, b) = (
+        dec.decode(&old, None)
+            .expect("decode the earlier container"),
+        dec.decode(&now.bytes, None).expect("decode"),
+    );
+    assert_eq!(a.skeleton, c.skeleton);
+    assert_eq!(a.tracks, b.tracks);
+    assert_eq!(a.motion.channels, b.motion.channels);
+    assert!(
+        now.bytes.len() < old.len(),
+        "{} vs {}",
+        now.bytes.len(),
+        old.len()
+    );
 }
