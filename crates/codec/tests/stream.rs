@@ -649,7 +649,7 @@ fn redundant_copies_are_used_only_for_lost_packets() {
     let raw = mocap_codec::stream::packet::parse(&copy.bytes, 1 << 20).expect("parse");
     let mut body = raw.body.to_vec();
     body[0] = 1;
-    let forged = mocap_codec::stream::packet::write(PacketKind::Redundant, 0, raw.seq, &body);
+    let forged = mocap_codec::stream::packet::write_period_copies(0, raw.seq, &body);
     let mut dec = StreamDecoder::new(Some(db())).expect("decoder");
     dec.push_packet(&packets[0].bytes).expect("header");
     assert!(dec.push_packet(&forged).is_err());
@@ -707,4 +707,79 @@ fn streams_of_the_ranges_form_still_decode() {
         "{new_bytes} B now, {} B before",
         old.len()
     );
+}
+
+/// Redundant copies written before they took the period form (kind 3;
+/// fixtures/compat): with the same segment packet lost, the earlier stream
+/// and today's recover the same frames from their copies.
+#[test]
+fn copies_of_the_ranges_form_still_recover() {
+    let root = common::workspace();
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let old =
+        std::fs::read(root.join("fixtures/compat/02_02-stream-copies-ranges.mcs")).expect("read");
+    let s = Settings::default().with_intra_period(1);
+    let config = StreamConfig {
+        redundancy: 5,
+        ..StreamConfig::default()
+    };
+    let new: Vec<Vec<u8>> = stream_packets(&c, &s, config)
+        .into_iter()
+        .map(|p| p.bytes)
+        .collect();
+    let old: Vec<Vec<u8>> = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
+        .map(|p| p.expect("packet").to_vec())
+        .collect();
+    let kinds =
+        |v: &[Vec<u8>]| -> Vec<(PacketKind, Option<mocap_codec::stream::packet::SegmentForm>)> {
+            v.iter()
+                .map(|b| {
+                    let r = mocap_codec::stream::packet::parse(b, 1 << 20).unwrap();
+                    (r.kind, r.form)
+                })
+                .collect()
+        };
+    let (ko, kn) = (kinds(&old), kinds(&new));
+    assert_eq!(ko.len(), kn.len());
+    assert!(ko.contains(&(
+        PacketKind::Redundant,
+        Some(mocap_codec::stream::packet::SegmentForm::Ranges)
+    )));
+    // Drop the third segment packet of each: its copy follows one period later.
+    let third = |k: &[(PacketKind, Option<mocap_codec::stream::packet::SegmentForm>)]| {
+        k.iter()
+            .enumerate()
+            .filter(|(_, k)| k.0 == PacketKind::Segment)
+            .nth(2)
+            .map(|(i, _)| i)
+            .unwrap()
+    };
+    let decode = |v: &[Vec<u8>], drop: usize| {
+        let bytes: Vec<u8> = v
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != drop)
+            .flat_map(|(_, b)| b.clone())
+            .collect();
+        StreamDecoder::new(Some(db()))
+            .unwrap()
+            .decode_all(&bytes)
+            .expect("decode")
+    };
+    let (a, b) = (decode(&old, third(&ko)), decode(&new, third(&kn)));
+    assert!(a
+        .status
+        .iter()
+        .flatten()
+        .any(|s| *s == JointStatus::Recovered));
+    assert_eq!(a.status, b.status);
+    assert_eq!(a.tracks, b.tracks);
+    let (so, sn): (usize, usize) = (
+        old.iter().map(Vec::len).sum(),
+        new.iter().map(Vec::len).sum(),
+    );
+    assert!(sn < so, "{sn} B now, {so} B before");
 }

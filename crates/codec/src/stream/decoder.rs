@@ -22,7 +22,7 @@ use crate::Limits;
 use super::encoder::joint_groups;
 use super::loss::{conceal_group, emit, mark_lost_through, max_gap_periods};
 use super::models::{default_stream_models, legacy_stream_models, StreamModels};
-use super::packet::{self, PacketKind, SegmentBody};
+use super::packet::{self, PacketKind, PeriodBody, SegmentBody};
 use super::segment::{
     account_losses, commit_segment, decode_segment, recover_segment, validate_segment,
 };
@@ -424,7 +424,7 @@ impl<'d> StreamDecoder<'d> {
             PacketKind::Header => self.on_header(raw.body, raw.seq),
             PacketKind::Segment => self.on_segment(&raw),
             PacketKind::End => self.on_end(raw.body),
-            PacketKind::Redundant => self.on_redundant(raw.body),
+            PacketKind::Redundant => self.on_redundant(&raw),
         };
         if let Err(e) = &r {
             self.events.push_back(Event::Rejected(e.to_string()));
@@ -597,16 +597,25 @@ impl<'d> StreamDecoder<'d> {
         Ok(Accepted::End)
     }
 
-    fn on_redundant(&mut self, body: &[u8]) -> Result<Accepted> {
+    fn on_redundant(&mut self, raw: &packet::RawPacket<'_>) -> Result<Accepted> {
         let Some(a) = self.st.as_mut() else {
             self.events.push_back(Event::NoHeader);
             return Ok(Accepted::Ignored);
         };
-        let mut r = crate::bytes::ByteReader::new(body);
+        let mut r = crate::bytes::ByteReader::new(raw.body);
         let factor = r.bounded("redundancy factor", u64::from(super::MAX_REDUNDANCY))? as u32;
         if factor < 2 {
             return Err(Error::malformed("redundancy factor below 2"));
         }
+        // Copies in the period form say once whether their period is short.
+        let form = match raw.form {
+            Some(packet::SegmentForm::Period) => Some(match r.u8("short flag")? {
+                0 => packet::SegmentForm::Period,
+                1 => packet::SegmentForm::ShortPeriod,
+                _ => return Err(Error::malformed("redundant copies' short flag above 1")),
+            }),
+            _ => None,
+        };
         let n = a.groups.len();
         let count = r.bounded("redundant copies", n as u64)? as usize;
         // Parsed whole before any copy is used, so a damaged packet changes
@@ -614,7 +623,14 @@ impl<'d> StreamDecoder<'d> {
         let mut copies = Vec::with_capacity(count);
         for _ in 0..count {
             let body = r.bytes("redundant copy", self.limits.max_packet_bytes as u64)?;
-            let b = SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?;
+            let b = match form {
+                Some(f) => {
+                    let s_m = a.header.s_m;
+                    PeriodBody::parse(body, f, s_m, self.limits.max_frames, n)?
+                        .resolve(s_m, &a.groups)?
+                }
+                None => SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?,
+            };
             copies.push(b);
         }
         if r.remaining() != 0 {

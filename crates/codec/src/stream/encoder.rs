@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::settings::{Segmentation, Settings};
 
 use super::models::{default_stream_models, Recorder, StreamModels};
-use super::packet::{self, Packet, PacketKind, PeriodBody, SegmentBody};
+use super::packet::{self, Packet, PacketKind, PeriodBody};
 use std::ops::Range;
 
 /// How a stream is cut into packets.
@@ -336,10 +336,13 @@ impl<'d> StreamEncoder<'d> {
         let seq = self.seq;
         self.seq += 1;
         Packet {
-            // Segment packets name their period and group (the period form).
+            // Segment packets and copies name their period and group (the
+            // period form).
             bytes: if kind == PacketKind::Segment {
                 let short = frames.len() < self.settings.segments.s_m;
                 packet::write_period(self.config.stream_id, seq, short, &body)
+            } else if kind == PacketKind::Redundant {
+                packet::write_period_copies(self.config.stream_id, seq, &body)
             } else {
                 packet::write(kind, self.config.stream_id, seq, &body)
             },
@@ -426,6 +429,8 @@ impl<'d> StreamEncoder<'d> {
         let joints = first.2.start..last.2.end;
         let mut w = crate::bytes::ByteWriter::default();
         w.varint(u64::from(self.config.redundancy));
+        // Whether the copies' period is short (their bodies say how short).
+        w.u8(u8::from(frames.len() < self.settings.segments.s_m));
         w.varint(copies.len() as u64);
         for (body, _, _) in &copies {
             w.bytes(body);
@@ -454,7 +459,8 @@ impl<'d> StreamEncoder<'d> {
         };
         let sc = &mut self.coarse_scratch;
         let intra = clip.is_intra(period);
-        for g in groups {
+        let s_m = self.settings.segments.s_m;
+        for (gi, g) in groups.iter().enumerate() {
             let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
             // Copies are coded with the class models.
             if let Some((flag, _)) = &self.symbols.pooled {
@@ -482,8 +488,15 @@ impl<'d> StreamEncoder<'d> {
                 }
             }
             let mut payload = Vec::new();
-            sink.enc.finish_bare_into(&mut payload)?;
-            let body = segment_body(Vec::new(), first, len, g, &payload);
+            sink.enc.finish_bare_unsized_into(&mut payload)?;
+            let mut body = Vec::with_capacity(payload.len() + 4);
+            PeriodBody {
+                period,
+                group: gi,
+                short: (len < s_m).then_some(len),
+                payload: &payload,
+            }
+            .write(groups.len(), &mut body);
             self.redundant.push((body, first..first + len, g.clone()));
         }
         Ok(())
@@ -645,28 +658,6 @@ fn stream_filter(blend_from: Option<(DQuat, DQuat)>) -> FilterInput<'static> {
         orig_prev: DQuat::IDENTITY,
         blend_from,
     }
-}
-
-/// `prefix` followed by the segment body of `len` frames from `first` of
-/// joint group `g`.
-fn segment_body(
-    mut prefix: Vec<u8>,
-    first: usize,
-    len: usize,
-    g: &Range<usize>,
-    payload: &[u8],
-) -> Vec<u8> {
-    prefix.reserve(payload.len() + 8);
-    SegmentBody {
-        first_frame: first,
-        frames: len,
-        first_joint: g.start,
-        joints: g.len(),
-        payload,
-        payload_to_end: false,
-    }
-    .write(&mut prefix);
-    prefix
 }
 
 /// Codes joint `j`'s open period (rotation and translation) into `sink`,

@@ -27,18 +27,21 @@
 //!   need not repeat its frame and joint ranges.
 //! * `5` segment, period form of a short last period: as `4` with the
 //!   frame count varint (1..S_M) after the group.
-//! * `1` segment, ranges form (streams of earlier versions; the redundant
-//!   copies): first frame varint | frame count varint (1..=S_M) |
-//!   first joint varint | joint count varint | the bare entropy stream with
-//!   its byte length in front.
+//! * `1` segment, ranges form (streams of earlier versions): first frame
+//!   varint | frame count varint (1..=S_M) | first joint varint | joint
+//!   count varint | the bare entropy stream with its byte length in front.
 //! * `2` end: total frame count varint.
-//! * `3` redundant copies (only with `StreamConfig::redundancy`): factor
-//!   varint (the copies' `t_L` is that many times the stream's) | copy
-//!   count varint | per copy, a length-prefixed segment body as above: the
-//!   period's segment packets, every group's, coded again with the coarser
-//!   bound, predicted from the stream's decoded frames before the period.
-//!   Sent after the period's segment packets, before the next period's; a
-//!   decoder uses a copy only where its segment packet was lost.
+//! * `6` redundant copies (only with `StreamConfig::redundancy`; what
+//!   encoders write): factor varint (the copies' `t_L` is that many times
+//!   the stream's) | short u8 (1: the copies' period is the short last one)
+//!   | copy count varint | per copy, a length-prefixed period-form body (as
+//!   kind 5 when short, else as kind 4): the period's segment packets,
+//!   every group's, coded again with the coarser bound, predicted from the
+//!   stream's decoded frames before the period. Sent after the period's
+//!   segment packets, before the next period's; a decoder uses a copy only
+//!   where its segment packet was lost.
+//! * `3` redundant copies of earlier versions: factor varint | copy count
+//!   varint | per copy, a length-prefixed ranges-form segment body.
 //!
 //! A segment packet's frames are one *period* `p` (`first frame = p * S_M`);
 //! its joints are one *group*: the skeleton's joints that have channels, in
@@ -84,6 +87,8 @@ const NO_STREAM_ID: u8 = 0x10;
 /// Wire kinds of a segment packet in the period form (whole, short).
 const PERIOD_FORM: u8 = 4;
 const SHORT_PERIOD_FORM: u8 = 5;
+/// Wire kind of redundant copies whose bodies are in the period form.
+const PERIOD_COPIES: u8 = 6;
 
 /// How a segment packet's body names its frames and joints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -127,7 +132,8 @@ pub struct RawPacket<'a> {
     pub body: &'a [u8],
     /// Bytes the whole packet takes.
     pub len: usize,
-    /// How a segment packet's body reads (`None` for other kinds).
+    /// How a segment packet's body reads, or a redundant packet's copies
+    /// (`Period` for either period form; `None` for other kinds).
     pub form: Option<SegmentForm>,
 }
 
@@ -135,6 +141,12 @@ pub struct RawPacket<'a> {
 /// [`SegmentBody`], for [`PacketKind::Segment`]).
 pub fn write(kind: PacketKind, stream_id: u32, seq: u64, body: &[u8]) -> Vec<u8> {
     write_code(kind.code(), stream_id, seq, body)
+}
+
+/// Writes a redundant packet (wire kind 6) around `body`: the factor, the
+/// short flag, the copy count and the length-prefixed period-form copies.
+pub fn write_period_copies(stream_id: u32, seq: u64, body: &[u8]) -> Vec<u8> {
+    write_code(PERIOD_COPIES, stream_id, seq, body)
 }
 
 /// Writes a segment packet around the bytes of a [`PeriodBody`], of a
@@ -151,9 +163,10 @@ pub fn write_period(stream_id: u32, seq: u64, short: bool, body: &[u8]) -> Vec<u
 /// The packet `raw` again (same kind, form, sequence number and body) as a
 /// packet of stream `stream_id`.
 pub fn with_stream_id(raw: &RawPacket<'_>, stream_id: u32) -> Vec<u8> {
-    let code = match raw.form {
-        Some(SegmentForm::Period) => PERIOD_FORM,
-        Some(SegmentForm::ShortPeriod) => SHORT_PERIOD_FORM,
+    let code = match (raw.kind, raw.form) {
+        (PacketKind::Redundant, Some(SegmentForm::Period)) => PERIOD_COPIES,
+        (PacketKind::Segment, Some(SegmentForm::Period)) => PERIOD_FORM,
+        (PacketKind::Segment, Some(SegmentForm::ShortPeriod)) => SHORT_PERIOD_FORM,
         _ => raw.kind.code(),
     };
     write_code(code, stream_id, raw.seq, raw.body)
@@ -191,6 +204,7 @@ pub fn parse(bytes: &[u8], max_bytes: usize) -> Result<RawPacket<'_>> {
         2 => PacketKind::End,
         3 => PacketKind::Redundant,
         PERIOD_FORM | SHORT_PERIOD_FORM => PacketKind::Segment,
+        PERIOD_COPIES => PacketKind::Redundant,
         k => return Err(Error::Unsupported(format!("packet kind {k}"))),
     };
     let stream_id = if byte & NO_STREAM_ID != 0 {
@@ -221,8 +235,8 @@ pub fn parse(bytes: &[u8], max_bytes: usize) -> Result<RawPacket<'_>> {
         body,
         len,
         form: match code {
-            1 => Some(SegmentForm::Ranges),
-            PERIOD_FORM => Some(SegmentForm::Period),
+            1 | 3 => Some(SegmentForm::Ranges),
+            PERIOD_FORM | PERIOD_COPIES => Some(SegmentForm::Period),
             SHORT_PERIOD_FORM => Some(SegmentForm::ShortPeriod),
             _ => None,
         },
@@ -443,8 +457,9 @@ impl<'a> PeriodBody<'a> {
 /// form, the first frame in the ranges form (a stream uses one form).
 /// `None` for other kinds and unreadable bodies.
 pub fn period_key(raw: &RawPacket<'_>) -> Option<u64> {
-    raw.form
-        .and_then(|_| ByteReader::new(raw.body).varint("period").ok())
+    (raw.kind == PacketKind::Segment)
+        .then(|| ByteReader::new(raw.body).varint("period").ok())
+        .flatten()
 }
 
 /// The body of segment packet `raw` in either form, with its frames and
@@ -504,6 +519,17 @@ mod tests {
             assert_eq!(s.first_joint..s.first_joint + s.joints, gs[group]);
             assert!(s.payload_to_end);
             assert_eq!(s.payload, &payload);
+            // Copies in the period form keep their kind too.
+            let copies = with_stream_id(
+                &parse(&write_period_copies(0, 3, &[2, 0, 0]), 64).unwrap(),
+                4,
+            );
+            let rc = parse(&copies, 64).unwrap();
+            assert_eq!(
+                (rc.kind, rc.form, rc.stream_id),
+                (PacketKind::Redundant, Some(SegmentForm::Period), 4)
+            );
+            assert_eq!(period_key(&rc), None);
             // Another stream id keeps the form and the body.
             let again = with_stream_id(&raw, 9);
             let r2 = parse(&again, 1 << 16).unwrap();
@@ -567,7 +593,7 @@ mod tests {
         let raw = parse(&old, 64).unwrap();
         assert_eq!((raw.kind, raw.stream_id, raw.seq), (PacketKind::End, 0, 4));
         // Unknown kinds, with or without the flag, are unsupported.
-        for code in [6u8, 0x16, 0x20] {
+        for code in [7u8, 0x17, 0x20] {
             let mut b = SYNC.to_vec();
             b.extend_from_slice(&[code, 0, 1, 9]);
             let crc = crc32fast::hash(&b);
