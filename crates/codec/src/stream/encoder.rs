@@ -489,14 +489,7 @@ impl<'d> StreamEncoder<'d> {
             }
             let mut payload = Vec::new();
             sink.enc.finish_bare_unsized_into(&mut payload)?;
-            let mut body = Vec::with_capacity(payload.len() + 4);
-            PeriodBody {
-                period,
-                group: gi,
-                short: (len < s_m).then_some(len),
-                payload: &payload,
-            }
-            .write(groups.len(), &mut body);
+            let body = period_body(period, gi, groups.len(), len, s_m, &payload);
             self.redundant.push((body, first..first + len, g.clone()));
         }
         Ok(())
@@ -570,14 +563,7 @@ impl<'d> StreamEncoder<'d> {
                 }
             }
             self.payload_bytes += payload.len();
-            let mut body = Vec::with_capacity(payload.len() + 4);
-            PeriodBody {
-                period,
-                group: gi,
-                short: (len < s_m).then_some(len),
-                payload: &payload,
-            }
-            .write(groups.len(), &mut body);
+            let body = period_body(period, gi, groups.len(), len, s_m, &payload);
             let p = self.packet(PacketKind::Segment, body, first..first + len, g.clone());
             self.out.push(p);
         }
@@ -658,6 +644,27 @@ fn stream_filter(blend_from: Option<(DQuat, DQuat)>) -> FilterInput<'static> {
         orig_prev: DQuat::IDENTITY,
         blend_from,
     }
+}
+
+/// The period-form body of `len` frames of `period`, group `group` of
+/// `groups`, in a stream of `s_m` frames per period.
+fn period_body(
+    period: usize,
+    group: usize,
+    groups: usize,
+    len: usize,
+    s_m: usize,
+    payload: &[u8],
+) -> Vec<u8> {
+    let mut body = Vec::with_capacity(payload.len() + 4);
+    PeriodBody {
+        period,
+        group,
+        short: (len < s_m).then_some(len),
+        payload,
+    }
+    .write(groups, &mut body);
+    body
 }
 
 /// Codes joint `j`'s open period (rotation and translation) into `sink`,
