@@ -21,9 +21,9 @@
 //! * `4` segment, period form (what encoders write): period varint |
 //!   group varint (only in streams of more than one joint group) | the bare
 //!   mixed entropy stream of the group's segments (rotation, then
-//!   translation, joint by joint), coded with the stream models alone, to
-//!   the end of the body (its length is the body's). The period has `S_M`
-//!   frames. The stream header gives `S_M` and the groups, so the packet
+//!   translation, joint by joint, after one symbol choosing the class or
+//!   the pooled models), coded with the stream models alone, to the end of
+//!   the body (its length is the body's). The period has `S_M` frames. The stream header gives `S_M` and the groups, so the packet
 //!   need not repeat its frame and joint ranges.
 //! * `5` segment, period form of a short last period: as `4` with the
 //!   frame count varint (1..S_M) after the group.
