@@ -86,7 +86,10 @@ impl CacheSlot<'_> {
     }
 }
 
-/// Random access into a container: see the [module docs](self). Made by
+/// Random access into a container: the pose at any frame, decoding only the
+/// segments that frame needs (opening reads every symbol once; sampling
+/// reconstructs, per joint, the segment holding the frame and those it is
+/// predicted from back to the nearest intra segment). Made by
 /// [`Decoder::sampler`](crate::Decoder::sampler).
 pub struct Sampler<'a> {
     header: Header,
