@@ -75,36 +75,32 @@ impl Sink {
 
     /// Codes logged symbols as if they were pushed now, for joint `joint`.
     pub(crate) fn replay(&mut self, joint: usize, events: &[Event]) -> Result<()> {
-        self.joint = joint;
-        for e in events {
-            match e {
-                Event::Symbol(kind, model, symbol) => self.push(*kind, *model, *symbol)?,
-                Event::Coeffs(kind, ch, values, classes) => {
-                    self.coeffs(*kind, *ch, values, classes)?
-                }
-            }
-        }
-        Ok(())
+        self.replay_mapped(joint, events, None)
     }
 
     /// Codes logged symbols as [`replay`](Self::replay) does, with model
-    /// `mode.0` and channel `rot.0` replaced by `mode.1` and `rot.1`.
+    /// `map.0.0` and channel `map.1.0` replaced by `map.0.1` and `map.1.1`.
     pub(crate) fn replay_mapped(
         &mut self,
         joint: usize,
         events: &[Event],
-        mode: (ModelId, ModelId),
-        rot: (CtxChannel, CtxChannel),
+        map: Option<((ModelId, ModelId), (CtxChannel, CtxChannel))>,
     ) -> Result<()> {
         self.joint = joint;
         for e in events {
             match e {
                 Event::Symbol(kind, model, symbol) => {
-                    let m = if *model == mode.0 { mode.1 } else { *model };
+                    let m = match map {
+                        Some(((from, to), _)) if *model == from => to,
+                        _ => *model,
+                    };
                     self.push(*kind, m, *symbol)?
                 }
                 Event::Coeffs(kind, ch, values, classes) => {
-                    let c = if *ch == rot.0 { rot.1 } else { *ch };
+                    let c = match map {
+                        Some((_, (from, to))) if *ch == from => to,
+                        _ => *ch,
+                    };
                     self.coeffs(*kind, c, values, classes)?
                 }
             }

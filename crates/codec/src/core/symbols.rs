@@ -144,9 +144,9 @@ pub fn register<R: Registry>(
 }
 
 /// Registers everything of a stream packet: trained models only (fixed-run
-/// segmentation, so no lengths).
-/// The models of joint classes (see [`crate::stream::models::JointClass`])
-/// of every skeleton joint, in that order: `classes[j]` is joint `j`'s.
+/// segmentation, so no lengths). `classes[j]` is skeleton joint `j`'s
+/// [`JointClass`](crate::stream::models::JointClass), which picks its mode
+/// and rotation coefficient models.
 pub fn register_static<R: Registry>(
     r: &mut R,
     models: &crate::stream::StreamModels,
@@ -177,11 +177,11 @@ pub fn register_static<R: Registry>(
     // Models of a single class serve every joint.
     s.mode_by_joint = classes
         .iter()
-        .filter_map(|c| modes.get(c.mode).or(modes.first()).copied())
+        .map(|c| modes.get(c.mode).copied().unwrap_or(mode))
         .collect();
     s.rot_by_joint = classes
         .iter()
-        .filter_map(|c| rots.get(c.rot).or(rots.first()).copied())
+        .map(|c| rots.get(c.rot).copied().unwrap_or(rot))
         .collect();
     if let (Some(pm), Some(pr)) = (mode_pooled, rot_pooled) {
         let flag = r.external(CategoricalModel::from_frequencies(&[1, 1])?);

@@ -22,7 +22,7 @@ use crate::Limits;
 use super::encoder::joint_groups;
 use super::loss::{conceal_group, emit, mark_lost_through, max_gap_periods};
 use super::models::{default_stream_models, legacy_stream_models, StreamModels};
-use super::packet::{self, PacketKind, PeriodBody, SegmentBody};
+use super::packet::{self, PacketKind, SegmentBody};
 use super::segment::{
     account_losses, commit_segment, decode_segment, recover_segment, validate_segment,
 };
@@ -609,12 +609,12 @@ impl<'d> StreamDecoder<'d> {
         }
         // Copies in the period form say once whether their period is short.
         let form = match raw.form {
-            Some(packet::SegmentForm::Period) => Some(match r.u8("short flag")? {
+            Some(packet::SegmentForm::Period) => match r.u8("short flag")? {
                 0 => packet::SegmentForm::Period,
                 1 => packet::SegmentForm::ShortPeriod,
                 _ => return Err(Error::malformed("redundant copies' short flag above 1")),
-            }),
-            _ => None,
+            },
+            _ => packet::SegmentForm::Ranges,
         };
         let n = a.groups.len();
         let count = r.bounded("redundant copies", n as u64)? as usize;
@@ -623,14 +623,14 @@ impl<'d> StreamDecoder<'d> {
         let mut copies = Vec::with_capacity(count);
         for _ in 0..count {
             let body = r.bytes("redundant copy", self.limits.max_packet_bytes as u64)?;
-            let b = match form {
-                Some(f) => {
-                    let s_m = a.header.s_m;
-                    PeriodBody::parse(body, f, s_m, self.limits.max_frames, n)?
-                        .resolve(s_m, &a.groups)?
-                }
-                None => SegmentBody::parse(body, self.limits.max_frames, a.skeleton.joints.len())?,
-            };
+            let b = SegmentBody::parse_form(
+                body,
+                form,
+                a.header.s_m,
+                &a.groups,
+                self.limits.max_frames,
+                a.skeleton.joints.len(),
+            )?;
             copies.push(b);
         }
         if r.remaining() != 0 {

@@ -554,7 +554,7 @@ impl<'d> StreamEncoder<'d> {
                 for &(j, e) in &events {
                     let mode = (self.symbols.mode_of(j), p.mode_of(j));
                     let rot = (self.symbols.rot_of(j), p.rot_of(j));
-                    alt.replay_mapped(j, e, mode, rot)?;
+                    alt.replay_mapped(j, e, Some((mode, rot)))?;
                 }
                 let mut other = Vec::new();
                 alt.enc.finish_bare_unsized_into(&mut other)?;

@@ -338,6 +338,23 @@ impl<'a> SegmentBody<'a> {
         out.extend_from_slice(self.payload);
     }
 
+    /// Parses a body of form `form` (a segment packet's, or one redundant
+    /// copy's) of a stream of `s_m` frames per period and segment packet
+    /// `groups`; counts are bounded by `max_frames` and `max_joints`.
+    pub fn parse_form(
+        body: &'a [u8],
+        form: SegmentForm,
+        s_m: usize,
+        groups: &[Range<usize>],
+        max_frames: usize,
+        max_joints: usize,
+    ) -> Result<Self> {
+        match form {
+            SegmentForm::Ranges => SegmentBody::parse(body, max_frames, max_joints),
+            _ => PeriodBody::parse(body, form, s_m, max_frames, groups.len())?.resolve(s_m, groups),
+        }
+    }
+
     /// Parses a body in the ranges form; counts are bounded by the caller's
     /// limits.
     pub fn parse(body: &'a [u8], max_frames: usize, max_joints: usize) -> Result<Self> {
@@ -472,13 +489,10 @@ pub fn segment_body<'a>(
     max_frames: usize,
     max_joints: usize,
 ) -> Result<SegmentBody<'a>> {
-    match raw.form {
-        Some(SegmentForm::Ranges) => SegmentBody::parse(raw.body, max_frames, max_joints),
-        Some(form) => {
-            PeriodBody::parse(raw.body, form, s_m, max_frames, groups.len())?.resolve(s_m, groups)
-        }
-        None => Err(Error::malformed("not a segment packet")),
-    }
+    let form = raw
+        .form
+        .ok_or_else(|| Error::malformed("not a segment packet"))?;
+    SegmentBody::parse_form(raw.body, form, s_m, groups, max_frames, max_joints)
 }
 
 #[cfg(test)]
