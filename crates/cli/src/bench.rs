@@ -8,8 +8,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use mocap_codec::primitives::Database;
 use mocap_codec::stream::{
-    default_stream_models, Frame, Packet, PacketKind, StreamConfig, StreamDecoder, StreamEncoder,
-    StreamInfo, StreamModels,
+    default_stream_models, Frame, Packet, PacketKind, PipelinedEncoder, StreamConfig,
+    StreamDecoder, StreamEncoder, StreamInfo, StreamModels,
 };
 use mocap_codec::{PrimitiveCache, Settings};
 
@@ -18,6 +18,8 @@ use crate::common::{self, num, ratio};
 
 /// Largest `--streams`.
 const MAX_STREAMS: usize = 10_000;
+/// Largest `--streams` with `--pipelined` (a coding thread each).
+const MAX_PIPELINED: usize = 64;
 
 /// Options of `mocap stream-bench`.
 #[derive(Args, Debug)]
@@ -43,14 +45,26 @@ pub(crate) struct BenchArgs {
     /// of back to back; the run then takes the clip's duration.
     #[arg(long)]
     realtime: bool,
+    /// Code each stream on its own thread (`PipelinedEncoder`): a push only
+    /// copies the frame, the packets come back when coded.
+    #[arg(long)]
+    pipelined: bool,
     // Last: its help heading would also cover any option declared after it.
     #[command(flatten)]
     codec: CodecArgs,
 }
 
+/// A stream encoder, on the caller's thread or its own.
+enum Enc<'s, 'd> {
+    Direct(Box<StreamEncoder<'d>>),
+    Piped(PipelinedEncoder<'s, 'd>),
+    /// Finished (the pipelined encoder is consumed by finishing).
+    Done,
+}
+
 /// One stream: its encoder, decoder and figures.
-struct Lane<'d> {
-    enc: StreamEncoder<'d>,
+struct Lane<'s, 'd> {
+    enc: Enc<'s, 'd>,
     dec: StreamDecoder<'d>,
     out: Vec<Packet>,
     frame: Frame,
@@ -58,6 +72,97 @@ struct Lane<'d> {
     bytes: usize,
     decoded: usize,
     exact: usize,
+    /// Largest encoder state seen (bytes).
+    enc_state: usize,
+}
+
+/// A lane's figures.
+struct Tally {
+    packets: usize,
+    bytes: usize,
+    decoded: usize,
+    exact: usize,
+    enc_state: usize,
+}
+
+/// Pipelined coding figures: hand-off to packets ready, and ready to taken.
+#[derive(Default)]
+struct PipeTimes {
+    coding: Samples,
+    taken: Samples,
+}
+
+impl<'s, 'd: 's> Lane<'s, 'd> {
+    /// Pushes one frame; whether the push closed a period.
+    fn push(&mut self, values: &[f64], pipe: &mut PipeTimes) -> Result<bool> {
+        match &mut self.enc {
+            Enc::Direct(e) => {
+                self.out.extend(e.push_frame(values)?);
+                self.enc_state = self.enc_state.max(e.state_bytes());
+                Ok(!self.out.is_empty())
+            }
+            Enc::Piped(e) => {
+                e.push_frame(values)?;
+                let closed = e.buffered_frames() == 0;
+                self.take(pipe)?;
+                Ok(closed)
+            }
+            Enc::Done => bail!("push after finish"),
+        }
+    }
+
+    /// Waits until `until` for a coding thread's next packets; whether
+    /// some came (a direct encoder has none to wait for).
+    fn wait(&mut self, until: Instant, pipe: &mut PipeTimes) -> Result<bool> {
+        let Enc::Piped(e) = &mut self.enc else {
+            return Ok(false);
+        };
+        let Some(left) = until.checked_duration_since(Instant::now()) else {
+            return Ok(false);
+        };
+        match e.wait_next(left)? {
+            Some(c) => {
+                pipe.coding.push(c.ready_at - c.queued_at);
+                pipe.taken.push(c.ready_at.elapsed());
+                self.out.extend(c.packets);
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+
+    /// Takes the packets a coding thread has ready.
+    fn take(&mut self, pipe: &mut PipeTimes) -> Result<()> {
+        if let Enc::Piped(e) = &mut self.enc {
+            while let Some(c) = e.try_next()? {
+                pipe.coding.push(c.ready_at - c.queued_at);
+                pipe.taken.push(c.ready_at.elapsed());
+                self.out.extend(c.packets);
+            }
+        }
+        Ok(())
+    }
+
+    /// Ends the stream: its remaining packets go to `out`.
+    fn finish(&mut self, pipe: &mut PipeTimes) -> Result<()> {
+        let enc = match std::mem::replace(&mut self.enc, Enc::Done) {
+            Enc::Direct(mut e) => {
+                self.out.extend(e.finish()?);
+                *e
+            }
+            Enc::Piped(p) => {
+                let (rest, e) = p.finish()?;
+                for c in rest {
+                    pipe.coding.push(c.ready_at - c.queued_at);
+                    self.out.extend(c.packets);
+                }
+                e
+            }
+            Enc::Done => bail!("finish twice"),
+        };
+        self.enc_state = self.enc_state.max(enc.state_bytes());
+        Ok(())
+    }
 }
 
 /// Timings in nanoseconds.
@@ -130,63 +235,115 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
     // One cache of stretched primitives for all streams, as a process serving
     // many characters would share it.
     let cache = db.map(|d| PrimitiveCache::new(d, settings.segments.s_m));
-    let mut lanes = Vec::with_capacity(a.streams);
-    for id in 0..a.streams {
-        lanes.push(lane(a, db, cache.as_ref(), &settings, &c, &models, id)?);
+    if a.pipelined && a.streams > MAX_PIPELINED {
+        bail!(
+            "--pipelined takes at most {MAX_PIPELINED} streams (a thread each), got {}",
+            a.streams
+        );
     }
     let mut enc_all = Samples::default();
     let mut enc_closing = Samples::default();
     let mut enc_finish = Samples::default();
     let mut dec_packet = DecodeTimes::default();
     let mut dec_finish = Samples::default();
-    let (mut enc_state, mut dec_state) = (0usize, 0usize);
+    let mut pipe = PipeTimes::default();
+    let mut dec_state = 0usize;
     let mut late = 0usize;
     // The loader guarantees a positive frame rate; a zero duration is the
     // harmless fallback.
     let secs = |x: f64| Duration::try_from_secs_f64(x).unwrap_or(Duration::ZERO);
     let period = secs(1.0 / fps);
     let fail = || format!("cannot encode {}", a.input.display());
-    let start = Instant::now();
-    for f in 0..frames {
-        if a.realtime {
-            let due = start + secs(f as f64 / fps);
-            let now = Instant::now();
-            if due > now {
-                std::thread::sleep(due - now);
-            } else if now - due > period {
-                late += 1;
+    let (lanes, start) = std::thread::scope(|scope| -> Result<_> {
+        let mut lanes = Vec::with_capacity(a.streams);
+        for id in 0..a.streams {
+            let (enc, dec) = lane(a, db, cache.as_ref(), &settings, &c, &models, id)?;
+            let enc = if a.pipelined {
+                Enc::Piped(
+                    PipelinedEncoder::spawn(scope, enc).context("cannot start a coding thread")?,
+                )
+            } else {
+                Enc::Direct(Box::new(enc))
+            };
+            lanes.push(Lane {
+                enc,
+                dec,
+                out: Vec::new(),
+                frame: Frame {
+                    index: 0,
+                    rotations: Vec::new(),
+                    translations: Vec::new(),
+                    status: Vec::new(),
+                },
+                packets: 0,
+                bytes: 0,
+                decoded: 0,
+                exact: 0,
+                enc_state: 0,
+            });
+        }
+        let start = Instant::now();
+        for f in 0..frames {
+            if a.realtime {
+                let due = start + secs(f as f64 / fps);
+                let now = Instant::now();
+                if due > now {
+                    // One pipelined stream waits for its packets instead
+                    // of sleeping, and so takes them as soon as they are coded.
+                    if let [l] = lanes.as_mut_slice() {
+                        while l.wait(due, &mut pipe).with_context(fail)? {
+                            deliver(l, &mut dec_packet, &mut dec_state)?;
+                        }
+                    }
+                    if let Some(rest) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(rest);
+                    }
+                } else if now - due > period {
+                    late += 1;
+                }
+            }
+            let values = motion.frame(f).unwrap_or(&[]);
+            for l in &mut lanes {
+                let t = Instant::now();
+                let closed = l.push(values, &mut pipe).with_context(fail)?;
+                let dt = t.elapsed();
+                enc_all.push(dt);
+                if closed {
+                    enc_closing.push(dt);
+                }
+                deliver(l, &mut dec_packet, &mut dec_state)?;
             }
         }
-        let values = motion.frame(f).unwrap_or(&[]);
         for l in &mut lanes {
             let t = Instant::now();
-            l.out.extend(l.enc.push_frame(values).with_context(fail)?);
+            l.finish(&mut pipe).with_context(fail)?;
             let dt = t.elapsed();
             enc_all.push(dt);
-            if !l.out.is_empty() {
-                enc_closing.push(dt);
-            }
-            enc_state = enc_state.max(l.enc.state_bytes());
+            enc_finish.push(dt);
             deliver(l, &mut dec_packet, &mut dec_state)?;
+            let t = Instant::now();
+            l.dec.finish().context("stream decoder")?;
+            while l.dec.next_frame_into(&mut l.frame) {
+                l.decoded += 1;
+                l.exact += usize::from(l.frame.is_exact());
+            }
+            dec_finish.push(t.elapsed());
+            dec_state = dec_state.max(l.dec.state_bytes());
         }
-    }
-    for l in &mut lanes {
-        let t = Instant::now();
-        l.out.extend(l.enc.finish().with_context(fail)?);
-        let dt = t.elapsed();
-        enc_all.push(dt);
-        enc_finish.push(dt);
-        enc_state = enc_state.max(l.enc.state_bytes());
-        deliver(l, &mut dec_packet, &mut dec_state)?;
-        let t = Instant::now();
-        l.dec.finish().context("stream decoder")?;
-        while l.dec.next_frame_into(&mut l.frame) {
-            l.decoded += 1;
-            l.exact += usize::from(l.frame.is_exact());
-        }
-        dec_finish.push(t.elapsed());
-        dec_state = dec_state.max(l.dec.state_bytes());
-    }
+        // The figures outlive the scope; the encoders do not.
+        let tallies: Vec<Tally> = lanes
+            .iter()
+            .map(|l| Tally {
+                packets: l.packets,
+                bytes: l.bytes,
+                decoded: l.decoded,
+                exact: l.exact,
+                enc_state: l.enc_state,
+            })
+            .collect();
+        Ok((tallies, start))
+    })?;
+    let enc_state = lanes.iter().map(|l| l.enc_state).max().unwrap_or(0);
     let wall = start.elapsed();
 
     // Figures.
@@ -244,18 +401,40 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
         enc_all.summary()
     );
     println!(
-        "            calls that emitted packets ({closing}, {:.1}%): {}",
+        "            calls that {} ({closing}, {:.1}%): {}",
+        if a.pipelined {
+            "closed a period and handed it to the coding thread"
+        } else {
+            "emitted packets"
+        },
         100.0 * closing as f64 / pushes.max(1) as f64,
         enc_closing.summary()
     );
+    if a.pipelined {
+        println!(
+            "            coding thread, hand-off to packets ready ({} periods): {}",
+            pipe.coding.0.len(),
+            pipe.coding.summary()
+        );
+        println!(
+            "            packets ready to taken ({}): {}",
+            pipe.taken.0.len(),
+            pipe.taken.summary()
+        );
+    }
     println!(
         "            finish ({}): {}",
         enc_finish.0.len(),
         enc_finish.summary()
     );
     println!(
-        "            busy {:.3} s for {} frames: {} over all streams ({:.1} µs per frame)",
+        "            busy {:.3} s{} for {} frames: {} over all streams ({:.1} µs per frame)",
         enc_busy.as_secs_f64(),
+        if a.pipelined {
+            " in push_frame and finish (the coding threads not counted)"
+        } else {
+            ""
+        },
         frames * n,
         rate(frames * n, enc_busy),
         enc_busy.as_secs_f64() * 1e6 / (frames * n).max(1) as f64
@@ -290,8 +469,13 @@ pub(crate) fn run(a: &BenchArgs) -> Result<()> {
         String::new()
     };
     println!(
-        "run:        {:.3} s wall time on one thread{behind}; timings are this machine's, under its current load",
-        wall.as_secs_f64()
+        "run:        {:.3} s wall time on one thread{}{behind}; timings are this machine's, under its current load",
+        wall.as_secs_f64(),
+        if a.pipelined {
+            " and a coding thread per stream"
+        } else {
+            ""
+        }
     );
     if decoded != frames * n {
         println!(
@@ -311,7 +495,7 @@ fn lane<'d>(
     c: &mocap_io::clip::Clip,
     models: &StreamModels,
     id: usize,
-) -> Result<Lane<'d>> {
+) -> Result<(StreamEncoder<'d>, StreamDecoder<'d>)> {
     let stream_id = u32::try_from(id).context("stream id")?;
     let config = StreamConfig {
         stream_id,
@@ -329,34 +513,16 @@ fn lane<'d>(
         models,
     )
     .context("bad stream settings")?;
-    let mut dec = StreamDecoder::with_models(db, models.clone()).with_stream_id(stream_id);
-    let enc = match cache {
-        Some(c) => {
-            dec = dec.with_primitive_cache(c);
-            enc.with_primitive_cache(c)
-        }
-        None => enc,
-    };
-    Ok(Lane {
-        enc,
-        dec,
-        out: Vec::new(),
-        frame: Frame {
-            index: 0,
-            rotations: Vec::new(),
-            translations: Vec::new(),
-            status: Vec::new(),
-        },
-        packets: 0,
-        bytes: 0,
-        decoded: 0,
-        exact: 0,
+    let dec = StreamDecoder::with_models(db, models.clone()).with_stream_id(stream_id);
+    Ok(match cache {
+        Some(c) => (enc.with_primitive_cache(c), dec.with_primitive_cache(c)),
+        None => (enc, dec),
     })
 }
 
 /// Hands a lane's new packets to its decoder, timing each packet with the
 /// frames it releases.
-fn deliver(l: &mut Lane<'_>, times: &mut DecodeTimes, state: &mut usize) -> Result<()> {
+fn deliver(l: &mut Lane<'_, '_>, times: &mut DecodeTimes, state: &mut usize) -> Result<()> {
     for p in l.out.drain(..) {
         l.packets += 1;
         l.bytes += p.bytes.len();

@@ -405,6 +405,62 @@ fn stream_bench_prints_its_figures() {
     }
     let e = fails(&["stream-bench", &amc(), "--fps", "30", "--streams", "0"]);
     assert!(e.contains("--streams"), "{e}");
+
+    // Pipelined: the same stream, coded on a thread of its own, in real
+    // time (waiting for the packets) and back to back.
+    let direct = ok(&[
+        "stream-bench",
+        &clip.0,
+        "--asf",
+        &clip.1,
+        "--fps",
+        "200",
+        "--sm",
+        "8",
+    ]);
+    for extra in [&["--realtime"][..], &[][..]] {
+        let args = [
+            &[
+                "stream-bench",
+                &clip.0,
+                "--asf",
+                &clip.1,
+                "--fps",
+                "200",
+                "--sm",
+                "8",
+            ][..],
+            &["--pipelined", "--streams", "2"][..],
+            extra,
+        ]
+        .concat();
+        let out = ok(&args);
+        for want in [
+            "calls that closed a period and handed it to the coding thread (10, ",
+            "coding thread, hand-off to packets ready (12 periods): median ",
+            "80 frames (80 exact)",
+            "a coding thread per stream",
+        ] {
+            assert!(out.contains(want), "{want}:\n{out}");
+        }
+        let line = |o: &str| {
+            o.lines()
+                .find(|l| l.starts_with("stream:"))
+                .map(|l| l.split(';').next().unwrap_or("").replace(" B for all", ""))
+                .unwrap_or_default()
+        };
+        assert_eq!(line(&out), line(&direct), "{out}\n{direct}");
+    }
+    let e = fails(&[
+        "stream-bench",
+        &amc(),
+        "--fps",
+        "30",
+        "--pipelined",
+        "--streams",
+        "65",
+    ]);
+    assert!(e.contains("--pipelined takes at most 64"), "{e}");
 }
 
 /// `stream-bench` takes the same threshold options as `encode` and codes

@@ -272,6 +272,11 @@ impl<'d> StreamEncoder<'d> {
         &self.settings
     }
 
+    /// Channel values per frame (the skeleton's channels).
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
     /// Frames pushed so far.
     pub fn frames(&self) -> usize {
         self.frames
@@ -362,16 +367,7 @@ impl<'d> StreamEncoder<'d> {
         if self.finished {
             return Err(Error::Misuse("push after finish"));
         }
-        if values.len() != self.channels {
-            return Err(Error::Mismatch(format!(
-                "frame has {} values, skeleton {} channels",
-                values.len(),
-                self.channels
-            )));
-        }
-        if let Some(v) = values.iter().find(|v| !v.is_finite()) {
-            return Err(Error::Mismatch(format!("non-finite channel value {v}")));
-        }
+        check_frame(values, self.channels)?;
         for (k, j) in self.joints.iter_mut().enumerate() {
             j.rot_in.extend(self.conv.rotation(k, values));
             j.trans_in.extend(self.conv.translation(k, values));
@@ -633,6 +629,20 @@ impl JointEnc {
             )
         }
     }
+}
+
+/// Checks one frame of channel values: `channels` finite values.
+pub(crate) fn check_frame(values: &[f64], channels: usize) -> Result<()> {
+    if values.len() != channels {
+        return Err(Error::Mismatch(format!(
+            "frame has {} values, skeleton {channels} channels",
+            values.len(),
+        )));
+    }
+    if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+        return Err(Error::Mismatch(format!("non-finite channel value {v}")));
+    }
+    Ok(())
 }
 
 /// The seam inputs of a stream segment: streams are not filtered (see

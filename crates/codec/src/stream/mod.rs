@@ -24,6 +24,10 @@
 //! The header packet (settings, skeleton or its fingerprint, database and
 //! models fingerprints) is repeated so a receiver may join late.
 //!
+//! The push that closes a period codes all its joints (milliseconds); a
+//! caller that must not stall wraps the encoder in a [`PipelinedEncoder`],
+//! which codes on a thread of its own with the same bytes.
+//!
 //! ```
 //! use mocap_codec::stream::{StreamDecoder, StreamEncoder, StreamInfo};
 //! use mocap_codec::Settings;
@@ -65,6 +69,7 @@ pub mod jitter;
 mod loss;
 pub mod models;
 pub mod packet;
+pub mod pipeline;
 mod segment;
 
 pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
@@ -72,6 +77,7 @@ pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};
 pub use jitter::{JitterBuffer, JitterConfig, JitterStats, Pushed, Released};
 pub use models::{default_stream_models, legacy_stream_models, train_stream_models, StreamModels};
 pub use packet::{Packet, PacketKind, PacketReader};
+pub use pipeline::{Coded, PipelinedEncoder};
 
 use crate::bytes::{ByteReader, ByteWriter};
 use crate::error::{Error, Result};
