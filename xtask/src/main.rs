@@ -4,7 +4,8 @@
 //!   database from the paper's training clips (61_04, 02_02, and 05_20 in place
 //!   of 94_01, which exists here only as BVH of another skeleton) and writes
 //!   it (default `crates/codec/assets/default.mcdb`), then the stream
-//!   packets' entropy models trained with it, beside it (`default.mcsm`).
+//!   packets' entropy models trained with it, beside it (`default.mcsm`), and
+//!   the containers' payload models (`default.mcpm`).
 //! - `ratio-table [--data DIR] [--runs N] [--threads N] [--manifest PATH]`:
 //!   reproduces the paper's Tables 1 and 2 and the delay figures for the
 //!   clips of `xtask/clips.toml`, with baselines and ablations; prints the
@@ -47,7 +48,8 @@ struct TrainArgs {
     #[arg(long, value_name = "DIR")]
     data: Option<PathBuf>,
     /// Database file to write (default `crates/codec/assets/default.mcdb`);
-    /// the stream models go beside it with extension `.mcsm`.
+    /// the stream models go beside it with extension `.mcsm`, the payload
+    /// models with `.mcpm`.
     #[arg(short, long, value_name = "PATH")]
     output: Option<PathBuf>,
 }
@@ -98,6 +100,17 @@ fn train_default_db(args: TrainArgs) -> Result<()> {
         "wrote {} ({} bytes, fingerprint {:016x})",
         m_out.display(),
         m_bytes.len(),
+        models.fingerprint()
+    );
+    // The payload models of containers likewise.
+    let models = train::train_default_payload_models(&data, &db)?;
+    let p_out = out.with_extension("mcpm");
+    let p_bytes = models.to_bytes();
+    std::fs::write(&p_out, &p_bytes)?;
+    println!(
+        "wrote {} ({} bytes, fingerprint {:016x})",
+        p_out.display(),
+        p_bytes.len(),
         models.fingerprint()
     );
     Ok(())

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use mocap_codec::stream::{train_stream_models, StreamModels};
+use mocap_codec::stream::{train_payload_models, train_stream_models, StreamModels};
 use mocap_codec::{train_database, Settings, TrainingClip};
 use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
 use mocap_primitives::{Database, TrainConfig};
@@ -38,6 +38,28 @@ pub fn train_stream_models_from(
     let clips = as_training(&loaded);
     let settings = Settings::default().with_intra_period(1);
     Ok(train_stream_models(&clips, &settings, Some(db))?)
+}
+
+/// Trains the default payload models of containers from the same clips,
+/// with the default settings and the given (default) database.
+pub fn train_default_payload_models(data: &Path, db: &Database) -> Result<StreamModels> {
+    train_payload_models_from(data, &TRAINING_CLIPS, db)
+}
+
+/// Trains payload models from CMU clips `(subject, clip)` as
+/// [`train_default_payload_models`] does.
+pub fn train_payload_models_from(
+    data: &Path,
+    clips: &[(&str, &str)],
+    db: &Database,
+) -> Result<StreamModels> {
+    let loaded = load(data, clips)?;
+    let clips = as_training(&loaded);
+    Ok(train_payload_models(
+        &clips,
+        &Settings::default(),
+        Some(db),
+    )?)
 }
 
 fn load(data: &Path, clips: &[(&str, &str)]) -> Result<Vec<(String, Skeleton, Motion)>> {

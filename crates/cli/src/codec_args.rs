@@ -97,6 +97,12 @@ pub(crate) struct CodecArgs {
     /// packet touches no frame of the next one).
     #[arg(long)]
     pub no_intra_blend: bool,
+    /// Code a container's payload with its own tables only, not the
+    /// built-in trained payload models (the containers of earlier
+    /// versions; the motion decodes the same). Streams always use their
+    /// stream models.
+    #[arg(long)]
+    pub own_tables: bool,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -133,6 +139,7 @@ impl CodecArgs {
             .with_seam_blend(self.seam_blend)
             .with_smoothing(!self.no_smoothing)
             .with_intra_blend(!self.no_intra_blend)
+            .with_trained_tables(!self.own_tables)
             .with_s_m(self.segment.sm)
             .with_intra_period(self.intra_period.unwrap_or(default_intra));
         s.validate().context("bad codec options")?;

@@ -361,6 +361,19 @@ fn print_header(h: &Header, skel: &Skeleton, builtin: u64, frames: usize, skel_w
         format!("{:016x} (not the built-in database)", h.database)
     };
     println!("database:   {db_note}");
+    if let Some(m) = h.payload_models {
+        let known = match mocap_codec::stream::payload_models(m.fingerprint) {
+            Some(_) => "the built-in payload models",
+            None => "payload models this build does not have",
+        };
+        println!(
+            "tables:     trained ({:016x}, {known}), {}; tables the payload codes better are its own",
+            m.fingerprint,
+            if m.pooled { "pooled" } else { "per joint class" }
+        );
+    } else if h.frames > 0 {
+        println!("tables:     the payload's own");
+    }
     println!("fps:        {} (frame time {} s)", num(h.fps), h.frame_time);
     println!(
         "frames:     {frames} ({:.3} s)",

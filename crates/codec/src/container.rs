@@ -8,12 +8,15 @@
 //! magic "MOCZ" | version u8 | flags u8 (bit0 skeleton embedded, bit1 paper residual rule,
 //!   bit2 zero-crossing segmentation with transmitted lengths, bit3 intra period present,
 //!   bit4 seam blend present, bit5 rotation tracks filtered in the loop,
-//!   bit6 intra seams blended)
+//!   bit6 intra seams blended, bit7 trained payload models)
 //! t_l num | t_u_ratio num | t_pos (skeleton units) num | s_m varint | s_min varint
 //!   [intra period varint, only with flag bit3; absent means 0]
 //!   [seam blend frames varint, only with flag bit4; absent means 0]
 //! database u8: 0 none, 1 fingerprint u64 follows, 2 the built-in database of
 //!   format 2 (fingerprint e5c2065272888ae5)
+//! [payload models u8, only with flag bit7: bit0 pooled (else per joint class);
+//!   bits 1-7: 0 fingerprint u64 follows, 1 the built-in payload models
+//!   (fingerprint `BUILTIN_PAYLOAD_MODELS`)]
 //! fps num | frame_time: tag 24 = exactly 1 / fps, else a num | frames varint
 //!   | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
@@ -55,6 +58,21 @@ pub const VERSION: u8 = 2;
 const VERSION_1: u8 = 1;
 /// Database fingerprint a version-2 container names by tag 2 alone.
 pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
+/// Payload models a container names by tag 1 alone: the built-in ones
+/// ([`crate::stream::models::default_payload_models`]).
+pub const BUILTIN_PAYLOAD_MODELS: u64 = 0xe17f_7a90_296e_028e;
+
+/// Trained models a container's payload is coded with (tables the payload
+/// may replace by its own; see [`crate::core::symbols::register_trained`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PayloadModels {
+    /// Fingerprint of the models ([`crate::stream::StreamModels::fingerprint`]).
+    pub fingerprint: u64,
+    /// One mode and one rotation coefficient model for every joint, instead
+    /// of one per joint class.
+    pub pooled: bool,
+}
+
 /// Exact powers of ten for the decimal numbers (10^22 is the last exact f64).
 const POW10: [f64; 23] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
@@ -176,6 +194,8 @@ pub struct Header {
     pub amc_header: Vec<String>,
     /// Body group of every joint.
     pub groups: Vec<BodyGroup>,
+    /// Trained payload models, `None`: the payload's own tables only.
+    pub payload_models: Option<PayloadModels>,
 }
 
 impl Header {
@@ -239,6 +259,9 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if h.intra_blend {
         flags |= 64;
     }
+    if h.payload_models.is_some() {
+        flags |= 128;
+    }
     w.u8(flags);
     write_num(&mut w, h.t_l);
     write_num(&mut w, h.t_u_ratio);
@@ -257,6 +280,15 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
         fp => {
             w.u8(1);
             w.u64(fp);
+        }
+    }
+    if let Some(m) = h.payload_models {
+        let pooled = u8::from(m.pooled);
+        if m.fingerprint == BUILTIN_PAYLOAD_MODELS {
+            w.u8(2 | pooled);
+        } else {
+            w.u8(pooled);
+            w.u64(m.fingerprint);
         }
     }
     write_num(&mut w, h.fps);
@@ -386,7 +418,7 @@ pub fn read<'a>(
         return Err(Error::Checksum { stored, computed });
     }
     let flags = r.u8("flags")?;
-    if flags & !127 != 0 {
+    if v1 && flags & 128 != 0 {
         return Err(Error::Unsupported(format!("flags {flags:#04x}")));
     }
     let num = |r: &mut ByteReader<'_>, what: &'static str| {
@@ -444,6 +476,26 @@ pub fn read<'a>(
                 ))
             }
         }
+    };
+    let payload_models = if flags & 128 != 0 {
+        let tag = r.u8("payload models")?;
+        let pooled = tag & 1 == 1;
+        let fingerprint = match tag >> 1 {
+            0 => r.u64("payload models fingerprint")?,
+            1 => BUILTIN_PAYLOAD_MODELS,
+            t => {
+                return Err(Error::malformed_at(
+                    "unknown payload models tag",
+                    format!("payload models tag {t}"),
+                ))
+            }
+        };
+        Some(PayloadModels {
+            fingerprint,
+            pooled,
+        })
+    } else {
+        None
     };
     let fps = num(&mut r, "fps")?;
     let frame_time = if v1 {
@@ -587,6 +639,7 @@ pub fn read<'a>(
             skeleton_bytes,
             amc_header,
             groups,
+            payload_models,
         },
         skeleton,
         payload,

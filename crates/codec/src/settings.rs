@@ -284,6 +284,13 @@ pub struct Settings {
     /// aggregate payload ratio 36.3 -> 36.8 (`docs/design.md`, "Blended
     /// intra seams"). Off, intra segments are coded as before.
     pub intra_blend: bool,
+    /// Containers may code their payload with the built-in trained payload
+    /// models (per joint class or pooled), replacing any of their tables by
+    /// the container's own where that is smaller; the encoder keeps the
+    /// smallest of that and the container's own tables alone. Off, every
+    /// table is the container's own, as before the trained models existed.
+    /// Streams always use their stream models.
+    pub trained_tables: bool,
 }
 
 impl Default for Settings {
@@ -301,11 +308,20 @@ impl Default for Settings {
             seam_blend: DEFAULT_SEAM_BLEND,
             smoothing: true,
             intra_blend: true,
+            trained_tables: true,
         }
     }
 }
 
 impl Settings {
+    /// These settings with or without the trained payload models (see
+    /// [`Settings::trained_tables`]).
+    #[must_use]
+    pub fn with_trained_tables(mut self, on: bool) -> Self {
+        self.trained_tables = on;
+        self
+    }
+
     /// These settings with another `t_L`.
     #[must_use]
     pub fn with_t_l(mut self, t_l: f64) -> Self {

@@ -171,11 +171,65 @@ fn seam_blend_in_the_header() {
         None,
     );
     assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
-    let mut unknown = on.clone();
-    unknown[5] |= 128;
-    re_crc(&mut unknown);
-    let r = decode("unknown flag", &dec, &unknown, None);
-    assert!(matches!(r, Err(Error::Unsupported(_))), "{r:?}");
+    // The payload-models flag without its field reads the next field as
+    // one: an error, not a panic.
+    let own = encode(&a, None, Settings::default().with_trained_tables(false));
+    assert_eq!(own[5] & 128, 0);
+    let mut stray = own.clone();
+    stray[5] |= 128;
+    re_crc(&mut stray);
+    assert!(decode("payload models flag without the field", &dec, &stray, None).is_err());
+}
+
+#[test]
+fn payload_models_in_the_header() {
+    // Flag bit 7, then a tag byte after the database's: bit 0 pooled, the
+    // rest 0 (fingerprint follows) or 1 (the built-in models).
+    let a = common::tiny_amc();
+    let dec = Decoder::new(None);
+    let mut seen = Vec::new();
+    for on in [false, true] {
+        let bytes = encode(&a, None, Settings::default().with_trained_tables(on));
+        let p = mocap_codec::container::read(&bytes, None, &mocap_codec::Limits::default())
+            .expect("read");
+        assert_eq!(bytes[5] & 128 != 0, p.header.payload_models.is_some());
+        if let Some(m) = p.header.payload_models {
+            assert_eq!(
+                m.fingerprint,
+                mocap_codec::container::BUILTIN_PAYLOAD_MODELS
+            );
+            seen.push(m.pooled);
+        }
+        decode("payload models", &dec, &bytes, None).expect("decodes");
+    }
+    assert!(
+        !seen.is_empty(),
+        "the trained models code the tiny clip smaller"
+    );
+    let bytes = encode(&a, None, Settings::default());
+    // The same header up to the tag, which the other container lacks.
+    let own = encode(&a, None, Settings::default().with_trained_tables(false));
+    let at = (6..bytes.len())
+        .find(|&i| bytes[i] != own[i])
+        .expect("the containers differ");
+    assert_eq!(bytes[at] >> 1, 1, "the built-in models' tag");
+    for (tag, want_unsupported) in [(0xfeu8, false), (0u8, true)] {
+        let mut b = bytes.clone();
+        b[at] = tag;
+        if tag == 0 {
+            // A fingerprint no build has.
+            for x in 0..8 {
+                b.insert(at + 1, 0x5a ^ x);
+            }
+        }
+        re_crc(&mut b);
+        let r = decode("payload models tag", &dec, &b, None);
+        if want_unsupported {
+            assert!(matches!(r, Err(Error::Unsupported(_))), "{r:?}");
+        } else {
+            assert!(matches!(r, Err(Error::Malformed { .. })), "{r:?}");
+        }
+    }
 }
 
 #[test]

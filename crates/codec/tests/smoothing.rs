@@ -57,7 +57,13 @@ fn containers_without_the_flag_decode_as_before() {
         &root.join("fixtures/cmu/02_02.amc"),
         &root.join("fixtures/cmu/02.asf"),
     );
-    let now = encode(&c, &Settings::default().with_smoothing(false));
+    // Its own tables only, as every container had then.
+    let now = encode(
+        &c,
+        &Settings::default()
+            .with_smoothing(false)
+            .with_trained_tables(false),
+    );
     assert_same_content(&now.bytes, &old, "the unfiltered coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert!(!d.header.smoothing);
@@ -78,7 +84,10 @@ fn containers_without_blended_intra_seams_decode_as_before() {
         &root.join("fixtures/cmu/02.asf"),
     );
     let s = Settings::default().with_intra_period(1);
-    let now = encode(&c, &s.clone().with_intra_blend(false));
+    let now = encode(
+        &c,
+        &s.clone().with_intra_blend(false).with_trained_tables(false),
+    );
     assert_same_content(&now.bytes, &old, "the unblended intra coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert!(!d.header.intra_blend);

@@ -14,7 +14,7 @@ use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::ClipParams;
 use crate::core::report::JointStats;
-use crate::core::symbols::register;
+use crate::core::symbols::register_container;
 use crate::error::{Error, Result};
 use crate::settings::Segmentation;
 use crate::Limits;
@@ -142,7 +142,7 @@ impl<'a> Decoder<'a> {
         }
         let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
-        let symbols = register(&mut layout, h.s_m, db, &clip.db_map, h.smoothing)?;
+        let symbols = register_container(&mut layout, &h, &skel, db, &clip.db_map)?;
         let entropy_limits = self.limits.container_entropy(values);
         let mut dec = MixedDecoder::new(parsed.payload, &layout, &entropy_limits)?;
         let mut tracks = Tracks {

@@ -15,7 +15,7 @@ use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::{JointReport, WorstErrors};
-use crate::core::symbols::register;
+use crate::core::symbols::{register, register_trained};
 use crate::core::tally::Tally;
 use crate::error::Result;
 use crate::settings::{Segmentation, Settings};
@@ -86,6 +86,17 @@ impl<'a> Encoder<'a> {
 
     /// Encodes a whole clip.
     pub fn encode(&self, skel: &Skeleton, motion: &Motion) -> Result<Encoded> {
+        self.encode_recorded(skel, motion, None)
+    }
+
+    /// Encodes a whole clip; with `rec`, records its symbols as the payload
+    /// models' classes would code them (training).
+    pub(crate) fn encode_recorded(
+        &self,
+        skel: &Skeleton,
+        motion: &Motion,
+        rec: Option<&mut crate::stream::models::Recorder>,
+    ) -> Result<Encoded> {
         let st = &self.settings;
         let info = ClipInfo::of(motion);
         info.check()?;
@@ -117,12 +128,14 @@ impl<'a> Encoder<'a> {
         let joint = |j: usize| encode_joint(&coder, st, j, &tracks, cm);
         let outs = for_each_joint(clip.joints.len(), joint);
         let mut reports = Vec::with_capacity(skel.joints.len());
+        let mut logs = Vec::with_capacity(skel.joints.len());
         for (j, out) in outs.into_iter().enumerate() {
             let out = out?;
             sink.replay(j, &out.events)?;
             decoded.rotations[j] = out.rotations;
             decoded.translations[j] = out.translations;
             reports.push(out.report);
+            logs.push(out.events);
         }
         let est = sink
             .tally
@@ -132,7 +145,48 @@ impl<'a> Encoder<'a> {
         for (r, b) in reports.iter_mut().zip(&est) {
             r.estimated_bits = *b;
         }
-        let payload = sink.enc.finish()?;
+        let mut header = header;
+        if let Some(rec) = rec {
+            let classes = crate::stream::models::joint_classes(skel, &header.groups);
+            for (j, (events, class)) in logs.iter().zip(&classes).enumerate() {
+                rec.record_joint(*class, &symbols, j, events)?;
+            }
+        }
+        let mut payload = sink.enc.finish()?;
+        if st.trained_tables {
+            // The symbols do not depend on the models (the encoder's choices
+            // use a model-free cost), so the same ones are coded with the
+            // trained payload models too, and the smallest payload kept.
+            let models = crate::stream::models::default_payload_models()?;
+            let classes = crate::stream::models::joint_classes(skel, &header.groups);
+            let zero_crossing =
+                (clip.segmentation == Segmentation::ZeroCrossing).then_some(st.segments.s_m);
+            for pooled in [false, true] {
+                let mut enc = MixedEncoder::new();
+                let to = register_trained(
+                    &mut enc,
+                    models,
+                    zero_crossing,
+                    db,
+                    &clip.db_map,
+                    &classes,
+                    pooled,
+                    clip.smoothing,
+                )?;
+                let mut alt = Sink::new(enc);
+                for (j, events) in logs.iter().enumerate() {
+                    alt.replay_into(j, events, &symbols, &to)?;
+                }
+                let other = alt.enc.finish()?;
+                if other.len() < payload.len() {
+                    payload = other;
+                    header.payload_models = Some(container::PayloadModels {
+                        fingerprint: models.fingerprint(),
+                        pooled,
+                    });
+                }
+            }
+        }
         let (bytes, skeleton_bytes) = container::write(&header, skel, &payload)?;
         let report = Report::new(
             motion,

@@ -23,7 +23,7 @@ use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
 use crate::core::decode::{BlendFrom, RotHead, SegScratch, SegmentDecoder};
 use crate::core::params::ClipParams;
-use crate::core::symbols::{register, Symbols};
+use crate::core::symbols::{register_container, Symbols};
 use crate::core::{keep_tail, last_two};
 use crate::error::{Error, Result};
 use crate::settings::Segmentation;
@@ -139,7 +139,7 @@ impl<'a> Sampler<'a> {
         }
         let clip = ClipParams::new(&h, &skel, db)?;
         let mut layout = MixedLayout::new();
-        let symbols = register(&mut layout, h.s_m, db, &clip.db_map, h.smoothing)?;
+        let symbols = register_container(&mut layout, &h, &skel, db, &clip.db_map)?;
         let cache = match (db, cache) {
             (Some(d), Some(c)) if c.serves(d) && c.len() == h.s_m => CacheSlot::Shared(c),
             (Some(d), _) => CacheSlot::Own(PrimitiveCache::new(d, h.s_m)),

@@ -108,6 +108,32 @@ impl Sink {
         Ok(())
     }
 
+    /// Codes symbols logged under `from` for joint `joint` with the models
+    /// and channels of `to` that code the same things.
+    pub(crate) fn replay_into(
+        &mut self,
+        joint: usize,
+        events: &[Event],
+        from: &Symbols,
+        to: &Symbols,
+    ) -> Result<()> {
+        self.joint = joint;
+        let unmapped = || Error::internal("a logged symbol has no model in the other layout");
+        for e in events {
+            match e {
+                Event::Symbol(kind, model, symbol) => {
+                    let m = from.model_in(to, joint, *model).ok_or_else(unmapped)?;
+                    self.push(*kind, m, *symbol)?;
+                }
+                Event::Coeffs(kind, ch, values, classes) => {
+                    let c = from.channel_in(to, joint, *ch).ok_or_else(unmapped)?;
+                    self.coeffs(*kind, c, values, classes)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn push(&mut self, kind: SymbolKind, model: ModelId, symbol: u32) -> Result<()> {
         if let Some(log) = &mut self.log {
             log.push(Event::Symbol(kind, model, symbol));

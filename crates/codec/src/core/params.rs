@@ -150,6 +150,8 @@ pub(crate) fn encoder_header(
             .enumerate()
             .map(|(i, j)| settings.thresholds.body_map.group(i, &j.name))
             .collect(),
+        // The batch encoder names them where they code the payload smaller.
+        payload_models: None,
     }
 }
 

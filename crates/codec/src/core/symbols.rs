@@ -21,6 +21,10 @@ pub trait Registry {
     fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel>;
     /// Registers a context-coded coefficient channel with trained models.
     fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel>;
+    /// Registers a trained model a stream may replace by its own table.
+    fn trained(&mut self, m: CategoricalModel) -> ModelId;
+    /// Registers a trained context channel a stream may replace tables of.
+    fn trained_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel>;
 }
 
 /// The encoder and the decoder's layout register the same way.
@@ -38,6 +42,12 @@ macro_rules! registry {
             }
             fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
                 Ok(self.add_external_ctx_channel(m)?)
+            }
+            fn trained(&mut self, m: CategoricalModel) -> ModelId {
+                self.add_trained_model(m)
+            }
+            fn trained_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
+                Ok(self.add_trained_ctx_channel(m)?)
             }
         }
     };
@@ -191,6 +201,173 @@ pub fn register_static<R: Registry>(
         s.pooled = Some((flag, Box::new(p)));
     }
     Ok(s)
+}
+
+/// Registers everything of a clip's stream coded with trained payload models
+/// whose tables the stream may replace by its own (see
+/// [`PayloadModels`](crate::container::PayloadModels)): with `pooled`, one
+/// mode and one rotation coefficient model for every joint, else a model
+/// per joint class of `classes` (only the classes some joint has). Lengths
+/// (zero-crossing segmentation) keep a data model; the filter flag's model
+/// is registered where `smoothing`, as in [`register`].
+#[allow(clippy::too_many_arguments)]
+pub fn register_trained<R: Registry>(
+    r: &mut R,
+    models: &crate::stream::StreamModels,
+    zero_crossing: Option<usize>,
+    db: Option<&Database>,
+    map: &[Option<usize>],
+    classes: &[crate::stream::models::JointClass],
+    pooled: bool,
+    smoothing: bool,
+) -> Result<Symbols> {
+    let missing = || crate::error::Error::internal("payload models without classes");
+    let len = match zero_crossing {
+        Some(s_m) => Some(r.data(s_m as u32 + 1)?),
+        None => None,
+    };
+    // Per class, its model id where some joint has the class.
+    let mut mode_ids = vec![None; models.mode.len()];
+    let mut rot_ids = vec![None; models.rot.len()];
+    let (pooled_mode, pooled_rot) = match (pooled, &models.mode_pooled, &models.rot_pooled) {
+        (true, Some(m), Some(c)) => (Some(m), Some(c)),
+        (true, ..) => return Err(missing()),
+        _ => (None, None),
+    };
+    let mode = match pooled_mode {
+        Some(m) => r.trained(m.clone()),
+        None => {
+            for c in classes {
+                if let (Some(slot @ None), Some(m)) =
+                    (mode_ids.get_mut(c.mode), models.mode.get(c.mode))
+                {
+                    *slot = Some(r.trained(m.clone()));
+                }
+            }
+            mode_ids.iter().flatten().next().copied().map_or_else(
+                || {
+                    models
+                        .mode
+                        .first()
+                        .map(|m| r.trained(m.clone()))
+                        .ok_or_else(missing)
+                },
+                Ok,
+            )?
+        }
+    };
+    let step = r.trained(models.step.clone());
+    let tmode = r.trained(models.tmode.clone());
+    let tstep = r.trained(models.tstep.clone());
+    let rot = match pooled_rot {
+        Some(m) => r.trained_ctx(m.clone())?,
+        None => {
+            for c in classes {
+                if let (Some(slot @ None), Some(m)) =
+                    (rot_ids.get_mut(c.rot), models.rot.get(c.rot))
+                {
+                    *slot = Some(r.trained_ctx(m.clone())?);
+                }
+            }
+            match rot_ids.iter().flatten().next().copied() {
+                Some(ch) => ch,
+                None => r.trained_ctx(models.rot.first().ok_or_else(missing)?.clone())?,
+            }
+        }
+    };
+    let trans = r.trained_ctx(models.trans.clone())?;
+    let mut s = finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)?;
+    if !pooled {
+        s.mode_by_joint = classes
+            .iter()
+            .map(|c| mode_ids.get(c.mode).copied().flatten().unwrap_or(mode))
+            .collect();
+        s.rot_by_joint = classes
+            .iter()
+            .map(|c| rot_ids.get(c.rot).copied().flatten().unwrap_or(rot))
+            .collect();
+    }
+    if smoothing {
+        s.filter = Some(r.external(CategoricalModel::from_frequencies(&FILTER_FREQUENCIES)?));
+    }
+    Ok(s)
+}
+
+/// Registers what a container with header `h` codes its payload with: its
+/// own tables ([`register`]) or the trained payload models it names
+/// ([`register_trained`]); fails with [`Error::Unsupported`](crate::Error::Unsupported)
+/// for payload models this build does not have.
+pub fn register_container<R: Registry>(
+    r: &mut R,
+    h: &crate::container::Header,
+    skel: &Skeleton,
+    db: Option<&Database>,
+    map: &[Option<usize>],
+) -> Result<Symbols> {
+    let Some(pm) = h.payload_models else {
+        return register(r, h.s_m, db, map, h.smoothing);
+    };
+    let models = crate::stream::models::payload_models(pm.fingerprint).ok_or_else(|| {
+        crate::error::Error::Unsupported(format!(
+            "payload models {:016x} (this build has {})",
+            pm.fingerprint,
+            crate::stream::models::default_payload_models().map_or_else(
+                |_| "none".to_string(),
+                |m| format!("{:016x}", m.fingerprint())
+            )
+        ))
+    })?;
+    let classes = crate::stream::models::joint_classes(skel, &h.groups);
+    let zero_crossing =
+        (h.segmentation == crate::settings::Segmentation::ZeroCrossing).then_some(h.s_m);
+    register_trained(
+        r,
+        models,
+        zero_crossing,
+        db,
+        map,
+        &classes,
+        pm.pooled,
+        h.smoothing,
+    )
+}
+
+impl Symbols {
+    /// The model of `to` that codes, for joint `j`, what model `m` of these
+    /// symbols codes (`None`: not one of them).
+    pub(crate) fn model_in(&self, to: &Symbols, j: usize, m: ModelId) -> Option<ModelId> {
+        if m == self.mode_of(j) {
+            Some(to.mode_of(j))
+        } else if m == self.step {
+            Some(to.step)
+        } else if m == self.tmode {
+            Some(to.tmode)
+        } else if m == self.tstep {
+            Some(to.tstep)
+        } else if m == self.blend {
+            Some(to.blend)
+        } else if Some(m) == self.len {
+            to.len
+        } else if Some(m) == self.filter {
+            to.filter
+        } else if Some(m) == self.prim.get(j).copied().flatten() {
+            to.prim.get(j).copied().flatten()
+        } else {
+            None
+        }
+    }
+
+    /// The channel of `to` that codes, for joint `j`, what channel `ch` of
+    /// these symbols codes.
+    pub(crate) fn channel_in(&self, to: &Symbols, j: usize, ch: CtxChannel) -> Option<CtxChannel> {
+        if ch == self.rot_of(j) {
+            Some(to.rot_of(j))
+        } else if ch == self.trans {
+            Some(to.trans)
+        } else {
+            None
+        }
+    }
 }
 
 fn finish_register<R: Registry>(

@@ -75,7 +75,10 @@ mod segment;
 pub use decoder::{Accepted, Event, Frame, JointStatus, StreamDecoded, StreamDecoder};
 pub use encoder::{joint_groups, StreamConfig, StreamEncoder, StreamInfo};
 pub use jitter::{JitterBuffer, JitterConfig, JitterStats, Pushed, Released};
-pub use models::{default_stream_models, legacy_stream_models, train_stream_models, StreamModels};
+pub use models::{
+    default_payload_models, default_stream_models, legacy_stream_models, payload_models,
+    train_payload_models, train_stream_models, StreamModels,
+};
 pub use packet::{Packet, PacketKind, PacketReader};
 pub use pipeline::{Coded, PipelinedEncoder};
 

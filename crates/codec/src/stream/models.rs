@@ -281,6 +281,34 @@ pub fn legacy_stream_models(fingerprint: u64) -> Option<StreamModels> {
         .filter(|m| m.fingerprint() == fingerprint)
 }
 
+/// The default payload models of containers: trained by `cargo xtask
+/// train-default-db` from the same clips as the default database, with the
+/// default settings, on what the batch encoder codes (see
+/// [`Settings::trained_tables`](crate::Settings::trained_tables)). The same
+/// form as stream models; a container names them by fingerprint
+/// ([`crate::container::PayloadModels`]).
+pub const DEFAULT_PAYLOAD_MODELS_BYTES: &[u8] = include_bytes!("../../assets/default.mcpm");
+
+/// Parses the embedded default payload models (parsed once).
+pub fn default_payload_models() -> Result<&'static StreamModels> {
+    static MODELS: std::sync::OnceLock<std::result::Result<StreamModels, String>> =
+        std::sync::OnceLock::new();
+    MODELS
+        .get_or_init(|| {
+            StreamModels::from_bytes(DEFAULT_PAYLOAD_MODELS_BYTES).map_err(|e| e.to_string())
+        })
+        .as_ref()
+        .map_err(|_| Error::Internal("the built-in payload models do not parse"))
+}
+
+/// The payload models with fingerprint `fingerprint` this build knows, if
+/// any: today only the default ones.
+pub fn payload_models(fingerprint: u64) -> Option<&'static StreamModels> {
+    default_payload_models()
+        .ok()
+        .filter(|m| m.fingerprint() == fingerprint)
+}
+
 /// Symbol statistics gathered while encoding, to train [`StreamModels`].
 ///
 /// Keys are the ids of the layout of packets coded with models of every
@@ -340,6 +368,47 @@ impl Recorder {
             t.observe(values, classes)?;
         } else if k == ROT_CLASSES + 1 {
             self.trans.observe(values, classes)?;
+        }
+        Ok(())
+    }
+
+    /// Records the symbols a batch encoder logged for joint `j` of class
+    /// `class` with symbols `own`, as the class models would code them.
+    pub(crate) fn record_joint(
+        &mut self,
+        class: JointClass,
+        own: &crate::core::symbols::Symbols,
+        j: usize,
+        events: &[crate::core::encode::Event],
+    ) -> Result<()> {
+        use crate::core::encode::Event;
+        for e in events {
+            match e {
+                Event::Symbol(_, m, symbol) => {
+                    let id = if *m == own.mode_of(j) {
+                        class.mode as u16
+                    } else if *m == own.step {
+                        STEP_ID
+                    } else if *m == own.tmode {
+                        STEP_ID + 1
+                    } else if *m == own.tstep {
+                        STEP_ID + 2
+                    } else {
+                        continue;
+                    };
+                    self.symbol(ModelId(id), *symbol);
+                }
+                Event::Coeffs(_, ch, values, classes) => {
+                    let k = if *ch == own.rot_of(j) {
+                        class.rot
+                    } else if *ch == own.trans {
+                        ROT_CLASSES + 1
+                    } else {
+                        continue;
+                    };
+                    self.block(CtxChannel(k as u16), values, classes)?;
+                }
+            }
         }
         Ok(())
     }
@@ -430,6 +499,22 @@ pub fn train_stream_models(
         if let Some(r) = enc.take_recorder() {
             all.merge(&r)?;
         }
+    }
+    all.build()
+}
+
+/// Trains payload models of containers: every clip is encoded with
+/// `settings` (the container's own tables) and the symbols of all clips are
+/// pooled per joint class. Deterministic for given clips and settings.
+pub fn train_payload_models(
+    clips: &[crate::TrainingClip<'_>],
+    settings: &crate::Settings,
+    db: Option<&mocap_primitives::Database>,
+) -> Result<StreamModels> {
+    let enc = crate::Encoder::new(db, settings.clone().with_trained_tables(false))?;
+    let mut all = Recorder::default();
+    for c in clips {
+        enc.encode_recorded(c.skeleton, c.motion, Some(&mut all))?;
     }
     all.build()
 }

@@ -68,6 +68,14 @@ struct CtxTables {
     sign: [Binary; SIGN_CONTEXTS],
 }
 
+/// The models of a context channel: significance, greater-than, magnitude, sign.
+pub(super) type CtxParts<'a> = (
+    &'a [Option<CodingModel>],
+    &'a [Option<CodingModel>],
+    Option<&'a CodingModel>,
+    &'a [Option<CodingModel>],
+);
+
 /// The compact forms and the models of one group of binary contexts, and a context in it.
 type BinaryGroup<'a> = (&'a [Binary], &'a [Option<CodingModel>], usize);
 
@@ -113,6 +121,11 @@ impl CtxModels {
             sign,
             fast,
         }
+    }
+
+    /// The models in header order: significance, greater-than, magnitude, sign.
+    pub(super) fn parts(&self) -> CtxParts<'_> {
+        (&self.sig, &self.gt, self.mag.as_ref(), &self.sign)
     }
 
     /// The binary models of `table`: compact forms and the models themselves.

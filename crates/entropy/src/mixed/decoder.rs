@@ -11,7 +11,9 @@ use crate::model::{
 use crate::{CategoricalModel, Error, Limits, Result, StreamKind, FORMAT_VERSION};
 
 use super::ctx::{check_classes, decode_ctx_block, CtxSource};
-use super::header::{read_ctx_tables, read_table, FieldReader};
+use super::header::{
+    read_ctx_tables, read_table, read_trained_ctx_tables, read_trained_table, FieldReader,
+};
 use super::layout::{MixedLayout, Slot};
 #[cfg(feature = "reference-coders")]
 use super::run_value::{read_channel_tables, ChannelModels};
@@ -131,6 +133,14 @@ impl<'a> MixedDecoder<'a> {
                     k as usize,
                 )?),
                 Slot::Data(_) => DecodeSlot::Data(None),
+                Slot::Trained(m) if !empty => {
+                    let mut fr = FieldReader {
+                        coder: &mut coder,
+                        raw,
+                    };
+                    DecodeSlot::Data(read_trained_table(&mut fr, m.coding())?)
+                }
+                Slot::Trained(m) => DecodeSlot::External(Arc::clone(m)),
             });
         }
         #[cfg(feature = "reference-coders")]
@@ -146,6 +156,16 @@ impl<'a> MixedDecoder<'a> {
         let mut ctx = Vec::with_capacity(layout.ctx.len());
         for slot in &layout.ctx {
             let models = match &slot.external {
+                Some(set) if slot.escape && !empty => {
+                    let mut fr = FieldReader {
+                        coder: &mut coder,
+                        raw,
+                    };
+                    match read_trained_ctx_tables(&mut fr, slot.spec, set.models())? {
+                        None => CtxSource::External(set.clone()),
+                        Some(m) => CtxSource::Data(Box::new(m)),
+                    }
+                }
                 Some(set) => CtxSource::External(set.clone()),
                 None if empty => CtxSource::Data(Box::default()),
                 None => CtxSource::Data(Box::new(read_ctx_tables(

@@ -7,7 +7,9 @@ use crate::model::{write_bare_payload, write_bare_words, write_payload, Ans, Cod
 use crate::{CategoricalModel, CtxModelSet, Error, Result, StreamKind, FORMAT_VERSION};
 
 use super::ctx::{check_classes, ctx_symbols, ctx_symbols_at, CtxCounts, CtxModels, CtxSource};
-use super::header::{write_ctx_tables, write_table, Fields};
+use super::header::{
+    write_ctx_tables, write_table, write_trained_ctx_tables, write_trained_table, Fields,
+};
 use super::layout::{MixedLayout, Slot};
 #[cfg(feature = "reference-coders")]
 use super::run_value::{write_channel_tables, ChannelCounts, ChannelModels};
@@ -122,6 +124,23 @@ impl MixedEncoder {
         Ok(id)
     }
 
+    /// Registers a trained model a stream may replace by its own table (see
+    /// [`MixedLayout::add_trained_model`]).
+    pub fn add_trained_model(&mut self, model: CategoricalModel) -> ModelId {
+        let id = self.layout.add_trained_model(model);
+        self.counts.resize_with(self.layout.models.len(), Vec::new);
+        id
+    }
+
+    /// Registers a trained context channel whose tables a stream may replace by its own (see
+    /// [`MixedLayout::add_trained_ctx_channel`]).
+    pub fn add_trained_ctx_channel(&mut self, models: CtxModelSet) -> Result<CtxChannel> {
+        let id = self.layout.add_trained_ctx_channel(models)?;
+        self.ctx
+            .resize_with(self.layout.ctx.len(), CtxCounts::default);
+        Ok(id)
+    }
+
     /// Number of symbols plus coefficient values pushed so far.
     pub fn len(&self) -> u64 {
         self.total
@@ -148,10 +167,7 @@ impl MixedEncoder {
     /// symbol of an external model; nothing is pushed then.
     pub fn push(&mut self, model: ModelId, symbol: u32) -> Result<()> {
         self.layout.check()?;
-        let (alphabet_size, data) = match self.layout.slot(model)? {
-            Slot::External(m) => (m.alphabet_size(), false),
-            &Slot::Data(k) => (k, true),
-        };
+        let (alphabet_size, data) = self.layout.slot(model)?.alphabet();
         if symbol >= alphabet_size {
             return Err(Error::SymbolOutOfRange {
                 symbol,
@@ -202,7 +218,7 @@ impl MixedEncoder {
     ) -> Result<()> {
         self.layout.check()?;
         let slot = self.layout.ctx_slot(ch)?;
-        let (spec, data) = (slot.spec, slot.external.is_none());
+        let (spec, data) = (slot.spec, slot.has_tables());
         check_classes(spec, values.len(), classes)?;
         let unknown = Error::UnknownId {
             what: "context channel",
@@ -216,7 +232,8 @@ impl MixedEncoder {
             return Ok(());
         }
         let counts = self.ctx.get_mut(usize::from(ch.0)).ok_or(unknown)?;
-        // External channels code with fixed tables, so only data channels need counts.
+        // External channels code with fixed tables, so only channels with tables in the
+        // header need counts.
         if data {
             ctx_symbols(values, classes, spec.stride, |table, symbol, _, _| {
                 counts.count(spec, table, symbol);
@@ -386,6 +403,7 @@ impl MixedEncoder {
             data.push(match slot {
                 Slot::External(_) => None,
                 Slot::Data(_) => write_table(&mut header, counts)?,
+                Slot::Trained(m) => write_trained_table(&mut header, counts, m.coding())?,
             });
         }
         #[cfg(feature = "reference-coders")]
@@ -397,6 +415,12 @@ impl MixedEncoder {
         let mut ctx = Vec::with_capacity(self.ctx.len());
         for (slot, counts) in self.layout.ctx.iter().zip(&self.ctx) {
             ctx.push(match &slot.external {
+                Some(set) if slot.escape => {
+                    match write_trained_ctx_tables(&mut header, slot.spec, counts, set.models())? {
+                        None => CtxSource::External(set.clone()),
+                        Some(m) => CtxSource::Data(Box::new(m)),
+                    }
+                }
                 Some(set) => CtxSource::External(set.clone()),
                 None => {
                     CtxSource::Data(Box::new(write_ctx_tables(&mut header, slot.spec, counts)?))

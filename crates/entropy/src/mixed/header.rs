@@ -78,6 +78,12 @@ pub(super) struct Fields {
 }
 
 impl Fields {
+    /// Appends the fields of `other`.
+    pub(super) fn append(&mut self, other: Fields) {
+        self.fields.extend_from_slice(&other.fields);
+        self.bits += other.bits;
+    }
+
     /// A `bits`-wide field (`bits <= 64`), low 32 bits first.
     pub(super) fn put(&mut self, value: u64, bits: u32) {
         if bits == 0 {
@@ -196,6 +202,184 @@ fn log2_fixed(p: u32) -> u64 {
 /// (`None` for an unused table). Tries every mantissa precision and keeps the one with the
 /// smallest estimated header plus payload size.
 pub(super) fn write_table(header: &mut Fields, counts: &[u64]) -> Result<Option<CodingModel>> {
+    let c = table_candidate(counts)?;
+    header.append(c.fields);
+    Ok(c.model)
+}
+
+/// A table as the header would store it: its fields, the model it gives and the estimated
+/// cost of the fields plus the symbols coded with it (bits, `LOG_FRAC` fixed point).
+pub(super) struct Candidate {
+    fields: Fields,
+    model: Option<CodingModel>,
+    cost: u128,
+}
+
+/// Cost of coding `counts` with probabilities `probs` (of `2^PRECISION`, `LOG_FRAC` fixed
+/// point), or `None` where a counted symbol has probability zero.
+fn data_cost(counts: &[u64], probs: &[u32]) -> Option<u128> {
+    let mut cost = 0u128;
+    for (s, &c) in counts.iter().enumerate() {
+        if c == 0 {
+            continue;
+        }
+        let p = probs.get(s).copied().filter(|&p| p > 0)?;
+        let bits = (u64::from(PRECISION) << LOG_FRAC) - log2_fixed(p);
+        cost += u128::from(c) * u128::from(bits);
+    }
+    Some(cost)
+}
+
+/// Writes a one-bit choice between `trained` and a table of the stream's own for `counts`
+/// (the own table's fields after the bit), whichever codes the counts in fewer estimated
+/// bits (ties: the trained model), and returns the model that codes them.
+pub(super) fn write_trained_table(
+    header: &mut Fields,
+    counts: &[u64],
+    trained: &CodingModel,
+) -> Result<Option<CodingModel>> {
+    let own = table_candidate(counts)?;
+    if data_cost(counts, trained.probs()).is_some_and(|t| t <= own.cost) {
+        header.put(0, 1);
+        return Ok(Some(trained.clone()));
+    }
+    header.put(1, 1);
+    header.append(own.fields);
+    Ok(own.model)
+}
+
+/// Reads what [`write_trained_table`] wrote.
+pub(super) fn read_trained_table(
+    r: &mut FieldReader<'_>,
+    trained: &CodingModel,
+) -> Result<Option<CodingModel>> {
+    if r.get(1)? == 0 {
+        return Ok(Some(trained.clone()));
+    }
+    read_table(r, trained.alphabet_size() as usize)
+}
+
+/// Writes the tables of a trained context channel that may replace them (see
+/// [`MixedLayout::add_trained_ctx_channel`](crate::MixedLayout::add_trained_ctx_channel)):
+/// bit 0 when every trained table serves (ties included), else bit 1 and per table, in the
+/// order of [`write_ctx_tables`], bit 0 (the trained one) or bit 1 and the stream's own, each
+/// chosen by estimated cost. Returns `None` for all trained, else the models that code the
+/// channel.
+pub(super) fn write_trained_ctx_tables(
+    header: &mut Fields,
+    spec: CtxSpec,
+    counts: &CtxCounts,
+    trained: &CtxModels,
+) -> Result<Option<CtxModels>> {
+    if counts.sig.is_empty() {
+        header.put(0, 1);
+        return Ok(None);
+    }
+    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    let (t_sig, t_gt, t_mag, t_sign) = trained.parts();
+    // (own candidate, trained model, trained cost) per table in header order.
+    let mut tables: Vec<(Candidate, Option<CodingModel>, Option<u128>)> = Vec::new();
+    let mut add = |own: Candidate, t: Option<&CodingModel>, c: &[u64]| {
+        let cost = match t {
+            Some(m) => data_cost(c, m.probs()),
+            None => c.iter().all(|&x| x == 0).then_some(0),
+        };
+        tables.push((own, t.cloned(), cost));
+    };
+    for (group, contexts, models) in [
+        (&counts.sig, sig_contexts, t_sig),
+        (&counts.gt, GT_FLAGS * MAG_CONTEXTS, t_gt),
+    ] {
+        for c in 0..contexts {
+            let table = group.get(2 * c..2 * c + 2).unwrap_or(&[]);
+            let own = binary_candidate(table)?;
+            add(own, models.get(c).and_then(Option::as_ref), table);
+        }
+    }
+    add(table_candidate(&counts.mag)?, t_mag, &counts.mag);
+    for c in 0..SIGN_CONTEXTS {
+        let table = counts.sign.get(2 * c..2 * c + 2).unwrap_or(&[]);
+        let own = binary_candidate(table)?;
+        add(own, t_sign.get(c).and_then(Option::as_ref), table);
+    }
+    let own_wins = |(own, _, t): &(Candidate, Option<CodingModel>, Option<u128>)| {
+        t.map_or(true, |t| own.cost < t)
+    };
+    if !tables.iter().any(own_wins) {
+        header.put(0, 1);
+        return Ok(None);
+    }
+    header.put(1, 1);
+    let mut chosen = Vec::with_capacity(tables.len());
+    for t in tables {
+        if own_wins(&t) {
+            header.put(1, 1);
+            header.append(t.0.fields);
+            chosen.push(t.0.model);
+        } else {
+            header.put(0, 1);
+            chosen.push(t.1);
+        }
+    }
+    Ok(Some(split_models(chosen, sig_contexts)))
+}
+
+/// Reads what [`write_trained_ctx_tables`] wrote (`None`: every table the trained one).
+pub(super) fn read_trained_ctx_tables(
+    r: &mut FieldReader<'_>,
+    spec: CtxSpec,
+    trained: &CtxModels,
+) -> Result<Option<CtxModels>> {
+    if r.get(1)? == 0 {
+        return Ok(None);
+    }
+    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    let (t_sig, t_gt, t_mag, t_sign) = trained.parts();
+    let mut chosen = Vec::with_capacity(sig_contexts + GT_FLAGS * MAG_CONTEXTS + 1 + SIGN_CONTEXTS);
+    let mut binary = |r: &mut FieldReader<'_>, t: Option<&CodingModel>| -> Result<()> {
+        chosen.push(if r.get(1)? == 0 {
+            t.cloned()
+        } else {
+            read_binary_table(r)?
+        });
+        Ok(())
+    };
+    for c in 0..sig_contexts {
+        binary(r, t_sig.get(c).and_then(Option::as_ref))?;
+    }
+    for c in 0..GT_FLAGS * MAG_CONTEXTS {
+        binary(r, t_gt.get(c).and_then(Option::as_ref))?;
+    }
+    let mag = if r.get(1)? == 0 {
+        t_mag.cloned()
+    } else {
+        read_table(r, MAG_TOKENS as usize)?
+    };
+    for c in 0..SIGN_CONTEXTS {
+        binary(r, t_sign.get(c).and_then(Option::as_ref))?;
+    }
+    let split = sig_contexts + GT_FLAGS * MAG_CONTEXTS;
+    chosen.insert(split, mag);
+    Ok(Some(split_models(chosen, sig_contexts)))
+}
+
+/// The models of a context channel from one list in header order (significance, then
+/// greater-than, magnitude, sign).
+fn split_models(mut all: Vec<Option<CodingModel>>, sig_contexts: usize) -> CtxModels {
+    let mut rest = all.split_off(sig_contexts.min(all.len()));
+    let sig = all;
+    let mut tail = rest.split_off((GT_FLAGS * MAG_CONTEXTS).min(rest.len()));
+    let gt = rest;
+    let mag = if tail.is_empty() {
+        None
+    } else {
+        tail.remove(0)
+    };
+    CtxModels::new(sig, gt, mag, tail)
+}
+
+/// The cheapest way [`write_table`] has of storing `counts`.
+fn table_candidate(counts: &[u64]) -> Result<Candidate> {
     let used: Vec<(usize, u64)> = counts
         .iter()
         .copied()
@@ -204,17 +388,28 @@ pub(super) fn write_table(header: &mut Fields, counts: &[u64]) -> Result<Option<
         .collect();
     match used.as_slice() {
         [] => {
-            header.put_eg0(0);
-            return Ok(None);
+            let mut fields = Fields::default();
+            fields.put_eg0(0);
+            return Ok(Candidate {
+                cost: u128::from(fields.bits) << LOG_FRAC,
+                fields,
+                model: None,
+            });
         }
         &[(symbol, _)] => {
-            header.put_eg0(1);
-            header.put_eg0(symbol as u64);
+            let mut fields = Fields::default();
+            fields.put_eg0(1);
+            fields.put_eg0(symbol as u64);
             let mut one = vec![0u64; counts.len()];
             if let Some(c) = one.get_mut(symbol) {
                 *c = 1;
             }
-            return Ok(Some(CodingModel::from_counts(&one)?));
+            // The only symbol costs nothing.
+            return Ok(Candidate {
+                cost: u128::from(fields.bits) << LOG_FRAC,
+                fields,
+                model: Some(CodingModel::from_counts(&one)?),
+            });
         }
         _ => {}
     }
@@ -253,10 +448,12 @@ pub(super) fn write_table(header: &mut Fields, counts: &[u64]) -> Result<Option<
             best = Some((cost, fields, quantized));
         }
     }
-    let (_, fields, quantized) = best.ok_or(Error::Coder("no table candidate"))?;
-    header.fields.extend_from_slice(&fields.fields);
-    header.bits += fields.bits;
-    Ok(Some(CodingModel::from_counts(&quantized)?))
+    let (cost, fields, quantized) = best.ok_or(Error::Coder("no table candidate"))?;
+    Ok(Candidate {
+        fields,
+        model: Some(CodingModel::from_counts(&quantized)?),
+        cost,
+    })
 }
 
 /// Writes a two-symbol table in the compact binary form and returns its model (`None` for an
@@ -266,18 +463,34 @@ pub(super) fn write_table(header: &mut Fields, counts: &[u64]) -> Result<Option<
 /// (the rest zero). The other symbol gets `2^16 - p`. The encoder rounds the exact
 /// probability to `mb + 1` significant bits, choosing `mb` by estimated size.
 fn write_binary_table(header: &mut Fields, counts: &[u64]) -> Result<Option<CodingModel>> {
+    let c = binary_candidate(counts)?;
+    header.append(c.fields);
+    Ok(c.model)
+}
+
+/// How [`write_binary_table`] stores `counts`.
+fn binary_candidate(counts: &[u64]) -> Result<Candidate> {
     let n0 = counts.first().copied().unwrap_or(0);
     let n1 = counts.get(1).copied().unwrap_or(0);
+    let mut header = Fields::default();
     if n0 == 0 && n1 == 0 {
         header.put(0, 1);
-        return Ok(None);
+        return Ok(Candidate {
+            cost: u128::from(header.bits) << LOG_FRAC,
+            fields: header,
+            model: None,
+        });
     }
     if n0 == 0 || n1 == 0 {
         header.put(1, 1);
         header.put(0, 1);
         header.put(u64::from(n0 == 0), 1);
         let single = if n0 == 0 { [0, 1] } else { [1, 0] };
-        return CodingModel::from_counts(&single).map(Some);
+        return Ok(Candidate {
+            cost: u128::from(header.bits) << LOG_FRAC,
+            fields: header,
+            model: CodingModel::from_counts(&single).map(Some)?,
+        });
     }
     let minority = u32::from(n1 <= n0);
     let (n_min, n_maj) = if minority == 1 { (n1, n0) } else { (n0, n1) };
@@ -305,7 +518,7 @@ fn write_binary_table(header: &mut Fields, counts: &[u64]) -> Result<Option<Codi
             best = Some((cost, mb, p));
         }
     }
-    let (_, mb, p) = best.ok_or(Error::Coder("no table candidate"))?;
+    let (cost, mb, p) = best.ok_or(Error::Coder("no table candidate"))?;
     let b = bit_length(p);
     header.put(1, 1);
     header.put(1, 1);
@@ -314,7 +527,11 @@ fn write_binary_table(header: &mut Fields, counts: &[u64]) -> Result<Option<Codi
     header.put(u64::from(mb), MANTISSA_FIELD_BITS);
     let mbits = mb.min(b - 1);
     header.put((p >> (b - 1 - mbits)) & ((1u64 << mbits) - 1), mbits);
-    binary_model(minority, p)
+    Ok(Candidate {
+        fields: header,
+        model: binary_model(minority, p)?,
+        cost,
+    })
 }
 
 /// The model of a two-symbol table whose `minority` symbol has probability `p / 2^16`.

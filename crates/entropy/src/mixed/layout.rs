@@ -42,6 +42,17 @@ impl CtxSpec {
 pub(super) struct CtxSlot {
     pub(super) spec: CtxSpec,
     pub(super) external: Option<CtxModelSet>,
+    /// With `external`: the stream may replace any of its tables by one of its own (see
+    /// [`MixedLayout::add_trained_ctx_channel`]).
+    pub(super) escape: bool,
+}
+
+impl CtxSlot {
+    /// Whether the stream's header holds tables of this channel (all or some of them), so
+    /// the encoder counts its symbols.
+    pub(super) fn has_tables(&self) -> bool {
+        self.external.is_none() || self.escape
+    }
 }
 
 /// A categorical model of a layout.
@@ -51,6 +62,20 @@ pub(super) enum Slot {
     External(Arc<CategoricalModel>),
     /// Built from the data over `0..alphabet`; its table is stored in the header.
     Data(u32),
+    /// Trained and known to both sides; one header bit says whether the stream codes with
+    /// it or with a table of its own over the same alphabet (stored after the bit).
+    Trained(Arc<CategoricalModel>),
+}
+
+impl Slot {
+    /// The alphabet size, and whether the encoder counts the symbols (for a table).
+    pub(super) fn alphabet(&self) -> (u32, bool) {
+        match self {
+            Slot::External(m) => (m.alphabet_size(), false),
+            &Slot::Data(k) => (k, true),
+            Slot::Trained(m) => (m.alphabet_size(), true),
+        }
+    }
 }
 
 /// The models and channels of a mixed stream, shared by encoder and decoder.
@@ -92,6 +117,16 @@ impl MixedLayout {
         self.add_slot(Slot::Data(alphabet_size))
     }
 
+    /// Registers a trained model known to both sides, which a stream may replace by a table
+    /// of its own: the encoder compares, from the symbols pushed under it, their cost under
+    /// the trained model with a table's (its header bits included) and the header says in
+    /// one bit which codes them. A clip unlike the training data thus costs at most that bit
+    /// more than with a data model, and one like it saves the table.
+    pub fn add_trained_model(&mut self, model: CategoricalModel) -> ModelId {
+        self.add_slot(Slot::Trained(Arc::new(model)))
+            .unwrap_or(ModelId(u16::MAX))
+    }
+
     /// Registers a context-coded coefficient channel whose positions fall into `classes`
     /// classes (`1..=16`), e.g. the subband of a wavelet coefficient. Positions are one
     /// signal: the neighbours of position `i` are `i - 1`, `i - 2`, ... within its class run.
@@ -117,6 +152,7 @@ impl MixedLayout {
         self.add_ctx_slot(CtxSlot {
             spec,
             external: None,
+            escape: false,
         })
     }
 
@@ -133,6 +169,23 @@ impl MixedLayout {
         self.add_ctx_slot(CtxSlot {
             spec: models.spec(),
             external: Some(models),
+            escape: false,
+        })
+    }
+
+    /// Registers a context-coded coefficient channel coded with trained `models` where they
+    /// serve the stream, and with tables of its own where they do not: the header says in
+    /// one bit whether every table is the trained one, and if not, per table (each
+    /// significance, greater-than and sign context and the magnitude table) in one bit,
+    /// followed by the table where it is the stream's own. The encoder chooses each by
+    /// cost, as for [`add_trained_model`](Self::add_trained_model).
+    ///
+    /// Fails with [`Error::LimitExceeded`] beyond `2^16` context channels.
+    pub fn add_trained_ctx_channel(&mut self, models: CtxModelSet) -> Result<CtxChannel> {
+        self.add_ctx_slot(CtxSlot {
+            spec: models.spec(),
+            external: Some(models),
+            escape: true,
         })
     }
 
@@ -146,7 +199,7 @@ impl MixedLayout {
 
     fn add_slot(&mut self, slot: Slot) -> Result<ModelId> {
         if self.models.len() >= MAX_IDS {
-            if matches!(slot, Slot::External(_)) {
+            if matches!(slot, Slot::External(_) | Slot::Trained(_)) {
                 self.overfull = true;
             }
             return Err(too_many_ids());
@@ -168,7 +221,9 @@ impl MixedLayout {
     /// True if at least one external categorical model or external context channel is
     /// registered (then framed streams carry the layout fingerprint).
     pub fn has_external_models(&self) -> bool {
-        self.models.iter().any(|s| matches!(s, Slot::External(_)))
+        self.models
+            .iter()
+            .any(|s| matches!(s, Slot::External(_) | Slot::Trained(_)))
             || self.ctx.iter().any(|c| c.external.is_some())
     }
 
@@ -180,12 +235,13 @@ impl MixedLayout {
     }
 
     /// 32-bit FNV-1a over the categorical models in id order (per model: tag byte 0 and the
-    /// external model's [`fingerprint`](CategoricalModel::fingerprint), or tag byte 1 and the
-    /// data model's alphabet size, as `u32le`), then tag byte 2 and the channel count as
-    /// `u32le`, then, only if context channels exist, tag byte 3 and per context channel in
-    /// [`CtxChannel`] order: for a data channel its class count and stride bytes; for an
-    /// external one its class count plus `0x80`, its stride, and the
-    /// [`CtxModelSet::fingerprint`] as `u32le`. (Class counts are at most 16, so the two
+    /// external model's [`fingerprint`](CategoricalModel::fingerprint), tag byte 1 and the
+    /// data model's alphabet size, or tag byte 4 and the trained model's fingerprint, as
+    /// `u32le`), then tag byte 2 and the channel count as `u32le`, then, only if context
+    /// channels exist, tag byte 3 and per context channel in [`CtxChannel`] order: for a
+    /// data channel its class count and stride bytes; for an external one its class count
+    /// plus `0x80` (`0xC0` for a trained one that may replace its tables), its stride, and
+    /// the [`CtxModelSet::fingerprint`] as `u32le`. (Class counts are at most 16, so the
     /// kinds cannot be confused.)
     pub fn fingerprint(&self) -> u32 {
         let mut h: u32 = 0x811c_9dc5;
@@ -205,6 +261,10 @@ impl MixedLayout {
                     feed(&[1]);
                     feed(&k.to_le_bytes());
                 }
+                Slot::Trained(m) => {
+                    feed(&[4]);
+                    feed(&m.fingerprint().to_le_bytes());
+                }
             }
         }
         feed(&[2]);
@@ -215,7 +275,8 @@ impl MixedLayout {
                 match &slot.external {
                     None => feed(&[slot.spec.classes, slot.spec.stride]),
                     Some(models) => {
-                        feed(&[slot.spec.classes | 0x80, slot.spec.stride]);
+                        let tag = if slot.escape { 0xC0 } else { 0x80 };
+                        feed(&[slot.spec.classes | tag, slot.spec.stride]);
                         feed(&models.fingerprint().to_le_bytes());
                     }
                 }
@@ -240,16 +301,22 @@ impl MixedLayout {
 
     /// Fails with [`Error::BareLayout`] unless every model and channel is external.
     pub(super) fn check_bare(&self) -> Result<()> {
-        if self.models.iter().any(|s| matches!(s, Slot::Data(_))) {
-            return Err(Error::BareLayout("the layout has a data model"));
+        if self
+            .models
+            .iter()
+            .any(|s| matches!(s, Slot::Data(_) | Slot::Trained(_)))
+        {
+            return Err(Error::BareLayout("the layout has a data or trained model"));
         }
         if self.channels > 0 {
             return Err(Error::BareLayout(
                 "the layout has a run/value coefficient channel",
             ));
         }
-        if self.ctx.iter().any(|c| c.external.is_none()) {
-            return Err(Error::BareLayout("the layout has a data context channel"));
+        if self.ctx.iter().any(CtxSlot::has_tables) {
+            return Err(Error::BareLayout(
+                "the layout has a data or trained context channel",
+            ));
         }
         Ok(())
     }

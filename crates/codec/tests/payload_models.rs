@@ -1,0 +1,101 @@
+//! Trained payload models of containers: never a larger payload than the
+//! container's own tables, the same decoded motion, on every shared clip;
+//! containers of before still decode, and the setting off writes them.
+
+mod common;
+
+use common::{all_shared_amc, all_shared_bvh, data, db, load_amc_file, shared_bvh, Loaded};
+use mocap_codec::{container, Decoder, Encoder, Settings};
+
+fn encode(c: &Loaded, s: Settings) -> mocap_codec::Encoded {
+    Encoder::new(Some(db()), s)
+        .unwrap()
+        .encode(&c.skeleton, &c.motion)
+        .unwrap_or_else(|e| panic!("{}: {e}", c.name))
+}
+
+/// Payload bytes with and without the trained models; checks both decode
+/// to the same motion.
+fn compare(c: &Loaded) -> (usize, usize, Option<container::PayloadModels>) {
+    let own = encode(c, Settings::default().with_trained_tables(false));
+    let now = encode(c, Settings::default());
+    assert_eq!(
+        own.decoded, now.decoded,
+        "{}: the models change no value",
+        c.name
+    );
+    let d = Decoder::new(Some(db())).decode(&now.bytes, None).unwrap();
+    assert_eq!(d.tracks, now.decoded, "{}", c.name);
+    let h = container::read(&now.bytes, None, &mocap_codec::Limits::default())
+        .unwrap()
+        .header;
+    assert!(
+        now.report.payload_bytes <= own.report.payload_bytes,
+        "{}: {} > {}",
+        c.name,
+        now.report.payload_bytes,
+        own.report.payload_bytes
+    );
+    (
+        own.report.payload_bytes,
+        now.report.payload_bytes,
+        h.payload_models,
+    )
+}
+
+#[test]
+fn trained_payload_models_never_cost_and_decode_the_same() {
+    let Some(data) = data() else { return };
+    let mut clips: Vec<Loaded> = all_shared_amc(&data)
+        .iter()
+        .map(|(amc, asf)| load_amc_file(amc, asf))
+        .collect();
+    clips.extend(all_shared_bvh(&data).iter().map(|r| shared_bvh(&data, r)));
+    let (mut own_all, mut now_all, mut raw) = (0usize, 0usize, 0u64);
+    println!("| clip | payload B, own tables | with the payload models | change | models |");
+    for c in &clips {
+        let (own, now, models) = compare(c);
+        let kind = match models {
+            None => "own tables only",
+            Some(m) if m.pooled => "pooled",
+            Some(_) => "per joint class",
+        };
+        println!(
+            "| {} | {own} | {now} | {:+.1} % | {kind} |",
+            c.name,
+            100.0 * (now as f64 / own as f64 - 1.0)
+        );
+        own_all += own;
+        now_all += now;
+        raw += c.motion.raw_bytes();
+    }
+    println!(
+        "all {} clips: payload CR {:.2} -> {:.2} (raw {raw} B)",
+        clips.len(),
+        raw as f64 / own_all as f64,
+        raw as f64 / now_all as f64
+    );
+    assert!(now_all < own_all);
+}
+
+#[test]
+fn containers_of_own_tables_decode_and_are_still_written() {
+    // Written by the codec before the payload models existed
+    // (fixtures/compat), at the default settings.
+    let root = common::workspace();
+    let old = std::fs::read(root.join("fixtures/compat/02_02-v2-own-tables.mcz")).expect("read");
+    let c = load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let own = encode(&c, Settings::default().with_trained_tables(false));
+    assert!(
+        own.bytes == old,
+        "the setting off writes what the codec wrote"
+    );
+    let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
+    assert_eq!(d.tracks, own.decoded);
+    let now = encode(&c, Settings::default());
+    assert!(now.bytes.len() < old.len());
+    assert_eq!(now.decoded, own.decoded);
+}
