@@ -115,6 +115,9 @@ pub enum Variant {
     /// Without the in-loop filter of rotation frames (`smoothing` off:
     /// the codec before it).
     Unfiltered,
+    /// The container's own entropy tables only, no trained payload models
+    /// (`trained_tables` off: the codec before them).
+    OwnTables,
 }
 
 impl Variant {
@@ -126,6 +129,7 @@ impl Variant {
             Variant::PaperCoefficients => "paper coefficients",
             Variant::ZeroCrossing => "zero-crossing segments",
             Variant::Unfiltered => "no in-loop filter",
+            Variant::OwnTables => "own tables only",
         }
     }
 }
@@ -151,6 +155,7 @@ impl Setup {
             Variant::PaperCoefficients => s.residual = ResidualMode::Paper,
             Variant::ZeroCrossing => s.segments.rule = Segmentation::ZeroCrossing,
             Variant::Unfiltered => s.smoothing = false,
+            Variant::OwnTables => s.trained_tables = false,
         }
         s
     }
@@ -163,6 +168,7 @@ impl Setup {
             Variant::PaperCoefficients => "paper",
             Variant::ZeroCrossing => "zc",
             Variant::Unfiltered => "nofilter",
+            Variant::OwnTables => "own",
         };
         format!("{v}_tl{:.0}_sm{}", self.t_l * 1e5, self.s_m)
     }

@@ -53,6 +53,11 @@ pub struct DbInfo {
     /// Fingerprint of stream models trained now as `train-default-db` trains
     /// them (with the embedded database).
     pub retrained_models_fingerprint: u64,
+    /// Fingerprint of the embedded payload models of containers.
+    pub payload_fingerprint: u64,
+    /// Fingerprint of payload models trained now as `train-default-db`
+    /// trains them.
+    pub retrained_payload_fingerprint: u64,
 }
 
 impl DbInfo {
@@ -64,6 +69,7 @@ impl DbInfo {
     /// Whether the embedded stream models are what training gives.
     pub fn models_match_training(&self) -> bool {
         self.models_fingerprint == self.retrained_models_fingerprint
+            && self.payload_fingerprint == self.retrained_payload_fingerprint
     }
 }
 
@@ -117,6 +123,8 @@ pub struct ClipResults {
     pub zero_crossing: Row,
     /// Without the in-loop filter, at Table 1's `t_L`.
     pub unfiltered: Row,
+    /// With the container's own tables only, at Table 1's `t_L`.
+    pub own_tables: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -238,7 +246,11 @@ fn db_info(db: &Database, opts: &Options) -> Result<DbInfo> {
     let retrained = crate::train::train_from(&opts.data, &pairs)?;
     let models = mocap_codec::stream::default_stream_models()?;
     let retrained_models = crate::train::train_stream_models_from(&opts.data, &pairs, db)?;
+    let payload = mocap_codec::stream::default_payload_models()?;
+    let retrained_payload = crate::train::train_payload_models_from(&opts.data, &pairs, db)?;
     Ok(DbInfo {
+        payload_fingerprint: payload.fingerprint(),
+        retrained_payload_fingerprint: retrained_payload.fingerprint(),
         models_fingerprint: models.fingerprint(),
         retrained_models_fingerprint: retrained_models.fingerprint(),
         bytes: db.encoded_len(),
@@ -343,6 +355,12 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
             ..base
         })?
         .0;
+    let own_tables = memo
+        .get(Setup {
+            variant: Variant::OwnTables,
+            ..base
+        })?
+        .0;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;
@@ -408,6 +426,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         paper_coefficients,
         zero_crossing,
         unfiltered,
+        own_tables,
         primitives_only,
         baselines,
         peers,

@@ -754,6 +754,7 @@ fn ablations_table(t: &RatioTable) -> String {
             ("paper coefficients", &r.paper_coefficients),
             ("zero-crossing segments", &r.zero_crossing),
             ("no in-loop filter", &r.unfiltered),
+            ("own tables only", &r.own_tables),
         ] {
             let mut cells = vec![name.clone(), label.into()];
             cells.extend(row_cells(r, row, None));
@@ -801,6 +802,9 @@ fn ablations_table(t: &RatioTable) -> String {
          - no DB: `use_database: false` (hold/extrapolate prediction plus bounded residual).\n\
          - paper coefficients: `ResidualMode::Paper` (CDF 9/7, smallest 50 % zeroed, 10-bit \
          uniform quantization, run-length + entropy coding): no error bound.\n\
+         - own tables only: `trained_tables: false`, every entropy table built from the \
+         clip and stored in its payload (the codec before the trained payload models; the same \
+         decoded motion).\n\
          - zero-crossing segments: `Segmentation::ZeroCrossing`, the paper's cuts at \
          zero-crossings of the angular acceleration (segments of s_min..=S_M frames, lengths \
          sent) instead of the default.\n\
@@ -885,7 +889,18 @@ fn db_note(t: &RatioTable) -> String {
          `intra_period` 1): fingerprint {:016x}; retrained now: {:016x}, {}.\n\n",
         d.models_fingerprint,
         d.retrained_models_fingerprint,
-        if d.models_match_training() {
+        if d.models_fingerprint == d.retrained_models_fingerprint {
+            "identical"
+        } else {
+            "DIFFERENT: the embedded models are stale, run `cargo xtask train-default-db`"
+        }
+    ) + &format!(
+        "Payload models (trained entropy tables of containers, which a container replaces table \
+         by table where its own code better; trained from the same clips at the default \
+         settings): fingerprint {:016x}; retrained now: {:016x}, {}.\n\n",
+        d.payload_fingerprint,
+        d.retrained_payload_fingerprint,
+        if d.payload_fingerprint == d.retrained_payload_fingerprint {
             "identical"
         } else {
             "DIFFERENT: the embedded models are stale, run `cargo xtask train-default-db`"
@@ -1041,14 +1056,15 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
         s,
         "Codec settings: `Settings::default().with_t_l(t_L)`, otherwise default: t_U = {} t_L, root \
          translation bound {} cm, S_M = {}, {} segmentation, bounded residuals, default \
-         database, skeleton embedded, seam blend {} frames, in-loop filter {} (the ablations \
-         show the codec without it).\n\n",
+         database, skeleton embedded, seam blend {} frames, in-loop filter {}, trained payload \
+         models {} (the ablations show the codec without either).\n\n",
         d.thresholds.t_u_ratio,
         d.thresholds.t_pos_cm,
         d.segments.s_m,
         segmentation_label(&d),
         d.seam_blend,
-        if d.smoothing { "on" } else { "off" }
+        if d.smoothing { "on" } else { "off" },
+        if d.trained_tables { "on" } else { "off" }
     );
     s.push_str(&db_note(t));
     s.push_str(&timing_note(t));
@@ -1237,6 +1253,12 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
             "{} zero-crossing segments | {}",
             e.name,
             det_row(&r, &r.zero_crossing)
+        );
+        let _ = writeln!(
+            ab,
+            "{} own tables only | {}",
+            e.name,
+            det_row(&r, &r.own_tables)
         );
         for z in &r.stream.sizes {
             let _ = writeln!(

@@ -123,6 +123,23 @@ fn encoding_is_deterministic_and_options_reach_the_header() {
     let ins = ok(&["inspect", &p]);
     assert!(ins.contains("residual:   paper"), "{ins}");
     assert!(ins.contains("database:   none"), "{ins}");
+
+    // Trained payload models by default, the file's own tables on request:
+    // never smaller, the same decoded motion.
+    let (trained, _) = encode_tiny_amc(&s, "t.mcz", &[]);
+    let (own, o) = encode_tiny_amc(&s, "o.mcz", &["--own-tables"]);
+    assert!(
+        value(&trained, "payload:") <= value(&own, "payload:"),
+        "{trained}\n{own}"
+    );
+    let ins = ok(&["inspect", &o]);
+    assert!(ins.contains("tables:     the payload's own"), "{ins}");
+    let ins = ok(&["inspect", &s.path("t.mcz")]);
+    assert!(ins.contains("tables:     trained ("), "{ins}");
+    let (da, db) = (s.path("t.amc"), s.path("o.amc"));
+    ok(&["decode", &s.path("t.mcz"), "-o", &da]);
+    ok(&["decode", &o, "-o", &db]);
+    assert_eq!(std::fs::read(&da).unwrap(), std::fs::read(&db).unwrap());
 }
 
 #[test]
