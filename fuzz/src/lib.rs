@@ -151,10 +151,10 @@ pub fn with_fixed_fingerprint(bytes: &[u8]) -> Option<Vec<u8>> {
 // ---------------------------------------------------------------------------
 // entropy_mixed: a fixed layout driven by a script read from the input.
 
-/// Alphabet sizes of the three categorical models of [`mixed_layout`].
-pub const MIXED_ALPHABETS: [u32; 3] = [4, 16, 300];
-/// Class counts and strides of the two context channels of [`mixed_layout`].
-pub const MIXED_CTX: [(u8, u8); 2] = [(4, 1), (3, 3)];
+/// Alphabet sizes of the four categorical models of [`mixed_layout`].
+pub const MIXED_ALPHABETS: [u32; 4] = [4, 16, 300, 6];
+/// Class counts and strides of the three context channels of [`mixed_layout`].
+pub const MIXED_CTX: [(u8, u8); 3] = [(4, 1), (3, 3), (3, 3)];
 /// Most operations a script holds.
 pub const MAX_OPS: usize = 32;
 /// Symbol limit of the decoder: far above anything a script can ask for, and
@@ -162,31 +162,52 @@ pub const MAX_OPS: usize = 32;
 pub const MIXED_MAX_SYMBOLS: u64 = 1 << 20;
 
 /// The fixed mixed-stream layout: one external model (alphabet 4), two data
-/// models (16 and 300), two run/value channels and two context channels.
+/// models (16 and 300), a trained model the stream may replace (alphabet 6,
+/// two symbols of probability zero), two run/value channels, two data
+/// context channels and a trained one whose tables the stream may replace.
 pub fn mixed_layout() -> MixedLayout {
     let mut l = MixedLayout::new();
     let ext = CategoricalModel::from_frequencies(&[5, 3, 1, 1]).expect("valid frequencies");
     l.add_external_model(ext);
-    for &k in &MIXED_ALPHABETS[1..] {
+    for &k in &MIXED_ALPHABETS[1..3] {
         l.add_data_model(k).expect("alphabet within limits");
     }
+    let trained = CategoricalModel::from_frequencies(&[9, 0, 4, 2, 0, 1]).expect("valid frequencies");
+    l.add_trained_model(trained);
     l.add_coeff_channel();
     l.add_coeff_channel();
-    for (classes, stride) in MIXED_CTX {
-        l.add_ctx_channel_strided(classes, stride)
+    for (classes, stride) in &MIXED_CTX[..2] {
+        l.add_ctx_channel_strided(*classes, *stride)
             .expect("valid context channel");
     }
+    l.add_trained_ctx_channel(trained_ctx().clone())
+        .expect("valid context channel");
     l
+}
+
+/// Trained tables of the third context channel: from a few fixed blocks.
+fn trained_ctx() -> &'static mocap_entropy::CtxModelSet {
+    static SET: OnceLock<mocap_entropy::CtxModelSet> = OnceLock::new();
+    SET.get_or_init(|| {
+        let (classes, stride) = MIXED_CTX[2];
+        let mut t = mocap_entropy::CtxTrainer::new(classes, stride).expect("valid shape");
+        for n in [6usize, 24, 48] {
+            let values: Vec<i32> = (0..n).map(|i| [0, 0, 1, -1, 0, 3, 0, -7][i % 8]).collect();
+            let cls: Vec<u8> = (0..n).map(|i| ((i / 3) * 3 / n.div_ceil(3)) as u8).collect();
+            t.observe(&values, &cls).expect("valid block");
+        }
+        t.build().expect("trained tables")
+    })
 }
 
 /// One push/pull of a script.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Op {
-    /// A symbol under model `0..3`.
+    /// A symbol under model `0..4`.
     Symbol(u16),
     /// A block of `len` values on run/value channel `0..2`.
     Coeffs(u16, usize),
-    /// A block on context channel `0..2` with these classes.
+    /// A block on context channel `0..3` with these classes.
     Ctx(u16, Vec<u8>),
 }
 
@@ -220,13 +241,15 @@ pub fn parse_script(data: &[u8]) -> (u8, Vec<Op>, &[u8]) {
         rest = tail;
         let sel = a >> 2;
         ops.push(match a % 4 {
-            0 => Op::Symbol(u16::from(sel % 3)),
+            0 => Op::Symbol(u16::from(sel % 4)),
             1 => Op::Coeffs(
                 u16::from(sel & 1),
                 usize::from(*b) * (usize::from(sel >> 1) % 4 + 1),
             ),
             _ => {
-                let ch = usize::from(a % 4 - 2);
+                // Channel 0 or 1 by the op, the trained channel 2 by the
+                // selector's top bit on channel 1.
+                let ch = usize::from(a % 4 - 2) + usize::from(a % 4 == 3 && sel & 0x20 != 0);
                 Op::Ctx(ch as u16, ctx_classes(ch, usize::from(*b), sel))
             }
         });
@@ -291,6 +314,8 @@ pub fn encode_script(ops: &[Op], data: &[u8]) -> Result<(Vec<u8>, Vec<i64>), moc
         match op {
             Op::Symbol(m) => {
                 let k = MIXED_ALPHABETS[usize::from(*m)];
+                // Symbols of probability zero under the trained model too:
+                // the stream then codes with its own table.
                 let s = u32::from(u16::from_le_bytes([next(), next()])) % k;
                 enc.push(ModelId(*m), s)?;
                 pushed.push(i64::from(s));

@@ -34,10 +34,8 @@ pub fn train_stream_models_from(
     clips: &[(&str, &str)],
     db: &Database,
 ) -> Result<StreamModels> {
-    let loaded = load(data, clips)?;
-    let clips = as_training(&loaded);
     let settings = Settings::default().with_intra_period(1);
-    Ok(train_stream_models(&clips, &settings, Some(db))?)
+    models_from(data, clips, |c| train_stream_models(c, &settings, Some(db)))
 }
 
 /// Trains the default payload models of containers from the same clips,
@@ -53,13 +51,19 @@ pub fn train_payload_models_from(
     clips: &[(&str, &str)],
     db: &Database,
 ) -> Result<StreamModels> {
+    models_from(data, clips, |c| {
+        train_payload_models(c, &Settings::default(), Some(db))
+    })
+}
+
+/// Loads CMU clips `(subject, clip)` and trains models from them with `train`.
+fn models_from(
+    data: &Path,
+    clips: &[(&str, &str)],
+    train: impl Fn(&[TrainingClip<'_>]) -> mocap_codec::Result<StreamModels>,
+) -> Result<StreamModels> {
     let loaded = load(data, clips)?;
-    let clips = as_training(&loaded);
-    Ok(train_payload_models(
-        &clips,
-        &Settings::default(),
-        Some(db),
-    )?)
+    Ok(train(&as_training(&loaded))?)
 }
 
 fn load(data: &Path, clips: &[(&str, &str)]) -> Result<Vec<(String, Skeleton, Motion)>> {

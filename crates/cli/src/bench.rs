@@ -76,6 +76,13 @@ struct Lane<'s, 'd> {
     enc_state: usize,
 }
 
+/// Keeps a coding thread's packets in `out` and their timings.
+fn took(out: &mut Vec<Packet>, c: mocap_codec::stream::Coded, pipe: &mut PipeTimes) {
+    pipe.coding.push(c.ready_at - c.queued_at);
+    pipe.taken.push(c.ready_at.elapsed());
+    out.extend(c.packets);
+}
+
 /// A lane's figures.
 struct Tally {
     packets: usize,
@@ -122,9 +129,7 @@ impl<'s, 'd: 's> Lane<'s, 'd> {
         };
         match e.wait_next(left)? {
             Some(c) => {
-                pipe.coding.push(c.ready_at - c.queued_at);
-                pipe.taken.push(c.ready_at.elapsed());
-                self.out.extend(c.packets);
+                took(&mut self.out, c, pipe);
                 Ok(true)
             }
             None => Ok(false),
@@ -135,9 +140,7 @@ impl<'s, 'd: 's> Lane<'s, 'd> {
     fn take(&mut self, pipe: &mut PipeTimes) -> Result<()> {
         if let Enc::Piped(e) = &mut self.enc {
             while let Some(c) = e.try_next()? {
-                pipe.coding.push(c.ready_at - c.queued_at);
-                pipe.taken.push(c.ready_at.elapsed());
-                self.out.extend(c.packets);
+                took(&mut self.out, c, pipe);
             }
         }
         Ok(())

@@ -408,7 +408,7 @@ fn stream_bench_prints_its_figures() {
 
     // Pipelined: the same stream, coded on a thread of its own, in real
     // time (waiting for the packets) and back to back.
-    let direct = ok(&[
+    let base = [
         "stream-bench",
         &clip.0,
         "--asf",
@@ -417,23 +417,10 @@ fn stream_bench_prints_its_figures() {
         "200",
         "--sm",
         "8",
-    ]);
+    ];
+    let direct = ok(&base);
     for extra in [&["--realtime"][..], &[][..]] {
-        let args = [
-            &[
-                "stream-bench",
-                &clip.0,
-                "--asf",
-                &clip.1,
-                "--fps",
-                "200",
-                "--sm",
-                "8",
-            ][..],
-            &["--pipelined", "--streams", "2"][..],
-            extra,
-        ]
-        .concat();
+        let args = [&base[..], &["--pipelined", "--streams", "2"][..], extra].concat();
         let out = ok(&args);
         for want in [
             "calls that closed a period and handed it to the coding thread (10, ",

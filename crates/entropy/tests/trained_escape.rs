@@ -5,8 +5,8 @@
 //! arbitrary bytes never panic.
 
 use mocap_entropy::{
-    CategoricalModel, CtxChannel, CtxModelSet, CtxTrainer, Error, Limits, MixedDecoder,
-    MixedEncoder, MixedLayout, ModelId,
+    CategoricalModel, CtxModelSet, CtxTrainer, Error, Limits, MixedDecoder, MixedEncoder,
+    MixedLayout,
 };
 use proptest::prelude::*;
 
@@ -71,58 +71,25 @@ enum Kind {
     Trained,
 }
 
-fn register<R>(
-    r: &mut R,
-    kind: Kind,
-    m: &CategoricalModel,
-    set: &CtxModelSet,
-    reg: impl Fn(&mut R, Kind, &CategoricalModel, &CtxModelSet) -> (ModelId, CtxChannel),
-) -> (ModelId, CtxChannel) {
-    reg(r, kind, m, set)
-}
-
-fn enc_reg(
-    e: &mut MixedEncoder,
-    kind: Kind,
-    m: &CategoricalModel,
-    set: &CtxModelSet,
-) -> (ModelId, CtxChannel) {
-    match kind {
-        Kind::Data => (
-            e.add_data_model(8).unwrap(),
-            e.add_ctx_channel_strided(4, 3).unwrap(),
-        ),
-        Kind::External => (
-            e.add_external_model(m.clone()),
-            e.add_external_ctx_channel(set.clone()).unwrap(),
-        ),
-        Kind::Trained => (
-            e.add_trained_model(m.clone()),
-            e.add_trained_ctx_channel(set.clone()).unwrap(),
-        ),
-    }
-}
-
-fn layout_reg(
-    l: &mut MixedLayout,
-    kind: Kind,
-    m: &CategoricalModel,
-    set: &CtxModelSet,
-) -> (ModelId, CtxChannel) {
-    match kind {
-        Kind::Data => (
-            l.add_data_model(8).unwrap(),
-            l.add_ctx_channel_strided(4, 3).unwrap(),
-        ),
-        Kind::External => (
-            l.add_external_model(m.clone()),
-            l.add_external_ctx_channel(set.clone()).unwrap(),
-        ),
-        Kind::Trained => (
-            l.add_trained_model(m.clone()),
-            l.add_trained_ctx_channel(set.clone()).unwrap(),
-        ),
-    }
+/// Registers the model and context channel of `kind` with a layout or an
+/// encoder (the same calls on either).
+macro_rules! register {
+    ($r:expr, $kind:expr, $m:expr, $set:expr) => {
+        match $kind {
+            Kind::Data => (
+                $r.add_data_model(8).unwrap(),
+                $r.add_ctx_channel_strided(4, 3).unwrap(),
+            ),
+            Kind::External => (
+                $r.add_external_model($m.clone()),
+                $r.add_external_ctx_channel($set.clone()).unwrap(),
+            ),
+            Kind::Trained => (
+                $r.add_trained_model($m.clone()),
+                $r.add_trained_ctx_channel($set.clone()).unwrap(),
+            ),
+        }
+    };
 }
 
 fn encode(
@@ -133,7 +100,7 @@ fn encode(
     bl: &[Block],
 ) -> Vec<u8> {
     let mut e = MixedEncoder::new();
-    let (id, ch) = register(&mut e, kind, m, set, enc_reg);
+    let (id, ch) = register!(e, kind, m, set);
     for (i, (v, c)) in bl.iter().enumerate() {
         if let Some(&s) = syms.get(i) {
             e.push(id, s).unwrap();
@@ -155,7 +122,7 @@ fn decode(
     bl: &[Block],
 ) -> Result<(Vec<u32>, Vec<Vec<i32>>), Error> {
     let mut l = MixedLayout::new();
-    let (id, ch) = register(&mut l, kind, m, set, layout_reg);
+    let (id, ch) = register!(l, kind, m, set);
     let mut d = MixedDecoder::new(bytes, &l, &Limits::default())?;
     let (mut s_out, mut b_out) = (Vec::new(), Vec::new());
     for (i, (_, c)) in bl.iter().enumerate() {
@@ -268,7 +235,7 @@ proptest! {
         let set = trained(11, LIKE);
         let m = model_of(&symbols(12, 100, 2));
         let mut l = MixedLayout::new();
-        let (id, ch) = layout_reg(&mut l, Kind::Trained, &m, &set);
+        let (id, ch) = register!(l, Kind::Trained, m, set);
         for bytes in [body.clone(), [&[1u8, 2][..], &body].concat()] {
             if let Ok(mut d) = MixedDecoder::new(&bytes, &l, &Limits::default()) {
                 for _ in 0..8 {
