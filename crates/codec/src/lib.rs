@@ -10,8 +10,10 @@
 //! the residual is coded with a CDF 9/7 lifting wavelet whose quantizer is
 //! searched so the *decoded* segment meets the threshold ([`residual`]);
 //! everything goes into one ANS stream ([`entropy`]) inside a versioned,
-//! CRC-checked container. Root translation follows the same wavelet path with
-//! a bound in centimetres.
+//! CRC-checked container, coded with entropy tables trained offline where
+//! they serve the clip and with its own where they do not
+//! ([`Settings::trained_tables`]). Root translation follows the same wavelet
+//! path with a bound in centimetres.
 //!
 //! For live capture, [`stream`] codes the same way period by period: frames
 //! go in one at a time and leave in self-contained, CRC-checked packets at
