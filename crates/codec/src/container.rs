@@ -63,7 +63,7 @@ pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
 pub const BUILTIN_PAYLOAD_MODELS: u64 = 0xe17f_7a90_296e_028e;
 
 /// Trained models a container's payload is coded with (tables the payload
-/// may replace by its own; see [`crate::core::symbols::register_trained`]).
+/// may replace by its own; see [`Settings::trained_tables`](crate::Settings::trained_tables)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PayloadModels {
     /// Fingerprint of the models ([`crate::stream::StreamModels::fingerprint`]).
