@@ -302,7 +302,9 @@ pub fn default_payload_models() -> Result<&'static StreamModels> {
 }
 
 /// The payload models with fingerprint `fingerprint` this build knows, if
-/// any: today only the default ones.
+/// any: today only the default ones. Models replaced by retraining must stay
+/// here (as [`legacy_stream_models`] keeps earlier stream models), or the
+/// containers coded with them no longer decode.
 pub fn payload_models(fingerprint: u64) -> Option<&'static StreamModels> {
     default_payload_models()
         .ok()
