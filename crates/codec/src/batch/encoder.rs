@@ -15,7 +15,7 @@ use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
 use crate::core::report::{JointReport, WorstErrors};
-use crate::core::symbols::{register, register_trained};
+use crate::core::symbols::{register, register_container};
 use crate::core::tally::Tally;
 use crate::error::Result;
 use crate::settings::{Segmentation, Settings};
@@ -102,7 +102,7 @@ impl<'a> Encoder<'a> {
         info.check()?;
         let tracks = Tracks::from_motion(skel, motion)?;
         let db = if st.use_database { self.db } else { None };
-        let header = encoder_header(st, skel, db, &info, tracks.frames);
+        let mut header = encoder_header(st, skel, db, &info, tracks.frames);
         let clip = ClipParams::new(&header, skel, db)?;
         let mut enc = MixedEncoder::new();
         let symbols = register(&mut enc, st.segments.s_m, db, &clip.db_map, clip.smoothing)?;
@@ -145,7 +145,6 @@ impl<'a> Encoder<'a> {
         for (r, b) in reports.iter_mut().zip(&est) {
             r.estimated_bits = *b;
         }
-        let mut header = header;
         if let Some(rec) = rec {
             let classes = crate::stream::models::joint_classes(skel, &header.groups);
             for (j, (events, class)) in logs.iter().zip(&classes).enumerate() {
@@ -157,22 +156,18 @@ impl<'a> Encoder<'a> {
             // The symbols do not depend on the models (the encoder's choices
             // use a model-free cost), so the same ones are coded with the
             // trained payload models too, and the smallest payload kept.
-            let models = crate::stream::models::default_payload_models()?;
-            let classes = crate::stream::models::joint_classes(skel, &header.groups);
-            let zero_crossing =
-                (clip.segmentation == Segmentation::ZeroCrossing).then_some(st.segments.s_m);
+            let fingerprint = crate::stream::models::default_payload_models()?.fingerprint();
             for pooled in [false, true] {
+                // Registered as the decoder will, from the header naming them.
+                let candidate = container::Header {
+                    payload_models: Some(container::PayloadModels {
+                        fingerprint,
+                        pooled,
+                    }),
+                    ..header.clone()
+                };
                 let mut enc = MixedEncoder::new();
-                let to = register_trained(
-                    &mut enc,
-                    models,
-                    zero_crossing,
-                    db,
-                    &clip.db_map,
-                    &classes,
-                    pooled,
-                    clip.smoothing,
-                )?;
+                let to = register_container(&mut enc, &candidate, skel, db, &clip.db_map)?;
                 let mut alt = Sink::new(enc);
                 for (j, events) in logs.iter().enumerate() {
                     alt.replay_into(j, events, &symbols, &to)?;
@@ -180,10 +175,7 @@ impl<'a> Encoder<'a> {
                 let other = alt.enc.finish()?;
                 if other.len() < payload.len() {
                     payload = other;
-                    header.payload_models = Some(container::PayloadModels {
-                        fingerprint: models.fingerprint(),
-                        pooled,
-                    });
+                    header = candidate;
                 }
             }
         }

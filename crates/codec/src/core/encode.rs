@@ -75,33 +75,12 @@ impl Sink {
 
     /// Codes logged symbols as if they were pushed now, for joint `joint`.
     pub(crate) fn replay(&mut self, joint: usize, events: &[Event]) -> Result<()> {
-        self.replay_mapped(joint, events, None)
-    }
-
-    /// Codes logged symbols as [`replay`](Self::replay) does, with model
-    /// `map.0.0` and channel `map.1.0` replaced by `map.0.1` and `map.1.1`.
-    pub(crate) fn replay_mapped(
-        &mut self,
-        joint: usize,
-        events: &[Event],
-        map: Option<((ModelId, ModelId), (CtxChannel, CtxChannel))>,
-    ) -> Result<()> {
         self.joint = joint;
         for e in events {
             match e {
-                Event::Symbol(kind, model, symbol) => {
-                    let m = match map {
-                        Some(((from, to), _)) if *model == from => to,
-                        _ => *model,
-                    };
-                    self.push(*kind, m, *symbol)?
-                }
+                Event::Symbol(kind, model, symbol) => self.push(*kind, *model, *symbol)?,
                 Event::Coeffs(kind, ch, values, classes) => {
-                    let c = match map {
-                        Some((_, (from, to))) if *ch == from => to,
-                        _ => *ch,
-                    };
-                    self.coeffs(*kind, c, values, classes)?
+                    self.coeffs(*kind, *ch, values, classes)?
                 }
             }
         }

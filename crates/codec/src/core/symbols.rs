@@ -211,7 +211,7 @@ pub fn register_static<R: Registry>(
 /// (zero-crossing segmentation) keep a data model; the filter flag's model
 /// is registered where `smoothing`, as in [`register`].
 #[allow(clippy::too_many_arguments)]
-pub fn register_trained<R: Registry>(
+fn register_trained<R: Registry>(
     r: &mut R,
     models: &crate::stream::StreamModels,
     zero_crossing: Option<usize>,
@@ -226,54 +226,36 @@ pub fn register_trained<R: Registry>(
         Some(s_m) => Some(r.data(s_m as u32 + 1)?),
         None => None,
     };
-    // Per class, its model id where some joint has the class.
-    let mut mode_ids = vec![None; models.mode.len()];
-    let mut rot_ids = vec![None; models.rot.len()];
-    let (pooled_mode, pooled_rot) = match (pooled, &models.mode_pooled, &models.rot_pooled) {
-        (true, Some(m), Some(c)) => (Some(m), Some(c)),
-        (true, ..) => return Err(missing()),
-        _ => (None, None),
+    // Per class, its id where some joint has the class (none when pooled).
+    let mode_ids = if pooled {
+        Vec::new()
+    } else {
+        per_class(classes.iter().map(|c| c.mode), &models.mode, |m| {
+            Ok(r.trained(m.clone()))
+        })?
     };
-    let mode = match pooled_mode {
-        Some(m) => r.trained(m.clone()),
-        None => {
-            for c in classes {
-                if let (Some(slot @ None), Some(m)) =
-                    (mode_ids.get_mut(c.mode), models.mode.get(c.mode))
-                {
-                    *slot = Some(r.trained(m.clone()));
-                }
-            }
-            mode_ids.iter().flatten().next().copied().map_or_else(
-                || {
-                    models
-                        .mode
-                        .first()
-                        .map(|m| r.trained(m.clone()))
-                        .ok_or_else(missing)
-                },
-                Ok,
-            )?
-        }
+    let mode = match (pooled, &models.mode_pooled, first(&mode_ids)) {
+        (true, Some(m), _) => r.trained(m.clone()),
+        (false, _, Some(id)) => id,
+        // A skeleton without joints codes no mode: any model will do.
+        (false, _, None) => r.trained(models.mode.first().ok_or_else(missing)?.clone()),
+        (true, None, _) => return Err(missing()),
     };
     let step = r.trained(models.step.clone());
     let tmode = r.trained(models.tmode.clone());
     let tstep = r.trained(models.tstep.clone());
-    let rot = match pooled_rot {
-        Some(m) => r.trained_ctx(m.clone())?,
-        None => {
-            for c in classes {
-                if let (Some(slot @ None), Some(m)) =
-                    (rot_ids.get_mut(c.rot), models.rot.get(c.rot))
-                {
-                    *slot = Some(r.trained_ctx(m.clone())?);
-                }
-            }
-            match rot_ids.iter().flatten().next().copied() {
-                Some(ch) => ch,
-                None => r.trained_ctx(models.rot.first().ok_or_else(missing)?.clone())?,
-            }
-        }
+    let rot_ids = if pooled {
+        Vec::new()
+    } else {
+        per_class(classes.iter().map(|c| c.rot), &models.rot, |m| {
+            r.trained_ctx(m.clone())
+        })?
+    };
+    let rot = match (pooled, &models.rot_pooled, first(&rot_ids)) {
+        (true, Some(m), _) => r.trained_ctx(m.clone())?,
+        (false, _, Some(ch)) => ch,
+        (false, _, None) => r.trained_ctx(models.rot.first().ok_or_else(missing)?.clone())?,
+        (true, None, _) => return Err(missing()),
     };
     let trans = r.trained_ctx(models.trans.clone())?;
     let mut s = finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)?;
@@ -291,6 +273,27 @@ pub fn register_trained<R: Registry>(
         s.filter = Some(r.external(CategoricalModel::from_frequencies(&FILTER_FREQUENCIES)?));
     }
     Ok(s)
+}
+
+/// Registers `models[k]` with `add` once for every class `k` of `used`, in
+/// order of first use; the ids by class (`None`: a class no joint has).
+fn per_class<M, T: Copy>(
+    used: impl Iterator<Item = usize>,
+    models: &[M],
+    mut add: impl FnMut(&M) -> Result<T>,
+) -> Result<Vec<Option<T>>> {
+    let mut ids = vec![None; models.len()];
+    for k in used {
+        if let (Some(slot @ None), Some(m)) = (ids.get_mut(k), models.get(k)) {
+            *slot = Some(add(m)?);
+        }
+    }
+    Ok(ids)
+}
+
+/// The first registered id of `ids`.
+fn first<T: Copy>(ids: &[Option<T>]) -> Option<T> {
+    ids.iter().flatten().next().copied()
 }
 
 /// Registers what a container with header `h` codes its payload with: its

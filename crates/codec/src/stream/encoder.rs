@@ -548,9 +548,7 @@ impl<'d> StreamEncoder<'d> {
                 let mut alt = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
                 alt.push(SymbolKind::Mode, *flag, 1)?;
                 for &(j, e) in &events {
-                    let mode = (self.symbols.mode_of(j), p.mode_of(j));
-                    let rot = (self.symbols.rot_of(j), p.rot_of(j));
-                    alt.replay_mapped(j, e, Some((mode, rot)))?;
+                    alt.replay_into(j, e, &self.symbols, p)?;
                 }
                 let mut other = Vec::new();
                 alt.enc.finish_bare_unsized_into(&mut other)?;

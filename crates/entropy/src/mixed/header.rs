@@ -275,53 +275,74 @@ pub(super) fn write_trained_ctx_tables(
         header.put(0, 1);
         return Ok(None);
     }
-    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
     let (t_sig, t_gt, t_mag, t_sign) = trained.parts();
-    // (own candidate, trained model, trained cost) per table in header order.
-    let mut tables: Vec<(Candidate, Option<CodingModel>, Option<u128>)> = Vec::new();
-    let mut add = |own: Candidate, t: Option<&CodingModel>, c: &[u64]| {
-        let cost = match t {
+    let choice = |own: Candidate, t: Option<&CodingModel>, c: &[u64]| Choice {
+        trained_cost: match t {
             Some(m) => data_cost(c, m.probs()),
             None => c.iter().all(|&x| x == 0).then_some(0),
-        };
-        tables.push((own, t.cloned(), cost));
+        },
+        trained: t.cloned(),
+        own,
     };
-    for (group, contexts, models) in [
-        (&counts.sig, sig_contexts, t_sig),
-        (&counts.gt, GT_FLAGS * MAG_CONTEXTS, t_gt),
-    ] {
-        for c in 0..contexts {
-            let table = group.get(2 * c..2 * c + 2).unwrap_or(&[]);
-            let own = binary_candidate(table)?;
-            add(own, models.get(c).and_then(Option::as_ref), table);
-        }
-    }
-    add(table_candidate(&counts.mag)?, t_mag, &counts.mag);
-    for c in 0..SIGN_CONTEXTS {
-        let table = counts.sign.get(2 * c..2 * c + 2).unwrap_or(&[]);
-        let own = binary_candidate(table)?;
-        add(own, t_sign.get(c).and_then(Option::as_ref), table);
-    }
-    let own_wins = |(own, _, t): &(Candidate, Option<CodingModel>, Option<u128>)| {
-        t.map_or(true, |t| own.cost < t)
+    let binary = |group: &[u64], models: &[Option<CodingModel>], contexts: usize| {
+        (0..contexts)
+            .map(|c| {
+                let table = group.get(2 * c..2 * c + 2).unwrap_or(&[]);
+                let t = models.get(c).and_then(Option::as_ref);
+                Ok(choice(binary_candidate(table)?, t, table))
+            })
+            .collect::<Result<Vec<_>>>()
     };
-    if !tables.iter().any(own_wins) {
+    // Header order: significance, greater-than, magnitude, sign.
+    let groups = [
+        binary(
+            &counts.sig,
+            t_sig,
+            usize::from(spec.classes) * SIG_PER_CLASS,
+        )?,
+        binary(&counts.gt, t_gt, GT_FLAGS * MAG_CONTEXTS)?,
+        vec![choice(table_candidate(&counts.mag)?, t_mag, &counts.mag)],
+        binary(&counts.sign, t_sign, SIGN_CONTEXTS)?,
+    ];
+    if !groups.iter().flatten().any(Choice::own_wins) {
         header.put(0, 1);
         return Ok(None);
     }
     header.put(1, 1);
-    let mut chosen = Vec::with_capacity(tables.len());
-    for t in tables {
-        if own_wins(&t) {
-            header.put(1, 1);
-            header.append(t.0.fields);
-            chosen.push(t.0.model);
-        } else {
-            header.put(0, 1);
-            chosen.push(t.1);
-        }
+    let [sig, gt, mag, sign] = groups.map(|g| {
+        g.into_iter()
+            .map(|t| {
+                let own = t.own_wins();
+                header.put(u64::from(own), 1);
+                if own {
+                    header.append(t.own.fields);
+                    t.own.model
+                } else {
+                    t.trained
+                }
+            })
+            .collect::<Vec<_>>()
+    });
+    Ok(Some(CtxModels::new(
+        sig,
+        gt,
+        mag.into_iter().flatten().next(),
+        sign,
+    )))
+}
+
+/// A table of a trained context channel as the encoder weighs it: the stream's own, and
+/// the trained one with the estimated cost of the symbols under it (`None`: impossible).
+struct Choice {
+    own: Candidate,
+    trained: Option<CodingModel>,
+    trained_cost: Option<u128>,
+}
+
+impl Choice {
+    fn own_wins(&self) -> bool {
+        self.trained_cost.map_or(true, |t| self.own.cost < t)
     }
-    Ok(Some(split_models(chosen, sig_contexts)))
 }
 
 /// Reads what [`write_trained_ctx_tables`] wrote (`None`: every table the trained one).
@@ -333,49 +354,23 @@ pub(super) fn read_trained_ctx_tables(
     if r.get(1)? == 0 {
         return Ok(None);
     }
-    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
     let (t_sig, t_gt, t_mag, t_sign) = trained.parts();
-    let mut chosen = Vec::with_capacity(sig_contexts + GT_FLAGS * MAG_CONTEXTS + 1 + SIGN_CONTEXTS);
-    let mut binary = |r: &mut FieldReader<'_>, t: Option<&CodingModel>| -> Result<()> {
-        chosen.push(if r.get(1)? == 0 {
-            t.cloned()
-        } else {
-            read_binary_table(r)?
-        });
-        Ok(())
+    let binary = |r: &mut FieldReader<'_>, models: &[Option<CodingModel>], contexts: usize| {
+        (0..contexts)
+            .map(|c| match r.get(1)? {
+                0 => Ok(models.get(c).cloned().flatten()),
+                _ => read_binary_table(r),
+            })
+            .collect::<Result<Vec<_>>>()
     };
-    for c in 0..sig_contexts {
-        binary(r, t_sig.get(c).and_then(Option::as_ref))?;
-    }
-    for c in 0..GT_FLAGS * MAG_CONTEXTS {
-        binary(r, t_gt.get(c).and_then(Option::as_ref))?;
-    }
-    let mag = if r.get(1)? == 0 {
-        t_mag.cloned()
-    } else {
-        read_table(r, MAG_TOKENS as usize)?
+    let sig = binary(r, t_sig, usize::from(spec.classes) * SIG_PER_CLASS)?;
+    let gt = binary(r, t_gt, GT_FLAGS * MAG_CONTEXTS)?;
+    let mag = match r.get(1)? {
+        0 => t_mag.cloned(),
+        _ => read_table(r, MAG_TOKENS as usize)?,
     };
-    for c in 0..SIGN_CONTEXTS {
-        binary(r, t_sign.get(c).and_then(Option::as_ref))?;
-    }
-    let split = sig_contexts + GT_FLAGS * MAG_CONTEXTS;
-    chosen.insert(split, mag);
-    Ok(Some(split_models(chosen, sig_contexts)))
-}
-
-/// The models of a context channel from one list in header order (significance, then
-/// greater-than, magnitude, sign).
-fn split_models(mut all: Vec<Option<CodingModel>>, sig_contexts: usize) -> CtxModels {
-    let mut rest = all.split_off(sig_contexts.min(all.len()));
-    let sig = all;
-    let mut tail = rest.split_off((GT_FLAGS * MAG_CONTEXTS).min(rest.len()));
-    let gt = rest;
-    let mag = if tail.is_empty() {
-        None
-    } else {
-        tail.remove(0)
-    };
-    CtxModels::new(sig, gt, mag, tail)
+    let sign = binary(r, t_sign, SIGN_CONTEXTS)?;
+    Ok(Some(CtxModels::new(sig, gt, mag, sign)))
 }
 
 /// The cheapest way [`write_table`] has of storing `counts`.
