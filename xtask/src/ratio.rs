@@ -125,6 +125,9 @@ pub struct ClipResults {
     pub unfiltered: Row,
     /// With the container's own tables only, at Table 1's `t_L`.
     pub own_tables: Row,
+    /// With the refinement trying the smallest coefficients first, at
+    /// Table 1's `t_L`.
+    pub smallest_first: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -361,6 +364,12 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
             ..base
         })?
         .0;
+    let smallest_first = memo
+        .get(Setup {
+            variant: Variant::SmallestFirst,
+            ..base
+        })?
+        .0;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;
@@ -427,6 +436,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         zero_crossing,
         unfiltered,
         own_tables,
+        smallest_first,
         primitives_only,
         baselines,
         peers,

@@ -15,8 +15,9 @@
 //! database u8: 0 none, 1 fingerprint u64 follows, 2 the built-in database of
 //!   format 2 (fingerprint e5c2065272888ae5)
 //! [payload models u8, only with flag bit7: bit0 pooled (else per joint class);
-//!   bits 1-7: 0 fingerprint u64 follows, 1 the built-in payload models
-//!   (fingerprint `BUILTIN_PAYLOAD_MODELS`)]
+//!   bits 1-7: 0 fingerprint u64 follows, 1 the first built-in payload models
+//!   (fingerprint `BUILTIN_PAYLOAD_MODELS_V1`, e17f7a90296e028e), 2 today's
+//!   (`BUILTIN_PAYLOAD_MODELS`, beec63f28ffb988e)]
 //! fps num | frame_time: tag 24 = exactly 1 / fps, else a num | frames varint
 //!   | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
@@ -58,9 +59,12 @@ pub const VERSION: u8 = 2;
 const VERSION_1: u8 = 1;
 /// Database fingerprint a version-2 container names by tag 2 alone.
 pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
-/// Payload models a container names by tag 1 alone: the built-in ones
+/// Payload models a container names by tag 2 alone: the built-in ones
 /// ([`crate::stream::models::default_payload_models`]).
-pub const BUILTIN_PAYLOAD_MODELS: u64 = 0xe17f_7a90_296e_028e;
+pub const BUILTIN_PAYLOAD_MODELS: u64 = 0xbeec_63f2_8ffb_988e;
+/// Payload models a container names by tag 1 alone: the built-in ones of the
+/// first release with payload models (still read).
+pub const BUILTIN_PAYLOAD_MODELS_V1: u64 = 0xe17f_7a90_296e_028e;
 
 /// Trained models a container's payload is coded with (tables the payload
 /// may replace by its own; see [`Settings::trained_tables`](crate::Settings::trained_tables)).
@@ -285,6 +289,8 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if let Some(m) = h.payload_models {
         let pooled = u8::from(m.pooled);
         if m.fingerprint == BUILTIN_PAYLOAD_MODELS {
+            w.u8(4 | pooled);
+        } else if m.fingerprint == BUILTIN_PAYLOAD_MODELS_V1 {
             w.u8(2 | pooled);
         } else {
             w.u8(pooled);
@@ -482,7 +488,8 @@ pub fn read<'a>(
         let pooled = tag & 1 == 1;
         let fingerprint = match tag >> 1 {
             0 => r.u64("payload models fingerprint")?,
-            1 => BUILTIN_PAYLOAD_MODELS,
+            1 => BUILTIN_PAYLOAD_MODELS_V1,
+            2 => BUILTIN_PAYLOAD_MODELS,
             t => {
                 return Err(Error::malformed_at(
                     "unknown payload models tag",

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use crate::error::{Error, Result};
+pub use mocap_residual::RefineOrder;
 
 /// Which perceptual threshold a joint gets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -291,6 +292,11 @@ pub struct Settings {
     /// table is the container's own, as before the trained models existed.
     /// Streams always use their stream models.
     pub trained_tables: bool,
+    /// The order in which the encoder's refinement tries coefficients
+    /// after the step search (the encoder's choice alone: any order decodes
+    /// the same way). [`RefineOrder::SmallestFirst`] writes what earlier
+    /// releases wrote.
+    pub refine_order: RefineOrder,
 }
 
 impl Default for Settings {
@@ -309,6 +315,7 @@ impl Default for Settings {
             smoothing: true,
             intra_blend: true,
             trained_tables: true,
+            refine_order: RefineOrder::FinestFirst,
         }
     }
 }
@@ -319,6 +326,13 @@ impl Settings {
     #[must_use]
     pub fn with_trained_tables(mut self, on: bool) -> Self {
         self.trained_tables = on;
+        self
+    }
+
+    /// These settings with the refinement order `order` (see
+    /// [`Settings::refine_order`]).
+    pub fn with_refine_order(mut self, order: RefineOrder) -> Self {
+        self.refine_order = order;
         self
     }
 

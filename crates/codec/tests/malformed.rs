@@ -184,7 +184,8 @@ fn seam_blend_in_the_header() {
 #[test]
 fn payload_models_in_the_header() {
     // Flag bit 7, then a tag byte after the database's: bit 0 pooled, the
-    // rest 0 (fingerprint follows) or 1 (the built-in models).
+    // rest 0 (fingerprint follows), 1 (the first built-in models) or 2
+    // (today's).
     let a = common::tiny_amc();
     let dec = Decoder::new(None);
     let mut seen = Vec::new();
@@ -212,7 +213,7 @@ fn payload_models_in_the_header() {
     let at = (6..bytes.len())
         .find(|&i| bytes[i] != own[i])
         .expect("the containers differ");
-    assert_eq!(bytes[at] >> 1, 1, "the built-in models' tag");
+    assert_eq!(bytes[at] >> 1, 2, "the built-in models' tag");
     for (tag, want_unsupported) in [(0xfeu8, false), (0u8, true)] {
         let mut b = bytes.clone();
         b[at] = tag;

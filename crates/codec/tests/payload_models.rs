@@ -5,7 +5,7 @@
 mod common;
 
 use common::{all_shared_amc, all_shared_bvh, data, db, load_amc_file, shared_bvh, Loaded};
-use mocap_codec::{container, Decoder, Encoder, Settings};
+use mocap_codec::{container, Decoder, Encoder, RefineOrder, Settings};
 
 fn encode(c: &Loaded, s: Settings) -> mocap_codec::Encoded {
     Encoder::new(Some(db()), s)
@@ -88,14 +88,55 @@ fn containers_of_own_tables_decode_and_are_still_written() {
         &root.join("fixtures/cmu/02_02.amc"),
         &root.join("fixtures/cmu/02.asf"),
     );
-    let own = encode(&c, Settings::default().with_trained_tables(false));
+    // The refinement order of then, too.
+    let then = Settings::default().with_refine_order(RefineOrder::SmallestFirst);
+    let own = encode(&c, then.clone().with_trained_tables(false));
     assert!(
         own.bytes == old,
         "the setting off writes what the codec wrote"
     );
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert_eq!(d.tracks, own.decoded);
-    let now = encode(&c, Settings::default());
+    let now = encode(&c, then);
     assert!(now.bytes.len() < old.len());
     assert_eq!(now.decoded, own.decoded);
+    assert!(encode(&c, Settings::default()).bytes.len() < now.bytes.len());
+}
+
+#[test]
+fn containers_of_the_first_payload_models_decode() {
+    // Written by the codec before its refinement tried the finest band
+    // first, with the payload models trained on that encoder (tag 1;
+    // fixtures/compat).
+    let root = common::workspace();
+    let old =
+        std::fs::read(root.join("fixtures/compat/02_02-v2-payload-models-e17f.mcz")).expect("read");
+    let h = container::read(&old, None, &mocap_codec::Limits::default())
+        .expect("read")
+        .header;
+    assert_eq!(
+        h.payload_models.map(|m| m.fingerprint),
+        Some(container::BUILTIN_PAYLOAD_MODELS_V1)
+    );
+    assert_ne!(
+        container::BUILTIN_PAYLOAD_MODELS,
+        container::BUILTIN_PAYLOAD_MODELS_V1
+    );
+    let c = load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let then = encode(
+        &c,
+        Settings::default().with_refine_order(RefineOrder::SmallestFirst),
+    );
+    let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
+    assert_eq!(d.tracks, then.decoded, "the same motion as then");
+    let h = container::read(&then.bytes, None, &mocap_codec::Limits::default())
+        .unwrap()
+        .header;
+    assert_eq!(
+        h.payload_models.map(|m| m.fingerprint),
+        Some(container::BUILTIN_PAYLOAD_MODELS)
+    );
 }

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{check_guarantee, cm_per_unit, data, db, Loaded};
-use mocap_codec::{Decoder, Encoder, Settings};
+use mocap_codec::{Decoder, Encoder, RefineOrder, Settings};
 use mocap_io::smoothness::{measure, points_of_tracks, Smoothness};
 use mocap_io::tracks::Tracks;
 
@@ -62,7 +62,8 @@ fn containers_without_the_flag_decode_as_before() {
         &c,
         &Settings::default()
             .with_smoothing(false)
-            .with_trained_tables(false),
+            .with_trained_tables(false)
+            .with_refine_order(RefineOrder::SmallestFirst),
     );
     assert_same_content(&now.bytes, &old, "the unfiltered coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
@@ -86,7 +87,10 @@ fn containers_without_blended_intra_seams_decode_as_before() {
     let s = Settings::default().with_intra_period(1);
     let now = encode(
         &c,
-        &s.clone().with_intra_blend(false).with_trained_tables(false),
+        &s.clone()
+            .with_intra_blend(false)
+            .with_trained_tables(false)
+            .with_refine_order(RefineOrder::SmallestFirst),
     );
     assert_same_content(&now.bytes, &old, "the unblended intra coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");

@@ -10,7 +10,7 @@ use mocap_codec::stream::{
     Event, JointStatus, Packet, PacketKind, StreamConfig, StreamDecoded, StreamDecoder,
     StreamEncoder, StreamInfo,
 };
-use mocap_codec::{Encoder, Settings};
+use mocap_codec::{Encoder, RefineOrder, Settings};
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 
@@ -691,7 +691,10 @@ fn streams_of_the_ranges_form_still_decode() {
         .unwrap()
         .decode_all(&old)
         .expect("the earlier stream decodes");
-    let s = Settings::default().with_intra_period(1);
+    // The refinement order of the encoder that wrote it.
+    let s = Settings::default()
+        .with_intra_period(1)
+        .with_refine_order(RefineOrder::SmallestFirst);
     let new = stream_packets(&c, &s, StreamConfig::default());
     let d_new = stream_decode(&new.iter().collect::<Vec<_>>());
     assert_eq!(d_old.tracks, d_new.tracks);
@@ -721,7 +724,9 @@ fn copies_of_the_ranges_form_still_recover() {
     );
     let old =
         std::fs::read(root.join("fixtures/compat/02_02-stream-copies-ranges.mcs")).expect("read");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::default()
+        .with_intra_period(1)
+        .with_refine_order(RefineOrder::SmallestFirst);
     let config = StreamConfig {
         redundancy: 5,
         ..StreamConfig::default()
@@ -782,4 +787,53 @@ fn copies_of_the_ranges_form_still_recover() {
         new.iter().map(Vec::len).sum(),
     );
     assert!(sn < so, "{sn} B now, {so} B before");
+}
+
+/// A stream of the period form coded with the stream models before their
+/// retraining for the finest-first refinement (fingerprint
+/// `fa1722eff771f6a4`; fixtures/compat) decodes to the frames today's
+/// stream of the clip decodes to with the refinement order of then, and
+/// today's default stream is smaller.
+#[test]
+fn streams_of_the_earlier_stream_models_still_decode() {
+    let root = common::workspace();
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let old = std::fs::read(root.join("fixtures/compat/02_02-stream-period.mcs")).expect("read");
+    let header = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
+        .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
+        .find(|p| p.kind == PacketKind::Header)
+        .expect("a header");
+    let fp = 0xfa17_22ef_f771_f6a4u64;
+    assert!(
+        header.body.windows(8).any(|w| w == fp.to_le_bytes()),
+        "the header names the earlier models"
+    );
+    assert_ne!(
+        mocap_codec::stream::models::default_stream_models()
+            .unwrap()
+            .fingerprint(),
+        fp
+    );
+    let d_old = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&old)
+        .expect("the earlier stream decodes");
+    let s = Settings::default().with_intra_period(1);
+    let then = stream_packets(
+        &c,
+        &s.clone().with_refine_order(RefineOrder::SmallestFirst),
+        StreamConfig::default(),
+    );
+    assert_eq!(
+        d_old.tracks,
+        stream_decode(&then.iter().collect::<Vec<_>>()).tracks
+    );
+    let now: usize = stream_packets(&c, &s, StreamConfig::default())
+        .iter()
+        .map(|p| p.bytes.len())
+        .sum();
+    assert!(now < old.len(), "{now} B now, {} B before", old.len());
 }

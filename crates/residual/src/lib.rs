@@ -76,7 +76,7 @@ pub mod quant;
 pub mod search;
 pub mod wavelet;
 
-pub use coder::{RefineScratch, ResidualCoder, BAND_WEIGHTS, MAX_CODER_LEVELS};
+pub use coder::{RefineOrder, RefineScratch, ResidualCoder, BAND_WEIGHTS, MAX_CODER_LEVELS};
 pub use error::{Error, Result};
 pub use grid::{StepGrid, MAX_GRID_STEPS};
 pub use multichannel::{

@@ -269,6 +269,13 @@ impl<'d> ClipParams<'d> {
         })
     }
 
+    /// These constants with the encoder's refinement order (an encoder
+    /// choice the header does not carry).
+    pub(crate) fn refining(mut self, order: mocap_residual::RefineOrder) -> Self {
+        self.coder = self.coder.with_refine_order(order);
+        self
+    }
+
     /// Whether segment `index` of a track is predicted without reference to
     /// earlier segments.
     pub(crate) fn is_intra(&self, index: usize) -> bool {

@@ -165,7 +165,7 @@ impl<'d> StreamEncoder<'d> {
         // A filtered frame waits for the next segment's first one, which a
         // packet does not have: streams are not filtered.
         header.smoothing = false;
-        let clip = ClipParams::new(&header, skeleton, db)?;
+        let clip = ClipParams::new(&header, skeleton, db)?.refining(settings.refine_order);
         let conv = FrameConverter::new(skeleton, info.angle);
         let joints = clip
             .joints
@@ -208,11 +208,10 @@ impl<'d> StreamEncoder<'d> {
         }
         let coarse = match config.redundancy {
             0 => None,
-            k => Some(ClipParams::new(
-                &super::redundant_header(&header, k),
-                skeleton,
-                db,
-            )?),
+            k => Some(
+                ClipParams::new(&super::redundant_header(&header, k), skeleton, db)?
+                    .refining(settings.refine_order),
+            ),
         };
         Ok(StreamEncoder {
             db,

@@ -259,7 +259,8 @@ pub fn default_stream_models() -> Result<StreamModels> {
 
 /// Earlier default stream models, by fingerprint, so streams written with
 /// them still decode: those of the codec before intra seams were blended,
-/// and those before joint classes.
+/// those before joint classes, and those trained on the encoder before its
+/// refinement tried the finest band first.
 const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[
     (
         0x31ba_5f8e_79dd_208b,
@@ -268,6 +269,10 @@ const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[
     (
         0x1218_eb8d_eafe_88d5,
         include_bytes!("../../assets/stream-models-1218eb8deafe88d5.mcsm"),
+    ),
+    (
+        0xfa17_22ef_f771_f6a4,
+        include_bytes!("../../assets/stream-models-fa1722eff771f6a4.mcsm"),
     ),
 ];
 
@@ -301,14 +306,41 @@ pub fn default_payload_models() -> Result<&'static StreamModels> {
         .map_err(|_| Error::Internal("the built-in payload models do not parse"))
 }
 
+/// Earlier default payload models, by fingerprint: those trained on the
+/// encoder before its refinement tried the finest band first.
+const LEGACY_PAYLOAD_MODELS: &[(u64, &[u8])] = &[(
+    crate::container::BUILTIN_PAYLOAD_MODELS_V1,
+    include_bytes!("../../assets/payload-models-e17f7a90296e028e.mcpm"),
+)];
+
 /// The payload models with fingerprint `fingerprint` this build knows, if
-/// any: today only the default ones. Models replaced by retraining must stay
-/// here (as [`legacy_stream_models`] keeps earlier stream models), or the
-/// containers coded with them no longer decode.
+/// any: the default ones and the earlier defaults. Models replaced by
+/// retraining must stay here (as [`legacy_stream_models`] keeps earlier
+/// stream models), or the containers coded with them no longer decode.
 pub fn payload_models(fingerprint: u64) -> Option<&'static StreamModels> {
-    default_payload_models()
+    if let Some(m) = default_payload_models()
         .ok()
         .filter(|m| m.fingerprint() == fingerprint)
+    {
+        return Some(m);
+    }
+    // Parsed once each, on first use (old containers are rare).
+    static LEGACY: std::sync::OnceLock<Vec<Option<StreamModels>>> = std::sync::OnceLock::new();
+    let parsed = LEGACY.get_or_init(|| {
+        LEGACY_PAYLOAD_MODELS
+            .iter()
+            .map(|(fp, bytes)| {
+                StreamModels::from_bytes(bytes)
+                    .ok()
+                    .filter(|m| m.fingerprint() == *fp)
+            })
+            .collect()
+    });
+    LEGACY_PAYLOAD_MODELS
+        .iter()
+        .zip(parsed)
+        .find(|((fp, _), _)| *fp == fingerprint)
+        .and_then(|(_, m)| m.as_ref())
 }
 
 /// Symbol statistics gathered while encoding, to train [`StreamModels`].
