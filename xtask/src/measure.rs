@@ -8,8 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, ensure, Context, Result};
 use glam::DVec3;
 use mocap_codec::{
-    BodyGroup, BodyMap, Decoder, Encoded, Encoder, RefineOrder, ResidualMode, Segmentation,
-    Settings,
+    BodyGroup, BodyMap, Decoder, Encoded, Encoder, ResidualMode, Search, Segmentation, Settings,
 };
 use mocap_io::smoothness::{self, Smoothness};
 use mocap_io::tracks::Tracks;
@@ -119,9 +118,9 @@ pub enum Variant {
     /// The container's own entropy tables only, no trained payload models
     /// (`trained_tables` off: the codec before them).
     OwnTables,
-    /// The refinement trying the smallest coefficients first
-    /// (`RefineOrder::SmallestFirst`: the encoder before finest-first).
-    SmallestFirst,
+    /// The search of earlier releases (`Search::EARLIER`: refinement
+    /// smallest first, primitive ids at 4).
+    EarlierSearch,
 }
 
 impl Variant {
@@ -134,7 +133,7 @@ impl Variant {
             Variant::ZeroCrossing => "zero-crossing segments",
             Variant::Unfiltered => "no in-loop filter",
             Variant::OwnTables => "own tables only",
-            Variant::SmallestFirst => "refinement smallest first",
+            Variant::EarlierSearch => "earlier search",
         }
     }
 }
@@ -161,7 +160,7 @@ impl Setup {
             Variant::ZeroCrossing => s.segments.rule = Segmentation::ZeroCrossing,
             Variant::Unfiltered => s.smoothing = false,
             Variant::OwnTables => s.trained_tables = false,
-            Variant::SmallestFirst => s.refine_order = RefineOrder::SmallestFirst,
+            Variant::EarlierSearch => s.search = Search::EARLIER,
         }
         s
     }
@@ -175,7 +174,7 @@ impl Setup {
             Variant::ZeroCrossing => "zc",
             Variant::Unfiltered => "nofilter",
             Variant::OwnTables => "own",
-            Variant::SmallestFirst => "smallest",
+            Variant::EarlierSearch => "earlier",
         };
         format!("{v}_tl{:.0}_sm{}", self.t_l * 1e5, self.s_m)
     }

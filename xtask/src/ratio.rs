@@ -125,9 +125,8 @@ pub struct ClipResults {
     pub unfiltered: Row,
     /// With the container's own tables only, at Table 1's `t_L`.
     pub own_tables: Row,
-    /// With the refinement trying the smallest coefficients first, at
-    /// Table 1's `t_L`.
-    pub smallest_first: Row,
+    /// With the search of earlier releases, at Table 1's `t_L`.
+    pub earlier_search: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -364,9 +363,9 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
             ..base
         })?
         .0;
-    let smallest_first = memo
+    let earlier_search = memo
         .get(Setup {
-            variant: Variant::SmallestFirst,
+            variant: Variant::EarlierSearch,
             ..base
         })?
         .0;
@@ -436,7 +435,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         zero_crossing,
         unfiltered,
         own_tables,
-        smallest_first,
+        earlier_search,
         primitives_only,
         baselines,
         peers,

@@ -755,7 +755,7 @@ fn ablations_table(t: &RatioTable) -> String {
             ("zero-crossing segments", &r.zero_crossing),
             ("no in-loop filter", &r.unfiltered),
             ("own tables only", &r.own_tables),
-            ("refinement smallest first", &r.smallest_first),
+            ("earlier search", &r.earlier_search),
         ] {
             let mut cells = vec![name.clone(), label.into()];
             cells.extend(row_cells(r, row, None));
@@ -806,9 +806,10 @@ fn ablations_table(t: &RatioTable) -> String {
          - own tables only: `trained_tables: false`, every entropy table built from the \
          clip and stored in its payload (the codec before the trained payload models; the same \
          decoded motion).\n\
-         - refinement smallest first: `RefineOrder::SmallestFirst`, the refinement after the \
-         step search trying the nonzero coefficients smallest magnitude first (the encoder \
-         before it tried them from the finest band's last position back).\n\
+         - earlier search: `Search::EARLIER`, the encoder's search of earlier releases: the \
+         refinement after the step search tries the nonzero coefficients smallest magnitude \
+         first (not from the finest band's last position back) and a primitive id is \
+         estimated at 4 (not 8) when predictors are compared.\n\
          - zero-crossing segments: `Segmentation::ZeroCrossing`, the paper's cuts at \
          zero-crossings of the angular acceleration (segments of s_min..=S_M frames, lengths \
          sent) instead of the default.\n\
@@ -1266,9 +1267,9 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
         );
         let _ = writeln!(
             ab,
-            "{} refinement smallest first | {}",
+            "{} earlier search | {}",
             e.name,
-            det_row(&r, &r.smallest_first)
+            det_row(&r, &r.earlier_search)
         );
         for z in &r.stream.sizes {
             let _ = writeln!(

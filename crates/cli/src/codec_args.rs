@@ -103,11 +103,11 @@ pub(crate) struct CodecArgs {
     /// stream models.
     #[arg(long)]
     pub own_tables: bool,
-    /// Refine the quantized coefficients smallest first, as earlier versions
-    /// did, instead of from the finest band back (slightly larger output;
-    /// the motion stays within the bound either way).
+    /// Search as earlier versions did (the refinement smallest coefficients
+    /// first, primitive ids estimated at 4): what they wrote, slightly
+    /// larger; the motion stays within the bound either way.
     #[arg(long)]
-    pub refine_smallest_first: bool,
+    pub earlier_search: bool,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -145,10 +145,10 @@ impl CodecArgs {
             .with_smoothing(!self.no_smoothing)
             .with_intra_blend(!self.no_intra_blend)
             .with_trained_tables(!self.own_tables)
-            .with_refine_order(if self.refine_smallest_first {
-                mocap_codec::RefineOrder::SmallestFirst
+            .with_search(if self.earlier_search {
+                mocap_codec::Search::EARLIER
             } else {
-                mocap_codec::RefineOrder::FinestFirst
+                mocap_codec::Search::default()
             })
             .with_s_m(self.segment.sm)
             .with_intra_period(self.intra_period.unwrap_or(default_intra));

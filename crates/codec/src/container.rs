@@ -17,7 +17,7 @@
 //! [payload models u8, only with flag bit7: bit0 pooled (else per joint class);
 //!   bits 1-7: 0 fingerprint u64 follows, 1 the first built-in payload models
 //!   (fingerprint `BUILTIN_PAYLOAD_MODELS_V1`, e17f7a90296e028e), 2 today's
-//!   (`BUILTIN_PAYLOAD_MODELS`, beec63f28ffb988e)]
+//!   (`BUILTIN_PAYLOAD_MODELS`, 567181aaf5943c86)]
 //! fps num | frame_time: tag 24 = exactly 1 / fps, else a num | frames varint
 //!   | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
@@ -61,7 +61,7 @@ const VERSION_1: u8 = 1;
 pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
 /// Payload models a container names by tag 2 alone: the built-in ones
 /// ([`crate::stream::models::default_payload_models`]).
-pub const BUILTIN_PAYLOAD_MODELS: u64 = 0xbeec_63f2_8ffb_988e;
+pub const BUILTIN_PAYLOAD_MODELS: u64 = 0x5671_81aa_f594_3c86;
 /// Payload models a container names by tag 1 alone: the built-in ones of the
 /// first release with payload models (still read).
 pub const BUILTIN_PAYLOAD_MODELS_V1: u64 = 0xe17f_7a90_296e_028e;

@@ -292,11 +292,53 @@ pub struct Settings {
     /// table is the container's own, as before the trained models existed.
     /// Streams always use their stream models.
     pub trained_tables: bool,
-    /// The order in which the encoder's refinement tries coefficients
-    /// after the step search (the encoder's choice alone: any order decodes
-    /// the same way). [`RefineOrder::SmallestFirst`] writes what earlier
-    /// releases wrote.
+    /// How the encoder searches for the cheapest coding within the bound:
+    /// its choices alone, none of which a decoder needs to know.
+    pub search: Search,
+}
+
+/// The encoder's search choices (see [`Settings::search`]): any of them
+/// decodes the same way, so they can change between releases without a
+/// format change. [`Search::EARLIER`] writes what earlier releases wrote.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct Search {
+    /// The order in which the refinement after the step search tries the
+    /// coefficients.
     pub refine_order: RefineOrder,
+    /// The estimated cost of a primitive id, added to a primitive
+    /// predictor's residual cost when the predictors are compared (in the
+    /// units of `mocap_residual::cost_estimate`, about bits). Higher values
+    /// choose primitives less often.
+    pub primitive_bits: f64,
+}
+
+impl Search {
+    /// The choices of the releases before finest-first refinement: smallest
+    /// coefficients first, primitive ids estimated at 4.
+    pub const EARLIER: Search = Search {
+        refine_order: RefineOrder::SmallestFirst,
+        primitive_bits: 4.0,
+    };
+
+    /// Whether the values are usable: a finite, non-negative primitive cost.
+    pub fn is_valid(&self) -> bool {
+        self.primitive_bits.is_finite() && self.primitive_bits >= 0.0
+    }
+}
+
+impl Default for Search {
+    /// Finest band first; primitive ids at 8. Measured at `t_L = 0.01`
+    /// against [`Search::EARLIER`] (`docs/design.md`, "Refinement order"
+    /// and "Primitive id cost"): payload -0.8 % on the eight CMU AMC clips
+    /// (-1.3 % on the four of subjects outside the database's training
+    /// set), -1.9 % on seven held-out CMU BVH conversions.
+    fn default() -> Self {
+        Search {
+            refine_order: RefineOrder::FinestFirst,
+            primitive_bits: 8.0,
+        }
+    }
 }
 
 impl Default for Settings {
@@ -315,7 +357,7 @@ impl Default for Settings {
             smoothing: true,
             intra_blend: true,
             trained_tables: true,
-            refine_order: RefineOrder::FinestFirst,
+            search: Search::default(),
         }
     }
 }
@@ -329,10 +371,11 @@ impl Settings {
         self
     }
 
-    /// These settings with the refinement order `order` (see
-    /// [`Settings::refine_order`]).
-    pub fn with_refine_order(mut self, order: RefineOrder) -> Self {
-        self.refine_order = order;
+    /// These settings with the search choices `search` (see
+    /// [`Settings::search`]).
+    #[must_use]
+    pub fn with_search(mut self, search: Search) -> Self {
+        self.search = search;
         self
     }
 
@@ -460,6 +503,12 @@ impl Settings {
     pub fn validate(&self) -> Result<()> {
         self.thresholds.validate()?;
         self.segments.validate()?;
+        if !self.search.is_valid() {
+            return Err(Error::InvalidSettings(format!(
+                "search.primitive_bits = {} must be finite and at least 0 (default 8)",
+                self.search.primitive_bits
+            )));
+        }
         if self.intra_period > MAX_INTRA_PERIOD {
             return Err(Error::InvalidSettings(format!(
                 "intra_period = {} must be at most {MAX_INTRA_PERIOD} (use 0 for \

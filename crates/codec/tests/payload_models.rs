@@ -5,7 +5,7 @@
 mod common;
 
 use common::{all_shared_amc, all_shared_bvh, data, db, load_amc_file, shared_bvh, Loaded};
-use mocap_codec::{container, Decoder, Encoder, RefineOrder, Settings};
+use mocap_codec::{container, Decoder, Encoder, Search, Settings};
 
 fn encode(c: &Loaded, s: Settings) -> mocap_codec::Encoded {
     Encoder::new(Some(db()), s)
@@ -88,8 +88,8 @@ fn containers_of_own_tables_decode_and_are_still_written() {
         &root.join("fixtures/cmu/02_02.amc"),
         &root.join("fixtures/cmu/02.asf"),
     );
-    // The refinement order of then, too.
-    let then = Settings::default().with_refine_order(RefineOrder::SmallestFirst);
+    // The search of then, too.
+    let then = Settings::default().with_search(Search::EARLIER);
     let own = encode(&c, then.clone().with_trained_tables(false));
     assert!(
         own.bytes == old,
@@ -126,10 +126,7 @@ fn containers_of_the_first_payload_models_decode() {
         &root.join("fixtures/cmu/02_02.amc"),
         &root.join("fixtures/cmu/02.asf"),
     );
-    let then = encode(
-        &c,
-        Settings::default().with_refine_order(RefineOrder::SmallestFirst),
-    );
+    let then = encode(&c, Settings::default().with_search(Search::EARLIER));
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert_eq!(d.tracks, then.decoded, "the same motion as then");
     let h = container::read(&then.bytes, None, &mocap_codec::Limits::default())

@@ -7,7 +7,7 @@
 mod common;
 
 use common::{check_guarantee, cm_per_unit, data, db, Loaded};
-use mocap_codec::{Decoder, Encoder, RefineOrder, Settings};
+use mocap_codec::{Decoder, Encoder, Search, Settings};
 use mocap_io::smoothness::{measure, points_of_tracks, Smoothness};
 use mocap_io::tracks::Tracks;
 
@@ -63,7 +63,7 @@ fn containers_without_the_flag_decode_as_before() {
         &Settings::default()
             .with_smoothing(false)
             .with_trained_tables(false)
-            .with_refine_order(RefineOrder::SmallestFirst),
+            .with_search(Search::EARLIER),
     );
     assert_same_content(&now.bytes, &old, "the unfiltered coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
@@ -90,7 +90,7 @@ fn containers_without_blended_intra_seams_decode_as_before() {
         &s.clone()
             .with_intra_blend(false)
             .with_trained_tables(false)
-            .with_refine_order(RefineOrder::SmallestFirst),
+            .with_search(Search::EARLIER),
     );
     assert_same_content(&now.bytes, &old, "the unblended intra coder");
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");

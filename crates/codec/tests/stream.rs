@@ -10,7 +10,7 @@ use mocap_codec::stream::{
     Event, JointStatus, Packet, PacketKind, StreamConfig, StreamDecoded, StreamDecoder,
     StreamEncoder, StreamInfo,
 };
-use mocap_codec::{Encoder, RefineOrder, Settings};
+use mocap_codec::{Encoder, Search, Settings};
 use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 
@@ -691,10 +691,10 @@ fn streams_of_the_ranges_form_still_decode() {
         .unwrap()
         .decode_all(&old)
         .expect("the earlier stream decodes");
-    // The refinement order of the encoder that wrote it.
+    // The search of the encoder that wrote it.
     let s = Settings::default()
         .with_intra_period(1)
-        .with_refine_order(RefineOrder::SmallestFirst);
+        .with_search(Search::EARLIER);
     let new = stream_packets(&c, &s, StreamConfig::default());
     let d_new = stream_decode(&new.iter().collect::<Vec<_>>());
     assert_eq!(d_old.tracks, d_new.tracks);
@@ -726,7 +726,7 @@ fn copies_of_the_ranges_form_still_recover() {
         std::fs::read(root.join("fixtures/compat/02_02-stream-copies-ranges.mcs")).expect("read");
     let s = Settings::default()
         .with_intra_period(1)
-        .with_refine_order(RefineOrder::SmallestFirst);
+        .with_search(Search::EARLIER);
     let config = StreamConfig {
         redundancy: 5,
         ..StreamConfig::default()
@@ -792,7 +792,7 @@ fn copies_of_the_ranges_form_still_recover() {
 /// A stream of the period form coded with the stream models before their
 /// retraining for the finest-first refinement (fingerprint
 /// `fa1722eff771f6a4`; fixtures/compat) decodes to the frames today's
-/// stream of the clip decodes to with the refinement order of then, and
+/// stream of the clip decodes to with the search of then, and
 /// today's default stream is smaller.
 #[test]
 fn streams_of_the_earlier_stream_models_still_decode() {
@@ -824,7 +824,7 @@ fn streams_of_the_earlier_stream_models_still_decode() {
     let s = Settings::default().with_intra_period(1);
     let then = stream_packets(
         &c,
-        &s.clone().with_refine_order(RefineOrder::SmallestFirst),
+        &s.clone().with_search(Search::EARLIER),
         StreamConfig::default(),
     );
     assert_eq!(

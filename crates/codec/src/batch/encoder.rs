@@ -103,7 +103,7 @@ impl<'a> Encoder<'a> {
         let tracks = Tracks::from_motion(skel, motion)?;
         let db = if st.use_database { self.db } else { None };
         let mut header = encoder_header(st, skel, db, &info, tracks.frames);
-        let clip = ClipParams::new(&header, skel, db)?.refining(st.refine_order);
+        let clip = ClipParams::new(&header, skel, db)?.searching(st.search);
         let mut enc = MixedEncoder::new();
         let symbols = register(&mut enc, st.segments.s_m, db, &clip.db_map, clip.smoothing)?;
         let mut sink = Sink::new(enc);

@@ -24,9 +24,6 @@ use crate::settings::{ResidualMode, Segmentation};
 /// Predictors whose residual is fully coded to compare their cost.
 const CODED_CANDIDATES: usize = 4;
 
-/// Estimated cost of a primitive id, added when comparing predictors.
-const PRIMITIVE_BITS: f64 = 4.0;
-
 /// The entropy encoder plus what observes the symbols going into it.
 pub(crate) struct Sink {
     pub(crate) enc: MixedEncoder,
@@ -716,7 +713,7 @@ impl SegmentEncoder<'_, '_> {
                     c.predictor,
                     Predictor::Primitive(_) | Predictor::Anchored(_)
                 ) {
-                    PRIMITIVE_BITS
+                    self.clip.primitive_bits
                 } else {
                     0.0
                 };

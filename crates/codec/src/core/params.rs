@@ -220,6 +220,9 @@ pub(crate) struct ClipParams<'d> {
     pub(crate) smoothing: bool,
     /// See [`Settings::intra_blend`].
     pub(crate) intra_blend: bool,
+    /// See [`Search::primitive_bits`](crate::Search::primitive_bits)
+    /// (encoders only).
+    pub(crate) primitive_bits: f64,
 }
 
 impl<'d> ClipParams<'d> {
@@ -266,13 +269,15 @@ impl<'d> ClipParams<'d> {
             coder: residual_coder_for(h.smoothing)?,
             smoothing: h.smoothing,
             intra_blend: h.intra_blend,
+            primitive_bits: crate::settings::Search::default().primitive_bits,
         })
     }
 
-    /// These constants with the encoder's refinement order (an encoder
-    /// choice the header does not carry).
-    pub(crate) fn refining(mut self, order: mocap_residual::RefineOrder) -> Self {
-        self.coder = self.coder.with_refine_order(order);
+    /// These constants with the encoder's search choices (which the header
+    /// does not carry).
+    pub(crate) fn searching(mut self, search: crate::settings::Search) -> Self {
+        self.coder = self.coder.with_refine_order(search.refine_order);
+        self.primitive_bits = search.primitive_bits;
         self
     }
 

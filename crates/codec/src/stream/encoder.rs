@@ -165,7 +165,7 @@ impl<'d> StreamEncoder<'d> {
         // A filtered frame waits for the next segment's first one, which a
         // packet does not have: streams are not filtered.
         header.smoothing = false;
-        let clip = ClipParams::new(&header, skeleton, db)?.refining(settings.refine_order);
+        let clip = ClipParams::new(&header, skeleton, db)?.searching(settings.search);
         let conv = FrameConverter::new(skeleton, info.angle);
         let joints = clip
             .joints
@@ -210,7 +210,7 @@ impl<'d> StreamEncoder<'d> {
             0 => None,
             k => Some(
                 ClipParams::new(&super::redundant_header(&header, k), skeleton, db)?
-                    .refining(settings.refine_order),
+                    .searching(settings.search),
             ),
         };
         Ok(StreamEncoder {

@@ -260,7 +260,7 @@ pub fn default_stream_models() -> Result<StreamModels> {
 /// Earlier default stream models, by fingerprint, so streams written with
 /// them still decode: those of the codec before intra seams were blended,
 /// those before joint classes, and those trained on the encoder before its
-/// refinement tried the finest band first.
+/// search changed (`Search::EARLIER` is its).
 const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[
     (
         0x31ba_5f8e_79dd_208b,
@@ -307,7 +307,7 @@ pub fn default_payload_models() -> Result<&'static StreamModels> {
 }
 
 /// Earlier default payload models, by fingerprint: those trained on the
-/// encoder before its refinement tried the finest band first.
+/// encoder before its search changed (`Search::EARLIER` is its).
 const LEGACY_PAYLOAD_MODELS: &[(u64, &[u8])] = &[(
     crate::container::BUILTIN_PAYLOAD_MODELS_V1,
     include_bytes!("../../assets/payload-models-e17f7a90296e028e.mcpm"),
