@@ -532,6 +532,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn search_choices_are_checked() {
+        assert!(Search::default().is_valid() && Search::EARLIER.is_valid());
+        assert_ne!(Search::default(), Search::EARLIER);
+        for bad in [f64::NAN, f64::INFINITY, -1.0] {
+            let search = Search {
+                primitive_bits: bad,
+                ..Search::default()
+            };
+            assert!(!search.is_valid());
+            let r = Settings::default().with_search(search).validate();
+            assert!(
+                matches!(&r, Err(Error::InvalidSettings(m)) if m.contains("primitive_bits")),
+                "{r:?}"
+            );
+        }
+        let zero = Search {
+            primitive_bits: 0.0,
+            ..Search::default()
+        };
+        assert!(Settings::default().with_search(zero).validate().is_ok());
+    }
+
+    #[test]
     fn default_groups() {
         for n in [
             "lfemur",
