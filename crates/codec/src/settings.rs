@@ -329,10 +329,11 @@ impl Search {
 
 impl Default for Search {
     /// Finest band first; primitive ids at 8. Measured at `t_L = 0.01`
-    /// against [`Search::EARLIER`] (`docs/design.md`, "Refinement order"
-    /// and "Primitive id cost"): payload -0.8 % on the eight CMU AMC clips
-    /// (-1.3 % on the four of subjects outside the database's training
-    /// set), -1.9 % on seven held-out CMU BVH conversions.
+    /// against the release before it ([`Search::EARLIER`] and the models
+    /// trained on it; `docs/design.md`, "Refinement order" and "Primitive
+    /// id cost"): payload -1.0 % on the eight CMU AMC clips (-1.1 % on the
+    /// four of subjects outside the database's training set), -1.9 % on
+    /// seven held-out CMU BVH conversions.
     fn default() -> Self {
         Search {
             refine_order: RefineOrder::FinestFirst,
