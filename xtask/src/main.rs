@@ -91,26 +91,26 @@ fn train_default_db(args: TrainArgs) -> Result<()> {
         prims,
         db.fingerprint()
     );
-    // The stream models are trained with the database just written, beside it.
-    let models = train::train_default_stream_models(&data, &db)?;
-    let m_out = out.with_extension("mcsm");
-    let m_bytes = models.to_bytes();
-    std::fs::write(&m_out, &m_bytes)?;
+    // The stream models and the containers' payload models are trained with
+    // the database just written, beside it.
+    write_models(
+        &out.with_extension("mcsm"),
+        &train::train_default_stream_models(&data, &db)?,
+    )?;
+    write_models(
+        &out.with_extension("mcpm"),
+        &train::train_default_payload_models(&data, &db)?,
+    )
+}
+
+/// Writes trained entropy models to `path` and says so.
+fn write_models(path: &std::path::Path, models: &mocap_codec::stream::StreamModels) -> Result<()> {
+    let bytes = models.to_bytes();
+    std::fs::write(path, &bytes)?;
     println!(
         "wrote {} ({} bytes, fingerprint {:016x})",
-        m_out.display(),
-        m_bytes.len(),
-        models.fingerprint()
-    );
-    // The payload models of containers likewise.
-    let models = train::train_default_payload_models(&data, &db)?;
-    let p_out = out.with_extension("mcpm");
-    let p_bytes = models.to_bytes();
-    std::fs::write(&p_out, &p_bytes)?;
-    println!(
-        "wrote {} ({} bytes, fingerprint {:016x})",
-        p_out.display(),
-        p_bytes.len(),
+        path.display(),
+        bytes.len(),
         models.fingerprint()
     );
     Ok(())

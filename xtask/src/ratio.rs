@@ -66,7 +66,7 @@ impl DbInfo {
         self.fingerprint == self.retrained_fingerprint
     }
 
-    /// Whether the embedded stream models are what training gives.
+    /// Whether the embedded stream and payload models are what training gives.
     pub fn models_match_training(&self) -> bool {
         self.models_fingerprint == self.retrained_models_fingerprint
             && self.payload_fingerprint == self.retrained_payload_fingerprint
@@ -143,6 +143,19 @@ impl ClipResults {
     /// The Table 1 row.
     pub fn table1<'a>(&'a self, m: &Manifest) -> Option<&'a Row> {
         self.sweep.get(m.table1_index()?)
+    }
+
+    /// The ablation rows at Table 1's `t_L`, labelled, in the order every
+    /// table shows them (primitives only, an estimate, apart).
+    pub fn ablations(&self) -> [(&'static str, &Row); 6] {
+        [
+            (Variant::NoDatabase.label(), &self.no_database),
+            (Variant::PaperCoefficients.label(), &self.paper_coefficients),
+            (Variant::ZeroCrossing.label(), &self.zero_crossing),
+            (Variant::Unfiltered.label(), &self.unfiltered),
+            (Variant::OwnTables.label(), &self.own_tables),
+            (Variant::EarlierSearch.label(), &self.earlier_search),
+        ]
     }
 }
 
@@ -333,42 +346,13 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         }
     }
     let base = ours(m.table1_t_l, s_m);
-    let no_database = memo
-        .get(Setup {
-            variant: Variant::NoDatabase,
-            ..base
-        })?
-        .0;
-    let paper_coefficients = memo
-        .get(Setup {
-            variant: Variant::PaperCoefficients,
-            ..base
-        })?
-        .0;
-    let zero_crossing = memo
-        .get(Setup {
-            variant: Variant::ZeroCrossing,
-            ..base
-        })?
-        .0;
-    let unfiltered = memo
-        .get(Setup {
-            variant: Variant::Unfiltered,
-            ..base
-        })?
-        .0;
-    let own_tables = memo
-        .get(Setup {
-            variant: Variant::OwnTables,
-            ..base
-        })?
-        .0;
-    let earlier_search = memo
-        .get(Setup {
-            variant: Variant::EarlierSearch,
-            ..base
-        })?
-        .0;
+    let mut ablated = |variant| -> Result<Row> { Ok(memo.get(Setup { variant, ..base })?.0) };
+    let no_database = ablated(Variant::NoDatabase)?;
+    let paper_coefficients = ablated(Variant::PaperCoefficients)?;
+    let zero_crossing = ablated(Variant::ZeroCrossing)?;
+    let unfiltered = ablated(Variant::Unfiltered)?;
+    let own_tables = ablated(Variant::OwnTables)?;
+    let earlier_search = ablated(Variant::EarlierSearch)?;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;

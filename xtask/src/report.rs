@@ -749,14 +749,7 @@ fn ablations_table(t: &RatioTable) -> String {
             row.extend(row_cells(r, o, c.entry.paper_cr));
             tab.push(row);
         }
-        for (label, row) in [
-            ("no DB", &r.no_database),
-            ("paper coefficients", &r.paper_coefficients),
-            ("zero-crossing segments", &r.zero_crossing),
-            ("no in-loop filter", &r.unfiltered),
-            ("own tables only", &r.own_tables),
-            ("earlier search", &r.earlier_search),
-        ] {
+        for (label, row) in r.ablations() {
             let mut cells = vec![name.clone(), label.into()];
             cells.extend(row_cells(r, row, None));
             tab.push(cells);
@@ -889,23 +882,25 @@ fn db_note(t: &RatioTable) -> String {
         } else {
             "DIFFERENT: the embedded database is stale, run `cargo xtask train-default-db`"
         }
-    ) + &format!(
+    ) + &models_note(
         "Stream models (static entropy models of stream packets, trained with that database at \
-         `intra_period` 1): fingerprint {:016x}; retrained now: {:016x}, {}.\n\n",
+         `intra_period` 1)",
         d.models_fingerprint,
         d.retrained_models_fingerprint,
-        if d.models_fingerprint == d.retrained_models_fingerprint {
-            "identical"
-        } else {
-            "DIFFERENT: the embedded models are stale, run `cargo xtask train-default-db`"
-        }
-    ) + &format!(
+    ) + &models_note(
         "Payload models (trained entropy tables of containers, which a container replaces table \
          by table where its own code better; trained from the same clips at the default \
-         settings): fingerprint {:016x}; retrained now: {:016x}, {}.\n\n",
+         settings)",
         d.payload_fingerprint,
         d.retrained_payload_fingerprint,
-        if d.payload_fingerprint == d.retrained_payload_fingerprint {
+    )
+}
+
+/// One embedded model set's fingerprint against retraining's.
+fn models_note(what: &str, embedded: u64, retrained: u64) -> String {
+    format!(
+        "{what}: fingerprint {embedded:016x}; retrained now: {retrained:016x}, {}.\n\n",
+        if embedded == retrained {
             "identical"
         } else {
             "DIFFERENT: the embedded models are stale, run `cargo xtask train-default-db`"
@@ -1240,37 +1235,9 @@ pub fn snapshots(t: &RatioTable) -> Vec<(&'static str, String)> {
                 p.met
             );
         }
-        let _ = writeln!(ab, "{} no DB | {}", e.name, det_row(&r, &r.no_database));
-        let _ = writeln!(
-            ab,
-            "{} paper coefficients | {}",
-            e.name,
-            det_row(&r, &r.paper_coefficients)
-        );
-        let _ = writeln!(
-            ab,
-            "{} no in-loop filter | {}",
-            e.name,
-            det_row(&r, &r.unfiltered)
-        );
-        let _ = writeln!(
-            ab,
-            "{} zero-crossing segments | {}",
-            e.name,
-            det_row(&r, &r.zero_crossing)
-        );
-        let _ = writeln!(
-            ab,
-            "{} own tables only | {}",
-            e.name,
-            det_row(&r, &r.own_tables)
-        );
-        let _ = writeln!(
-            ab,
-            "{} earlier search | {}",
-            e.name,
-            det_row(&r, &r.earlier_search)
-        );
+        for (label, row) in r.ablations() {
+            let _ = writeln!(ab, "{} {label} | {}", e.name, det_row(&r, row));
+        }
         for z in &r.stream.sizes {
             let _ = writeln!(
                 st,

@@ -212,7 +212,7 @@ impl CtxModelSet {
     /// Validates the entries of a channel and builds its coding models: binary entries in
     /// `1..2^16`, magnitude entries nonzero and summing to `2^PRECISION`.
     fn from_entries(spec: CtxSpec, entries: Vec<u16>) -> Result<Self> {
-        let sig_n = usize::from(spec.classes) * SIG_PER_CLASS;
+        let sig_n = spec.sig_contexts();
         if entries.len() != entry_count(spec.classes) {
             return Err(Error::InvalidModel("wrong number of context table entries"));
         }

@@ -221,53 +221,32 @@ fn register_trained<R: Registry>(
     pooled: bool,
     smoothing: bool,
 ) -> Result<Symbols> {
-    let missing = || crate::error::Error::internal("payload models without classes");
     let len = match zero_crossing {
         Some(s_m) => Some(r.data(s_m as u32 + 1)?),
         None => None,
     };
-    // Per class, its id where some joint has the class (none when pooled).
-    let mode_ids = if pooled {
-        Vec::new()
-    } else {
-        per_class(classes.iter().map(|c| c.mode), &models.mode, |m| {
-            Ok(r.trained(m.clone()))
-        })?
-    };
-    let mode = match (pooled, &models.mode_pooled, first(&mode_ids)) {
-        (true, Some(m), _) => r.trained(m.clone()),
-        (false, _, Some(id)) => id,
-        // A skeleton without joints codes no mode: any model will do.
-        (false, _, None) => r.trained(models.mode.first().ok_or_else(missing)?.clone()),
-        (true, None, _) => return Err(missing()),
-    };
+    let (mode_ids, mode) = class_ids(
+        pooled,
+        classes.iter().map(|c| c.mode),
+        &models.mode,
+        models.mode_pooled.as_ref(),
+        |m| Ok(r.trained(m.clone())),
+    )?;
     let step = r.trained(models.step.clone());
     let tmode = r.trained(models.tmode.clone());
     let tstep = r.trained(models.tstep.clone());
-    let rot_ids = if pooled {
-        Vec::new()
-    } else {
-        per_class(classes.iter().map(|c| c.rot), &models.rot, |m| {
-            r.trained_ctx(m.clone())
-        })?
-    };
-    let rot = match (pooled, &models.rot_pooled, first(&rot_ids)) {
-        (true, Some(m), _) => r.trained_ctx(m.clone())?,
-        (false, _, Some(ch)) => ch,
-        (false, _, None) => r.trained_ctx(models.rot.first().ok_or_else(missing)?.clone())?,
-        (true, None, _) => return Err(missing()),
-    };
+    let (rot_ids, rot) = class_ids(
+        pooled,
+        classes.iter().map(|c| c.rot),
+        &models.rot,
+        models.rot_pooled.as_ref(),
+        |m| r.trained_ctx(m.clone()),
+    )?;
     let trans = r.trained_ctx(models.trans.clone())?;
     let mut s = finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)?;
     if !pooled {
-        s.mode_by_joint = classes
-            .iter()
-            .map(|c| mode_ids.get(c.mode).copied().flatten().unwrap_or(mode))
-            .collect();
-        s.rot_by_joint = classes
-            .iter()
-            .map(|c| rot_ids.get(c.rot).copied().flatten().unwrap_or(rot))
-            .collect();
+        s.mode_by_joint = by_joint(&mode_ids, mode, classes.iter().map(|c| c.mode));
+        s.rot_by_joint = by_joint(&rot_ids, rot, classes.iter().map(|c| c.rot));
     }
     if smoothing {
         s.filter = Some(r.external(CategoricalModel::from_frequencies(&FILTER_FREQUENCIES)?));
@@ -275,25 +254,44 @@ fn register_trained<R: Registry>(
     Ok(s)
 }
 
-/// Registers `models[k]` with `add` once for every class `k` of `used`, in
-/// order of first use; the ids by class (`None`: a class no joint has).
-fn per_class<M, T: Copy>(
+/// Per joint of class `k` (of `classes`), `ids[k]`, else `fallback`.
+fn by_joint<T: Copy>(
+    ids: &[Option<T>],
+    fallback: T,
+    classes: impl Iterator<Item = usize>,
+) -> Vec<T> {
+    classes
+        .map(|k| ids.get(k).copied().flatten().unwrap_or(fallback))
+        .collect()
+}
+
+/// Registers with `add`, unless `pooled`, `per_class[k]` once for every class
+/// `k` of `used` in order of first use, and returns the ids by class (`None`:
+/// a class no joint has) with the id that codes every joint when `pooled`
+/// (`pooled_model`, registered), else the first class registered (any class,
+/// for a skeleton without joints, which codes none of them).
+fn class_ids<M, T: Copy>(
+    pooled: bool,
     used: impl Iterator<Item = usize>,
-    models: &[M],
+    per_class: &[M],
+    pooled_model: Option<&M>,
     mut add: impl FnMut(&M) -> Result<T>,
-) -> Result<Vec<Option<T>>> {
-    let mut ids = vec![None; models.len()];
+) -> Result<(Vec<Option<T>>, T)> {
+    let missing = || crate::error::Error::internal("payload models without classes");
+    if pooled {
+        return Ok((Vec::new(), add(pooled_model.ok_or_else(missing)?)?));
+    }
+    let mut ids = vec![None; per_class.len()];
     for k in used {
-        if let (Some(slot @ None), Some(m)) = (ids.get_mut(k), models.get(k)) {
+        if let (Some(slot @ None), Some(m)) = (ids.get_mut(k), per_class.get(k)) {
             *slot = Some(add(m)?);
         }
     }
-    Ok(ids)
-}
-
-/// The first registered id of `ids`.
-fn first<T: Copy>(ids: &[Option<T>]) -> Option<T> {
-    ids.iter().flatten().next().copied()
+    let first = match ids.iter().flatten().next() {
+        Some(&id) => id,
+        None => add(per_class.first().ok_or_else(missing)?)?,
+    };
+    Ok((ids, first))
 }
 
 /// Registers what a container with header `h` codes its payload with: its

@@ -324,23 +324,22 @@ pub fn payload_models(fingerprint: u64) -> Option<&'static StreamModels> {
     {
         return Some(m);
     }
-    // Parsed once each, on first use (old containers are rare).
-    static LEGACY: std::sync::OnceLock<Vec<Option<StreamModels>>> = std::sync::OnceLock::new();
-    let parsed = LEGACY.get_or_init(|| {
-        LEGACY_PAYLOAD_MODELS
-            .iter()
-            .map(|(fp, bytes)| {
-                StreamModels::from_bytes(bytes)
-                    .ok()
-                    .filter(|m| m.fingerprint() == *fp)
-            })
-            .collect()
-    });
-    LEGACY_PAYLOAD_MODELS
+    // Parsed once, on first use (old containers are rare); a set that does
+    // not parse to its fingerprint is left out.
+    static LEGACY: std::sync::OnceLock<Vec<(u64, StreamModels)>> = std::sync::OnceLock::new();
+    LEGACY
+        .get_or_init(|| {
+            LEGACY_PAYLOAD_MODELS
+                .iter()
+                .filter_map(|&(fp, bytes)| {
+                    let m = StreamModels::from_bytes(bytes).ok()?;
+                    (m.fingerprint() == fp).then_some((fp, m))
+                })
+                .collect()
+        })
         .iter()
-        .zip(parsed)
-        .find(|((fp, _), _)| *fp == fingerprint)
-        .and_then(|(_, m)| m.as_ref())
+        .find(|(fp, _)| *fp == fingerprint)
+        .map(|(_, m)| m)
 }
 
 /// Symbol statistics gathered while encoding, to train [`StreamModels`].

@@ -27,12 +27,7 @@ pub(super) struct CtxCounts {
 impl CtxCounts {
     pub(super) fn count(&mut self, spec: CtxSpec, table: Table, symbol: u32) {
         let (counts, contexts, alphabet, ctx) = match table {
-            Table::Sig(c) => (
-                &mut self.sig,
-                usize::from(spec.classes) * SIG_PER_CLASS,
-                2,
-                c,
-            ),
+            Table::Sig(c) => (&mut self.sig, spec.sig_contexts(), 2, c),
             Table::Gt(c) => (&mut self.gt, GT_FLAGS * MAG_CONTEXTS, 2, c),
             Table::Mag => (&mut self.mag, 1, MAG_TOKENS as usize, 0),
             Table::Sign(c) => (&mut self.sign, SIGN_CONTEXTS, 2, c),

@@ -2,7 +2,7 @@
 //! integers, count tables and two-symbol tables, and the context channels' tables built from
 //! them.
 
-use crate::context::{GT_FLAGS, MAG_CONTEXTS, SIGN_CONTEXTS, SIG_PER_CLASS};
+use crate::context::{GT_FLAGS, MAG_CONTEXTS, SIGN_CONTEXTS};
 use crate::model::{normalize, Ans, CodingModel, Raw};
 use crate::tokens::MAG_TOKENS;
 use crate::{Error, Result, PRECISION};
@@ -28,7 +28,7 @@ pub(super) fn write_ctx_tables(
         return Ok(CtxModels::default());
     }
     header.put(1, 1);
-    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    let sig_contexts = spec.sig_contexts();
     let (mut sig, mut gt) = (Vec::new(), Vec::new());
     for (out, counts, contexts) in [
         (&mut sig, &counts.sig, sig_contexts),
@@ -53,7 +53,7 @@ pub(super) fn read_ctx_tables(r: &mut FieldReader<'_>, spec: CtxSpec) -> Result<
     if r.get(1)? == 0 {
         return Ok(CtxModels::default());
     }
-    let sig_contexts = usize::from(spec.classes) * SIG_PER_CLASS;
+    let sig_contexts = spec.sig_contexts();
     let mut sig = Vec::with_capacity(sig_contexts);
     for _ in 0..sig_contexts {
         sig.push(read_binary_table(r)?);
@@ -215,6 +215,17 @@ pub(super) struct Candidate {
     cost: u128,
 }
 
+impl Candidate {
+    /// A table whose symbols cost nothing beyond its fields (none used, or only one).
+    fn fields_only(fields: Fields, model: Option<CodingModel>) -> Self {
+        Self {
+            cost: u128::from(fields.bits) << LOG_FRAC,
+            fields,
+            model,
+        }
+    }
+}
+
 /// Cost of coding `counts` with probabilities `probs` (of `2^PRECISION`, `LOG_FRAC` fixed
 /// point), or `None` where a counted symbol has probability zero.
 fn data_cost(counts: &[u64], probs: &[u32]) -> Option<u128> {
@@ -295,11 +306,7 @@ pub(super) fn write_trained_ctx_tables(
     };
     // Header order: significance, greater-than, magnitude, sign.
     let groups = [
-        binary(
-            &counts.sig,
-            t_sig,
-            usize::from(spec.classes) * SIG_PER_CLASS,
-        )?,
+        binary(&counts.sig, t_sig, spec.sig_contexts())?,
         binary(&counts.gt, t_gt, GT_FLAGS * MAG_CONTEXTS)?,
         vec![choice(table_candidate(&counts.mag)?, t_mag, &counts.mag)],
         binary(&counts.sign, t_sign, SIGN_CONTEXTS)?,
@@ -363,7 +370,7 @@ pub(super) fn read_trained_ctx_tables(
             })
             .collect::<Result<Vec<_>>>()
     };
-    let sig = binary(r, t_sig, usize::from(spec.classes) * SIG_PER_CLASS)?;
+    let sig = binary(r, t_sig, spec.sig_contexts())?;
     let gt = binary(r, t_gt, GT_FLAGS * MAG_CONTEXTS)?;
     let mag = match r.get(1)? {
         0 => t_mag.cloned(),
@@ -385,11 +392,7 @@ fn table_candidate(counts: &[u64]) -> Result<Candidate> {
         [] => {
             let mut fields = Fields::default();
             fields.put_eg0(0);
-            return Ok(Candidate {
-                cost: u128::from(fields.bits) << LOG_FRAC,
-                fields,
-                model: None,
-            });
+            return Ok(Candidate::fields_only(fields, None));
         }
         &[(symbol, _)] => {
             let mut fields = Fields::default();
@@ -400,11 +403,10 @@ fn table_candidate(counts: &[u64]) -> Result<Candidate> {
                 *c = 1;
             }
             // The only symbol costs nothing.
-            return Ok(Candidate {
-                cost: u128::from(fields.bits) << LOG_FRAC,
+            return Ok(Candidate::fields_only(
                 fields,
-                model: Some(CodingModel::from_counts(&one)?),
-            });
+                Some(CodingModel::from_counts(&one)?),
+            ));
         }
         _ => {}
     }
@@ -470,22 +472,17 @@ fn binary_candidate(counts: &[u64]) -> Result<Candidate> {
     let mut header = Fields::default();
     if n0 == 0 && n1 == 0 {
         header.put(0, 1);
-        return Ok(Candidate {
-            cost: u128::from(header.bits) << LOG_FRAC,
-            fields: header,
-            model: None,
-        });
+        return Ok(Candidate::fields_only(header, None));
     }
     if n0 == 0 || n1 == 0 {
         header.put(1, 1);
         header.put(0, 1);
         header.put(u64::from(n0 == 0), 1);
         let single = if n0 == 0 { [0, 1] } else { [1, 0] };
-        return Ok(Candidate {
-            cost: u128::from(header.bits) << LOG_FRAC,
-            fields: header,
-            model: CodingModel::from_counts(&single).map(Some)?,
-        });
+        return Ok(Candidate::fields_only(
+            header,
+            Some(CodingModel::from_counts(&single)?),
+        ));
     }
     let minority = u32::from(n1 <= n0);
     let (n_min, n_maj) = if minority == 1 { (n1, n0) } else { (n0, n1) };

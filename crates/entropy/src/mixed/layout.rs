@@ -34,6 +34,12 @@ impl CtxSpec {
         }
         Ok(Self { classes, stride })
     }
+
+    /// Significance contexts of the channel: [`SIG_PER_CLASS`](crate::context::SIG_PER_CLASS)
+    /// per class.
+    pub(crate) fn sig_contexts(&self) -> usize {
+        usize::from(self.classes) * crate::context::SIG_PER_CLASS
+    }
 }
 
 /// A context channel of a layout: its shape and, for an external channel, its trained
