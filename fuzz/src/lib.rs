@@ -164,7 +164,8 @@ pub const MIXED_MAX_SYMBOLS: u64 = 1 << 20;
 /// The fixed mixed-stream layout: one external model (alphabet 4), two data
 /// models (16 and 300), a trained model the stream may replace (alphabet 6,
 /// two symbols of probability zero), two run/value channels, two data
-/// context channels and a trained one whose tables the stream may replace.
+/// context channels and a trained one with reference states whose tables the
+/// stream may replace.
 pub fn mixed_layout() -> MixedLayout {
     let mut l = MixedLayout::new();
     let ext = CategoricalModel::from_frequencies(&[5, 3, 1, 1]).expect("valid frequencies");
@@ -172,7 +173,8 @@ pub fn mixed_layout() -> MixedLayout {
     for &k in &MIXED_ALPHABETS[1..3] {
         l.add_data_model(k).expect("alphabet within limits");
     }
-    let trained = CategoricalModel::from_frequencies(&[9, 0, 4, 2, 0, 1]).expect("valid frequencies");
+    let trained =
+        CategoricalModel::from_frequencies(&[9, 0, 4, 2, 0, 1]).expect("valid frequencies");
     l.add_trained_model(trained);
     l.add_coeff_channel();
     l.add_coeff_channel();
@@ -185,16 +187,34 @@ pub fn mixed_layout() -> MixedLayout {
     l
 }
 
-/// Trained tables of the third context channel: from a few fixed blocks.
+/// Reference states of the third context channel.
+pub const MIXED_REFS: u8 = 4;
+
+/// The reference states both sides give a block of the third context
+/// channel: derived from its classes, so a script need not carry them.
+pub fn mixed_refs(classes: &[u8]) -> Vec<u8> {
+    classes
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| ((i * 7 + usize::from(c)) % usize::from(MIXED_REFS)) as u8)
+        .collect()
+}
+
+/// Trained tables of the third context channel (with reference states):
+/// from a few fixed blocks.
 fn trained_ctx() -> &'static mocap_entropy::CtxModelSet {
     static SET: OnceLock<mocap_entropy::CtxModelSet> = OnceLock::new();
     SET.get_or_init(|| {
         let (classes, stride) = MIXED_CTX[2];
-        let mut t = mocap_entropy::CtxTrainer::new(classes, stride).expect("valid shape");
+        let mut t =
+            mocap_entropy::CtxTrainer::with_refs(classes, stride, MIXED_REFS).expect("valid shape");
         for n in [6usize, 24, 48] {
             let values: Vec<i32> = (0..n).map(|i| [0, 0, 1, -1, 0, 3, 0, -7][i % 8]).collect();
-            let cls: Vec<u8> = (0..n).map(|i| ((i / 3) * 3 / n.div_ceil(3)) as u8).collect();
-            t.observe(&values, &cls).expect("valid block");
+            let cls: Vec<u8> = (0..n)
+                .map(|i| ((i / 3) * 3 / n.div_ceil(3)) as u8)
+                .collect();
+            t.observe_refs(&values, &cls, &mixed_refs(&cls))
+                .expect("valid block");
         }
         t.build().expect("trained tables")
     })
@@ -279,7 +299,12 @@ pub fn decode_script(ops: &[Op], stream: &[u8]) -> Result<Vec<i64>, mocap_entrop
                 }
             }
             Op::Ctx(ch, classes) => {
-                dec.next_coeffs_ctx(CtxChannel(*ch), classes, &mut block)?;
+                let refs = if *ch == 2 {
+                    mixed_refs(classes)
+                } else {
+                    Vec::new()
+                };
+                dec.next_coeffs_ctx_refs(CtxChannel(*ch), classes, &refs, &mut block)?;
                 if block.len() != classes.len() {
                     panic!(
                         "next_coeffs_ctx gave {} values for a block of {}",
@@ -327,7 +352,12 @@ pub fn encode_script(ops: &[Op], data: &[u8]) -> Result<(Vec<u8>, Vec<i64>), moc
             }
             Op::Ctx(ch, classes) => {
                 let vals: Vec<i32> = (0..classes.len()).map(|_| value(&mut next)).collect();
-                enc.push_coeffs_ctx(CtxChannel(*ch), &vals, classes)?;
+                let refs = if *ch == 2 {
+                    mixed_refs(classes)
+                } else {
+                    Vec::new()
+                };
+                enc.push_coeffs_ctx_refs(CtxChannel(*ch), &vals, classes, &refs)?;
                 pushed.extend(vals.iter().map(|&v| i64::from(v)));
             }
         }

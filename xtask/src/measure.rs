@@ -121,6 +121,9 @@ pub enum Variant {
     /// The search of earlier releases (`Search::EARLIER`: refinement
     /// smallest first, primitive ids at 4).
     EarlierSearch,
+    /// Without cross-joint coefficient contexts (`joint_contexts` off:
+    /// container version 2, as before them).
+    NoJointContexts,
 }
 
 impl Variant {
@@ -134,6 +137,7 @@ impl Variant {
             Variant::Unfiltered => "no in-loop filter",
             Variant::OwnTables => "own tables only",
             Variant::EarlierSearch => "earlier search",
+            Variant::NoJointContexts => "no cross-joint contexts",
         }
     }
 }
@@ -161,6 +165,7 @@ impl Setup {
             Variant::Unfiltered => s.smoothing = false,
             Variant::OwnTables => s.trained_tables = false,
             Variant::EarlierSearch => s.search = Search::EARLIER,
+            Variant::NoJointContexts => s.joint_contexts = false,
         }
         s
     }
@@ -175,6 +180,7 @@ impl Setup {
             Variant::Unfiltered => "nofilter",
             Variant::OwnTables => "own",
             Variant::EarlierSearch => "earlier",
+            Variant::NoJointContexts => "nojc",
         };
         format!("{v}_tl{:.0}_sm{}", self.t_l * 1e5, self.s_m)
     }

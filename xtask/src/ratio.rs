@@ -127,6 +127,8 @@ pub struct ClipResults {
     pub own_tables: Row,
     /// With the search of earlier releases, at Table 1's `t_L`.
     pub earlier_search: Row,
+    /// Without cross-joint contexts, at Table 1's `t_L`.
+    pub no_joint_contexts: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -147,7 +149,7 @@ impl ClipResults {
 
     /// The ablation rows at Table 1's `t_L`, labelled, in the order every
     /// table shows them (primitives only, an estimate, apart).
-    pub fn ablations(&self) -> [(&'static str, &Row); 6] {
+    pub fn ablations(&self) -> [(&'static str, &Row); 7] {
         [
             (Variant::NoDatabase.label(), &self.no_database),
             (Variant::PaperCoefficients.label(), &self.paper_coefficients),
@@ -155,6 +157,7 @@ impl ClipResults {
             (Variant::Unfiltered.label(), &self.unfiltered),
             (Variant::OwnTables.label(), &self.own_tables),
             (Variant::EarlierSearch.label(), &self.earlier_search),
+            (Variant::NoJointContexts.label(), &self.no_joint_contexts),
         ]
     }
 }
@@ -353,6 +356,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let unfiltered = ablated(Variant::Unfiltered)?;
     let own_tables = ablated(Variant::OwnTables)?;
     let earlier_search = ablated(Variant::EarlierSearch)?;
+    let no_joint_contexts = ablated(Variant::NoJointContexts)?;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;
@@ -420,6 +424,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         unfiltered,
         own_tables,
         earlier_search,
+        no_joint_contexts,
         primitives_only,
         baselines,
         peers,

@@ -803,6 +803,10 @@ fn ablations_table(t: &RatioTable) -> String {
          refinement after the step search tries the nonzero coefficients smallest magnitude \
          first (not from the finest band's last position back) and a primitive id is \
          estimated at 4 (not 8) when predictors are compared.\n\
+         - no cross-joint contexts: `joint_contexts: false` (container version 2): each \
+         joint's rotation coefficients coded without the contexts of its parent's and mirror \
+         joint's coefficients at the same position of the segment and of its own in its two \
+         segments before (the same decoded motion).\n\
          - zero-crossing segments: `Segmentation::ZeroCrossing`, the paper's cuts at \
          zero-crossings of the angular acceleration (segments of s_min..=S_M frames, lengths \
          sent) instead of the default.\n\

@@ -108,6 +108,11 @@ pub(crate) struct CodecArgs {
     /// larger; the motion stays within the bound either way.
     #[arg(long)]
     pub earlier_search: bool,
+    /// Code each joint's rotation coefficients without the contexts of its
+    /// parent's and mirror joint's (container version 2, as earlier
+    /// versions wrote; slightly larger).
+    #[arg(long)]
+    pub no_joint_contexts: bool,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -145,6 +150,7 @@ impl CodecArgs {
             .with_smoothing(!self.no_smoothing)
             .with_intra_blend(!self.no_intra_blend)
             .with_trained_tables(!self.own_tables)
+            .with_joint_contexts(!self.no_joint_contexts)
             .with_search(if self.earlier_search {
                 mocap_codec::Search::EARLIER
             } else {

@@ -1,6 +1,6 @@
 //! The versioned container around a coded clip.
 //!
-//! Layout, version 2 (little-endian; `varint` = unsigned LEB128; `num` = a
+//! Layout, versions 2 and 3 (little-endian; `varint` = unsigned LEB128; `num` = a
 //! positive number: tag u8, 0 = f64 follows, 1..=23 = the decimal `m / 10^(tag - 1)`
 //! with `m` a varint in 1..2^53, computed as that one f64 division):
 //!
@@ -16,8 +16,9 @@
 //!   format 2 (fingerprint e5c2065272888ae5)
 //! [payload models u8, only with flag bit7: bit0 pooled (else per joint class);
 //!   bits 1-7: 0 fingerprint u64 follows, 1 the first built-in payload models
-//!   (fingerprint `BUILTIN_PAYLOAD_MODELS_V1`, e17f7a90296e028e), 2 today's
-//!   (`BUILTIN_PAYLOAD_MODELS`, 567181aaf5943c86)]
+//!   (fingerprint `BUILTIN_PAYLOAD_MODELS_V1`, e17f7a90296e028e), 2 the second
+//!   (`BUILTIN_PAYLOAD_MODELS_V2`, 567181aaf5943c86), 3 today's, with
+//!   cross-joint contexts (`BUILTIN_PAYLOAD_MODELS`, 453fe37acf31bb34)]
 //! fps num | frame_time: tag 24 = exactly 1 / fps, else a num | frames varint
 //!   | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
@@ -31,6 +32,10 @@
 //! payload: length-prefixed mixed entropy stream
 //! CRC32 (IEEE) of everything before it, u32
 //! ```
+//!
+//! Version 3 differs from version 2 in the payload alone: each joint's
+//! rotation coefficients are coded in contexts that also see its reference
+//! joints' coefficients ([`Settings::joint_contexts`](crate::Settings::joint_contexts)).
 //!
 //! Version 1 (still read) has the same fields in plain form: every `num` and
 //! the frame time an f64, the database fingerprint a u64, every AMC header
@@ -53,15 +58,23 @@ use crate::Limits;
 
 /// Container magic bytes.
 pub const MAGIC: [u8; 4] = *b"MOCZ";
-/// Container format version written.
-pub const VERSION: u8 = 2;
+/// Container format version written (with cross-joint contexts; without,
+/// version 2 is written, as before they existed).
+pub const VERSION: u8 = 3;
+/// The version without cross-joint contexts, still written without them.
+const VERSION_2: u8 = 2;
 /// The first version, still read.
 const VERSION_1: u8 = 1;
 /// Database fingerprint a version-2 container names by tag 2 alone.
 pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
+/// Payload models a container names by tag 3 alone: the built-in ones
+/// ([`crate::stream::models::default_payload_models`]), with cross-joint
+/// contexts.
+pub const BUILTIN_PAYLOAD_MODELS: u64 = 0x453f_e37a_cf31_bb34;
 /// Payload models a container names by tag 2 alone: the built-in ones
-/// ([`crate::stream::models::default_payload_models`]).
-pub const BUILTIN_PAYLOAD_MODELS: u64 = 0x5671_81aa_f594_3c86;
+/// without cross-joint contexts (still written by encoders with
+/// [`Settings::joint_contexts`](crate::Settings::joint_contexts) off).
+pub const BUILTIN_PAYLOAD_MODELS_V2: u64 = 0x5671_81aa_f594_3c86;
 /// Payload models a container names by tag 1 alone: the built-in ones of the
 /// first release with payload models (still read).
 pub const BUILTIN_PAYLOAD_MODELS_V1: u64 = 0xe17f_7a90_296e_028e;
@@ -200,6 +213,10 @@ pub struct Header {
     pub groups: Vec<BodyGroup>,
     /// Trained payload models, `None`: the payload's own tables only.
     pub payload_models: Option<PayloadModels>,
+    /// Rotation coefficients coded in contexts of their reference joints'
+    /// (see [`Settings::joint_contexts`](crate::Settings::joint_contexts)):
+    /// container version 3.
+    pub joint_contexts: bool,
 }
 
 impl Header {
@@ -240,7 +257,7 @@ pub fn skeleton_text(s: &Skeleton) -> Result<(u8, String)> {
 pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>, usize)> {
     let mut w = ByteWriter::default();
     w.buf.extend_from_slice(&MAGIC);
-    w.u8(VERSION);
+    w.u8(if h.joint_contexts { VERSION } else { VERSION_2 });
     let mut flags = 0u8;
     if h.skeleton_embedded {
         flags |= 1;
@@ -289,6 +306,8 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if let Some(m) = h.payload_models {
         let pooled = u8::from(m.pooled);
         if m.fingerprint == BUILTIN_PAYLOAD_MODELS {
+            w.u8(6 | pooled);
+        } else if m.fingerprint == BUILTIN_PAYLOAD_MODELS_V2 {
             w.u8(4 | pooled);
         } else if m.fingerprint == BUILTIN_PAYLOAD_MODELS_V1 {
             w.u8(2 | pooled);
@@ -413,9 +432,9 @@ pub fn read<'a>(
     let mut r = ByteReader::new(body);
     r.take(4, "magic")?;
     let version = r.u8("version")?;
-    if version != VERSION && version != VERSION_1 {
+    if !(VERSION_1..=VERSION).contains(&version) {
         return Err(Error::Unsupported(format!(
-            "container version {version} (this decoder reads {VERSION_1} and {VERSION})"
+            "container version {version} (this decoder reads {VERSION_1} to {VERSION})"
         )));
     }
     let v1 = version == VERSION_1;
@@ -489,7 +508,8 @@ pub fn read<'a>(
         let fingerprint = match tag >> 1 {
             0 => r.u64("payload models fingerprint")?,
             1 => BUILTIN_PAYLOAD_MODELS_V1,
-            2 => BUILTIN_PAYLOAD_MODELS,
+            2 => BUILTIN_PAYLOAD_MODELS_V2,
+            3 => BUILTIN_PAYLOAD_MODELS,
             t => {
                 return Err(Error::malformed_at(
                     "unknown payload models tag",
@@ -647,6 +667,7 @@ pub fn read<'a>(
             amc_header,
             groups,
             payload_models,
+            joint_contexts: version == VERSION,
         },
         skeleton,
         payload,
@@ -744,6 +765,11 @@ mod tests {
                 fps: 1.0 / 3.0,
                 frame_time: 3.0,
                 t_l: 1.0 / 7.0,
+                ..h.clone()
+            },
+            Header {
+                joint_contexts: !h.joint_contexts,
+                payload_models: None,
                 ..h.clone()
             },
         ];

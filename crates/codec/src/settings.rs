@@ -292,6 +292,15 @@ pub struct Settings {
     /// table is the container's own, as before the trained models existed.
     /// Streams always use their stream models.
     pub trained_tables: bool,
+    /// Containers code each joint's rotation coefficients in contexts that
+    /// also see, at the same position, its reference joints' coefficients
+    /// in the same segment (the parent, the nearest ancestor with rotation
+    /// DOFs, and for a joint of one side the other side's, its mirror by
+    /// name, where coded before it) and its own in its two segments before.
+    /// Only with fixed-run segmentation (the segments of all joints then
+    /// coincide); streams never use them. Off, containers are written as
+    /// before these contexts existed (container version 2).
+    pub joint_contexts: bool,
     /// How the encoder searches for the cheapest coding within the bound:
     /// its choices alone, none of which a decoder needs to know.
     pub search: Search,
@@ -358,6 +367,7 @@ impl Default for Settings {
             smoothing: true,
             intra_blend: true,
             trained_tables: true,
+            joint_contexts: true,
             search: Search::default(),
         }
     }
@@ -369,6 +379,14 @@ impl Settings {
     #[must_use]
     pub fn with_trained_tables(mut self, on: bool) -> Self {
         self.trained_tables = on;
+        self
+    }
+
+    /// These settings with or without the cross-joint coefficient contexts
+    /// (see [`Settings::joint_contexts`]).
+    #[must_use]
+    pub fn with_joint_contexts(mut self, on: bool) -> Self {
+        self.joint_contexts = on;
         self
     }
 

@@ -1128,7 +1128,7 @@ fn decode_asf(r: &mut In<'_>, limits: &Limits) -> Result<Skeleton> {
 /// `Left`/`Right`, `left`/`right` swapped once, else a leading `L`/`R`/`l`/`r`
 /// swapped, else a `_L_`/`_R_` or a trailing `.l`/`.r` swapped. `None` when no
 /// rule applies.
-fn mirrored(name: &str) -> Option<String> {
+pub(crate) fn mirrored(name: &str) -> Option<String> {
     for (a, b) in [
         ("Left", "Right"),
         ("Right", "Left"),

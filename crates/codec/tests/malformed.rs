@@ -213,7 +213,7 @@ fn payload_models_in_the_header() {
     let at = (6..bytes.len())
         .find(|&i| bytes[i] != own[i])
         .expect("the containers differ");
-    assert_eq!(bytes[at] >> 1, 2, "the built-in models' tag");
+    assert_eq!(bytes[at] >> 1, 3, "the built-in models' tag");
     for (tag, want_unsupported) in [(0xfeu8, false), (0u8, true)] {
         let mut b = bytes.clone();
         b[at] = tag;
@@ -295,6 +295,10 @@ fn every_single_bit_flip_is_an_error() {
                 // later byte, the CRC itself included, is covered by it.
                 match i {
                     0..=3 => assert!(matches!(r, Err(Error::Malformed { .. })), "{what}: {r:?}"),
+                    // Another version this build reads meets the CRC.
+                    4 if (1..=mocap_codec::container::VERSION).contains(&m[4]) => {
+                        assert!(matches!(r, Err(Error::Checksum { .. })), "{what}: {r:?}")
+                    }
                     4 => assert!(matches!(r, Err(Error::Unsupported(_))), "{what}: {r:?}"),
                     _ => assert!(matches!(r, Err(Error::Checksum { .. })), "{what}: {r:?}"),
                 }

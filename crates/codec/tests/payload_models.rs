@@ -88,8 +88,10 @@ fn containers_of_own_tables_decode_and_are_still_written() {
         &root.join("fixtures/cmu/02_02.amc"),
         &root.join("fixtures/cmu/02.asf"),
     );
-    // The search of then, too.
-    let then = Settings::default().with_search(Search::EARLIER);
+    // The search of then, too, and no cross-joint contexts.
+    let then = Settings::default()
+        .with_search(Search::EARLIER)
+        .with_joint_contexts(false);
     let own = encode(&c, then.clone().with_trained_tables(false));
     assert!(
         own.bytes == old,
@@ -136,4 +138,46 @@ fn containers_of_the_first_payload_models_decode() {
         h.payload_models.map(|m| m.fingerprint),
         Some(container::BUILTIN_PAYLOAD_MODELS)
     );
+}
+
+#[test]
+fn containers_of_the_second_payload_models_decode() {
+    // Written by the codec before cross-joint contexts (container version
+    // 2, payload models tag 2; fixtures/compat).
+    let root = common::workspace();
+    let old =
+        std::fs::read(root.join("fixtures/compat/02_02-v2-payload-models-5671.mcz")).expect("read");
+    let limits = mocap_codec::Limits::default();
+    let h = container::read(&old, None, &limits).expect("read").header;
+    assert_eq!(old[4], 2);
+    assert!(!h.joint_contexts);
+    assert_eq!(
+        h.payload_models.map(|m| m.fingerprint),
+        Some(container::BUILTIN_PAYLOAD_MODELS_V2)
+    );
+    let c = load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    // The contexts change the bytes, not the motion: the encoder's choices
+    // do not depend on its entropy models.
+    let now = encode(&c, Settings::default());
+    let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
+    assert_eq!(d.tracks, now.decoded, "the same motion as today's");
+    let h_now = container::read(&now.bytes, None, &limits).unwrap().header;
+    assert_eq!(now.bytes[4], container::VERSION);
+    assert!(h_now.joint_contexts);
+    // The setting off writes that version and those models again.
+    let off = encode(&c, Settings::default().with_joint_contexts(false));
+    let h_off = container::read(&off.bytes, None, &limits).unwrap().header;
+    assert_eq!(off.bytes[4], 2);
+    assert_eq!(
+        h_off.payload_models.map(|m| m.fingerprint),
+        h.payload_models.map(|m| m.fingerprint)
+    );
+    assert_eq!(off.decoded, now.decoded);
+    let back = Decoder::new(Some(db()))
+        .decode(&off.bytes, None)
+        .expect("decode");
+    assert_eq!(back.tracks, now.decoded);
 }

@@ -38,12 +38,13 @@ fn the_header_says_whether_frames_are_filtered() {
 }
 
 /// The same header fields and payload bytes: the stored container is of
-/// format version 1, today's coder writes version 2 (a compact header).
+/// format version 1, today's coder without cross-joint contexts writes
+/// version 2 (a compact header).
 fn assert_same_content(now: &[u8], old: &[u8], what: &str) {
     let limits = mocap_codec::Limits::default();
     let a = mocap_codec::container::read(now, None, &limits).expect("read new");
     let b = mocap_codec::container::read(old, None, &limits).expect("read old");
-    assert_eq!((old[4], now[4]), (1, mocap_codec::container::VERSION));
+    assert_eq!((old[4], now[4]), (1, 2));
     assert_eq!(a.header, b.header, "{what}: header");
     assert!(a.payload == b.payload, "{what} changed its payload");
 }
@@ -63,6 +64,7 @@ fn containers_without_the_flag_decode_as_before() {
         &Settings::default()
             .with_smoothing(false)
             .with_trained_tables(false)
+            .with_joint_contexts(false)
             .with_search(Search::EARLIER),
     );
     assert_same_content(&now.bytes, &old, "the unfiltered coder");
@@ -90,6 +92,7 @@ fn containers_without_blended_intra_seams_decode_as_before() {
         &s.clone()
             .with_intra_blend(false)
             .with_trained_tables(false)
+            .with_joint_contexts(false)
             .with_search(Search::EARLIER),
     );
     assert_same_content(&now.bytes, &old, "the unblended intra coder");

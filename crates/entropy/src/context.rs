@@ -7,6 +7,8 @@
 pub(crate) const MAX_CLASSES: u8 = 16;
 /// Largest stride of a context channel.
 pub(crate) const MAX_STRIDE: u8 = 16;
+/// Most reference states of a context channel.
+pub(crate) const MAX_REFS: u8 = 8;
 
 /// Significance contexts per class: end-of-run flag times neighbourhood score `0..4`.
 pub(crate) const SIG_PER_CLASS: usize = 8;

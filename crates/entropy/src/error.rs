@@ -88,6 +88,14 @@ pub enum Error {
         /// The channel's class count.
         classes: u8,
     },
+    /// A position's reference state is not below the context channel's state count.
+    #[error("reference state {state} is outside the channel's states 0..{states}")]
+    RefOutOfRange {
+        /// The offending state.
+        state: u8,
+        /// The channel's reference state count.
+        states: u8,
+    },
     /// The bare framing was asked for with a layout that has data models or channels,
     /// whose tables a bare stream cannot carry.
     #[error("a bare stream needs a layout of external models only: {0}")]

@@ -6,8 +6,8 @@ use core::fmt;
 use std::sync::Arc;
 
 use crate::bytes::Reader;
-use crate::context::{GT_FLAGS, MAG_CONTEXTS, SIGN_CONTEXTS, SIG_PER_CLASS};
-use crate::mixed::{check_classes, ctx_symbols, CtxModels, CtxSpec, Table};
+use crate::context::SIGN_CONTEXTS;
+use crate::mixed::{check_classes, check_refs, ctx_symbols, CtxModels, CtxSpec, Table};
 use crate::model::{normalize, CodingModel, TOTAL};
 use crate::tokens::MAG_TOKENS;
 use crate::{Error, Limits, Result};
@@ -15,15 +15,13 @@ use crate::{Error, Limits, Result};
 /// Version byte at the start of a serialized [`CtxModelSet`].
 pub const CTX_MODEL_FORMAT_VERSION: u8 = 1;
 
-/// Greater-than flag contexts of a channel.
-const GT_TABLES: usize = GT_FLAGS * MAG_CONTEXTS;
 /// Magnitude tokens: `m - 3` for every magnitude `m >= 3` of an `i32`.
 const MAG: usize = MAG_TOKENS as usize;
 
-/// Number of `u16` table entries of a channel with `classes` classes: one per binary table
+/// Number of `u16` table entries of a channel of shape `spec`: one per binary table
 /// (significance, greater-than, sign) plus the magnitude table.
-fn entry_count(classes: u8) -> usize {
-    usize::from(classes) * SIG_PER_CLASS + GT_TABLES + MAG + SIGN_CONTEXTS
+fn entry_count(spec: CtxSpec) -> usize {
+    spec.sig_contexts() + spec.gt_contexts() + MAG + SIGN_CONTEXTS
 }
 
 /// Symbol counts of one context channel, gathered from training blocks, from which
@@ -37,7 +35,7 @@ pub struct CtxTrainer {
     spec: CtxSpec,
     /// Counts of symbols 0 and 1 per significance context.
     sig: Vec<[u64; 2]>,
-    gt: [[u64; 2]; GT_TABLES],
+    gt: Vec<[u64; 2]>,
     mag: [u64; MAG],
     sign: [[u64; 2]; SIGN_CONTEXTS],
     values: u64,
@@ -50,11 +48,20 @@ impl CtxTrainer {
     ///
     /// Fails with [`Error::InvalidModel`] outside those bounds.
     pub fn new(classes: u8, stride: u8) -> Result<Self> {
-        let spec = CtxSpec::new(classes, stride)?;
+        Self::with_refs(classes, stride, 1)
+    }
+
+    /// A trainer for a channel with `refs` (`1..=8`) reference states, the bounds of
+    /// [`MixedLayout::add_ctx_channel_with_refs`](crate::MixedLayout::add_ctx_channel_with_refs);
+    /// with `refs = 1`, [`new`](Self::new).
+    ///
+    /// Fails with [`Error::InvalidModel`] outside those bounds.
+    pub fn with_refs(classes: u8, stride: u8, refs: u8) -> Result<Self> {
+        let spec = CtxSpec::with_refs(classes, stride, refs)?;
         Ok(Self {
             spec,
-            sig: vec![[0; 2]; usize::from(classes) * SIG_PER_CLASS],
-            gt: [[0; 2]; GT_TABLES],
+            sig: vec![[0; 2]; spec.sig_contexts()],
+            gt: vec![[0; 2]; spec.gt_contexts()],
             mag: [0; MAG],
             sign: [[0; 2]; SIGN_CONTEXTS],
             values: 0,
@@ -82,12 +89,22 @@ impl CtxTrainer {
     /// Fails with [`Error::LengthMismatch`] or [`Error::ClassOutOfRange`] without counting
     /// anything.
     pub fn observe(&mut self, values: &[i32], classes: &[u8]) -> Result<()> {
+        self.observe_refs(values, classes, &[])
+    }
+
+    /// [`observe`](Self::observe) for a block with reference states (`refs.len() ==
+    /// values.len()`, each below the channel's states; empty: every state 0).
+    ///
+    /// Fails with [`Error::LengthMismatch`], [`Error::ClassOutOfRange`] or
+    /// [`Error::RefOutOfRange`] without counting anything.
+    pub fn observe_refs(&mut self, values: &[i32], classes: &[u8], refs: &[u8]) -> Result<()> {
         check_classes(self.spec, values.len(), classes)?;
-        let stride = self.spec.stride;
+        check_refs(self.spec, values.len(), refs)?;
+        let spec = self.spec;
         let Self {
             sig, gt, mag, sign, ..
         } = self;
-        ctx_symbols(values, classes, stride, |table, symbol, _, _| {
+        ctx_symbols(values, classes, refs, spec, |table, symbol, _, _| {
             let s = symbol as usize;
             let slot = match table {
                 Table::Sig(c) => sig.get_mut(usize::from(c)).and_then(|t| t.get_mut(s)),
@@ -139,7 +156,7 @@ impl CtxTrainer {
     /// has a nonzero probability, so the result encodes any block at all, including
     /// contexts and magnitudes that never occurred in training.
     pub fn build(&self) -> Result<CtxModelSet> {
-        let mut entries = Vec::with_capacity(entry_count(self.spec.classes));
+        let mut entries = Vec::with_capacity(entry_count(self.spec));
         let binary = |entries: &mut Vec<u16>, tables: &[[u64; 2]]| -> Result<()> {
             for &[c0, c1] in tables {
                 let probs = normalize(&[c0.saturating_add(1), c1.saturating_add(1)])?;
@@ -213,11 +230,11 @@ impl CtxModelSet {
     /// `1..2^16`, magnitude entries nonzero and summing to `2^PRECISION`.
     fn from_entries(spec: CtxSpec, entries: Vec<u16>) -> Result<Self> {
         let sig_n = spec.sig_contexts();
-        if entries.len() != entry_count(spec.classes) {
+        if entries.len() != entry_count(spec) {
             return Err(Error::InvalidModel("wrong number of context table entries"));
         }
         let (sig, rest) = entries.split_at(sig_n);
-        let (gt, rest) = rest.split_at(GT_TABLES);
+        let (gt, rest) = rest.split_at(spec.gt_contexts());
         let (mag, sign) = rest.split_at(MAG);
         let binary = |p: u16| -> Result<Option<CodingModel>> {
             if p == 0 {
@@ -267,6 +284,11 @@ impl CtxModelSet {
         self.inner.spec.stride
     }
 
+    /// Number of reference states of the channel (1: none).
+    pub fn refs(&self) -> u8 {
+        self.inner.spec.refs
+    }
+
     pub(crate) fn spec(&self) -> CtxSpec {
         self.inner.spec
     }
@@ -283,19 +305,20 @@ impl CtxModelSet {
         self.inner.fingerprint
     }
 
-    /// Number of bytes [`write_to`](Self::write_to) appends: `2 * (8 * classes + 95) + 7`.
+    /// Number of bytes [`write_to`](Self::write_to) appends: `2 * ((8 * classes + 16) * refs + 79) + 7`.
     pub fn serialized_len(&self) -> usize {
         3 + 2 * self.inner.entries.len() + 4
     }
 
     /// Appends the serialized tables (see the crate docs, "Trained context models"):
-    /// version byte, class count, stride, every table entry as `u16le`, and the
+    /// version byte, class count, stride (with the reference states less one in bits 5 to
+    /// 7), every table entry as `u16le`, and the
     /// [`fingerprint`](Self::fingerprint) as `u32le`, which also guards the bytes.
     pub fn write_to(&self, out: &mut Vec<u8>) {
         out.reserve(self.serialized_len());
         out.push(CTX_MODEL_FORMAT_VERSION);
         out.push(self.classes());
-        out.push(self.stride());
+        out.push(self.inner.spec.shape_byte());
         for &e in &self.inner.entries {
             out.extend_from_slice(&e.to_le_bytes());
         }
@@ -305,8 +328,8 @@ impl CtxModelSet {
     /// Parses tables written by [`write_to`](Self::write_to), returning them and the number
     /// of bytes consumed (`bytes` may continue past them).
     ///
-    /// Nothing is allocated before the class count is checked (at most 16, which bounds the
-    /// tables to 223 entries). Fails with [`Error::UnsupportedVersion`], [`Error::Truncated`],
+    /// Nothing is allocated before the class count and shape are checked (at most 16
+    /// classes and 8 reference states, which bounds the tables to 1231 entries). Fails with [`Error::UnsupportedVersion`], [`Error::Truncated`],
     /// [`Error::Malformed`] for a class count or stride out of range or a fingerprint that
     /// does not match the bytes, [`Error::InvalidModel`] for a table with a zero probability
     /// or a magnitude table not summing to `2^PRECISION`, and [`Error::LimitExceeded`] if
@@ -319,7 +342,7 @@ impl CtxModelSet {
         }
         let classes = r.u8("context model classes")?;
         let stride = r.u8("context model stride")?;
-        let spec = CtxSpec::new(classes, stride)
+        let spec = CtxSpec::from_shape_byte(classes, stride)
             .map_err(|_| Error::Malformed("context model classes or stride out of range"))?;
         if limits.max_alphabet < MAG_TOKENS {
             return Err(Error::LimitExceeded {
@@ -328,7 +351,7 @@ impl CtxModelSet {
                 limit: u64::from(limits.max_alphabet),
             });
         }
-        let n = entry_count(classes);
+        let n = entry_count(spec);
         let raw = r.bytes(2 * n, "context model tables")?;
         let entries: Vec<u16> = raw
             .chunks_exact(2)
@@ -353,7 +376,7 @@ fn fingerprint(spec: CtxSpec, entries: &[u16]) -> u32 {
         h = h.wrapping_mul(0x0100_0193);
     };
     feed(spec.classes);
-    feed(spec.stride);
+    feed(spec.shape_byte());
     for e in entries {
         e.to_le_bytes().into_iter().for_each(&mut feed);
     }

@@ -13,6 +13,7 @@ use crate::core::decode::{BlendFrom, SegScratch, SegmentDecoder};
 use crate::core::filter::{filter_track, FilterSpan};
 use crate::core::last_two;
 use crate::core::params::ClipParams;
+use crate::core::refs::JointRefs;
 use crate::core::report::JointStats;
 use crate::core::symbols::register_container;
 use crate::error::{Error, Result};
@@ -168,10 +169,12 @@ impl<'a> Decoder<'a> {
         };
         let mut sc = SegScratch::default();
         let mut stats = vec![JointStats::default(); skel.joints.len()];
+        let mut refs = clip.joint_refs(&skel);
         for (j, jp) in clip.joints.iter().enumerate() {
             if jp.rot.is_some() {
                 let track = &mut tracks.rotations[j];
-                decode_rotations(&seg, &mut dec, j, n, &mut sc, &mut stats[j], track)?;
+                let st = &mut stats[j];
+                decode_rotations(&seg, &mut dec, j, n, refs.as_mut(), &mut sc, st, track)?;
             }
             if jp.translation {
                 let track = &mut tracks.translations[j];
@@ -188,12 +191,15 @@ impl<'a> Decoder<'a> {
     }
 }
 
-/// Decodes every rotation segment of joint `j` (`n` frames in all).
+/// Decodes every rotation segment of joint `j` (`n` frames in all), in the
+/// cross-joint contexts of `refs` where given.
+#[allow(clippy::too_many_arguments)]
 fn decode_rotations(
     seg: &SegmentDecoder<'_, '_>,
     dec: &mut MixedDecoder<'_>,
     j: usize,
     n: usize,
+    mut refs: Option<&mut JointRefs>,
     sc: &mut SegScratch,
     stats: &mut JointStats,
     track: &mut Vec<DQuat>,
@@ -229,8 +235,9 @@ fn decode_rotations(
         };
         let blend = seg.clip.blend_frames(si);
         let from = BlendFrom::of(seg.clip, si, Some(last_two(track, DQuat::IDENTITY)));
+        let r = refs.as_deref_mut().map(|r| (r, si));
         let on = seg
-            .rotation(dec, j, len, prev, blend, from, sc, stats, track)?
+            .rotation(dec, j, len, prev, blend, from, r, sc, stats, track)?
             .filtered;
         if seg.clip.smoothing {
             spans.push(FilterSpan::after(

@@ -105,8 +105,15 @@ impl<'a> Encoder<'a> {
         let mut header = encoder_header(st, skel, db, &info, tracks.frames);
         let clip = ClipParams::new(&header, skel, db)?.searching(st.search);
         let mut enc = MixedEncoder::new();
-        let symbols = register(&mut enc, st.segments.s_m, db, &clip.db_map, clip.smoothing)?;
-        let mut sink = Sink::new(enc);
+        let symbols = register(
+            &mut enc,
+            st.segments.s_m,
+            db,
+            &clip.db_map,
+            clip.smoothing,
+            clip.joint_contexts,
+        )?;
+        let mut sink = Sink::new(enc).with_refs(clip.joint_refs(skel));
         sink.tally = Some(Tally::default());
         // Filled lazily, dropped with this call.
         let cache = db.map(|d| PrimitiveCache::new(d, st.segments.s_m));
@@ -147,36 +154,61 @@ impl<'a> Encoder<'a> {
         }
         if let Some(rec) = rec {
             let classes = crate::stream::models::joint_classes(skel, &header.groups);
+            let mut refs = clip.joint_refs(skel);
             for (j, (events, class)) in logs.iter().zip(&classes).enumerate() {
-                rec.record_joint(*class, &symbols, j, events)?;
+                rec.record_joint(*class, &symbols, j, events, refs.as_mut())?;
             }
         }
         let mut payload = sink.enc.finish()?;
-        if st.trained_tables {
-            // The symbols do not depend on the models (the encoder's choices
-            // use a model-free cost), so the same ones are coded with the
-            // trained payload models too, and the smallest payload kept.
-            let fingerprint = crate::stream::models::default_payload_models()?.fingerprint();
-            for pooled in [false, true] {
-                // Registered as the decoder will, from the header naming them.
-                let candidate = container::Header {
-                    payload_models: Some(container::PayloadModels {
-                        fingerprint,
-                        pooled,
-                    }),
+        // The symbols do not depend on the models (the encoder's choices use
+        // a model-free cost), so the same ones are coded with the trained
+        // payload models too, and without the cross-joint contexts (which
+        // cost a short clip's own tables more than they save), and the
+        // smallest payload kept.
+        let forms: &[bool] = if clip.joint_contexts {
+            &[true, false]
+        } else {
+            &[false]
+        };
+        let mut candidates = Vec::new();
+        for &joint_contexts in forms {
+            if joint_contexts != clip.joint_contexts {
+                candidates.push(container::Header {
+                    joint_contexts,
                     ..header.clone()
-                };
-                let mut enc = MixedEncoder::new();
-                let to = register_container(&mut enc, &candidate, skel, db, &clip.db_map)?;
-                let mut alt = Sink::new(enc);
-                for (j, events) in logs.iter().enumerate() {
-                    alt.replay_into(j, events, &symbols, &to)?;
+                });
+            }
+            if st.trained_tables {
+                let models = crate::stream::models::payload_models_for(joint_contexts)?;
+                for pooled in [false, true] {
+                    candidates.push(container::Header {
+                        payload_models: Some(container::PayloadModels {
+                            fingerprint: models.fingerprint(),
+                            pooled,
+                        }),
+                        joint_contexts,
+                        ..header.clone()
+                    });
                 }
-                let other = alt.enc.finish()?;
-                if other.len() < payload.len() {
-                    payload = other;
-                    header = candidate;
-                }
+            }
+        }
+        for candidate in candidates {
+            // Registered as the decoder will, from the header naming them.
+            let mut enc = MixedEncoder::new();
+            let to = register_container(&mut enc, &candidate, skel, db, &clip.db_map)?;
+            let refs = if candidate.joint_contexts {
+                clip.joint_refs(skel)
+            } else {
+                None
+            };
+            let mut alt = Sink::new(enc).with_refs(refs);
+            for (j, events) in logs.iter().enumerate() {
+                alt.replay_into(j, events, &symbols, &to)?;
+            }
+            let other = alt.enc.finish()?;
+            if other.len() < payload.len() {
+                payload = other;
+                header = candidate;
             }
         }
         let (bytes, skeleton_bytes) = container::write(&header, skel, &payload)?;
@@ -307,6 +339,7 @@ fn encode_rotations(
                 .then(|| last_two(out, DQuat::IDENTITY)),
         };
         let seg = &track[s.start..s.end];
+        sink.segment = si;
         let fl = coder.rotation(j, seg, prev, blend, &filt, sink, sc, rep)?;
         rep.filtered_segments += usize::from(fl.on);
         spans.push(FilterSpan::after(spans.last(), seg.len(), fl.on, seam));

@@ -180,6 +180,7 @@ impl<'a> Sampler<'a> {
         let track_tail = seg.clip.seam_blend > 0 || seg.clip.smoothing;
         let mut tail: Vec<DQuat> = Vec::new();
         let mut frames: Vec<DQuat> = Vec::new();
+        let mut refs = seg.clip.joint_refs(&self.skeleton);
         for (j, jp) in seg.clip.joints.iter().enumerate() {
             let ji = &mut joints[j];
             if jp.rot.is_some() {
@@ -214,7 +215,11 @@ impl<'a> Sampler<'a> {
                         seg.rotation_head(dec, j, seg.clip.blend_frames(si), || from.equal(prev))?;
                     let c0 = coeffs.len();
                     if let Some(step) = head.step {
-                        seg.read_coefficients(dec, seg.symbols.rot_of(j), len, sc)?;
+                        let ch = seg.symbols.rot_of(j);
+                        match refs.as_mut() {
+                            Some(r) => seg.read_referenced(dec, ch, len, (r, j, si), sc)?,
+                            None => seg.read_coefficients(dec, ch, len, sc)?,
+                        }
                         store(coeffs, sc.coefficients_mut());
                         if track_tail {
                             seg.dequantize(len, step, sc)?;

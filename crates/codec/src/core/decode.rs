@@ -10,6 +10,7 @@ use crate::core::params::{ClipParams, RotParams};
 use crate::core::predict::{
     compose, predict_rotation_with, predict_translation, Predictor, SeamBlend,
 };
+use crate::core::refs::JointRefs;
 use crate::core::report::JointStats;
 use crate::core::symbols::Symbols;
 use crate::error::{Error, Result};
@@ -28,6 +29,8 @@ pub(crate) struct SegScratch {
     pred: Vec<DQuat>,
     res: Vec<f64>,
     q: Vec<i32>,
+    /// Cross-joint reference states of the block being read.
+    states: Vec<u8>,
     tpred: Vec<DVec3>,
     /// A whole track before the filter (`filter_track`'s scratch).
     pub(crate) unfiltered: Vec<DQuat>,
@@ -112,7 +115,9 @@ impl SegmentDecoder<'_, '_> {
     /// prediction state `prev` (the last two decoded frames, or an intra
     /// segment's), its first `blend` frames blended from the motion `from`
     /// says, and appends it to `track`. Returns the segment's head (whether
-    /// it is filtered, how many frames are blended).
+    /// it is filtered, how many frames are blended). With `refs`, the
+    /// coefficients are read in cross-joint contexts, as segment `segment`,
+    /// and kept for the joints that refer to this one.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rotation(
         &self,
@@ -122,6 +127,7 @@ impl SegmentDecoder<'_, '_> {
         prev: (DQuat, DQuat),
         blend: usize,
         from: BlendFrom,
+        refs: Option<(&mut JointRefs, usize)>,
         sc: &mut SegScratch,
         st: &mut JointStats,
         track: &mut Vec<DQuat>,
@@ -129,7 +135,13 @@ impl SegmentDecoder<'_, '_> {
         let head = self.rotation_head(dec, j, blend, || from.equal(prev))?;
         if let Some(step) = head.step {
             st.residual_segments += 1;
-            self.read_coefficients(dec, self.symbols.rot_of(j), len, sc)?;
+            let ch = self.symbols.rot_of(j);
+            match refs {
+                Some((refs, segment)) => {
+                    self.read_referenced(dec, ch, len, (refs, j, segment), sc)?;
+                }
+                None => self.read_coefficients(dec, ch, len, sc)?,
+            }
             st.nonzero += sc.q.iter().filter(|v| **v != 0).count();
             self.dequantize(len, step, sc)?;
         }
@@ -323,6 +335,25 @@ impl SegmentDecoder<'_, '_> {
         sc.q.clear();
         sc.bands(&self.clip.coder, len);
         dec.next_coeffs_ctx(ch, &sc.classes, &mut sc.q)?;
+        Ok(())
+    }
+
+    /// Reads the rotation coefficients of segment `segment` of joint `j`, of
+    /// `len` frames, into `sc.q`, in the cross-joint contexts of `refs`,
+    /// and keeps them there for the joints that refer to `j`.
+    pub(crate) fn read_referenced(
+        &self,
+        dec: &mut MixedDecoder<'_>,
+        ch: mocap_entropy::CtxChannel,
+        len: usize,
+        (refs, j, segment): (&mut JointRefs, usize, usize),
+        sc: &mut SegScratch,
+    ) -> Result<()> {
+        sc.q.clear();
+        sc.bands(&self.clip.coder, len);
+        refs.states(j, segment, sc.classes.len(), &mut sc.states);
+        dec.next_coeffs_ctx_refs(ch, &sc.classes, &sc.states, &mut sc.q)?;
+        refs.keep(j, segment, &sc.q);
         Ok(())
     }
 

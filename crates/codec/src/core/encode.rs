@@ -15,6 +15,7 @@ use crate::core::predict::{
     apply_rotation, log, predict_rotation_with, predict_translation, Dofs, Predictor, SeamBlend,
     PRIMITIVE_FRAMES,
 };
+use crate::core::refs::JointRefs;
 use crate::core::report::JointReport;
 use crate::core::symbols::Symbols;
 use crate::core::tally::{SymbolKind, Tally};
@@ -31,8 +32,16 @@ pub(crate) struct Sink {
     pub(crate) tally: Option<Tally>,
     /// Symbol statistics for training stream models.
     pub(crate) rec: Option<crate::stream::models::Recorder>,
-    /// Joint the symbols belong to (for the tally).
+    /// Joint the symbols belong to (for the tally and the references).
     pub(crate) joint: usize,
+    /// Rotation segment of the joint the symbols belong to (for the
+    /// references).
+    pub(crate) segment: usize,
+    /// Where set, rotation coefficients are coded in the contexts of their
+    /// reference joints' (containers with cross-joint contexts).
+    pub(crate) refs: Option<JointRefs>,
+    /// The reference states of the block being coded.
+    states: Vec<u8>,
     /// When set, symbols are logged here instead of coded, so joints can be
     /// worked on in parallel and their symbols replayed in joint order.
     log: Option<Vec<Event>>,
@@ -42,7 +51,9 @@ pub(crate) struct Sink {
 #[derive(Debug, Clone)]
 pub(crate) enum Event {
     Symbol(SymbolKind, ModelId, u32),
-    Coeffs(SymbolKind, CtxChannel, Vec<i32>, Vec<u8>),
+    /// A coefficient block: kind, channel, values, classes, and the
+    /// rotation segment it was coded in.
+    Coeffs(SymbolKind, CtxChannel, Vec<i32>, Vec<u8>, usize),
 }
 
 impl Sink {
@@ -53,8 +64,18 @@ impl Sink {
             tally: None,
             rec: None,
             joint: 0,
+            segment: 0,
+            refs: None,
+            states: Vec::new(),
             log: None,
         }
+    }
+
+    /// This sink coding rotation coefficients with `refs`' cross-joint
+    /// contexts where given.
+    pub(crate) fn with_refs(mut self, refs: Option<JointRefs>) -> Self {
+        self.refs = refs;
+        self
     }
 
     /// A sink that logs symbols for a later [`Sink::replay`].
@@ -76,7 +97,8 @@ impl Sink {
         for e in events {
             match e {
                 Event::Symbol(kind, model, symbol) => self.push(*kind, *model, *symbol)?,
-                Event::Coeffs(kind, ch, values, classes) => {
+                Event::Coeffs(kind, ch, values, classes, segment) => {
+                    self.segment = *segment;
                     self.coeffs(*kind, *ch, values, classes)?
                 }
             }
@@ -101,8 +123,9 @@ impl Sink {
                     let m = from.model_in(to, joint, *model).ok_or_else(unmapped)?;
                     self.push(*kind, m, *symbol)?;
                 }
-                Event::Coeffs(kind, ch, values, classes) => {
+                Event::Coeffs(kind, ch, values, classes, segment) => {
                     let c = from.channel_in(to, joint, *ch).ok_or_else(unmapped)?;
+                    self.segment = *segment;
                     self.coeffs(*kind, c, values, classes)?;
                 }
             }
@@ -132,16 +155,30 @@ impl Sink {
         classes: &[u8],
     ) -> Result<()> {
         if let Some(log) = &mut self.log {
-            log.push(Event::Coeffs(kind, ch, values.to_vec(), classes.to_vec()));
+            log.push(Event::Coeffs(
+                kind,
+                ch,
+                values.to_vec(),
+                classes.to_vec(),
+                self.segment,
+            ));
             return Ok(());
         }
         if let Some(t) = &mut self.tally {
             t.coeffs(self.joint, kind, u32::from(ch.0), values);
         }
+        let states: &[u8] = match (&mut self.refs, kind) {
+            (Some(refs), SymbolKind::RotationCoeffs) => {
+                refs.states(self.joint, self.segment, values.len(), &mut self.states);
+                refs.keep(self.joint, self.segment, values);
+                &self.states
+            }
+            _ => &[],
+        };
         if let Some(r) = &mut self.rec {
-            r.block(ch, values, classes)?;
+            r.block(ch, values, classes, states)?;
         }
-        Ok(self.enc.push_coeffs_ctx(ch, values, classes)?)
+        Ok(self.enc.push_coeffs_ctx_refs(ch, values, classes, states)?)
     }
 }
 

@@ -8,6 +8,7 @@ pub(crate) mod encode;
 pub(crate) mod filter;
 pub(crate) mod params;
 pub(crate) mod predict;
+pub(crate) mod refs;
 pub(crate) mod report;
 pub(crate) mod residual;
 pub(crate) mod symbols;

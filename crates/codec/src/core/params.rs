@@ -10,6 +10,7 @@ use mocap_residual::{ResidualCoder, StepGrid};
 
 use crate::container::{Header, MAX_HEADER_LINES, MAX_HEADER_LINE_BYTES};
 use crate::core::predict::Dofs;
+use crate::core::refs::JointRefs;
 use crate::core::residual::{grid_for, residual_coder_for};
 use crate::core::symbols::database_map;
 use crate::error::{Error, Result};
@@ -152,6 +153,8 @@ pub(crate) fn encoder_header(
             .collect(),
         // The batch encoder names them where they code the payload smaller.
         payload_models: None,
+        // Reference joints' segments coincide only on fixed runs.
+        joint_contexts: settings.joint_contexts && settings.segments.rule == Segmentation::Fixed,
     }
 }
 
@@ -223,6 +226,9 @@ pub(crate) struct ClipParams<'d> {
     /// See [`Search::primitive_bits`](crate::Search::primitive_bits)
     /// (encoders only).
     pub(crate) primitive_bits: f64,
+    /// Rotation coefficients in cross-joint contexts (see
+    /// [`Settings::joint_contexts`]; containers only).
+    pub(crate) joint_contexts: bool,
 }
 
 impl<'d> ClipParams<'d> {
@@ -270,6 +276,17 @@ impl<'d> ClipParams<'d> {
             smoothing: h.smoothing,
             intra_blend: h.intra_blend,
             primitive_bits: crate::settings::Search::default().primitive_bits,
+            joint_contexts: h.joint_contexts,
+        })
+    }
+
+    /// The cross-joint references of `skel`'s joints (see
+    /// [`crate::core::refs`]) where the clip codes with them.
+    pub(crate) fn joint_refs(&self, skel: &Skeleton) -> Option<JointRefs> {
+        self.joint_contexts.then(|| {
+            JointRefs::new(skel, |j| {
+                self.joints.get(j).is_some_and(|p| p.rot.is_some())
+            })
         })
     }
 

@@ -8,6 +8,7 @@ use mocap_io::Skeleton;
 use mocap_primitives::Database;
 
 use crate::core::predict::{MODES, TMODES};
+use crate::core::refs::REF_STATES;
 use crate::core::residual::{CLASSES, GRID_LEN};
 use crate::error::Result;
 
@@ -17,8 +18,9 @@ pub trait Registry {
     fn external(&mut self, m: CategoricalModel) -> ModelId;
     /// Registers a model built from the data.
     fn data(&mut self, alphabet: u32) -> Result<ModelId>;
-    /// Registers a context-coded coefficient channel.
-    fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel>;
+    /// Registers a context-coded coefficient channel with `refs` reference
+    /// states.
+    fn ctx(&mut self, classes: u8, stride: u8, refs: u8) -> Result<CtxChannel>;
     /// Registers a context-coded coefficient channel with trained models.
     fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel>;
     /// Registers a trained model a stream may replace by its own table.
@@ -37,8 +39,8 @@ macro_rules! registry {
             fn data(&mut self, alphabet: u32) -> Result<ModelId> {
                 Ok(self.add_data_model(alphabet)?)
             }
-            fn ctx(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
-                Ok(self.add_ctx_channel_strided(classes, stride)?)
+            fn ctx(&mut self, classes: u8, stride: u8, refs: u8) -> Result<CtxChannel> {
+                Ok(self.add_ctx_channel_with_refs(classes, stride, refs)?)
             }
             fn external_ctx(&mut self, m: CtxModelSet) -> Result<CtxChannel> {
                 Ok(self.add_external_ctx_channel(m)?)
@@ -131,21 +133,24 @@ pub fn database_map(skel: &Skeleton, db: Option<&Database>) -> Vec<Option<usize>
 
 /// Registers everything of a clip's stream in the fixed order: models
 /// built from the data, except the primitive ids; the filter flag's model
-/// where `smoothing`.
+/// where `smoothing`; rotation coefficients with cross-joint contexts
+/// where `joint_contexts`.
 pub fn register<R: Registry>(
     r: &mut R,
     s_m: usize,
     db: Option<&Database>,
     map: &[Option<usize>],
     smoothing: bool,
+    joint_contexts: bool,
 ) -> Result<Symbols> {
     let len = Some(r.data(s_m as u32 + 1)?);
     let mode = r.data(MODES)?;
     let step = r.data(GRID_LEN)?;
     let tmode = r.data(TMODES)?;
     let tstep = r.data(GRID_LEN)?;
-    let rot = r.ctx(CLASSES, 3)?;
-    let trans = r.ctx(CLASSES, 3)?;
+    let refs = if joint_contexts { REF_STATES } else { 1 };
+    let rot = r.ctx(CLASSES, 3, refs)?;
+    let trans = r.ctx(CLASSES, 3, 1)?;
     let mut s = finish_register(r, db, map, len, [mode, step, tmode, tstep], rot, trans)?;
     if smoothing {
         s.filter = Some(r.external(CategoricalModel::from_frequencies(&FILTER_FREQUENCIES)?));
@@ -306,7 +311,7 @@ pub fn register_container<R: Registry>(
     map: &[Option<usize>],
 ) -> Result<Symbols> {
     let Some(pm) = h.payload_models else {
-        return register(r, h.s_m, db, map, h.smoothing);
+        return register(r, h.s_m, db, map, h.smoothing, h.joint_contexts);
     };
     let models = crate::stream::models::payload_models(pm.fingerprint).ok_or_else(|| {
         crate::error::Error::Unsupported(format!(
@@ -318,6 +323,19 @@ pub fn register_container<R: Registry>(
             )
         ))
     })?;
+    // A version-3 container's rotation channels have reference states, a
+    // version-2 one's none: models of the other kind cannot code it.
+    let want = if h.joint_contexts { REF_STATES } else { 1 };
+    if models
+        .rot
+        .iter()
+        .chain(&models.rot_pooled)
+        .any(|m| m.refs() != want)
+    {
+        return Err(crate::error::Error::malformed(
+            "payload models of another container version",
+        ));
+    }
     let classes = crate::stream::models::joint_classes(skel, &h.groups);
     let zero_crossing =
         (h.segmentation == crate::settings::Segmentation::ZeroCrossing).then_some(h.s_m);

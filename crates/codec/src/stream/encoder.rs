@@ -165,6 +165,9 @@ impl<'d> StreamEncoder<'d> {
         // A filtered frame waits for the next segment's first one, which a
         // packet does not have: streams are not filtered.
         header.smoothing = false;
+        // A packet's joints are coded with the stream models, without
+        // cross-joint contexts.
+        header.joint_contexts = false;
         let clip = ClipParams::new(&header, skeleton, db)?.searching(settings.search);
         let conv = FrameConverter::new(skeleton, info.angle);
         let joints = clip

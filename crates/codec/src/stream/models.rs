@@ -307,11 +307,30 @@ pub fn default_payload_models() -> Result<&'static StreamModels> {
 }
 
 /// Earlier default payload models, by fingerprint: those trained on the
-/// encoder before its search changed (`Search::EARLIER` is its).
-const LEGACY_PAYLOAD_MODELS: &[(u64, &[u8])] = &[(
-    crate::container::BUILTIN_PAYLOAD_MODELS_V1,
-    include_bytes!("../../assets/payload-models-e17f7a90296e028e.mcpm"),
-)];
+/// encoder before its search changed (`Search::EARLIER` is its), and those
+/// without cross-joint contexts (which encoders with
+/// [`Settings::joint_contexts`](crate::Settings::joint_contexts) off still
+/// use).
+const LEGACY_PAYLOAD_MODELS: &[(u64, &[u8])] = &[
+    (
+        crate::container::BUILTIN_PAYLOAD_MODELS_V1,
+        include_bytes!("../../assets/payload-models-e17f7a90296e028e.mcpm"),
+    ),
+    (
+        crate::container::BUILTIN_PAYLOAD_MODELS_V2,
+        include_bytes!("../../assets/payload-models-567181aaf5943c86.mcpm"),
+    ),
+];
+
+/// The payload models an encoder codes containers with: the default ones
+/// with cross-joint contexts, else those of version-2 containers.
+pub(crate) fn payload_models_for(joint_contexts: bool) -> Result<&'static StreamModels> {
+    if joint_contexts {
+        return default_payload_models();
+    }
+    payload_models(crate::container::BUILTIN_PAYLOAD_MODELS_V2)
+        .ok_or(Error::Internal("the built-in payload models do not parse"))
+}
 
 /// The payload models with fingerprint `fingerprint` this build knows, if
 /// any: the default ones and the earlier defaults. Models replaced by
@@ -357,16 +376,27 @@ pub struct Recorder {
     counts: BTreeMap<u16, Vec<u64>>,
     rot: Vec<CtxTrainer>,
     trans: CtxTrainer,
+    /// Reference states of the rotation channels (1: none).
+    refs: u8,
 }
 
 impl Default for Recorder {
     fn default() -> Self {
-        // Both constructor arguments are in range, so these cannot fail.
-        let t = || CtxTrainer::new(CLASSES, 3).unwrap_or_else(|_| unreachable!());
+        Self::with_refs(1)
+    }
+}
+
+impl Recorder {
+    /// A recorder whose rotation channels have `refs` (1 or
+    /// [`REF_STATES`](crate::core::refs::REF_STATES)) reference states.
+    pub(crate) fn with_refs(refs: u8) -> Self {
+        // Every constructor argument is in range, so these cannot fail.
+        let t = |refs| CtxTrainer::with_refs(CLASSES, 3, refs).unwrap_or_else(|_| unreachable!());
         Recorder {
             counts: BTreeMap::new(),
-            rot: (0..ROT_CLASSES).map(|_| t()).collect(),
-            trans: t(),
+            rot: (0..ROT_CLASSES).map(|_| t(refs)).collect(),
+            trans: t(1),
+            refs,
         }
     }
 }
@@ -393,12 +423,18 @@ impl Recorder {
         }
     }
 
-    pub(crate) fn block(&mut self, ch: CtxChannel, values: &[i32], classes: &[u8]) -> Result<()> {
+    pub(crate) fn block(
+        &mut self,
+        ch: CtxChannel,
+        values: &[i32],
+        classes: &[u8],
+        refs: &[u8],
+    ) -> Result<()> {
         // Channels: the rotation classes, the pooled rotation channel (not
         // recorded: its statistics are the classes'), translations.
         let k = usize::from(ch.0);
         if let Some(t) = self.rot.get_mut(k) {
-            t.observe(values, classes)?;
+            t.observe_refs(values, classes, refs)?;
         } else if k == ROT_CLASSES + 1 {
             self.trans.observe(values, classes)?;
         }
@@ -406,14 +442,18 @@ impl Recorder {
     }
 
     /// Records the symbols a batch encoder logged for joint `j` of class
-    /// `class` with symbols `own`, as the class models would code them.
+    /// `class` with symbols `own`, as the class models would code them, the
+    /// rotation coefficients in `refs`' cross-joint contexts where given
+    /// (joints recorded in order).
     pub(crate) fn record_joint(
         &mut self,
         class: JointClass,
         own: &crate::core::symbols::Symbols,
         j: usize,
         events: &[crate::core::encode::Event],
+        mut refs: Option<&mut crate::core::refs::JointRefs>,
     ) -> Result<()> {
+        let mut states = Vec::new();
         use crate::core::encode::Event;
         for e in events {
             match e {
@@ -431,15 +471,21 @@ impl Recorder {
                     };
                     self.symbol(ModelId(id), *symbol);
                 }
-                Event::Coeffs(_, ch, values, classes) => {
+                Event::Coeffs(_, ch, values, classes, segment) => {
                     let k = if *ch == own.rot_of(j) {
+                        states.clear();
+                        if let Some(r) = refs.as_deref_mut() {
+                            r.states(j, *segment, values.len(), &mut states);
+                            r.keep(j, *segment, values);
+                        }
                         class.rot
                     } else if *ch == own.trans {
+                        states.clear();
                         ROT_CLASSES + 1
                     } else {
                         continue;
                     };
-                    self.block(CtxChannel(k as u16), values, classes)?;
+                    self.block(CtxChannel(k as u16), values, classes, &states)?;
                 }
             }
         }
@@ -482,7 +528,7 @@ impl Recorder {
                 }
             }
         }
-        let mut pooled_rot = CtxTrainer::new(CLASSES, 3)?;
+        let mut pooled_rot = CtxTrainer::with_refs(CLASSES, 3, self.refs)?;
         for t in &self.rot {
             pooled_rot.merge(t)?;
         }
@@ -545,7 +591,12 @@ pub fn train_payload_models(
     db: Option<&mocap_primitives::Database>,
 ) -> Result<StreamModels> {
     let enc = crate::Encoder::new(db, settings.clone().with_trained_tables(false))?;
-    let mut all = Recorder::default();
+    let refs = if settings.joint_contexts {
+        crate::core::refs::REF_STATES
+    } else {
+        1
+    };
+    let mut all = Recorder::with_refs(refs);
     for c in clips {
         enc.encode_recorded(c.skeleton, c.motion, Some(&mut all))?;
     }

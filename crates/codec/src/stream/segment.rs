@@ -210,8 +210,9 @@ pub(super) fn decode_segment(
             // the bound unblended): only exact frames are blended from.
             let known = exact_before(a, prev_final, j).then(|| last_two(last, DQuat::IDENTITY));
             let from = BlendFrom::of(seg.clip, p, known);
+            // Packets code no cross-joint contexts.
             let head = seg.rotation(
-                &mut dec, j, b.frames, pr, blend, from, &mut a.sc, &mut st, &mut r,
+                &mut dec, j, b.frames, pr, blend, from, None, &mut a.sc, &mut st, &mut r,
             )?;
             if seg.clip.intra_blended(p) {
                 head_of_joint = (head.blend, from == BlendFrom::Unknown);

@@ -3,7 +3,7 @@
 
 use crate::context::{
     sig_context, value_contexts, Pos, Positions, SigBits, StepSums, GT_FLAGS, MAG_CONTEXTS,
-    MAX_CLASSES, SIGN_CONTEXTS, SIG_PER_CLASS,
+    MAX_CLASSES, MAX_REFS, SIGN_CONTEXTS, SIG_PER_CLASS,
 };
 use crate::model::{Ans, Binary, CodingModel, Raw};
 use crate::tokens::{uint_extra_bits, uint_join, uint_split, MAG_TOKENS};
@@ -27,16 +27,16 @@ pub(super) struct CtxCounts {
 impl CtxCounts {
     pub(super) fn count(&mut self, spec: CtxSpec, table: Table, symbol: u32) {
         let (counts, contexts, alphabet, ctx) = match table {
-            Table::Sig(c) => (&mut self.sig, spec.sig_contexts(), 2, c),
-            Table::Gt(c) => (&mut self.gt, GT_FLAGS * MAG_CONTEXTS, 2, c),
+            Table::Sig(c) => (&mut self.sig, spec.sig_contexts(), 2, usize::from(c)),
+            Table::Gt(c) => (&mut self.gt, spec.gt_contexts(), 2, usize::from(c)),
             Table::Mag => (&mut self.mag, 1, MAG_TOKENS as usize, 0),
-            Table::Sign(c) => (&mut self.sign, SIGN_CONTEXTS, 2, c),
+            Table::Sign(c) => (&mut self.sign, SIGN_CONTEXTS, 2, usize::from(c)),
             _ => return,
         };
         if counts.is_empty() {
             counts.resize(contexts * alphabet, 0);
         }
-        let i = usize::from(ctx) * alphabet + symbol as usize;
+        let i = ctx * alphabet + symbol as usize;
         if let Some(c) = counts.get_mut(i) {
             *c += 1;
         }
@@ -59,7 +59,7 @@ pub(crate) struct CtxModels {
 #[derive(Debug, Clone)]
 struct CtxTables {
     sig: [Binary; MAX_SIG_CONTEXTS],
-    gt: [Binary; GT_FLAGS * MAG_CONTEXTS],
+    gt: [Binary; GT_PER_STATE * MAX_REFS as usize],
     sign: [Binary; SIGN_CONTEXTS],
 }
 
@@ -74,14 +74,14 @@ pub(super) type CtxParts<'a> = (
 /// The compact forms and the models of one group of binary contexts, and a context in it.
 type BinaryGroup<'a> = (&'a [Binary], &'a [Option<CodingModel>], usize);
 
-/// Significance contexts of a channel with the most classes.
-const MAX_SIG_CONTEXTS: usize = MAX_CLASSES as usize * SIG_PER_CLASS;
+/// Significance contexts of a channel with the most classes and reference states.
+const MAX_SIG_CONTEXTS: usize = MAX_CLASSES as usize * SIG_PER_CLASS * MAX_REFS as usize;
 
 impl Default for CtxTables {
     fn default() -> Self {
         Self {
             sig: [Binary::MISSING; MAX_SIG_CONTEXTS],
-            gt: [Binary::MISSING; GT_FLAGS * MAG_CONTEXTS],
+            gt: [Binary::MISSING; GT_PER_STATE * MAX_REFS as usize],
             sign: [Binary::MISSING; SIGN_CONTEXTS],
         }
     }
@@ -190,13 +190,13 @@ impl CtxModels {
 
     fn get(&self, table: Table) -> Option<&CodingModel> {
         let (models, c) = match table {
-            Table::Sig(c) => (&self.sig, c),
-            Table::Gt(c) => (&self.gt, c),
+            Table::Sig(c) => (&self.sig, usize::from(c)),
+            Table::Gt(c) => (&self.gt, usize::from(c)),
             Table::Mag => return self.mag.as_ref(),
-            Table::Sign(c) => (&self.sign, c),
+            Table::Sign(c) => (&self.sign, usize::from(c)),
             _ => return None,
         };
-        models.get(usize::from(c)).and_then(Option::as_ref)
+        models.get(c).and_then(Option::as_ref)
     }
 }
 
@@ -218,6 +218,15 @@ impl CtxSource {
     }
 }
 
+/// The first of `xs` at or above `limit`, if any. The largest, found without branches,
+/// says whether to look for it.
+fn first_at_or_above(xs: &[u8], limit: u8) -> Option<u8> {
+    if xs.iter().fold(0u8, |m, &x| m.max(x)) < limit {
+        return None;
+    }
+    xs.iter().copied().find(|&x| x >= limit)
+}
+
 /// Checks a block's classes against its context channel.
 pub(crate) fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Result<()> {
     if classes.len() != values {
@@ -226,47 +235,82 @@ pub(crate) fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Res
             classes: classes.len() as u64,
         });
     }
-    // The largest class, found without branches, says whether to look for the culprit.
-    if classes.iter().fold(0u8, |m, &c| m.max(c)) >= spec.classes {
-        if let Some(&class) = classes.iter().find(|&&c| c >= spec.classes) {
-            return Err(Error::ClassOutOfRange {
-                class,
-                classes: spec.classes,
-            });
-        }
+    match first_at_or_above(classes, spec.classes) {
+        Some(class) => Err(Error::ClassOutOfRange {
+            class,
+            classes: spec.classes,
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
+
+/// Checks a block's reference states against its context channel: none (every state 0) or
+/// one per value, each below the channel's state count.
+pub(crate) fn check_refs(spec: CtxSpec, values: usize, refs: &[u8]) -> Result<()> {
+    if refs.is_empty() {
+        return Ok(());
+    }
+    if refs.len() != values {
+        return Err(Error::LengthMismatch {
+            values: values as u64,
+            classes: refs.len() as u64,
+        });
+    }
+    match first_at_or_above(refs, spec.refs) {
+        Some(state) => Err(Error::RefOutOfRange {
+            state,
+            states: spec.refs,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// The reference state of position `i` (0 where `refs` is empty).
+#[inline(always)]
+fn ref_state(refs: &[u8], i: usize) -> usize {
+    refs.get(i).map_or(0, |&r| usize::from(r))
+}
+
+/// Greater-than flag contexts of one reference state.
+const GT_PER_STATE: usize = GT_FLAGS * MAG_CONTEXTS;
 
 /// Calls `emit(table, symbol, extra_bits, extra)` for every symbol of a context-channel block
 /// in decoding order: per position its significance flag, then for a nonzero value the
 /// greater-than flags (stopping at the first 0), the magnitude token with its extra bits if
-/// both flags are 1, and the sign.
+/// both flags are 1, and the sign. `refs` holds the positions' reference states (or is
+/// empty: all 0), checked by [`check_refs`].
 pub(crate) fn ctx_symbols(
     values: &[i32],
     classes: &[u8],
-    stride: u8,
+    refs: &[u8],
+    spec: CtxSpec,
     emit: impl FnMut(Table, u32, u32, u32),
 ) {
-    ctx_symbols_at(values, Positions::new(classes, stride), emit);
+    ctx_symbols_at(
+        values,
+        refs,
+        spec.class_contexts(),
+        Positions::new(classes, spec.stride),
+        emit,
+    );
 }
 
-/// [`ctx_symbols`] for a block whose positions have the given geometry (one per value).
+/// [`ctx_symbols`] for a block whose positions have the given geometry (one per value), with
+/// `class_contexts` significance contexts per reference state.
 pub(super) fn ctx_symbols_at(
     values: &[i32],
+    refs: &[u8],
+    class_contexts: usize,
     positions: impl Iterator<Item = Pos>,
     mut emit: impl FnMut(Table, u32, u32, u32),
 ) {
     let mut sums = StepSums::default();
-    for (&v, p) in values.iter().zip(positions) {
+    for (i, (&v, p)) in values.iter().zip(positions).enumerate() {
         sums.enter(&p);
-        // Context indices are below 128 and 9 (see `context`).
-        emit(
-            Table::Sig(sig_context(values, &p, &sums) as u8),
-            u32::from(v != 0),
-            0,
-            0,
-        );
+        // Context indices are below 512, 64 and 9 (see `context`).
+        let r = ref_state(refs, i);
+        let sig = sig_context(values, &p, &sums) + r * class_contexts;
+        emit(Table::Sig(sig as u16), u32::from(v != 0), 0, 0);
         if v == 0 {
             continue;
         }
@@ -276,7 +320,7 @@ pub(super) fn ctx_symbols_at(
         let mut above = true;
         for k in 0..GT_FLAGS {
             above = a > k as u32 + 1;
-            emit(gt_table(k, mag), u32::from(above), 0, 0);
+            emit(gt_table(r, k, mag), u32::from(above), 0, 0);
             if !above {
                 break;
             }
@@ -289,19 +333,22 @@ pub(super) fn ctx_symbols_at(
     }
 }
 
-/// The table of greater-than flag `k` in magnitude context `mag`.
-fn gt_table(k: usize, mag: usize) -> Table {
-    // Below GT_FLAGS * MAG_CONTEXTS = 16.
-    Table::Gt((k * MAG_CONTEXTS + mag) as u8)
+/// The table of greater-than flag `k` in magnitude context `mag` of reference state `r`.
+fn gt_table(r: usize, k: usize, mag: usize) -> Table {
+    // Below MAX_REFS * GT_PER_STATE = 64.
+    Table::Gt((r * GT_PER_STATE + k * MAG_CONTEXTS + mag) as u8)
 }
 
 /// Decodes the values of a context-channel block with the given geometry (one position per
 /// value) into `block`, which holds zeros (and one more past the positions); on an error,
-/// returns how many positions were decoded before it.
+/// returns how many positions were decoded before it. `refs` and `class_contexts` are as in
+/// [`ctx_symbols_at`].
 pub(super) fn decode_ctx_block(
     coder: &mut Ans,
     raw: Raw,
     models: &CtxModels,
+    refs: &[u8],
+    class_contexts: usize,
     positions: impl Iterator<Item = Pos>,
     block: &mut [i32],
 ) -> core::result::Result<(), (usize, Error)> {
@@ -311,11 +358,13 @@ pub(super) fn decode_ctx_block(
     let mut sig = SigBits::new(block.len());
     for (i, p) in positions.enumerate() {
         sums.enter(&p);
+        let r = ref_state(refs, i);
         let c = match &sig {
             Some(bits) => bits.context(&p, &sums),
             None => sig_context(block, &p, &sums),
-        };
-        let v = decode_ctx_value(coder, raw, models, block, &p, &sums, c).map_err(|e| (i, e))?;
+        } + r * class_contexts;
+        let ctx = (c, r * GT_PER_STATE);
+        let v = decode_ctx_value(coder, raw, models, block, &p, &sums, ctx).map_err(|e| (i, e))?;
         if v != 0 {
             sums.add(v);
             if let Some(slot) = block.get_mut(i) {
@@ -330,7 +379,8 @@ pub(super) fn decode_ctx_block(
 }
 
 /// Decodes position `p` of a context-channel block whose earlier values are in `block`, with
-/// significance context `sig_ctx` (its [`sig_context`]).
+/// significance context `sig_ctx` (its [`sig_context`] and reference part) and the reference
+/// part `gt_base` of its greater-than contexts.
 #[inline(always)]
 fn decode_ctx_value(
     coder: &mut Ans,
@@ -339,7 +389,7 @@ fn decode_ctx_value(
     block: &[i32],
     p: &Pos,
     sums: &StepSums,
-    sig_ctx: usize,
+    (sig_ctx, gt_base): (usize, usize),
 ) -> Result<i32> {
     if models.decode_sig(coder, sig_ctx)? == 0 {
         return Ok(0);
@@ -349,7 +399,7 @@ fn decode_ctx_value(
     let mut v = 0u32;
     let mut above = true;
     for k in 0..GT_FLAGS {
-        above = models.decode_gt(coder, k * MAG_CONTEXTS + mag)? == 1;
+        above = models.decode_gt(coder, gt_base + k * MAG_CONTEXTS + mag)? == 1;
         if !above {
             break;
         }

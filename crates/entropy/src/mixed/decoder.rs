@@ -10,7 +10,7 @@ use crate::model::{
 };
 use crate::{CategoricalModel, Error, Limits, Result, StreamKind, FORMAT_VERSION};
 
-use super::ctx::{check_classes, decode_ctx_block, CtxSource};
+use super::ctx::{check_classes, check_refs, decode_ctx_block, CtxSource};
 use super::header::{
     read_ctx_tables, read_table, read_trained_ctx_tables, read_trained_table, FieldReader,
 };
@@ -268,6 +268,22 @@ impl<'a> MixedDecoder<'a> {
         classes: &[u8],
         out: &mut Vec<i32>,
     ) -> Result<()> {
+        self.next_coeffs_ctx_refs(ch, classes, &[], out)
+    }
+
+    /// [`next_coeffs_ctx`](Self::next_coeffs_ctx) of a block pushed with reference states
+    /// `refs` ([`MixedEncoder::push_coeffs_ctx_refs`](crate::MixedEncoder::push_coeffs_ctx_refs);
+    /// empty: every state 0).
+    ///
+    /// Fails like `next_coeffs_ctx`, and with [`Error::LengthMismatch`] or
+    /// [`Error::RefOutOfRange`] (decoding nothing) for states that do not fit.
+    pub fn next_coeffs_ctx_refs(
+        &mut self,
+        ch: CtxChannel,
+        classes: &[u8],
+        refs: &[u8],
+        out: &mut Vec<i32>,
+    ) -> Result<()> {
         let (spec, source) = self.ctx.get(usize::from(ch.0)).ok_or(Error::UnknownId {
             what: "context channel",
             id: ch.0,
@@ -276,6 +292,7 @@ impl<'a> MixedDecoder<'a> {
         let n64 = n as u64;
         self.check_available(n64)?;
         check_classes(*spec, n, classes)?;
+        check_refs(*spec, n, refs)?;
         if n == 0 {
             return Ok(());
         }
@@ -288,15 +305,17 @@ impl<'a> MixedDecoder<'a> {
         let block = out.get_mut(start..).unwrap_or(&mut []);
         let (coder, raw) = (&mut self.coder, self.raw);
         let walk = Positions::new(classes, spec.stride);
+        let per_state = spec.class_contexts();
         let decoded = match self.geometry.lookup(classes, spec.stride) {
             Layout::Known(known) => {
-                decode_ctx_block(coder, raw, models, known.iter().copied(), block)
+                let positions = known.iter().copied();
+                decode_ctx_block(coder, raw, models, refs, per_state, positions, block)
             }
             Layout::Record(rec) => {
                 let positions = walk.inspect(|p| rec.push(*p));
-                decode_ctx_block(coder, raw, models, positions, block)
+                decode_ctx_block(coder, raw, models, refs, per_state, positions, block)
             }
-            Layout::Walk => decode_ctx_block(coder, raw, models, walk, block),
+            Layout::Walk => decode_ctx_block(coder, raw, models, refs, per_state, walk, block),
         };
         if let Err((done, e)) = decoded {
             out.truncate(start + done);

@@ -6,14 +6,16 @@ use crate::context::{GeometryCache, Layout, Positions};
 use crate::model::{write_bare_payload, write_bare_words, write_payload, Ans, CodingModel, Raw};
 use crate::{CategoricalModel, CtxModelSet, Error, Result, StreamKind, FORMAT_VERSION};
 
-use super::ctx::{check_classes, ctx_symbols, ctx_symbols_at, CtxCounts, CtxModels, CtxSource};
+use super::ctx::{
+    check_classes, check_refs, ctx_symbols, ctx_symbols_at, CtxCounts, CtxModels, CtxSource,
+};
 use super::header::{
     write_ctx_tables, write_table, write_trained_ctx_tables, write_trained_table, Fields,
 };
 use super::layout::{MixedLayout, Slot};
 #[cfg(feature = "reference-coders")]
 use super::run_value::{write_channel_tables, ChannelCounts, ChannelModels};
-use super::{CtxChannel, ModelId, Table};
+use super::{CtxChannel, CtxSpec, ModelId, Table};
 
 /// One buffered symbol: a categorical symbol or a coefficient token with its raw extra bits,
 /// or a placeholder for a whole context-channel block.
@@ -46,6 +48,8 @@ pub struct MixedEncoder {
     /// far less memory than buffering one item per position.
     ctx_values: Vec<i32>,
     ctx_classes: Vec<u8>,
+    /// Reference states of the context blocks' positions (0 where none were given).
+    ctx_refs: Vec<u8>,
     ctx_lens: Vec<usize>,
     total: u64,
 }
@@ -77,6 +81,7 @@ impl MixedEncoder {
             items: Vec::new(),
             ctx_values: Vec::new(),
             ctx_classes: Vec::new(),
+            ctx_refs: Vec::new(),
             ctx_lens: Vec::new(),
             total: 0,
         }
@@ -109,7 +114,20 @@ impl MixedEncoder {
     /// Registers a context-coded coefficient channel of interleaved signals (see
     /// [`MixedLayout::add_ctx_channel_strided`]).
     pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
-        let id = self.layout.add_ctx_channel_strided(classes, stride)?;
+        self.add_ctx_channel_with_refs(classes, stride, 1)
+    }
+
+    /// Registers a context-coded coefficient channel with reference states (see
+    /// [`MixedLayout::add_ctx_channel_with_refs`]).
+    pub fn add_ctx_channel_with_refs(
+        &mut self,
+        classes: u8,
+        stride: u8,
+        refs: u8,
+    ) -> Result<CtxChannel> {
+        let id = self
+            .layout
+            .add_ctx_channel_with_refs(classes, stride, refs)?;
         self.ctx
             .resize_with(self.layout.ctx.len(), CtxCounts::default);
         Ok(id)
@@ -216,10 +234,29 @@ impl MixedEncoder {
         values: &[i32],
         classes: &[u8],
     ) -> Result<()> {
+        self.push_coeffs_ctx_refs(ch, values, classes, &[])
+    }
+
+    /// [`push_coeffs_ctx`](Self::push_coeffs_ctx) with a reference state per position
+    /// (`refs.len() == values.len()`, each below the channel's states; see
+    /// [`MixedLayout::add_ctx_channel_with_refs`](crate::MixedLayout::add_ctx_channel_with_refs)),
+    /// or none (`refs` empty: every state 0). The decoder must pass the same states
+    /// ([`MixedDecoder::next_coeffs_ctx_refs`](crate::MixedDecoder::next_coeffs_ctx_refs)).
+    ///
+    /// Fails like `push_coeffs_ctx`, and with [`Error::LengthMismatch`] or
+    /// [`Error::RefOutOfRange`] for states that do not fit, without pushing anything.
+    pub fn push_coeffs_ctx_refs(
+        &mut self,
+        ch: CtxChannel,
+        values: &[i32],
+        classes: &[u8],
+        refs: &[u8],
+    ) -> Result<()> {
         self.layout.check()?;
         let slot = self.layout.ctx_slot(ch)?;
         let (spec, data) = (slot.spec, slot.has_tables());
         check_classes(spec, values.len(), classes)?;
+        check_refs(spec, values.len(), refs)?;
         let unknown = Error::UnknownId {
             what: "context channel",
             id: ch.0,
@@ -235,12 +272,17 @@ impl MixedEncoder {
         // External channels code with fixed tables, so only channels with tables in the
         // header need counts.
         if data {
-            ctx_symbols(values, classes, spec.stride, |table, symbol, _, _| {
+            ctx_symbols(values, classes, refs, spec, |table, symbol, _, _| {
                 counts.count(spec, table, symbol);
             });
         }
         self.ctx_values.extend_from_slice(values);
         self.ctx_classes.extend_from_slice(classes);
+        if refs.is_empty() {
+            self.ctx_refs.resize(self.ctx_values.len(), 0);
+        } else {
+            self.ctx_refs.extend_from_slice(refs);
+        }
         self.ctx_lens.push(values.len());
         self.items.push(Item {
             table: Table::CtxBlock,
@@ -349,17 +391,15 @@ impl MixedEncoder {
                     .ok_or(Error::Coder("context block without values"))?;
                 let values = self.ctx_values.get(start..ctx_end).unwrap_or(&[]);
                 let classes = self.ctx_classes.get(start..ctx_end).unwrap_or(&[]);
+                let refs = self.ctx_refs.get(start..ctx_end).unwrap_or(&[]);
                 ctx_end = start;
-                let (ctx_models, stride) = (source.models(), slot.spec.stride);
-                encode_ctx_block(
-                    &mut coder,
-                    raw,
-                    ctx_models,
+                let block = CtxBlock {
                     values,
                     classes,
-                    stride,
-                    &mut scratch,
-                )?;
+                    refs,
+                    spec: slot.spec,
+                };
+                encode_ctx_block(&mut coder, raw, source.models(), block, &mut scratch)?;
                 continue;
             }
             raw.push(&mut coder, item.extra, u32::from(item.bits))?;
@@ -457,29 +497,45 @@ struct CtxScratch {
     geometry: GeometryCache,
 }
 
-/// Codes one context-channel block of `values` with their `classes`: its symbols in reverse,
-/// each magnitude token's extra bits before the token.
+/// One context-channel block as pushed: values, classes and reference states of its
+/// positions, and its channel's shape.
+struct CtxBlock<'b> {
+    values: &'b [i32],
+    classes: &'b [u8],
+    refs: &'b [u8],
+    spec: CtxSpec,
+}
+
+/// Codes one context-channel block: its symbols in reverse, each magnitude token's extra
+/// bits before the token.
 fn encode_ctx_block(
     coder: &mut Ans,
     raw: Raw,
     models: &CtxModels,
-    values: &[i32],
-    classes: &[u8],
-    stride: u8,
+    b: CtxBlock<'_>,
     scratch: &mut CtxScratch,
 ) -> Result<()> {
     let block = &mut scratch.symbols;
     block.clear();
     // At least one symbol per value.
-    block.reserve(values.len());
+    block.reserve(b.values.len());
     let emit = |table, symbol, bits, extra| block.push((table, symbol, bits, extra));
-    let walk = Positions::new(classes, stride);
-    match scratch.geometry.lookup(classes, stride) {
-        Layout::Known(known) => ctx_symbols_at(values, known.iter().copied(), emit),
-        Layout::Record(rec) => {
-            ctx_symbols_at(values, walk.inspect(|p| rec.push(*p)), emit);
+    let (values, refs, per_state) = (b.values, b.refs, b.spec.class_contexts());
+    let walk = Positions::new(b.classes, b.spec.stride);
+    match scratch.geometry.lookup(b.classes, b.spec.stride) {
+        Layout::Known(known) => {
+            ctx_symbols_at(values, refs, per_state, known.iter().copied(), emit)
         }
-        Layout::Walk => ctx_symbols_at(values, walk, emit),
+        Layout::Record(rec) => {
+            ctx_symbols_at(
+                values,
+                refs,
+                per_state,
+                walk.inspect(|p| rec.push(*p)),
+                emit,
+            );
+        }
+        Layout::Walk => ctx_symbols_at(values, refs, per_state, walk, emit),
     }
     for &(table, symbol, bits, extra) in block.iter().rev() {
         // Only magnitude tokens carry extra bits.

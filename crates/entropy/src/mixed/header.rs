@@ -2,7 +2,7 @@
 //! integers, count tables and two-symbol tables, and the context channels' tables built from
 //! them.
 
-use crate::context::{GT_FLAGS, MAG_CONTEXTS, SIGN_CONTEXTS};
+use crate::context::SIGN_CONTEXTS;
 use crate::model::{normalize, Ans, CodingModel, Raw};
 use crate::tokens::MAG_TOKENS;
 use crate::{Error, Result, PRECISION};
@@ -32,7 +32,7 @@ pub(super) fn write_ctx_tables(
     let (mut sig, mut gt) = (Vec::new(), Vec::new());
     for (out, counts, contexts) in [
         (&mut sig, &counts.sig, sig_contexts),
-        (&mut gt, &counts.gt, GT_FLAGS * MAG_CONTEXTS),
+        (&mut gt, &counts.gt, spec.gt_contexts()),
     ] {
         for c in 0..contexts {
             let table = counts.get(2 * c..2 * c + 2).unwrap_or(&[]);
@@ -58,8 +58,8 @@ pub(super) fn read_ctx_tables(r: &mut FieldReader<'_>, spec: CtxSpec) -> Result<
     for _ in 0..sig_contexts {
         sig.push(read_binary_table(r)?);
     }
-    let mut gt = Vec::with_capacity(GT_FLAGS * MAG_CONTEXTS);
-    for _ in 0..GT_FLAGS * MAG_CONTEXTS {
+    let mut gt = Vec::with_capacity(spec.gt_contexts());
+    for _ in 0..spec.gt_contexts() {
         gt.push(read_binary_table(r)?);
     }
     let mag = read_table(r, MAG_TOKENS as usize)?;
@@ -272,7 +272,8 @@ pub(super) fn read_trained_table(
 
 /// Writes the tables of a trained context channel that may replace them (see
 /// [`MixedLayout::add_trained_ctx_channel`](crate::MixedLayout::add_trained_ctx_channel)):
-/// bit 0 when every trained table serves (ties included), else bit 1 and per table, in the
+/// bit 0 when every trained table serves (the trained tables can code every symbol and the
+/// stream's own would save no more than the flag bits), else bit 1 and per table, in the
 /// order of [`write_ctx_tables`], bit 0 (the trained one) or bit 1 and the stream's own, each
 /// chosen by estimated cost. Returns `None` for all trained, else the models that code the
 /// channel.
@@ -307,11 +308,19 @@ pub(super) fn write_trained_ctx_tables(
     // Header order: significance, greater-than, magnitude, sign.
     let groups = [
         binary(&counts.sig, t_sig, spec.sig_contexts())?,
-        binary(&counts.gt, t_gt, GT_FLAGS * MAG_CONTEXTS)?,
+        binary(&counts.gt, t_gt, spec.gt_contexts())?,
         vec![choice(table_candidate(&counts.mag)?, t_mag, &counts.mag)],
         binary(&counts.sign, t_sign, SIGN_CONTEXTS)?,
     ];
-    if !groups.iter().flatten().any(Choice::own_wins) {
+    // Replacing tables costs one flag bit per table of the channel: only
+    // worth it when the tables replaced save more than that (or a trained
+    // table cannot code the symbols at all).
+    let flags = groups.iter().map(Vec::len).sum::<usize>() as u128;
+    let saved = groups.iter().flatten().try_fold(0u128, |acc, t| {
+        let trained = t.trained_cost?;
+        Some(acc + trained.saturating_sub(t.own.cost))
+    });
+    if saved.is_some_and(|saved| saved <= flags << LOG_FRAC) {
         header.put(0, 1);
         return Ok(None);
     }
@@ -371,7 +380,7 @@ pub(super) fn read_trained_ctx_tables(
             .collect::<Result<Vec<_>>>()
     };
     let sig = binary(r, t_sig, spec.sig_contexts())?;
-    let gt = binary(r, t_gt, GT_FLAGS * MAG_CONTEXTS)?;
+    let gt = binary(r, t_gt, spec.gt_contexts())?;
     let mag = match r.get(1)? {
         0 => t_mag.cloned(),
         _ => read_table(r, MAG_TOKENS as usize)?,

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use crate::categorical::check_alphabet;
-use crate::context::{MAX_CLASSES, MAX_STRIDE};
+use crate::context::{MAX_CLASSES, MAX_REFS, MAX_STRIDE};
 use crate::{CategoricalModel, CtxModelSet, Error, Result};
 
 use super::{CtxChannel, ModelId};
@@ -11,17 +11,19 @@ use super::{CtxChannel, ModelId};
 /// Ids are `u16`, so a layout holds at most this many models and as many channels.
 pub(super) const MAX_IDS: usize = 1 << 16;
 
-/// Shape of a context channel: how many classes positions fall into and how many signals
-/// are interleaved in a block.
+/// Shape of a context channel: how many classes positions fall into, how many signals
+/// are interleaved in a block, and how many reference states a caller may give a position.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct CtxSpec {
     pub(crate) classes: u8,
     pub(crate) stride: u8,
+    pub(crate) refs: u8,
 }
 
 impl CtxSpec {
-    /// Checks the bounds shared by every way of defining a context channel.
-    pub(crate) fn new(classes: u8, stride: u8) -> Result<Self> {
+    /// Checks the bounds shared by every way of defining a context channel: `classes` and
+    /// `stride` in `1..=16`, `refs` reference states in `1..=8`.
+    pub(crate) fn with_refs(classes: u8, stride: u8, refs: u8) -> Result<Self> {
         if classes == 0 || classes > MAX_CLASSES {
             return Err(Error::InvalidModel(
                 "a context channel needs 1 to 16 classes",
@@ -32,13 +34,46 @@ impl CtxSpec {
                 "a context channel needs a stride of 1 to 16",
             ));
         }
-        Ok(Self { classes, stride })
+        if refs == 0 || refs > MAX_REFS {
+            return Err(Error::InvalidModel(
+                "a context channel needs 1 to 8 reference states",
+            ));
+        }
+        Ok(Self {
+            classes,
+            stride,
+            refs,
+        })
     }
 
-    /// Significance contexts of the channel: [`SIG_PER_CLASS`](crate::context::SIG_PER_CLASS)
+    /// The stride byte of fingerprints and serialized models: the stride (at most 16) with
+    /// the reference states less one in bits 5 to 7, so a channel without references has
+    /// the byte it always had.
+    pub(crate) fn shape_byte(&self) -> u8 {
+        self.stride | ((self.refs - 1) << 5)
+    }
+
+    /// The spec of a class count and a [`shape_byte`](Self::shape_byte).
+    pub(crate) fn from_shape_byte(classes: u8, shape: u8) -> Result<Self> {
+        Self::with_refs(classes, shape & 0x1F, (shape >> 5) + 1)
+    }
+
+    /// Significance contexts of one reference state: [`SIG_PER_CLASS`](crate::context::SIG_PER_CLASS)
     /// per class.
-    pub(crate) fn sig_contexts(&self) -> usize {
+    pub(crate) fn class_contexts(&self) -> usize {
         usize::from(self.classes) * crate::context::SIG_PER_CLASS
+    }
+
+    /// Significance contexts of the channel: [`class_contexts`](Self::class_contexts) per
+    /// reference state.
+    pub(crate) fn sig_contexts(&self) -> usize {
+        self.class_contexts() * usize::from(self.refs)
+    }
+
+    /// Greater-than flag contexts of the channel: `GT_FLAGS * MAG_CONTEXTS` per reference
+    /// state.
+    pub(crate) fn gt_contexts(&self) -> usize {
+        crate::context::GT_FLAGS * crate::context::MAG_CONTEXTS * usize::from(self.refs)
     }
 }
 
@@ -154,7 +189,28 @@ impl MixedLayout {
     /// Fails like [`add_ctx_channel`](Self::add_ctx_channel), and with
     /// [`Error::InvalidModel`] for a stride of 0 or above 16.
     pub fn add_ctx_channel_strided(&mut self, classes: u8, stride: u8) -> Result<CtxChannel> {
-        let spec = CtxSpec::new(classes, stride)?;
+        self.add_ctx_channel_with_refs(classes, stride, 1)
+    }
+
+    /// Registers a context channel like
+    /// [`add_ctx_channel_strided`](Self::add_ctx_channel_strided) whose positions also take
+    /// one of `refs` (`1..=8`) reference states from the caller, e.g. what a related block
+    /// coded before holds at the same position: each state has its own significance
+    /// contexts, and each its own greater-than flag contexts. Blocks are pushed with
+    /// [`MixedEncoder::push_coeffs_ctx_refs`](crate::MixedEncoder::push_coeffs_ctx_refs) and
+    /// decoded with [`MixedDecoder::next_coeffs_ctx_refs`](crate::MixedDecoder::next_coeffs_ctx_refs),
+    /// with the same states on both sides. With `refs = 1` this is
+    /// `add_ctx_channel_strided`.
+    ///
+    /// Fails like `add_ctx_channel_strided`, and with [`Error::InvalidModel`] for 0 or more
+    /// than 8 reference states.
+    pub fn add_ctx_channel_with_refs(
+        &mut self,
+        classes: u8,
+        stride: u8,
+        refs: u8,
+    ) -> Result<CtxChannel> {
+        let spec = CtxSpec::with_refs(classes, stride, refs)?;
         self.add_ctx_slot(CtxSlot {
             spec,
             external: None,
@@ -248,7 +304,8 @@ impl MixedLayout {
     /// data channel its class count and stride bytes; for an external one its class count
     /// plus `0x80` (`0xC0` for a trained one that may replace its tables), its stride, and
     /// the [`CtxModelSet::fingerprint`] as `u32le`. (Class counts are at most 16, so the
-    /// kinds cannot be confused.)
+    /// kinds cannot be confused.) A channel with reference states has them less one in
+    /// bits 5 to 7 of its stride byte.
     pub fn fingerprint(&self) -> u32 {
         let mut h: u32 = 0x811c_9dc5;
         let mut feed = |bytes: &[u8]| {
@@ -279,10 +336,10 @@ impl MixedLayout {
             feed(&[3]);
             for slot in &self.ctx {
                 match &slot.external {
-                    None => feed(&[slot.spec.classes, slot.spec.stride]),
+                    None => feed(&[slot.spec.classes, slot.spec.shape_byte()]),
                     Some(models) => {
                         let tag = if slot.escape { 0xC0 } else { 0x80 };
-                        feed(&[slot.spec.classes | tag, slot.spec.stride]);
+                        feed(&[slot.spec.classes | tag, slot.spec.shape_byte()]);
                         feed(&models.fingerprint().to_le_bytes());
                     }
                 }

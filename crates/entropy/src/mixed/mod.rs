@@ -23,7 +23,7 @@ pub use layout::MixedLayout;
 #[cfg(feature = "reference-coders")]
 pub use run_value::CoeffChannel;
 
-pub(crate) use ctx::{check_classes, ctx_symbols, CtxModels};
+pub(crate) use ctx::{check_classes, check_refs, ctx_symbols, CtxModels};
 pub(crate) use layout::CtxSpec;
 
 /// Identifies a categorical model (external or data) of a mixed stream.
@@ -55,7 +55,7 @@ pub(crate) enum Table {
     #[cfg(feature = "reference-coders")]
     Value,
     /// Significance flag of a context channel, in the given context.
-    Sig(u8),
+    Sig(u16),
     /// "Magnitude above `k + 1`" flag of a context channel, in context `k * MAG_CONTEXTS + c`.
     Gt(u8),
     /// Magnitude token of a context channel (one model per channel).
