@@ -108,9 +108,10 @@ pub(crate) struct CodecArgs {
     /// larger; the motion stays within the bound either way.
     #[arg(long)]
     pub earlier_search: bool,
-    /// Code each joint's rotation coefficients without the contexts of its
-    /// parent's and mirror joint's (container version 2, as earlier
-    /// versions wrote; slightly larger).
+    /// Code a container's rotation coefficients without the contexts of
+    /// each joint's parent, mirror joint and previous segments (container
+    /// version 2, as earlier versions wrote; slightly larger). Streams are
+    /// coded as their models say.
     #[arg(long)]
     pub no_joint_contexts: bool,
 }

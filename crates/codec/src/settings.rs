@@ -298,8 +298,10 @@ pub struct Settings {
     /// DOFs, and for a joint of one side the other side's, its mirror by
     /// name, where coded before it) and its own in its two segments before.
     /// Only with fixed-run segmentation (the segments of all joints then
-    /// coincide); streams never use them. Off, containers are written as
-    /// before these contexts existed (container version 2).
+    /// coincide). Streams do not follow this setting: their models say
+    /// whether packets use the parent's and mirror's contexts. Off,
+    /// containers are written as before these contexts existed (container
+    /// version 2).
     pub joint_contexts: bool,
     /// How the encoder searches for the cheapest coding within the bound:
     /// its choices alone, none of which a decoder needs to know.

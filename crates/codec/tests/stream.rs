@@ -837,3 +837,44 @@ fn streams_of_the_earlier_stream_models_still_decode() {
         .sum();
     assert!(now < old.len(), "{now} B now, {} B before", old.len());
 }
+
+/// A stream of the codec before packets were coded in cross-joint contexts
+/// (fixtures/compat: stream models d6d7849196d8fa89, no reference states)
+/// decodes to the frames today's stream of the clip decodes to (the
+/// contexts change the bytes, not the motion), and today's is smaller.
+#[test]
+fn streams_without_cross_joint_contexts_still_decode() {
+    let root = common::workspace();
+    let c = common::load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
+    );
+    let old = std::fs::read(root.join("fixtures/compat/02_02-stream-d6d7.mcs")).expect("read");
+    let header = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
+        .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
+        .find(|p| p.kind == PacketKind::Header)
+        .expect("a header");
+    let fp = 0xd6d7_8491_96d8_fa89u64;
+    assert!(
+        header.body.windows(8).any(|w| w == fp.to_le_bytes()),
+        "the header names the earlier models"
+    );
+    assert_ne!(
+        mocap_codec::stream::models::default_stream_models()
+            .unwrap()
+            .fingerprint(),
+        fp
+    );
+    let d_old = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&old)
+        .expect("the earlier stream decodes");
+    let s = Settings::default().with_intra_period(1);
+    let now = stream_packets(&c, &s, StreamConfig::default());
+    assert_eq!(
+        d_old.tracks,
+        stream_decode(&now.iter().collect::<Vec<_>>()).tracks
+    );
+    let bytes: usize = now.iter().map(|p| p.bytes.len()).sum();
+    assert!(bytes < old.len(), "{bytes} B now, {} B before", old.len());
+}

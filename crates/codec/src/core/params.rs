@@ -283,10 +283,14 @@ impl<'d> ClipParams<'d> {
     /// The cross-joint references of `skel`'s joints (see
     /// [`crate::core::refs`]) where the clip codes with them.
     pub(crate) fn joint_refs(&self, skel: &Skeleton) -> Option<JointRefs> {
-        self.joint_contexts.then(|| {
-            JointRefs::new(skel, |j| {
-                self.joints.get(j).is_some_and(|p| p.rot.is_some())
-            })
+        self.joint_contexts.then(|| self.all_joint_refs(skel))
+    }
+
+    /// The cross-joint references of `skel`'s joints, whatever the header
+    /// says (stream packets: their models say).
+    pub(crate) fn all_joint_refs(&self, skel: &Skeleton) -> JointRefs {
+        JointRefs::new(skel, |j| {
+            self.joints.get(j).is_some_and(|p| p.rot.is_some())
         })
     }
 

@@ -13,6 +13,10 @@ use mocap_io::Skeleton;
 /// before.
 pub(crate) const REF_STATES: u8 = 8;
 
+/// Reference states of a stream packet's positions: parent and mirror
+/// only (a packet holds one segment of each of its joints).
+pub(crate) const PACKET_REF_STATES: u8 = 4;
+
 /// The reference joints of every joint and the nonzero positions of the
 /// rotation segments coded so far.
 #[derive(Debug, Clone)]
@@ -60,6 +64,22 @@ impl JointRefs {
             refs,
             kept: (0..n).map(rotates).collect(),
             segments: vec![Vec::new(); n],
+            words: Vec::new(),
+        }
+    }
+
+    /// These references with those outside `joints` dropped (a stream
+    /// packet's joint group holds only its own), and nothing kept.
+    pub(crate) fn within(&self, joints: std::ops::Range<usize>) -> Self {
+        let refs = self
+            .refs
+            .iter()
+            .map(|r| r.map(|x| x.filter(|k| joints.contains(k))))
+            .collect();
+        JointRefs {
+            refs,
+            kept: self.kept.clone(),
+            segments: vec![Vec::new(); self.segments.len()],
             words: Vec::new(),
         }
     }
@@ -194,5 +214,9 @@ mod tests {
         assert_eq!(out, [4, 0, 0, 0]);
         refs.states(tibia, 4, 4, &mut out);
         assert_eq!(out, [0, 0, 0, 0]);
+        // A packet of the right leg alone keeps the parent, not the mirror.
+        let leg = refs.within(index("rhipjoint")..index("rtoes") + 1);
+        assert_eq!(leg.of(tibia), [Some(femur), None]);
+        assert_eq!(leg.of(index("rfemur")), [None, None]);
     }
 }

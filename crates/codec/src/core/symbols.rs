@@ -8,7 +8,7 @@ use mocap_io::Skeleton;
 use mocap_primitives::Database;
 
 use crate::core::predict::{MODES, TMODES};
-use crate::core::refs::REF_STATES;
+use crate::core::refs::{PACKET_REF_STATES, REF_STATES};
 use crate::core::residual::{CLASSES, GRID_LEN};
 use crate::error::Result;
 
@@ -102,6 +102,9 @@ pub struct Symbols {
     /// with the class models, these symbols; 1: with the pooled ones) and the
     /// symbols of the pooled choice.
     pub pooled: Option<(ModelId, Box<Symbols>)>,
+    /// Stream packets whose rotation coefficient models have reference
+    /// states: coded in the cross-joint contexts of the packet's joints.
+    pub packet_refs: bool,
 }
 
 impl Symbols {
@@ -189,6 +192,9 @@ pub fn register_static<R: Registry>(
         ));
     };
     let mut s = finish_register(r, db, map, None, [mode, step, tmode, tstep], rot, trans)?;
+    // Models trained with reference states code packets in the cross-joint
+    // contexts (earlier stream models have none).
+    s.packet_refs = models.rot.iter().all(|m| m.refs() == PACKET_REF_STATES);
     // Models of a single class serve every joint.
     s.mode_by_joint = classes
         .iter()
@@ -429,5 +435,6 @@ fn finish_register<R: Registry>(
         mode_by_joint: Vec::new(),
         rot_by_joint: Vec::new(),
         pooled: None,
+        packet_refs: false,
     })
 }

@@ -14,6 +14,7 @@ use crate::cache::PrimitiveCache;
 use crate::container::{self, Header};
 use crate::core::decode::SegScratch;
 use crate::core::params::ClipParams;
+use crate::core::refs::JointRefs;
 use crate::core::report::JointStats;
 use crate::core::symbols::{register_static, Symbols};
 use crate::error::{Error, Result};
@@ -157,6 +158,9 @@ pub(super) struct Active<'d> {
     pub(super) skeleton: Skeleton,
     pub(super) layout: MixedLayout,
     pub(super) symbols: Symbols,
+    /// The cross-joint references of the skeleton's joints where the
+    /// stream models code packets with them.
+    pub(super) packet_refs: Option<JointRefs>,
     /// Per-joint constants derived from the header.
     pub(super) clip: ClipParams<'d>,
     pub(super) cache: Option<&'d PrimitiveCache>,
@@ -539,6 +543,7 @@ impl<'d> StreamDecoder<'d> {
             .filter(|c| db.is_some_and(|d| c.serves(d)) && c.len() == h.s_m);
         let groups = joint_groups(&skel, per_packet);
         let n = skel.joints.len();
+        let packet_refs = symbols.packet_refs.then(|| clip.all_joint_refs(&skel));
         self.st = Some(Active {
             header: h,
             header_body: body.to_vec(),
@@ -546,6 +551,7 @@ impl<'d> StreamDecoder<'d> {
             skeleton: skel,
             layout,
             symbols,
+            packet_refs,
             clip,
             cache,
             groups,

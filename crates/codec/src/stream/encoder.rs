@@ -9,6 +9,7 @@ use mocap_primitives::Database;
 use crate::container;
 use crate::core::encode::{Event, FilterInput, Scratch, SegmentEncoder, Sink};
 use crate::core::params::{cm_per_unit, encoder_header, ClipInfo, ClipParams};
+use crate::core::refs::JointRefs;
 use crate::core::report::JointReport;
 use crate::core::symbols::{register_static, Symbols};
 use crate::core::tally::SymbolKind;
@@ -100,6 +101,9 @@ pub struct StreamEncoder<'d> {
     headers: usize,
     layout: MixedLayout,
     symbols: Symbols,
+    /// The cross-joint references of the skeleton's joints where the
+    /// stream models code packets with them.
+    packet_refs: Option<JointRefs>,
     scratch: Scratch,
     out: Vec<Packet>,
     seq: u64,
@@ -216,6 +220,7 @@ impl<'d> StreamEncoder<'d> {
                     .searching(settings.search),
             ),
         };
+        let packet_refs = symbols.packet_refs.then(|| clip.all_joint_refs(skeleton));
         Ok(StreamEncoder {
             db,
             cache: None,
@@ -232,6 +237,7 @@ impl<'d> StreamEncoder<'d> {
             headers: 0,
             layout,
             symbols,
+            packet_refs,
             scratch: Scratch::default(),
             out: Vec::new(),
             seq: 0,
@@ -459,7 +465,8 @@ impl<'d> StreamEncoder<'d> {
         let intra = clip.is_intra(period);
         let s_m = self.settings.segments.s_m;
         for (gi, g) in groups.iter().enumerate() {
-            let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+            let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()))
+                .with_refs(self.packet_refs.as_ref().map(|r| r.within(g.clone())));
             // Copies are coded with the class models.
             if let Some((flag, _)) = &self.symbols.pooled {
                 sink.push(SymbolKind::Mode, *flag, 0)?;
@@ -525,7 +532,9 @@ impl<'d> StreamEncoder<'d> {
         }
         let s_m = self.settings.segments.s_m;
         for (gi, g) in groups.iter().enumerate() {
-            let mut sink = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+            let refs = || self.packet_refs.as_ref().map(|r| r.within(g.clone()));
+            let mut sink =
+                Sink::new(MixedEncoder::with_layout(self.layout.clone())).with_refs(refs());
             sink.rec = self.recorder.take();
             let pooled = self.symbols.pooled.as_ref();
             if let Some((flag, _)) = pooled {
@@ -547,7 +556,8 @@ impl<'d> StreamEncoder<'d> {
             // The pooled models where they code the packet smaller (a
             // skeleton unlike the training clips').
             if let Some((flag, p)) = pooled {
-                let mut alt = Sink::new(MixedEncoder::with_layout(self.layout.clone()));
+                let mut alt =
+                    Sink::new(MixedEncoder::with_layout(self.layout.clone())).with_refs(refs());
                 alt.push(SymbolKind::Mode, *flag, 1)?;
                 for &(j, e) in &events {
                     alt.replay_into(j, e, &self.symbols, p)?;

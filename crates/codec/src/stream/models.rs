@@ -274,6 +274,11 @@ const LEGACY_STREAM_MODELS: &[(u64, &[u8])] = &[
         0xfa17_22ef_f771_f6a4,
         include_bytes!("../../assets/stream-models-fa1722eff771f6a4.mcsm"),
     ),
+    // Before packets were coded in cross-joint contexts.
+    (
+        0xd6d7_8491_96d8_fa89,
+        include_bytes!("../../assets/stream-models-d6d7849196d8fa89.mcsm"),
+    ),
 ];
 
 /// The earlier default stream models with fingerprint `fingerprint`, if
@@ -381,13 +386,16 @@ pub struct Recorder {
 }
 
 impl Default for Recorder {
+    /// A recorder of stream models: rotation channels with the packet
+    /// reference states.
     fn default() -> Self {
-        Self::with_refs(1)
+        Self::with_refs(crate::core::refs::PACKET_REF_STATES)
     }
 }
 
 impl Recorder {
-    /// A recorder whose rotation channels have `refs` (1 or
+    /// A recorder whose rotation channels have `refs` (1,
+    /// [`PACKET_REF_STATES`](crate::core::refs::PACKET_REF_STATES) or
     /// [`REF_STATES`](crate::core::refs::REF_STATES)) reference states.
     pub(crate) fn with_refs(refs: u8) -> Self {
         // Every constructor argument is in range, so these cannot fail.

@@ -184,6 +184,8 @@ pub(super) fn decode_segment(
     let mut trans: Vec<Vec<DVec3>> = Vec::with_capacity(range.len());
     let mut stats: Vec<JointStats> = Vec::with_capacity(range.len());
     let mut heads: Vec<(usize, bool)> = Vec::with_capacity(range.len());
+    // Cross-joint contexts within the packet, where its models have them.
+    let mut refs = a.packet_refs.as_ref().map(|r| r.within(range.clone()));
     for j in range.clone() {
         let jp = seg
             .clip
@@ -210,9 +212,9 @@ pub(super) fn decode_segment(
             // the bound unblended): only exact frames are blended from.
             let known = exact_before(a, prev_final, j).then(|| last_two(last, DQuat::IDENTITY));
             let from = BlendFrom::of(seg.clip, p, known);
-            // Packets code no cross-joint contexts.
+            let r_of = refs.as_mut().map(|x| (x, 0));
             let head = seg.rotation(
-                &mut dec, j, b.frames, pr, blend, from, None, &mut a.sc, &mut st, &mut r,
+                &mut dec, j, b.frames, pr, blend, from, r_of, &mut a.sc, &mut st, &mut r,
             )?;
             if seg.clip.intra_blended(p) {
                 head_of_joint = (head.blend, from == BlendFrom::Unknown);
