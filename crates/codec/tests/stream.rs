@@ -802,25 +802,7 @@ fn streams_of_the_earlier_stream_models_still_decode() {
         &root.join("fixtures/cmu/02.asf"),
     );
     let old = std::fs::read(root.join("fixtures/compat/02_02-stream-period.mcs")).expect("read");
-    let header = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
-        .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
-        .find(|p| p.kind == PacketKind::Header)
-        .expect("a header");
-    let fp = 0xfa17_22ef_f771_f6a4u64;
-    assert!(
-        header.body.windows(8).any(|w| w == fp.to_le_bytes()),
-        "the header names the earlier models"
-    );
-    assert_ne!(
-        mocap_codec::stream::models::default_stream_models()
-            .unwrap()
-            .fingerprint(),
-        fp
-    );
-    let d_old = StreamDecoder::new(Some(db()))
-        .unwrap()
-        .decode_all(&old)
-        .expect("the earlier stream decodes");
+    let d_old = decode_earlier_stream(&old, 0xfa17_22ef_f771_f6a4u64);
     let s = Settings::default().with_intra_period(1);
     let then = stream_packets(
         &c,
@@ -838,6 +820,29 @@ fn streams_of_the_earlier_stream_models_still_decode() {
     assert!(now < old.len(), "{now} B now, {} B before", old.len());
 }
 
+/// Decodes a stream of earlier stream models after checking that its header
+/// names the models with fingerprint `fp`, which are not today's.
+fn decode_earlier_stream(old: &[u8], fp: u64) -> mocap_codec::stream::StreamDecoded {
+    let header = mocap_codec::stream::PacketReader::new(old, 1 << 20)
+        .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
+        .find(|p| p.kind == PacketKind::Header)
+        .expect("a header");
+    assert!(
+        header.body.windows(8).any(|w| w == fp.to_le_bytes()),
+        "the header names the earlier models"
+    );
+    assert_ne!(
+        mocap_codec::stream::models::default_stream_models()
+            .unwrap()
+            .fingerprint(),
+        fp
+    );
+    StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(old)
+        .expect("the earlier stream decodes")
+}
+
 /// A stream of the codec before packets were coded in cross-joint contexts
 /// (fixtures/compat: stream models d6d7849196d8fa89, no reference states)
 /// decodes to the frames today's stream of the clip decodes to (the
@@ -850,25 +855,7 @@ fn streams_without_cross_joint_contexts_still_decode() {
         &root.join("fixtures/cmu/02.asf"),
     );
     let old = std::fs::read(root.join("fixtures/compat/02_02-stream-d6d7.mcs")).expect("read");
-    let header = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
-        .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
-        .find(|p| p.kind == PacketKind::Header)
-        .expect("a header");
-    let fp = 0xd6d7_8491_96d8_fa89u64;
-    assert!(
-        header.body.windows(8).any(|w| w == fp.to_le_bytes()),
-        "the header names the earlier models"
-    );
-    assert_ne!(
-        mocap_codec::stream::models::default_stream_models()
-            .unwrap()
-            .fingerprint(),
-        fp
-    );
-    let d_old = StreamDecoder::new(Some(db()))
-        .unwrap()
-        .decode_all(&old)
-        .expect("the earlier stream decodes");
+    let d_old = decode_earlier_stream(&old, 0xd6d7_8491_96d8_fa89u64);
     let s = Settings::default().with_intra_period(1);
     let now = stream_packets(&c, &s, StreamConfig::default());
     assert_eq!(
