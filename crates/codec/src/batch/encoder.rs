@@ -113,7 +113,10 @@ impl<'a> Encoder<'a> {
             clip.smoothing,
             clip.joint_contexts,
         )?;
-        let mut sink = Sink::new(enc).with_refs(clip.joint_refs(skel));
+        // The references of the skeleton's joints, nothing kept yet: a copy
+        // serves each coding of the symbols.
+        let refs = clip.joint_refs(skel);
+        let mut sink = Sink::new(enc).with_refs(refs.clone());
         sink.tally = Some(Tally::default());
         // Filled lazily, dropped with this call.
         let cache = db.map(|d| PrimitiveCache::new(d, st.segments.s_m));
@@ -154,7 +157,7 @@ impl<'a> Encoder<'a> {
         }
         if let Some(rec) = rec {
             let classes = crate::stream::models::joint_classes(skel, &header.groups);
-            let mut refs = clip.joint_refs(skel);
+            let mut refs = refs.clone();
             for (j, (events, class)) in logs.iter().zip(&classes).enumerate() {
                 rec.record_joint(*class, &symbols, j, events, refs.as_mut())?;
             }
@@ -196,11 +199,7 @@ impl<'a> Encoder<'a> {
             // Registered as the decoder will, from the header naming them.
             let mut enc = MixedEncoder::new();
             let to = register_container(&mut enc, &candidate, skel, db, &clip.db_map)?;
-            let refs = if candidate.joint_contexts {
-                clip.joint_refs(skel)
-            } else {
-                None
-            };
+            let refs = refs.clone().filter(|_| candidate.joint_contexts);
             let mut alt = Sink::new(enc).with_refs(refs);
             for (j, events) in logs.iter().enumerate() {
                 alt.replay_into(j, events, &symbols, &to)?;

@@ -169,8 +169,7 @@ impl Sink {
         }
         let states: &[u8] = match (&mut self.refs, kind) {
             (Some(refs), SymbolKind::RotationCoeffs) => {
-                refs.states(self.joint, self.segment, values.len(), &mut self.states);
-                refs.keep(self.joint, self.segment, values);
+                refs.code(self.joint, self.segment, values, &mut self.states);
                 &self.states
             }
             _ => &[],

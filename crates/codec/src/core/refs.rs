@@ -23,8 +23,6 @@ pub(crate) const PACKET_REF_STATES: u8 = 4;
 pub(crate) struct JointRefs {
     /// Per joint: parent and mirror, each coded before the joint.
     refs: Vec<[Option<usize>; 2]>,
-    /// Per joint: whether it has rotation DOFs (only those are kept).
-    kept: Vec<bool>,
     /// Per joint, per rotation segment: its range in `words` (empty for a
     /// segment without coefficients).
     segments: Vec<Vec<std::ops::Range<usize>>>,
@@ -62,7 +60,6 @@ impl JointRefs {
         }
         JointRefs {
             refs,
-            kept: (0..n).map(rotates).collect(),
             segments: vec![Vec::new(); n],
             words: Vec::new(),
         }
@@ -78,7 +75,6 @@ impl JointRefs {
             .collect();
         JointRefs {
             refs,
-            kept: self.kept.clone(),
             segments: vec![Vec::new(); self.segments.len()],
             words: Vec::new(),
         }
@@ -133,12 +129,21 @@ impl JointRefs {
         }
     }
 
+    /// The encoder's side of both: writes to `out` the states of the
+    /// positions of `q`, rotation segment `segment` of joint `j`, then keeps
+    /// `q`.
+    pub(crate) fn code(&mut self, j: usize, segment: usize, q: &[i32], out: &mut Vec<u8>) {
+        self.states(j, segment, q.len(), out);
+        self.keep(j, segment, q);
+    }
+
     /// Records the coefficients `q` of rotation segment `segment` of joint
-    /// `j` (segments without coefficients need no call).
+    /// `j` (segments without coefficients need no call; only joints with
+    /// rotation DOFs have any).
     pub(crate) fn keep(&mut self, j: usize, segment: usize, q: &[i32]) {
-        if !self.kept.get(j).copied().unwrap_or(false) {
+        let Some(segs) = self.segments.get_mut(j) else {
             return;
-        }
+        };
         let start = self.words.len();
         // Most positions past the last nonzero are zero: only those before
         // it are looked at.
@@ -148,7 +153,6 @@ impl JointRefs {
                 .enumerate()
                 .fold(0u64, |w, (b, v)| w | (u64::from(*v != 0) << b))
         }));
-        let segs = &mut self.segments[j];
         if segs.len() <= segment {
             segs.resize(segment + 1, 0..0);
         }

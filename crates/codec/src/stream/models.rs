@@ -483,8 +483,7 @@ impl Recorder {
                     let k = if *ch == own.rot_of(j) {
                         states.clear();
                         if let Some(r) = refs.as_deref_mut() {
-                            r.states(j, *segment, values.len(), &mut states);
-                            r.keep(j, *segment, values);
+                            r.code(j, *segment, values, &mut states);
                         }
                         class.rot
                     } else if *ch == own.trans {

@@ -218,30 +218,38 @@ impl CtxSource {
     }
 }
 
-/// The first of `xs` at or above `limit`, if any. The largest, found without branches,
-/// says whether to look for it.
-fn first_at_or_above(xs: &[u8], limit: u8) -> Option<u8> {
-    if xs.iter().fold(0u8, |m, &x| m.max(x)) < limit {
-        return None;
+/// Checks per-position bytes of a block of `values` values (`xs.len() == values`) against
+/// the channel's `limit` on them; `out_of_range` makes the error of the first byte at or
+/// above it. The largest, found without branches, says whether to look for that one.
+fn check_positions(
+    values: usize,
+    xs: &[u8],
+    limit: u8,
+    out_of_range: impl FnOnce(u8) -> Error,
+) -> Result<()> {
+    if xs.len() != values {
+        return Err(Error::LengthMismatch {
+            values: values as u64,
+            classes: xs.len() as u64,
+        });
     }
-    xs.iter().copied().find(|&x| x >= limit)
+    if xs.iter().fold(0u8, |m, &x| m.max(x)) < limit {
+        return Ok(());
+    }
+    match xs.iter().copied().find(|&x| x >= limit) {
+        Some(x) => Err(out_of_range(x)),
+        None => Ok(()),
+    }
 }
 
 /// Checks a block's classes against its context channel.
 pub(crate) fn check_classes(spec: CtxSpec, values: usize, classes: &[u8]) -> Result<()> {
-    if classes.len() != values {
-        return Err(Error::LengthMismatch {
-            values: values as u64,
-            classes: classes.len() as u64,
-        });
-    }
-    match first_at_or_above(classes, spec.classes) {
-        Some(class) => Err(Error::ClassOutOfRange {
+    check_positions(values, classes, spec.classes, |class| {
+        Error::ClassOutOfRange {
             class,
             classes: spec.classes,
-        }),
-        None => Ok(()),
-    }
+        }
+    })
 }
 
 /// Checks a block's reference states against its context channel: none (every state 0) or
@@ -250,19 +258,10 @@ pub(crate) fn check_refs(spec: CtxSpec, values: usize, refs: &[u8]) -> Result<()
     if refs.is_empty() {
         return Ok(());
     }
-    if refs.len() != values {
-        return Err(Error::LengthMismatch {
-            values: values as u64,
-            classes: refs.len() as u64,
-        });
-    }
-    match first_at_or_above(refs, spec.refs) {
-        Some(state) => Err(Error::RefOutOfRange {
-            state,
-            states: spec.refs,
-        }),
-        None => Ok(()),
-    }
+    check_positions(values, refs, spec.refs, |state| Error::RefOutOfRange {
+        state,
+        states: spec.refs,
+    })
 }
 
 /// The reference state of position `i` (0 where `refs` is empty).
