@@ -250,7 +250,7 @@ fn decode_rotations(
         si += 1;
     }
     if let (true, Some(rot)) = (seg.clip.smoothing, seg.clip.joints[j].rot.as_ref()) {
-        filter_track(track, &spans, &rot.dofs, &mut sc.unfiltered);
+        filter_track(track, &spans, &rot.dofs);
     }
     Ok(())
 }

@@ -346,7 +346,7 @@ fn encode_rotations(
     }
     if coder.clip.smoothing {
         if let Some(rot) = coder.clip.joints[j].rot.as_ref() {
-            filter_track(out, &spans, &rot.dofs, &mut sc.unfiltered);
+            filter_track(out, &spans, &rot.dofs);
         }
     }
     for (a, b) in track.iter().zip(out.iter()) {

@@ -32,8 +32,6 @@ pub(crate) struct SegScratch {
     /// Cross-joint reference states of the block being read.
     states: Vec<u8>,
     tpred: Vec<DVec3>,
-    /// A whole track before the filter (`filter_track`'s scratch).
-    pub(crate) unfiltered: Vec<DQuat>,
 }
 
 impl SegScratch {

@@ -190,8 +190,6 @@ pub(crate) struct Scratch {
     pub(crate) out: Vec<DQuat>,
     /// The decoded translation segment after a call.
     pub(crate) tout: Vec<DVec3>,
-    /// A whole track before the filter (`filter_track`'s scratch).
-    pub(crate) unfiltered: Vec<DQuat>,
     res: Vec<f64>,
     dec: Vec<f64>,
     weights: Vec<f64>,

@@ -173,27 +173,22 @@ impl FilterSpan {
 
 /// Applies the filter to a decoded track in place (`spans` cover it in
 /// order).
-pub(crate) fn filter_track(
-    track: &mut [DQuat],
-    spans: &[FilterSpan],
-    dofs: &Dofs,
-    raw: &mut Vec<DQuat>,
-) {
-    // Every frame is filtered from the unfiltered ones around it (kept in
-    // `raw`); the sums are formed first and projected run by run, several
-    // frames at once.
-    raw.clear();
-    raw.extend_from_slice(track);
+pub(crate) fn filter_track(track: &mut [DQuat], spans: &[FilterSpan], dofs: &Dofs) {
+    // Every frame is filtered from the unfiltered ones around it: the one
+    // before is kept aside before it is overwritten, the one after is not
+    // written yet (no copy of the track). The sums are formed first and
+    // projected run by run, several frames at once.
     let mut start = 0;
     let mut run: Option<usize> = None;
+    let mut before: Option<DQuat> = None;
     for (k, s) in spans.iter().enumerate() {
         let right_open = spans.get(k + 1).is_some_and(|n| n.left);
         let end = (start + s.len).min(track.len());
         for t in start..end {
             let has_left = t > start || s.left;
             let has_right = t + 1 < end || right_open;
-            let (a, b) = (t.checked_sub(1).map(|p| raw[p]), raw[t]);
-            let c = raw.get(t + 1).copied();
+            let (a, b) = (before, track[t]);
+            let c = track.get(t + 1).copied();
             match (s.on && has_left && has_right, a, c) {
                 // A still stretch stays as it is (see `smooth`).
                 (true, Some(a), Some(c)) if !(a == b && b == c) => {
@@ -206,6 +201,7 @@ pub(crate) fn filter_track(
                     }
                 }
             }
+            before = Some(b);
         }
         start = end;
     }
@@ -241,7 +237,7 @@ mod tests {
             span(4, false, false),
         ];
         let mut t = raw.clone();
-        filter_track(&mut t, &spans, &dofs, &mut Vec::new());
+        filter_track(&mut t, &spans, &dofs);
         let s = |i: usize| smooth(raw[i - 1], raw[i], raw[i + 1], &dofs);
         assert_eq!(t[0], raw[0], "a track's first frame has no left neighbour");
         for (i, q) in t.iter().enumerate().take(7).skip(1) {
@@ -260,7 +256,7 @@ mod tests {
         let raw = track(8);
         let spans = [span(4, true, false), span(4, true, true)];
         let mut out = raw.clone();
-        filter_track(&mut out, &spans, &dofs, &mut Vec::new());
+        filter_track(&mut out, &spans, &dofs);
         let first = SegFilter::new(
             None,
             true,
