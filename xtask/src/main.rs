@@ -5,7 +5,8 @@
 //!   of 94_01, which exists here only as BVH of another skeleton) and writes
 //!   it (default `crates/codec/assets/default.mcdb`), then the stream
 //!   packets' entropy models trained with it, beside it (`default.mcsm`), and
-//!   the containers' payload models (`default.mcpm`).
+//!   the containers' payload models (`default.mcpm`, and `default-s32.mcpm`
+//!   for windows of the paper's 32 frames).
 //! - `ratio-table [--data DIR] [--runs N] [--threads N] [--manifest PATH]`:
 //!   reproduces the paper's Tables 1 and 2 and the delay figures for the
 //!   clips of `xtask/clips.toml`, with baselines and ablations; prints the
@@ -49,7 +50,7 @@ struct TrainArgs {
     data: Option<PathBuf>,
     /// Database file to write (default `crates/codec/assets/default.mcdb`);
     /// the stream models go beside it with extension `.mcsm`, the payload
-    /// models with `.mcpm`.
+    /// models with `.mcpm` (the short-window ones as `<stem>-s32.mcpm`).
     #[arg(short, long, value_name = "PATH")]
     output: Option<PathBuf>,
 }
@@ -100,7 +101,18 @@ fn train_default_db(args: TrainArgs) -> Result<()> {
     write_models(
         &out.with_extension("mcpm"),
         &train::train_default_payload_models(&data, &db)?,
+    )?;
+    write_models(
+        &out.with_file_name(short_window_name(&out)),
+        &train::train_short_window_payload_models(&data, &db)?,
     )
+}
+
+/// The short-window payload models' file beside the database `db`
+/// (`default.mcdb` -> `default-s32.mcpm`).
+fn short_window_name(db: &std::path::Path) -> String {
+    let stem = db.file_stem().and_then(|s| s.to_str()).unwrap_or("default");
+    format!("{stem}-s32.mcpm")
 }
 
 /// Writes trained entropy models to `path` and says so.

@@ -124,6 +124,9 @@ pub enum Variant {
     /// Without cross-joint coefficient contexts (`joint_contexts` off:
     /// container version 2, as before them).
     NoJointContexts,
+    /// The paper's window, `S_M` 32 (the default of streams and of the
+    /// releases before 64-frame windows for files).
+    PaperWindow,
 }
 
 impl Variant {
@@ -138,6 +141,7 @@ impl Variant {
             Variant::OwnTables => "own tables only",
             Variant::EarlierSearch => "earlier search",
             Variant::NoJointContexts => "no cross-joint contexts",
+            Variant::PaperWindow => "S_M 32 (the paper's window)",
         }
     }
 }
@@ -166,6 +170,7 @@ impl Setup {
             Variant::OwnTables => s.trained_tables = false,
             Variant::EarlierSearch => s.search = Search::EARLIER,
             Variant::NoJointContexts => s.joint_contexts = false,
+            Variant::PaperWindow => s.segments.s_m = mocap_codec::PAPER_S_M,
         }
         s
     }
@@ -181,6 +186,7 @@ impl Setup {
             Variant::OwnTables => "own",
             Variant::EarlierSearch => "earlier",
             Variant::NoJointContexts => "nojc",
+            Variant::PaperWindow => "sm32",
         };
         format!("{v}_tl{:.0}_sm{}", self.t_l * 1e5, self.s_m)
     }

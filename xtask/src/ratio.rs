@@ -58,6 +58,9 @@ pub struct DbInfo {
     /// Fingerprint of payload models trained now as `train-default-db`
     /// trains them.
     pub retrained_payload_fingerprint: u64,
+    /// The same two of the short-window payload models (embedded, trained
+    /// now).
+    pub short_payload_fingerprints: (u64, u64),
 }
 
 impl DbInfo {
@@ -70,6 +73,7 @@ impl DbInfo {
     pub fn models_match_training(&self) -> bool {
         self.models_fingerprint == self.retrained_models_fingerprint
             && self.payload_fingerprint == self.retrained_payload_fingerprint
+            && self.short_payload_fingerprints.0 == self.short_payload_fingerprints.1
     }
 }
 
@@ -129,6 +133,8 @@ pub struct ClipResults {
     pub earlier_search: Row,
     /// Without cross-joint contexts, at Table 1's `t_L`.
     pub no_joint_contexts: Row,
+    /// At the paper's `S_M` (32), at Table 1's `t_L`.
+    pub paper_window: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -149,7 +155,7 @@ impl ClipResults {
 
     /// The ablation rows at Table 1's `t_L`, labelled, in the order every
     /// table shows them (primitives only, an estimate, apart).
-    pub fn ablations(&self) -> [(&'static str, &Row); 7] {
+    pub fn ablations(&self) -> [(&'static str, &Row); 8] {
         [
             (Variant::NoDatabase.label(), &self.no_database),
             (Variant::PaperCoefficients.label(), &self.paper_coefficients),
@@ -158,6 +164,7 @@ impl ClipResults {
             (Variant::OwnTables.label(), &self.own_tables),
             (Variant::EarlierSearch.label(), &self.earlier_search),
             (Variant::NoJointContexts.label(), &self.no_joint_contexts),
+            (Variant::PaperWindow.label(), &self.paper_window),
         ]
     }
 }
@@ -265,8 +272,18 @@ fn db_info(db: &Database, opts: &Options) -> Result<DbInfo> {
     let models = mocap_codec::stream::default_stream_models()?;
     let retrained_models = crate::train::train_stream_models_from(&opts.data, &pairs, db)?;
     let payload = mocap_codec::stream::default_payload_models()?;
-    let retrained_payload = crate::train::train_payload_models_from(&opts.data, &pairs, db)?;
+    let defaults = Settings::default();
+    let retrained_payload =
+        crate::train::train_payload_models_from(&opts.data, &pairs, db, &defaults)?;
+    let short = mocap_codec::stream::models::payload_models(
+        mocap_codec::container::BUILTIN_PAYLOAD_MODELS_V3,
+    )
+    .map_or(0, |m| m.fingerprint());
+    let short_settings = defaults.with_s_m(mocap_codec::PAPER_S_M);
+    let retrained_short =
+        crate::train::train_payload_models_from(&opts.data, &pairs, db, &short_settings)?;
     Ok(DbInfo {
+        short_payload_fingerprints: (short, retrained_short.fingerprint()),
         payload_fingerprint: payload.fingerprint(),
         retrained_payload_fingerprint: retrained_payload.fingerprint(),
         models_fingerprint: models.fingerprint(),
@@ -282,7 +299,7 @@ fn db_info(db: &Database, opts: &Options) -> Result<DbInfo> {
 }
 
 /// Measures a setup once per clip, reusing a row already measured with the
-/// same setup (Table 1 is a Table 2 column; `S_M` = 32 is the default).
+/// same setup (Table 1 is a Table 2 column; the default `S_M` is a delay figure).
 struct Memo<'a> {
     clip: &'a Loaded,
     db: &'a Database,
@@ -308,15 +325,6 @@ impl Memo<'_> {
         };
         let (r, e) = &self.rows[i];
         Ok((r.clone(), e))
-    }
-
-    /// The encoding of a setup already measured.
-    fn encoded(&self, setup: Setup) -> Result<&Encoded> {
-        self.rows
-            .iter()
-            .find(|(r, _)| r.setup == setup)
-            .map(|(_, e)| e)
-            .ok_or_else(|| anyhow!("setup {setup:?} not measured"))
     }
 }
 
@@ -357,6 +365,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let own_tables = ablated(Variant::OwnTables)?;
     let earlier_search = ablated(Variant::EarlierSearch)?;
     let no_joint_contexts = ablated(Variant::NoJointContexts)?;
+    let paper_window = ablated(Variant::PaperWindow)?;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;
@@ -398,17 +407,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let baselines = baselines::measure(&clip.motion, &amc_text)?;
     let peers = crate::peers::measure(clip, &base.settings(), opts.runs)?;
     let gltfpack = crate::gltfpack::measure(clip, &base.settings(), &opts.scratch)?;
-    let unfiltered_base = Setup {
-        variant: Variant::Unfiltered,
-        ..base
-    };
-    let stream = crate::streaming::measure(
-        clip,
-        db,
-        m.table1_t_l,
-        memo.encoded(base)?,
-        memo.encoded(unfiltered_base)?,
-    )?;
+    let stream = crate::streaming::measure(clip, db, m.table1_t_l)?;
     Ok(ClipResults {
         frames: clip.frames(),
         fps: clip.entry.fps,
@@ -425,6 +424,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         own_tables,
         earlier_search,
         no_joint_contexts,
+        paper_window,
         primitives_only,
         baselines,
         peers,

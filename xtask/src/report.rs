@@ -888,15 +888,20 @@ fn db_note(t: &RatioTable) -> String {
         }
     ) + &models_note(
         "Stream models (static entropy models of stream packets, trained with that database at \
-         `intra_period` 1)",
+         the stream defaults: `S_M` 32, `intra_period` 1)",
         d.models_fingerprint,
         d.retrained_models_fingerprint,
     ) + &models_note(
         "Payload models (trained entropy tables of containers, which a container replaces table \
          by table where its own code better; trained from the same clips at the default \
-         settings)",
+         settings, `S_M` 64)",
         d.payload_fingerprint,
         d.retrained_payload_fingerprint,
+    ) + &models_note(
+        "Short-window payload models (those of containers with `S_M` below 48; trained the same \
+         way at `S_M` 32)",
+        d.short_payload_fingerprints.0,
+        d.short_payload_fingerprints.1,
     )
 }
 
@@ -996,7 +1001,8 @@ fn stream_table(t: &RatioTable) -> String {
     }
     format!(
         "### Streaming\n\n\
-         Streams of the clips at Table 1's t_L (`mocap_codec::stream`, S_M = {}, one packet per \
+         Streams of the clips at Table 1's t_L (`mocap_codec::stream`, S_M = {} (the stream \
+         default, `Settings::stream`: the delay bound), one packet per \
          period, header repeated every 32 periods; the first header and every 8th embeds the \
          skeleton, the others carry its fingerprint). Intra period 1: \
          every packet decodes on its own; 0: segments predicted across packets as in batch coding \
@@ -1005,7 +1011,7 @@ fn stream_table(t: &RatioTable) -> String {
          number, length, period (and joint group with several), CRC32; repeated headers without the \
          skeleton carry no free-text AMC lines either; rotation modes and coefficients are coded \
          with a model per joint class. CR = raw B / bytes; batch payload and batch total (the whole \
-         `.mcz` file, skeleton embedded) are `Encoder` with the same settings (in-loop filter on). Streams are not \
+         `.mcz` file, skeleton embedded) are `Encoder` with the same settings (S_M and intra period; in-loop filter on). Streams are not \
          filtered: stream decoding equals batch decoding without the filter bit for bit (tested on every \
          clip), and the smoothness columns are of that.\n\n{}\n\
          Loss: {} % of the segment packets dropped at random (seed {:#x}), intra period 1, {} joints \
@@ -1013,7 +1019,7 @@ fn stream_table(t: &RatioTable) -> String {
          velocities before and after it) or extrapolated with a damped velocity; d = quaternion distance to the \
          original on the concealed joint-frames only; the smoothness columns are of the whole \
          decoding with concealment, against the original.\n\n{}\n",
-        mocap_codec::Settings::default().segments.s_m,
+        mocap_codec::Settings::stream().segments.s_m,
         tab.render(),
         crate::streaming::LOSS * 100.0,
         crate::streaming::LOSS_SEED,
@@ -1059,7 +1065,9 @@ pub fn markdown(t: &RatioTable, plots: &[(String, String)]) -> String {
     let _ = write!(
         s,
         "Codec settings: `Settings::default().with_t_l(t_L)`, otherwise default: t_U = {} t_L, root \
-         translation bound {} cm, S_M = {}, {} segmentation, bounded residuals, default \
+         translation bound {} cm, S_M = {} (files have no delay to bound; the ablation row at the \
+         paper's 32, the streams' default, shows the difference), {} segmentation, bounded \
+         residuals, default \
          database, skeleton embedded, seam blend {} frames, in-loop filter {}, trained payload \
          models {} (the ablations show the codec without either).\n\n",
         d.thresholds.t_u_ratio,

@@ -6,7 +6,7 @@ use anyhow::Result;
 use mocap_codec::stream::{
     JointStatus, Packet, PacketKind, StreamConfig, StreamDecoder, StreamEncoder, StreamInfo,
 };
-use mocap_codec::{Encoded, Settings};
+use mocap_codec::Settings;
 use mocap_io::rotation::distance;
 use mocap_io::smoothness::{self, Smoothness};
 use mocap_io::tracks::Tracks;
@@ -110,20 +110,13 @@ fn smooth(clip: &Loaded, tracks: &Tracks, s_m: usize) -> Result<Smoothness> {
     Ok(smoothness::measure(&clip.points_cm, &pts, s_m)?)
 }
 
-/// Measures a clip at `t_l`; `batch` and `unfiltered` are the batch
-/// encodings of the default settings at `t_l` (intra period 0) with and
-/// without the in-loop filter, which the caller has already made.
-pub fn measure(
-    clip: &Loaded,
-    db: &Database,
-    t_l: f64,
-    batch: &Encoded,
-    unfiltered: &Encoded,
-) -> Result<StreamRow> {
+/// Measures a clip at `t_l`, against batch files of the stream's settings
+/// (`S_M` 32 and the same intra period).
+pub fn measure(clip: &Loaded, db: &Database, t_l: f64) -> Result<StreamRow> {
     let mut sizes = Vec::new();
     let mut batch_tracks = None;
     for intra in [1, 0] {
-        let s = Settings::default().with_t_l(t_l).with_intra_period(intra);
+        let s = Settings::stream().with_t_l(t_l).with_intra_period(intra);
         let p = packets(clip, db, &s, StreamConfig::default())?;
         let mut row = StreamSizes {
             intra_period: intra,
@@ -156,27 +149,24 @@ pub fn measure(
                 row.headers += q.bytes.len();
             }
         }
-        // Stream decoding equals the batch decoding without the in-loop
-        // filter (streams are not filtered) bit for bit, so those tracks
-        // stand for the stream's; the sizes are of the default batch file.
-        row.batch_payload = if intra == 0 {
-            row.smooth = smooth(clip, &unfiltered.decoded, s.segments.s_m)?;
-            row.batch_total = batch.bytes.len();
-            batch.report.payload_bytes
-        } else {
-            let plain = mocap_codec::Encoder::new(Some(db), s.clone().with_smoothing(false))?
-                .encode(&clip.skeleton, &clip.motion)?;
-            row.smooth = smooth(clip, &plain.decoded, s.segments.s_m)?;
-            let enc = mocap_codec::Encoder::new(Some(db), s.clone())?
-                .encode(&clip.skeleton, &clip.motion)?;
-            row.batch_total = enc.bytes.len();
+        // Stream decoding equals the batch decoding of the same settings
+        // without the in-loop filter (streams are not filtered) bit for bit,
+        // so those tracks stand for the stream's; the sizes are of the batch
+        // file of the same settings.
+        let plain = mocap_codec::Encoder::new(Some(db), s.clone().with_smoothing(false))?
+            .encode(&clip.skeleton, &clip.motion)?;
+        row.smooth = smooth(clip, &plain.decoded, s.segments.s_m)?;
+        let enc =
+            mocap_codec::Encoder::new(Some(db), s.clone())?.encode(&clip.skeleton, &clip.motion)?;
+        row.batch_total = enc.bytes.len();
+        row.batch_payload = enc.report.payload_bytes;
+        if intra == 1 {
             batch_tracks = Some(plain.decoded);
-            enc.report.payload_bytes
-        };
+        }
         sizes.push(row);
     }
     let reference = batch_tracks.ok_or_else(|| anyhow::anyhow!("no batch reference"))?;
-    let s = Settings::default().with_t_l(t_l).with_intra_period(1);
+    let s = Settings::stream().with_t_l(t_l);
     let config = StreamConfig {
         joints_per_packet: LOSS_JOINTS_PER_PACKET,
         ..StreamConfig::default()

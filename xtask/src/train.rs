@@ -4,7 +4,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use mocap_codec::stream::{train_payload_models, train_stream_models, StreamModels};
-use mocap_codec::{train_database, Settings, TrainingClip};
+use mocap_codec::{train_database, Settings, TrainingClip, PAPER_S_M};
 use mocap_io::{amc, asf, clip, Limits, Motion, Skeleton};
 use mocap_primitives::{Database, TrainConfig};
 
@@ -22,7 +22,8 @@ pub fn train_default_db(data: &Path) -> Result<Database> {
 }
 
 /// Trains the default stream models from the same clips, with the default
-/// settings at `intra_period = 1` and the given (default) database.
+/// settings of streams ([`Settings::stream`]) and the given (default)
+/// database.
 pub fn train_default_stream_models(data: &Path, db: &Database) -> Result<StreamModels> {
     train_stream_models_from(data, &TRAINING_CLIPS, db)
 }
@@ -34,26 +35,32 @@ pub fn train_stream_models_from(
     clips: &[(&str, &str)],
     db: &Database,
 ) -> Result<StreamModels> {
-    let settings = Settings::default().with_intra_period(1);
+    let settings = Settings::stream();
     models_from(data, clips, |c| train_stream_models(c, &settings, Some(db)))
 }
 
 /// Trains the default payload models of containers from the same clips,
 /// with the default settings and the given (default) database.
 pub fn train_default_payload_models(data: &Path, db: &Database) -> Result<StreamModels> {
-    train_payload_models_from(data, &TRAINING_CLIPS, db)
+    train_payload_models_from(data, &TRAINING_CLIPS, db, &Settings::default())
+}
+
+/// Trains the short-window payload models (those of containers with
+/// `S_M` below 48) from the same clips, at the paper's `S_M`.
+pub fn train_short_window_payload_models(data: &Path, db: &Database) -> Result<StreamModels> {
+    let settings = Settings::default().with_s_m(PAPER_S_M);
+    train_payload_models_from(data, &TRAINING_CLIPS, db, &settings)
 }
 
 /// Trains payload models from CMU clips `(subject, clip)` as
-/// [`train_default_payload_models`] does.
+/// [`train_default_payload_models`] does, with `settings`.
 pub fn train_payload_models_from(
     data: &Path,
     clips: &[(&str, &str)],
     db: &Database,
+    settings: &Settings,
 ) -> Result<StreamModels> {
-    models_from(data, clips, |c| {
-        train_payload_models(c, &Settings::default(), Some(db))
-    })
+    models_from(data, clips, |c| train_payload_models(c, settings, Some(db)))
 }
 
 /// Loads CMU clips `(subject, clip)` and trains models from them with `train`.
@@ -98,7 +105,8 @@ fn as_training(loaded: &[(String, Skeleton, Motion)]) -> Vec<TrainingClip<'_>> {
 }
 
 /// Trains a database from CMU clips `(subject, clip)` under
-/// `data/cmu/asf-amc/<subject>/`, with the default settings and [`SEED`].
+/// `data/cmu/asf-amc/<subject>/`, with the default settings at the paper's
+/// `S_M` (its segments are at most 32 frames) and [`SEED`].
 pub fn train_from(data: &Path, clips: &[(&str, &str)]) -> Result<Database> {
     let loaded = load(data, clips)?;
     let clips = as_training(&loaded);
@@ -106,5 +114,6 @@ pub fn train_from(data: &Path, clips: &[(&str, &str)]) -> Result<Database> {
         seed: SEED,
         ..TrainConfig::default()
     };
-    Ok(train_database(&clips, &Settings::default(), &config)?)
+    let settings = Settings::default().with_s_m(PAPER_S_M);
+    Ok(train_database(&clips, &settings, &config)?)
 }

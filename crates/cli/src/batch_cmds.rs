@@ -82,7 +82,7 @@ fn encode_clip(
     let (cm, _) = common::cm_per_unit(a.codec.cm_per_unit, skel)?;
     let (db, _) = common::fitted_database(chosen, skel, input)?;
     let settings = a.codec.settings(target)?;
-    let s_m = a.codec.segment.sm;
+    let s_m = settings.segments.s_m;
     let mut f = Encoded {
         format: c.format.to_string(),
         joints: skel.joints.len(),

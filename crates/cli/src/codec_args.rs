@@ -13,9 +13,27 @@ use crate::DbArgs;
 /// segment its clips as the encoder will.
 #[derive(Args, Clone, Debug)]
 pub(crate) struct SegmentArgs {
-    /// Longest segment S_M in frames (the delay bound).
-    #[arg(long, value_name = "FRAMES", default_value_t = Settings::default().segments.s_m)]
-    pub sm: usize,
+    /// Longest segment S_M in frames: a stream's delay bound and the longest
+    /// transform window [default: 64 for a container (a file has no delay to
+    /// bound), 32 for a stream and for training, the paper's]
+    #[arg(long, value_name = "FRAMES")]
+    pub sm: Option<usize>,
+}
+
+impl SegmentArgs {
+    /// `--sm`, else the default of what is made.
+    pub(crate) fn s_m(&self, target: Target) -> usize {
+        self.sm.unwrap_or(match target {
+            Target::Container => mocap_codec::DEFAULT_S_M,
+            Target::Stream => mocap_codec::PAPER_S_M,
+        })
+    }
+
+    /// `--sm` for training a database: else the paper's, as the built-in
+    /// database is trained.
+    pub(crate) fn training_s_m(&self) -> usize {
+        self.sm.unwrap_or(mocap_codec::PAPER_S_M)
+    }
 }
 
 /// How often a stream repeats its header and embeds the skeleton in it:
@@ -157,7 +175,7 @@ impl CodecArgs {
             } else {
                 mocap_codec::Search::default()
             })
-            .with_s_m(self.segment.sm)
+            .with_s_m(self.segment.s_m(target))
             .with_intra_period(self.intra_period.unwrap_or(default_intra));
         s.validate().context("bad codec options")?;
         Ok(s)

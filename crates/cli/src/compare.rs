@@ -36,7 +36,8 @@ pub(crate) struct CompareArgs {
     #[arg(long)]
     cm_per_unit: Option<f64>,
     /// Segment length S_M in frames that places the segment seams of the
-    /// smoothness figures (fixed runs; 0: no seams).
+    /// smoothness figures (fixed runs; 0: no seams; a container's default,
+    /// 32 for a decoded stream).
     #[arg(long, default_value_t = Settings::default().segments.s_m)]
     sm: usize,
 }

@@ -42,7 +42,7 @@ pub(crate) fn run(a: &TrainArgs) -> Result<()> {
     if a.k_max == 0 {
         bail!("--k-max must be at least 1");
     }
-    let settings = Settings::default().with_s_m(a.segment.sm);
+    let settings = Settings::default().with_s_m(a.segment.training_s_m());
     settings.validate().context("bad --sm")?;
     let mut loaded = Vec::with_capacity(a.clips.len());
     let mut progress = Progress::new("loading clip", a.clips.len());
@@ -111,7 +111,7 @@ pub(crate) fn run(a: &TrainArgs) -> Result<()> {
     println!(
         "trained on {} clips ({frames} frames), S_M {}, seed {}, K {}..={}",
         loaded.len(),
-        a.segment.sm,
+        settings.segments.s_m,
         a.seed,
         config.k_min,
         config.k_max

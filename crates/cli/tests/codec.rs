@@ -37,7 +37,7 @@ fn amc_encode_inspect_decode_compare() {
     let ins = ok(&["inspect", &mcz]);
     assert!(ins.contains("container version"), "{ins}");
     assert_eq!(value(&ins, "t_L:"), 0.01);
-    assert_eq!(value(&ins, "S_M:"), 32.0);
+    assert_eq!(value(&ins, "S_M:"), 64.0);
     assert_eq!(value(&ins, "frames:"), 3.0);
     assert!(ins.contains("skeleton:   embedded ASF, 6 joints"), "{ins}");
     assert!(ins.contains("(the built-in database)"), "{ins}");
@@ -333,7 +333,7 @@ fn smoothness_figures_agree_between_encode_and_compare() {
     let out = s.path("d.amc");
     ok(&["decode", &mcz, "-o", &out]);
     let cmp = ok(&["compare", &clip, &out, "--asf", &skel, "--fps", "30"]);
-    assert!(cmp.contains("seams every S_M = 32 frames"), "{cmp}");
+    assert!(cmp.contains("seams every S_M = 64 frames"), "{cmp}");
     // The written file rounds the decoded values; the figures barely move.
     let cmp_ratio = value_after(&cmp, "accel p99 all", "ratio");
     assert!(
@@ -345,12 +345,12 @@ fn smoothness_figures_agree_between_encode_and_compare() {
         (cmp_jump - enc_jump).abs() < 1e-3 + 1e-2 * enc_jump,
         "{enc}\n{cmp}"
     );
-    // 200 frames: transitions into frames 32, 64, .., 192 are seams.
+    // 200 frames: transitions into frames 64, 128, 192 are seams.
     let points = value(&cmp, "smoothness:");
     assert!(points > 0.0, "{cmp}");
     assert_eq!(
         value_after(&cmp, "error jump seams", "cm ("),
-        6.0 * points,
+        3.0 * points,
         "{cmp}"
     );
     assert_eq!(

@@ -52,10 +52,22 @@ fn stream_decodes_like_batch_with_intra_period_1() {
     for (name, clip, frames) in [("tiny", tiny(), 3usize), ("synthetic", long, 150)] {
         let mcz = s.path(&format!("{name}.mcz"));
         let mcs = s.path(&format!("{name}.mcs"));
-        encode(&clip, &mcz, &["--intra-period", "1", "--no-smoothing"]);
+        // The batch file at a stream's settings: S_M 32, intra period 1.
+        encode(
+            &clip,
+            &mcz,
+            &["--intra-period", "1", "--no-smoothing", "--sm", "32"],
+        );
         let enc = encode(&clip, &mcs, &["--stream"]);
         assert!(enc.contains("packets:"), "{enc}");
         assert!(enc.contains("intra period 1"), "{enc}");
+        // A stream's default window is the paper's delay bound, a file's longer.
+        assert!(enc.contains("S_M - 1 = 31 frames"), "{enc}");
+        if name == "synthetic" {
+            let file = s.path("default.mcz");
+            encode(&clip, &file, &[]);
+            assert_eq!(value(&ok(&["inspect", &file]), "S_M:"), 64.0);
+        }
         assert_eq!(
             value(&enc, "total:") as u64,
             std::fs::metadata(&mcs).unwrap().len(),

@@ -55,7 +55,7 @@ fn encode(db: &Database, settings: &Settings, skel: &Skeleton, m: &Motion) -> Ve
 static FIXTURE: LazyLock<Fixture> = LazyLock::new(|| {
     let (name, skel, motion) = load();
     let db = mocap_codec::default_database().expect("database");
-    let settings = Settings::default().with_intra_period(1);
+    let settings = Settings::stream();
     let mut short = motion.clone();
     short
         .values

@@ -5,8 +5,9 @@
 //! length by SLERP on every use; with fixed runs almost every segment has
 //! `S_M` frames, so the stretched primitive can be kept. The cache fills
 //! lazily (thread-safe) and holds at most one copy per primitive: 637
-//! primitives x 32 frames x 32 B = 650 KB for the default database at
-//! `S_M = 32`, shared, instead of per stream.
+//! primitives x 64 frames x 32 B = 1.3 MB for the default database at the
+//! containers' `S_M = 64` (650 KB at the streams' 32), shared, instead of
+//! per stream.
 
 use std::sync::OnceLock;
 

@@ -17,8 +17,9 @@
 //! [payload models u8, only with flag bit7: bit0 pooled (else per joint class);
 //!   bits 1-7: 0 fingerprint u64 follows, 1 the first built-in payload models
 //!   (fingerprint `BUILTIN_PAYLOAD_MODELS_V1`, e17f7a90296e028e), 2 the second
-//!   (`BUILTIN_PAYLOAD_MODELS_V2`, 567181aaf5943c86), 3 today's, with
-//!   cross-joint contexts (`BUILTIN_PAYLOAD_MODELS`, 453fe37acf31bb34)]
+//!   (`BUILTIN_PAYLOAD_MODELS_V2`, 567181aaf5943c86), 3 those with cross-joint
+//!   contexts trained at S_M 32 (`BUILTIN_PAYLOAD_MODELS_V3`, 453fe37acf31bb34),
+//!   4 today's, trained at S_M 64 (`BUILTIN_PAYLOAD_MODELS`, c34b28533dfbeb1a)]
 //! fps num | frame_time: tag 24 = exactly 1 / fps, else a num | frames varint
 //!   | angle unit u8 | first AMC frame number varint
 //! skeleton kind u8 (0 ASF text, 1 BVH text, 2 compact ASF, 3 compact BVH)
@@ -67,10 +68,14 @@ const VERSION_2: u8 = 2;
 const VERSION_1: u8 = 1;
 /// Database fingerprint a version-2 container names by tag 2 alone.
 pub const BUILTIN_DATABASE_V2: u64 = 0xe5c2_0652_7288_8ae5;
-/// Payload models a container names by tag 3 alone: the built-in ones
+/// Payload models a container names by tag 4 alone: the built-in ones
 /// ([`crate::stream::models::default_payload_models`]), with cross-joint
-/// contexts.
-pub const BUILTIN_PAYLOAD_MODELS: u64 = 0x453f_e37a_cf31_bb34;
+/// contexts, trained at the default `S_M` (64).
+pub const BUILTIN_PAYLOAD_MODELS: u64 = 0xc34b_2853_3dfb_eb1a;
+/// Payload models a container names by tag 3 alone: the built-in ones with
+/// cross-joint contexts trained at the paper's `S_M` (32), which encoders
+/// with short windows use.
+pub const BUILTIN_PAYLOAD_MODELS_V3: u64 = 0x453f_e37a_cf31_bb34;
 /// Payload models a container names by tag 2 alone: the built-in ones
 /// without cross-joint contexts (still written by encoders with
 /// [`Settings::joint_contexts`](crate::Settings::joint_contexts) off).
@@ -306,6 +311,8 @@ pub fn write(h: &Header, skeleton: &Skeleton, payload: &[u8]) -> Result<(Vec<u8>
     if let Some(m) = h.payload_models {
         let pooled = u8::from(m.pooled);
         if m.fingerprint == BUILTIN_PAYLOAD_MODELS {
+            w.u8(8 | pooled);
+        } else if m.fingerprint == BUILTIN_PAYLOAD_MODELS_V3 {
             w.u8(6 | pooled);
         } else if m.fingerprint == BUILTIN_PAYLOAD_MODELS_V2 {
             w.u8(4 | pooled);
@@ -509,7 +516,8 @@ pub fn read<'a>(
             0 => r.u64("payload models fingerprint")?,
             1 => BUILTIN_PAYLOAD_MODELS_V1,
             2 => BUILTIN_PAYLOAD_MODELS_V2,
-            3 => BUILTIN_PAYLOAD_MODELS,
+            3 => BUILTIN_PAYLOAD_MODELS_V3,
+            4 => BUILTIN_PAYLOAD_MODELS,
             t => {
                 return Err(Error::malformed_at(
                     "unknown payload models tag",

@@ -77,7 +77,10 @@ pub use batch::sampler::{SampledPose, Sampler};
 pub use cache::PrimitiveCache;
 pub use error::{Error, Result};
 pub use limits::Limits;
-pub use settings::{BodyGroup, BodyMap, RefineOrder, ResidualMode, Search, Segmentation, Settings};
+pub use settings::{
+    BodyGroup, BodyMap, RefineOrder, ResidualMode, Search, Segmentation, Settings, DEFAULT_S_M,
+    PAPER_S_M,
+};
 pub use stream::{Frame, JointStatus, StreamDecoder, StreamEncoder};
 pub use train::{train_database, TrainingClip};
 

@@ -164,13 +164,25 @@ impl Thresholds {
     }
 }
 
+/// Default `S_M` of containers: a file is coded whole, so no delay bounds
+/// its windows, and 64-frame windows code CMU clips about 5 % smaller than
+/// the paper's 32 (see `docs/design.md`, "Longer windows for files").
+pub const DEFAULT_S_M: usize = 64;
+
+/// The paper's `S_M`: the default of streams, whose delay it bounds
+/// (`S_M - 1` frames, 0.26 s at 120 fps), and of the database's training.
+pub const PAPER_S_M: usize = 32;
+
 /// How rotation tracks are cut into segments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Segments {
     /// Segmentation rule for rotation tracks (translations always use
     /// runs of `S_M` frames).
     pub rule: Segmentation,
-    /// Longest segment `S_M` in frames (the delay bound).
+    /// Longest segment `S_M` in frames: the delay bound of a stream, and
+    /// the longest transform window. Default [`DEFAULT_S_M`] (files, which
+    /// have no delay to bound); streams take [`PAPER_S_M`]
+    /// ([`Settings::stream`]).
     pub s_m: usize,
     /// Shortest segment a zero-crossing may close; `None`: `min(16, ceil(S_M
     /// / 2))`. Longer segments code residuals more efficiently (measured on
@@ -184,7 +196,7 @@ impl Default for Segments {
     fn default() -> Self {
         Segments {
             rule: Segmentation::Fixed,
-            s_m: 32,
+            s_m: DEFAULT_S_M,
             s_min: None,
         }
     }
@@ -201,7 +213,7 @@ impl Segments {
     pub fn validate(&self) -> Result<()> {
         if !(2..=1024).contains(&self.s_m) {
             return Err(Error::InvalidSettings(format!(
-                "segments.s_m = {} must be in 2..=1024 (default 32)",
+                "segments.s_m = {} must be in 2..=1024 (default 64, streams 32)",
                 self.s_m
             )));
         }
@@ -354,7 +366,7 @@ impl Default for Search {
 }
 
 impl Default for Settings {
-    /// `t_L` 0.01, `t_U = 2 t_L`, 0.1 cm, fixed runs of 32 frames, bounded
+    /// `t_L` 0.01, `t_U = 2 t_L`, 0.1 cm, fixed runs of 64 frames, bounded
     /// residuals, the database used when given, the skeleton embedded, only
     /// the first segment intra.
     fn default() -> Self {
@@ -376,6 +388,14 @@ impl Default for Settings {
 }
 
 impl Settings {
+    /// The default settings of a stream: [`PAPER_S_M`] (the delay bound) and
+    /// intra period 1 (a lost packet costs only its own frames), as `mocap
+    /// encode --stream` and `mocap send` use them.
+    #[must_use]
+    pub fn stream() -> Self {
+        Settings::default().with_s_m(PAPER_S_M).with_intra_period(1)
+    }
+
     /// These settings with or without the trained payload models (see
     /// [`Settings::trained_tables`]).
     #[must_use]

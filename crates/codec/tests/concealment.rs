@@ -86,7 +86,7 @@ fn prepare(c: Loaded) -> Clip {
 
 /// [`prepare`] with redundant copies at `redundancy` times t_L (0: none).
 fn prepare_with(c: Loaded, redundancy: u32) -> Clip {
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let config = StreamConfig {
         joints_per_packet: 8,
         redundancy,

@@ -46,7 +46,9 @@ fn embedded_database_equals_a_fresh_retrain() {
         seed: SEED,
         ..TrainConfig::default()
     };
-    let db = train_database(&clips, &Settings::default(), &config).expect("training");
+    // The database is trained at the paper's S_M, as `train-default-db` does.
+    let settings = Settings::default().with_s_m(mocap_codec::PAPER_S_M);
+    let db = train_database(&clips, &settings, &config).expect("training");
     let bytes = db.to_bytes();
     assert_eq!(
         db.fingerprint(),

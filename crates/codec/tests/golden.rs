@@ -79,12 +79,13 @@ fn entry(c: &Loaded) -> Entry {
         .flat_map(|v| v.to_bits().to_le_bytes())
         .collect();
 
-    // The stream defaults of `mocap encode --stream`: an intra segment every
-    // period, all joints in one packet, the default header interval.
+    // The stream defaults of `mocap encode --stream`: S_M 32, an intra
+    // segment every period, all joints in one packet, the default header
+    // interval.
     let models = default_stream_models().expect("stream models");
     let packets = StreamEncoder::with_options(
         db,
-        settings.with_intra_period(1),
+        Settings::stream().with_database(db.is_some()),
         &c.skeleton,
         StreamInfo::of(&c.motion),
         StreamConfig::default(),

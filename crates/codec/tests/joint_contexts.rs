@@ -66,11 +66,7 @@ fn joint_contexts_never_cost_and_decode_the_same() {
 
 #[test]
 fn random_access_reads_the_contexts_as_the_decoder_does() {
-    let root = common::workspace();
-    let c = load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     for intra in [0, 1] {
         let enc = encode(&c, Settings::default().with_intra_period(intra));
         assert_eq!(enc.bytes[4], container::VERSION, "intra {intra}");

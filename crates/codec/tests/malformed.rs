@@ -213,7 +213,7 @@ fn payload_models_in_the_header() {
     let at = (6..bytes.len())
         .find(|&i| bytes[i] != own[i])
         .expect("the containers differ");
-    assert_eq!(bytes[at] >> 1, 3, "the built-in models' tag");
+    assert_eq!(bytes[at] >> 1, 4, "the built-in models' tag");
     for (tag, want_unsupported) in [(0xfeu8, false), (0u8, true)] {
         let mut b = bytes.clone();
         b[at] = tag;
@@ -453,7 +453,7 @@ fn skeleton_not_embedded() {
 
 #[test]
 fn limits_are_enforced() {
-    let c = common::tiny_amc(); // 3 frames, 14 channels, S_M 32
+    let c = common::tiny_amc(); // 3 frames, 14 channels, S_M 64
     let bytes = encode(&c, None, Settings::default());
     let lim = |f: fn(&mut Limits)| {
         let mut l = Limits::default();
@@ -474,7 +474,7 @@ fn limits_are_enforced() {
     lim(|l| {
         l.max_frames = 3;
         l.max_values = 3 * 14;
-        l.max_segment = 32;
+        l.max_segment = mocap_codec::DEFAULT_S_M;
     })
     .expect("limits just met");
 }

@@ -84,12 +84,9 @@ fn containers_of_own_tables_decode_and_are_still_written() {
     // (fixtures/compat), at the default settings.
     let root = common::workspace();
     let old = std::fs::read(root.join("fixtures/compat/02_02-v2-own-tables.mcz")).expect("read");
-    let c = load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     // The search of then, too, and no cross-joint contexts.
-    let then = Settings::default()
+    let then = common::earlier_defaults()
         .with_search(Search::EARLIER)
         .with_joint_contexts(false);
     let own = encode(&c, then.clone().with_trained_tables(false));
@@ -124,11 +121,8 @@ fn containers_of_the_first_payload_models_decode() {
         container::BUILTIN_PAYLOAD_MODELS,
         container::BUILTIN_PAYLOAD_MODELS_V1
     );
-    let c = load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
-    let then = encode(&c, Settings::default().with_search(Search::EARLIER));
+    let c = common::bundled_02_02();
+    let then = encode(&c, common::earlier_defaults().with_search(Search::EARLIER));
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert_eq!(d.tracks, then.decoded, "the same motion as then");
     let h = container::read(&then.bytes, None, &mocap_codec::Limits::default())
@@ -136,7 +130,8 @@ fn containers_of_the_first_payload_models_decode() {
         .header;
     assert_eq!(
         h.payload_models.map(|m| m.fingerprint),
-        Some(container::BUILTIN_PAYLOAD_MODELS)
+        Some(container::BUILTIN_PAYLOAD_MODELS_V3),
+        "the short-window models at S_M 32"
     );
 }
 
@@ -155,20 +150,17 @@ fn containers_of_the_second_payload_models_decode() {
         h.payload_models.map(|m| m.fingerprint),
         Some(container::BUILTIN_PAYLOAD_MODELS_V2)
     );
-    let c = load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     // The contexts change the bytes, not the motion: the encoder's choices
     // do not depend on its entropy models.
-    let now = encode(&c, Settings::default());
+    let now = encode(&c, common::earlier_defaults());
     let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
     assert_eq!(d.tracks, now.decoded, "the same motion as today's");
     let h_now = container::read(&now.bytes, None, &limits).unwrap().header;
     assert_eq!(now.bytes[4], container::VERSION);
     assert!(h_now.joint_contexts);
     // The setting off writes that version and those models again.
-    let off = encode(&c, Settings::default().with_joint_contexts(false));
+    let off = encode(&c, common::earlier_defaults().with_joint_contexts(false));
     let h_off = container::read(&off.bytes, None, &limits).unwrap().header;
     assert_eq!(off.bytes[4], 2);
     assert_eq!(
@@ -180,4 +172,34 @@ fn containers_of_the_second_payload_models_decode() {
         .decode(&off.bytes, None)
         .expect("decode");
     assert_eq!(back.tracks, now.decoded);
+}
+
+#[test]
+fn containers_of_the_paper_window_decode_and_are_still_written() {
+    // Written by the codec before containers took 64-frame windows: S_M 32,
+    // the short-window payload models (tag 3; fixtures/compat).
+    let root = common::workspace();
+    let old = std::fs::read(root.join("fixtures/compat/02_02-v3-s32.mcz")).expect("read");
+    let limits = mocap_codec::Limits::default();
+    let h = container::read(&old, None, &limits).expect("read").header;
+    assert_eq!(h.s_m, mocap_codec::PAPER_S_M);
+    assert_eq!(
+        h.payload_models.map(|m| m.fingerprint),
+        Some(container::BUILTIN_PAYLOAD_MODELS_V3)
+    );
+    let c = common::bundled_02_02();
+    // `--sm 32` writes it byte for byte, and it decodes to that motion.
+    let then = encode(&c, common::earlier_defaults());
+    assert!(then.bytes == old, "S_M 32 writes what the codec wrote");
+    let d = Decoder::new(Some(db())).decode(&old, None).expect("decode");
+    assert_eq!(d.tracks, then.decoded);
+    // Today's default: 64-frame windows, the default payload models.
+    let now = encode(&c, Settings::default());
+    let h_now = container::read(&now.bytes, None, &limits).unwrap().header;
+    assert_eq!(h_now.s_m, mocap_codec::DEFAULT_S_M);
+    assert_eq!(
+        h_now.payload_models.map(|m| m.fingerprint),
+        Some(container::BUILTIN_PAYLOAD_MODELS)
+    );
+    assert!(now.bytes.len() < old.len());
 }

@@ -49,8 +49,8 @@ fn pipelined(c: &Loaded, s: &Settings, config: StreamConfig) -> (Vec<Packet>, us
 fn pipelined_packets_are_the_encoders() {
     let c = tiny_amc();
     for s in [
-        Settings::default().with_intra_period(1),
-        Settings::default().with_intra_period(0).with_s_m(2),
+        Settings::stream(),
+        Settings::stream().with_intra_period(0).with_s_m(2),
     ] {
         let config = StreamConfig {
             redundancy: 3,
@@ -67,7 +67,7 @@ fn pipelined_packets_are_the_encoders() {
 fn pipelined_packets_on_a_shared_clip() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "05", "05_20");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let config = StreamConfig {
         joints_per_packet: 8,
         ..StreamConfig::default()

@@ -141,7 +141,7 @@ fn invalid_settings_are_rejected() {
         d.clone().with_s_m(1).with_s_min(1),
         d.clone().with_s_m(1025),
         d.clone().with_s_min(0),
-        d.clone().with_s_min(17),
+        d.clone().with_s_m(32).with_s_min(17),
         d.clone().with_s_m(16).with_s_min(16),
     ];
     for s in bad {

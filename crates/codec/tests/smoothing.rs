@@ -54,14 +54,11 @@ fn containers_without_the_flag_decode_as_before() {
     // Written by the codec before the filter existed (fixtures/compat).
     let root = common::workspace();
     let old = std::fs::read(root.join("fixtures/compat/02_02-v1-unfiltered.mcz")).expect("read");
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     // Its own tables only, as every container had then.
     let now = encode(
         &c,
-        &Settings::default()
+        &common::earlier_defaults()
             .with_smoothing(false)
             .with_trained_tables(false)
             .with_joint_contexts(false)
@@ -82,11 +79,8 @@ fn containers_without_blended_intra_seams_decode_as_before() {
     // blended (fixtures/compat).
     let root = common::workspace();
     let old = std::fs::read(root.join("fixtures/compat/02_02-v1-intra1.mcz")).expect("read");
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
-    let s = Settings::default().with_intra_period(1);
+    let c = common::bundled_02_02();
+    let s = common::earlier_defaults().with_intra_period(1);
     let now = encode(
         &c,
         &s.clone()

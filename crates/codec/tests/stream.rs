@@ -17,7 +17,7 @@ use mocap_io::tracks::Tracks;
 #[test]
 fn tiny_stream_round_trip() {
     let c = tiny_amc();
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let packets = stream_packets(&c, &s, StreamConfig::default());
     assert_eq!(packets.first().map(|p| p.kind), Some(PacketKind::Header));
     assert_eq!(packets.last().map(|p| p.kind), Some(PacketKind::End));
@@ -32,7 +32,7 @@ fn stream_equals_batch_on_every_shared_clip() {
     for (amc, asf) in common::all_shared_amc(&data) {
         let c = common::load_amc_file(&amc, &asf);
         for intra in [1, 0] {
-            let s = Settings::default().with_intra_period(intra);
+            let s = Settings::stream().with_intra_period(intra);
             let packets = stream_packets(&c, &s, StreamConfig::default());
             let d = stream_decode(&packets.iter().collect::<Vec<_>>());
             assert_eq!(d.tracks.frames, c.motion.frame_count(), "{}", c.name);
@@ -151,7 +151,7 @@ fn random_loss_is_concealed() {
     let Some(data) = data() else { return };
     for (subject, name) in [("61", "61_04"), ("135", "135_04")] {
         let c = shared_amc(&data, subject, name);
-        let s = Settings::default().with_intra_period(1);
+        let s = Settings::stream();
         let config = StreamConfig {
             joints_per_packet: 8,
             ..StreamConfig::default()
@@ -176,7 +176,7 @@ fn random_loss_is_concealed() {
 fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "02", "02_02");
-    let s = Settings::default().with_intra_period(4);
+    let s = Settings::stream().with_intra_period(4);
     let packets = stream_packets(&c, &s, StreamConfig::default());
     // Drop the segment packet of period 1: periods 2 and 3 drift, 4 is
     // intra; its first frames, a blended intra seam whose previous frames
@@ -206,7 +206,7 @@ fn loss_with_intra_period_drifts_until_the_next_intra_segment() {
 fn flipped_bytes_cost_only_their_packets() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "05", "05_20");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let packets = stream_packets(&c, &s, StreamConfig::default());
     let reference = batch_tracks(&c, &s);
     let mut bytes: Vec<u8> = packets.iter().flat_map(|p| p.bytes.clone()).collect();
@@ -249,7 +249,7 @@ fn flipped_bytes_cost_only_their_packets() {
 fn late_join_starts_at_a_repeated_header() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "02", "02_02");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     // Headers at periods 0 (skeleton), 2 (fingerprint), 4 (skeleton), ...
     let config = StreamConfig {
         header_interval: 2,
@@ -341,7 +341,7 @@ fn two_streams_share_a_channel() {
     let Some(data) = data() else { return };
     let a = shared_amc(&data, "02", "02_02");
     let b = tiny_amc();
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let pa = stream_packets(&a, &s, StreamConfig::default());
     let pb = stream_packets(
         &b,
@@ -377,7 +377,7 @@ fn two_streams_share_a_channel() {
 fn decoder_state_is_small() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "61", "61_04");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let packets = stream_packets(&c, &s, StreamConfig::default());
     let mut dec = StreamDecoder::new(Some(db())).unwrap();
     let mut worst = 0;
@@ -435,7 +435,7 @@ fn stream_equals_batch_on_every_shared_bvh() {
     let Some(data) = data() else { return };
     let files = common::all_shared_bvh(&data);
     assert!(!files.is_empty(), "no BVH under the shared data");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     for rel in &files {
         let c = common::shared_bvh(&data, rel);
         let packets = stream_packets(&c, &s, StreamConfig::default());
@@ -466,7 +466,7 @@ fn stream_equals_batch_on_bvh_skeletons() {
     ] {
         let c = common::shared_bvh(&data, rel);
         for (intra, per) in [(1, 0), (3, 5)] {
-            let s = Settings::default().with_intra_period(intra);
+            let s = Settings::stream().with_intra_period(intra);
             let config = StreamConfig {
                 joints_per_packet: per,
                 ..StreamConfig::default()
@@ -487,7 +487,7 @@ fn stream_equals_batch_on_bvh_skeletons() {
 fn a_shared_primitive_cache_changes_nothing() {
     let Some(data) = data() else { return };
     let c = shared_amc(&data, "05", "05_20");
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let cache = mocap_codec::PrimitiveCache::new(db(), s.segments.s_m);
     let plain = stream_packets(&c, &s, StreamConfig::default());
     let cached = StreamEncoder::new(
@@ -521,7 +521,7 @@ fn a_shared_primitive_cache_changes_nothing() {
 #[test]
 fn stream_total_against_batch_total() {
     let Some(data) = data() else { return };
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     println!("| clip | raw B | batch total B | stream total B | CR batch | CR stream | ratio | headers B (first / repeats) | framing B | payload B |");
     for (amc, asf) in common::all_shared_amc(&data) {
         let c = common::load_amc_file(&amc, &asf);
@@ -574,12 +574,8 @@ fn stream_total_against_batch_total() {
 
 #[test]
 fn redundant_copies_are_used_only_for_lost_packets() {
-    let root = common::workspace();
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
-    let s = Settings::default().with_intra_period(1);
+    let c = common::bundled_02_02();
+    let s = Settings::stream();
     let with = |redundancy| StreamConfig {
         redundancy,
         ..StreamConfig::default()
@@ -673,10 +669,7 @@ fn redundant_copies_are_used_only_for_lost_packets() {
 #[test]
 fn streams_of_the_ranges_form_still_decode() {
     let root = common::workspace();
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     let old = std::fs::read(root.join("fixtures/compat/02_02-stream-ranges.mcs")).expect("read");
     let forms: Vec<_> = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
         .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
@@ -692,9 +685,7 @@ fn streams_of_the_ranges_form_still_decode() {
         .decode_all(&old)
         .expect("the earlier stream decodes");
     // The search of the encoder that wrote it.
-    let s = Settings::default()
-        .with_intra_period(1)
-        .with_search(Search::EARLIER);
+    let s = Settings::stream().with_search(Search::EARLIER);
     let new = stream_packets(&c, &s, StreamConfig::default());
     let d_new = stream_decode(&new.iter().collect::<Vec<_>>());
     assert_eq!(d_old.tracks, d_new.tracks);
@@ -718,15 +709,10 @@ fn streams_of_the_ranges_form_still_decode() {
 #[test]
 fn copies_of_the_ranges_form_still_recover() {
     let root = common::workspace();
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     let old =
         std::fs::read(root.join("fixtures/compat/02_02-stream-copies-ranges.mcs")).expect("read");
-    let s = Settings::default()
-        .with_intra_period(1)
-        .with_search(Search::EARLIER);
+    let s = Settings::stream().with_search(Search::EARLIER);
     let config = StreamConfig {
         redundancy: 5,
         ..StreamConfig::default()
@@ -797,13 +783,10 @@ fn copies_of_the_ranges_form_still_recover() {
 #[test]
 fn streams_of_the_earlier_stream_models_still_decode() {
     let root = common::workspace();
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     let old = std::fs::read(root.join("fixtures/compat/02_02-stream-period.mcs")).expect("read");
     let d_old = decode_earlier_stream(&old, 0xfa17_22ef_f771_f6a4u64);
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let then = stream_packets(
         &c,
         &s.clone().with_search(Search::EARLIER),
@@ -850,13 +833,10 @@ fn decode_earlier_stream(old: &[u8], fp: u64) -> mocap_codec::stream::StreamDeco
 #[test]
 fn streams_without_cross_joint_contexts_still_decode() {
     let root = common::workspace();
-    let c = common::load_amc_file(
-        &root.join("fixtures/cmu/02_02.amc"),
-        &root.join("fixtures/cmu/02.asf"),
-    );
+    let c = common::bundled_02_02();
     let old = std::fs::read(root.join("fixtures/compat/02_02-stream-d6d7.mcs")).expect("read");
     let d_old = decode_earlier_stream(&old, 0xd6d7_8491_96d8_fa89u64);
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let now = stream_packets(&c, &s, StreamConfig::default());
     assert_eq!(
         d_old.tracks,

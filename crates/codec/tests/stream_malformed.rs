@@ -14,7 +14,7 @@ fn tiny_packets(intra: usize) -> Vec<Packet> {
     let models = mocap_codec::stream::default_stream_models().unwrap();
     StreamEncoder::with_options(
         Some(db()),
-        Settings::default().with_intra_period(intra),
+        Settings::stream().with_intra_period(intra),
         &c.skeleton,
         StreamInfo::of(&c.motion),
         StreamConfig::default(),
@@ -38,7 +38,7 @@ fn longer_packets() -> Vec<Packet> {
     }
     StreamEncoder::new(
         Some(db()),
-        Settings::default().with_intra_period(1).with_s_m(16),
+        Settings::stream().with_s_m(16),
         &c.skeleton,
         StreamInfo::of(&m),
     )
@@ -258,7 +258,7 @@ fn long_motion(frames: usize) -> (mocap_io::Skeleton, mocap_io::Motion) {
 #[test]
 fn outages_longer_than_the_gap_limit_still_give_every_frame() {
     let (skel, m) = long_motion(6000);
-    let s = Settings::default().with_intra_period(1);
+    let s = Settings::stream();
     let packets = StreamEncoder::new(Some(db()), s, &skel, StreamInfo::of(&m))
         .unwrap()
         .encode_motion(&m)
@@ -319,7 +319,7 @@ fn concealment_leaves_channel_less_joints_alone() {
     // group of two joints with channels (root, thigh).
     let (skel, m) = long_motion(100);
     assert!(skel.joints[1].channels.is_empty());
-    let s = Settings::default().with_intra_period(1).with_s_m(16);
+    let s = Settings::stream().with_s_m(16);
     let models = mocap_codec::stream::default_stream_models().unwrap();
     let config = StreamConfig {
         joints_per_packet: 2,
@@ -403,7 +403,7 @@ fn a_late_join_without_segments_emits_no_frames() {
     let models = mocap_codec::stream::default_stream_models().unwrap();
     let p = StreamEncoder::with_options(
         Some(db()),
-        Settings::default().with_intra_period(1).with_s_m(16),
+        Settings::stream().with_s_m(16),
         &c.skeleton,
         StreamInfo::of(&m),
         config,

@@ -182,7 +182,7 @@ impl<'a> Encoder<'a> {
                 });
             }
             if st.trained_tables {
-                let models = crate::stream::models::payload_models_for(joint_contexts)?;
+                let models = crate::stream::models::payload_models_for(joint_contexts, clip.s_m)?;
                 for pooled in [false, true] {
                     candidates.push(container::Header {
                         payload_models: Some(container::PayloadModels {

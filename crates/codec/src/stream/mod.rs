@@ -38,7 +38,7 @@
 //! let skel = asf::read(format!("{dir}/tiny.asf").as_ref(), &Limits::default())?;
 //! let motion = amc::read(format!("{dir}/tiny.amc").as_ref(), &skel, 30.0, &Limits::default())?;
 //!
-//! let settings = Settings::default().with_t_l(0.01).with_intra_period(1);
+//! let settings = Settings::stream().with_t_l(0.01);
 //! let mut enc = StreamEncoder::new(None, settings, &skel, StreamInfo::of(&motion))?;
 //! let mut dec = StreamDecoder::new(None)?;
 //! let mut frames = 0;

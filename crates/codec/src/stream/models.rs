@@ -311,11 +311,11 @@ pub fn default_payload_models() -> Result<&'static StreamModels> {
         .map_err(|_| Error::Internal("the built-in payload models do not parse"))
 }
 
-/// Earlier default payload models, by fingerprint: those trained on the
-/// encoder before its search changed (`Search::EARLIER` is its), and those
-/// without cross-joint contexts (which encoders with
+/// The other payload models, by fingerprint: those trained on the encoder
+/// before its search changed (`Search::EARLIER` is its), those without
+/// cross-joint contexts (which encoders with
 /// [`Settings::joint_contexts`](crate::Settings::joint_contexts) off still
-/// use).
+/// use) and the short-window ones.
 const LEGACY_PAYLOAD_MODELS: &[(u64, &[u8])] = &[
     (
         crate::container::BUILTIN_PAYLOAD_MODELS_V1,
@@ -325,16 +325,35 @@ const LEGACY_PAYLOAD_MODELS: &[(u64, &[u8])] = &[
         crate::container::BUILTIN_PAYLOAD_MODELS_V2,
         include_bytes!("../../assets/payload-models-567181aaf5943c86.mcpm"),
     ),
+    (
+        crate::container::BUILTIN_PAYLOAD_MODELS_V3,
+        SHORT_WINDOW_PAYLOAD_MODELS_BYTES,
+    ),
 ];
 
-/// The payload models an encoder codes containers with: the default ones
-/// with cross-joint contexts, else those of version-2 containers.
-pub(crate) fn payload_models_for(joint_contexts: bool) -> Result<&'static StreamModels> {
-    if joint_contexts {
-        return default_payload_models();
-    }
-    payload_models(crate::container::BUILTIN_PAYLOAD_MODELS_V2)
-        .ok_or(Error::Internal("the built-in payload models do not parse"))
+/// The payload models with cross-joint contexts trained at the paper's
+/// `S_M` (32): what encoders with short windows code containers with.
+pub const SHORT_WINDOW_PAYLOAD_MODELS_BYTES: &[u8] =
+    include_bytes!("../../assets/default-s32.mcpm");
+
+/// Windows from which an encoder codes with the default payload models
+/// (trained at `S_M` 64) rather than the short-window ones (trained at 32):
+/// each set codes windows near its own length smaller.
+const LONG_WINDOW_FROM: usize = 48;
+
+/// The payload models an encoder of windows of `s_m` frames codes
+/// containers with: with cross-joint contexts, the default ones or the
+/// short-window ones by `s_m`; without, those of version-2 containers.
+pub(crate) fn payload_models_for(
+    joint_contexts: bool,
+    s_m: usize,
+) -> Result<&'static StreamModels> {
+    let fingerprint = match (joint_contexts, s_m >= LONG_WINDOW_FROM) {
+        (true, true) => return default_payload_models(),
+        (true, false) => crate::container::BUILTIN_PAYLOAD_MODELS_V3,
+        (false, _) => crate::container::BUILTIN_PAYLOAD_MODELS_V2,
+    };
+    payload_models(fingerprint).ok_or(Error::Internal("the built-in payload models do not parse"))
 }
 
 /// The payload models with fingerprint `fingerprint` this build knows, if

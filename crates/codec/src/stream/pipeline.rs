@@ -25,7 +25,7 @@
 //! let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/asf-amc");
 //! let skel = asf::read(format!("{dir}/tiny.asf").as_ref(), &Limits::default())?;
 //! let motion = amc::read(format!("{dir}/tiny.amc").as_ref(), &skel, 30.0, &Limits::default())?;
-//! let settings = Settings::default().with_intra_period(1);
+//! let settings = Settings::stream();
 //! let enc = StreamEncoder::new(None, settings, &skel, StreamInfo::of(&motion))?;
 //! let mut dec = StreamDecoder::new(None)?;
 //! std::thread::scope(|scope| -> Result<(), Box<dyn std::error::Error>> {

@@ -13,6 +13,13 @@ use mocap_io::rotation::distance;
 use mocap_io::tracks::Tracks;
 use mocap_io::{amc, asf, bvh, clip, Limits, Motion, Skeleton};
 
+/// The default settings of the releases before containers took 64-frame
+/// windows (the paper's `S_M`, 32): the compat fixtures are reproduced from
+/// them.
+pub fn earlier_defaults() -> Settings {
+    Settings::default().with_s_m(mocap_codec::PAPER_S_M)
+}
+
 /// The workspace root.
 pub fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -78,6 +85,15 @@ pub fn shared_amc(data: &Path, subject: &str, name: &str) -> Loaded {
     load_amc_file(
         &dir.join(format!("{name}.amc")),
         &dir.join(format!("{subject}.asf")),
+    )
+}
+
+/// The bundled clip, `fixtures/cmu/02_02.amc` (the compat fixtures are of it).
+pub fn bundled_02_02() -> Loaded {
+    let root = workspace();
+    load_amc_file(
+        &root.join("fixtures/cmu/02_02.amc"),
+        &root.join("fixtures/cmu/02.asf"),
     )
 }
 
