@@ -349,33 +349,37 @@ pub(crate) fn sig_context(block: &[i32], p: &Pos, sums: &StepSums) -> usize {
     usize::from(p.sig_base) + score.min(3)
 }
 
-/// Which positions of a block of at most 127 values (so every link, the
-/// block length included, is below 128) are nonzero so far, for
+/// Which positions of a block of at most 255 values (so every link, the
+/// block length included, is below 256) are nonzero so far, for
 /// [`sig_context`] without bounds checks.
 #[derive(Debug, Clone)]
-pub(crate) struct SigBits([u8; 128]);
+pub(crate) struct SigBits([u8; SIG_BITS]);
+
+/// Positions [`SigBits`] holds: a block of 64 frames of 3 signals and one
+/// past it.
+const SIG_BITS: usize = 256;
 
 impl SigBits {
     /// Flags for a block buffer of `len` values (the positions and one past
     /// them), if short enough.
     #[inline(always)]
     pub(crate) fn new(len: usize) -> Option<Self> {
-        (len <= 128).then_some(Self([0; 128]))
+        (len <= SIG_BITS).then_some(Self([0; SIG_BITS]))
     }
 
     /// Marks position `i` nonzero.
     #[inline(always)]
     pub(crate) fn set(&mut self, i: usize) {
-        self.0[i & 127] = 1;
+        self.0[i & (SIG_BITS - 1)] = 1;
     }
 
     /// [`sig_context`] of `p`, for a block whose nonzero earlier positions
     /// are the flags set.
     #[inline(always)]
     pub(crate) fn context(&self, p: &Pos, sums: &StepSums) -> usize {
-        // Links are below 128 here, so the mask changes nothing.
+        // Links are below `SIG_BITS` here, so the mask changes nothing.
         let [prev, parent, parent_prev, parent_next] =
-            p.links.map(|j| usize::from(self.0[j & 127]));
+            p.links.map(|j| usize::from(self.0[j & (SIG_BITS - 1)]));
         let score = sums.nonzero + 2 * prev + 2 * parent + parent_prev + parent_next;
         usize::from(p.sig_base) + score.min(3)
     }
@@ -605,7 +609,8 @@ mod tests {
             let classes = 1 + rng.below(16) as u8;
             let n = match rng.below(4) {
                 0 => rng.below(8) as usize,
-                1 => 96,
+                // The codec's blocks: 32 and 64 frames of 3 signals.
+                1 => [96, 192][rng.below(2) as usize],
                 _ => rng.below(400) as usize,
             };
             let cls = random_classes(&mut rng, n, classes, stride);

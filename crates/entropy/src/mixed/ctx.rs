@@ -352,7 +352,7 @@ pub(super) fn decode_ctx_block(
     block: &mut [i32],
 ) -> core::result::Result<(), (usize, Error)> {
     let mut sums = StepSums::default();
-    // Blocks whose links are all below 128 (the codec's have 96 values) keep which
+    // Blocks whose links are all below 256 (the codec's have 96 or 192 values) keep which
     // positions are nonzero in a fixed array, read without bounds checks.
     let mut sig = SigBits::new(block.len());
     for (i, p) in positions.enumerate() {
