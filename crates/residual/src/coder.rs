@@ -9,7 +9,7 @@
 
 use crate::error::{Error, Result};
 use crate::grid::StepGrid;
-use crate::multichannel::{forward_frame_major, inverse_frame_major};
+use crate::multichannel::{forward_frame_major, inverse_frame_major, inverse_frame_major_window};
 use crate::quant::{dequantize_weighted, quantize_paper};
 use crate::search::{search_step, StepChoice, ZERO_RATIOS};
 use crate::wavelet::{effective_levels, inverse_with, subbands, BandKind, Wavelet, Workspace};
@@ -247,6 +247,40 @@ impl ResidualCoder {
         dequantize_weighted(q, weights, step, res);
         let levels = effective_levels(len, self.levels);
         inverse_frame_major(res, self.channels, self.wavelet, levels, ws)?;
+        Ok(())
+    }
+
+    /// [`decode`](Self::decode) for the frames `frames` alone: their values
+    /// in `res` are exactly those `decode` gives, the other frames' are
+    /// unspecified. The inverse transform runs only on what those frames
+    /// need (random access to a few frames of a long segment).
+    ///
+    /// # Errors
+    /// As [`decode`](Self::decode), and [`Error::InvalidParameter`] when
+    /// `frames` is not within `0..len`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn decode_frames(
+        &self,
+        q: &[i32],
+        len: usize,
+        step: f64,
+        weights: &[f64],
+        frames: core::ops::Range<usize>,
+        res: &mut Vec<f64>,
+        ws: &mut Workspace,
+    ) -> Result<()> {
+        let n = len * self.channels;
+        for actual in [q.len(), weights.len()] {
+            if actual != n {
+                return Err(Error::LengthMismatch {
+                    expected: n,
+                    actual,
+                });
+            }
+        }
+        dequantize_weighted(q, weights, step, res);
+        let levels = effective_levels(len, self.levels);
+        inverse_frame_major_window(res, self.channels, self.wavelet, levels, ws, frames)?;
         Ok(())
     }
 

@@ -81,6 +81,7 @@ pub use error::{Error, Result};
 pub use grid::{StepGrid, MAX_GRID_STEPS};
 pub use multichannel::{
     forward_channel_major, forward_frame_major, inverse_channel_major, inverse_frame_major,
+    inverse_frame_major_window,
 };
 pub use quant::{
     cost_estimate, dequantize_weighted, quantize_paper, quantize_weighted, MAX_INDEX, PAPER_BITS,

@@ -15,7 +15,8 @@
 
 use crate::error::{check_finite, Error, Result};
 use crate::wavelet::{
-    effective_levels, forward_unchecked, inverse_unchecked, scratch_len, Wavelet, Workspace,
+    effective_levels, forward_unchecked, inverse_unchecked, inverse_window_unchecked, scratch_len,
+    Wavelet, Workspace,
 };
 
 /// Number of frames of a `channels`-channel buffer of `len` values.
@@ -159,6 +160,55 @@ pub fn inverse_frame_major(
     frame_major(data, channels, wavelet, levels, ws, Dir::Inverse)
 }
 
+/// [`inverse_frame_major`] for the frames `want` alone: on return the values of those frames
+/// are exactly (bit for bit) what [`inverse_frame_major`] gives, the others are unspecified.
+/// Each level is inverted only on the window the finer one reads, so a few frames of a long
+/// buffer cost a fraction of the whole (random access to one frame of a segment).
+///
+/// # Errors
+/// As [`forward_frame_major`], and [`Error::InvalidParameter`] if `want` is not within the
+/// buffer's frames.
+pub fn inverse_frame_major_window(
+    data: &mut [f64],
+    channels: usize,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+    want: core::ops::Range<usize>,
+) -> Result<usize> {
+    let frames = frames_of(data.len(), channels)?;
+    if want.start > want.end || want.end > frames {
+        return Err(Error::InvalidParameter {
+            name: "want",
+            reason: "must be a range of the buffer's frames",
+        });
+    }
+    if channels != 3 {
+        return inverse_frame_major(data, channels, wavelet, levels, ws);
+    }
+    check_finite(data)?;
+    let levels = effective_levels(frames, levels);
+    if levels == 0 {
+        return Ok(0);
+    }
+    // The rows, then the window of one level.
+    if ws.buf3.len() < 2 * frames {
+        ws.buf3.resize(2 * frames, [0.0; 3]);
+    }
+    let (rows, buf) = ws.buf3.split_at_mut(frames);
+    for (r, v) in rows.iter_mut().zip(data.chunks_exact(3)) {
+        *r = [v[0], v[1], v[2]];
+    }
+    inverse_window_unchecked(rows, buf, wavelet, levels, want.clone());
+    for (v, r) in data[3 * want.start..3 * want.end]
+        .chunks_exact_mut(3)
+        .zip(&rows[want])
+    {
+        v.copy_from_slice(r);
+    }
+    Ok(levels)
+}
+
 /// Forward transform of every channel of a channel-major buffer (`data[ch * frames + f]`),
 /// in place, with the same level count for all channels.
 ///
@@ -192,6 +242,53 @@ pub fn inverse_channel_major(
 mod tests {
     use super::*;
     use crate::wavelet::forward;
+
+    #[test]
+    fn a_window_of_frames_has_the_bits_of_the_whole_inverse() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = |m: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % m
+        };
+        let mut ws = Workspace::new();
+        for wavelet in [Wavelet::Cdf97, Wavelet::Cdf53] {
+            for frames in (1..=140).chain([192, 255, 256, 300]) {
+                // Coefficients as the codec has them: mostly zero, some large.
+                let coeffs: Vec<f64> = (0..frames * 3)
+                    .map(|_| match next(4) {
+                        0 => (next(2001) as f64 - 1000.0) * 0.37,
+                        _ => 0.0,
+                    })
+                    .collect();
+                for levels in [1, 2, 4] {
+                    let mut whole = coeffs.clone();
+                    inverse_frame_major(&mut whole, 3, wavelet, levels, &mut ws).unwrap();
+                    for _ in 0..6 {
+                        let a = next(frames as u64) as usize;
+                        let b = (a + 1 + next(4) as usize).min(frames);
+                        let mut part = coeffs.clone();
+                        inverse_frame_major_window(&mut part, 3, wavelet, levels, &mut ws, a..b)
+                            .unwrap();
+                        assert_eq!(
+                            bits(&part[3 * a..3 * b]),
+                            bits(&whole[3 * a..3 * b]),
+                            "{wavelet:?}, {frames} frames, {levels} levels, frames {a}..{b}"
+                        );
+                    }
+                    // Every frame at once is the whole inverse.
+                    let mut all = coeffs.clone();
+                    inverse_frame_major_window(&mut all, 3, wavelet, levels, &mut ws, 0..frames)
+                        .unwrap();
+                    assert_eq!(bits(&all), bits(&whole));
+                }
+            }
+        }
+        let mut x = vec![0.0; 12];
+        assert!(inverse_frame_major_window(&mut x, 3, Wavelet::Cdf97, 2, &mut ws, 2..5).is_err());
+    }
 
     fn frame_major_signal(frames: usize, channels: usize) -> Vec<f64> {
         (0..frames * channels)

@@ -400,6 +400,54 @@ pub(crate) fn inverse_unchecked<T: Sample>(
     }
 }
 
+/// Samples either side of a window that an inverse level reads beyond what
+/// it outputs: each of its (at most 4) lifting steps reads one neighbour, so
+/// the mirrored value at a window edge cut inside the signal changes at most
+/// the 4 samples next to it.
+const WINDOW_MARGIN: usize = 4;
+
+/// [`inverse_unchecked`] for the samples `want` alone: on return `x[want]`
+/// holds exactly (bit for bit) what the whole transform leaves there, the
+/// rest of `x` is unspecified. Each level runs on the window of its input
+/// the finer one needs (widened by [`WINDOW_MARGIN`], at an even start so
+/// the lifting steps see the same parities), so a window cut inside the
+/// signal changes only values the finer level does not read. `buf.len()`
+/// must be at least `x.len()`; `want` must lie in `0..x.len()`.
+pub(crate) fn inverse_window_unchecked<T: Sample>(
+    x: &mut [T],
+    buf: &mut [T],
+    wavelet: Wavelet,
+    levels: usize,
+    want: core::ops::Range<usize>,
+) {
+    if want.is_empty() {
+        return;
+    }
+    // Per level (finest first): the outputs wanted and the inputs read.
+    let mut wins = [(0usize, 0usize, 0usize, 0usize); 64];
+    let (mut a, mut b) = (want.start, want.end);
+    for (k, w) in wins.iter_mut().enumerate().take(levels) {
+        let n = level_len(x.len(), k + 1);
+        let lo = a.saturating_sub(WINDOW_MARGIN) & !1;
+        let hi = (b + WINDOW_MARGIN).min(n);
+        *w = (a, b, lo, hi);
+        // The even inputs are the coarser level's outputs.
+        (a, b) = (lo / 2, hi.div_ceil(2));
+    }
+    for k in (1..=levels).rev() {
+        let (a, b, lo, hi) = wins[k - 1];
+        let na = level_len(x.len(), k).div_ceil(2);
+        let w = &mut buf[..hi - lo];
+        for (i, v) in (lo..hi).zip(w.iter_mut()) {
+            *v = if i % 2 == 0 { x[i / 2] } else { x[na + i / 2] };
+        }
+        if w.len() >= 2 {
+            lift_inverse(w, wavelet);
+        }
+        x[a..b].copy_from_slice(&w[a - lo..b - lo]);
+    }
+}
+
 fn prepare(data: &[f64], levels: usize) -> Result<usize> {
     if data.is_empty() {
         return Err(Error::EmptyInput);

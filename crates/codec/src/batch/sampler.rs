@@ -222,7 +222,8 @@ impl<'a> Sampler<'a> {
                         }
                         store(coeffs, sc.coefficients_mut());
                         if track_tail {
-                            seg.dequantize(len, step, sc)?;
+                            // Only the last two frames are kept.
+                            seg.dequantize_frames(len, step, len.saturating_sub(2)..len, sc)?;
                         }
                     }
                     if track_tail {
@@ -511,7 +512,8 @@ impl<T: Copy + Default> Chain<'_, T> {
             tmp.clear();
             let done = expand(&self.coeffs[s.coeffs.clone()], s, channels, sc)
                 .and_then(|step| match step {
-                    Some(step) => self.seg.dequantize(s.len, step, sc),
+                    // Only the frames rebuilt.
+                    Some(step) => self.seg.dequantize_frames(s.len, step, want.clone(), sc),
                     None => Ok(()),
                 })
                 .and_then(|()| frames(i, s, prev, before, want, sc, tmp));

@@ -364,6 +364,32 @@ impl SegmentDecoder<'_, '_> {
         Ok(())
     }
 
+    /// [`dequantize`](Self::dequantize) for frames `frames` of the segment
+    /// alone: their residual values are those `dequantize` gives, bit for
+    /// bit, the other frames' are unspecified (random access, which
+    /// rebuilds a few frames of a segment).
+    pub(crate) fn dequantize_frames(
+        &self,
+        len: usize,
+        step: f64,
+        frames: std::ops::Range<usize>,
+        sc: &mut SegScratch,
+    ) -> Result<()> {
+        let coder = &self.clip.coder;
+        sc.bands(coder, len);
+        let frames = frames.start.min(len)..frames.end.min(len);
+        coder.decode_frames(
+            &sc.q,
+            len,
+            step,
+            &sc.weights,
+            frames,
+            &mut sc.res,
+            &mut sc.ws,
+        )?;
+        Ok(())
+    }
+
     /// Decodes one translation segment and appends it to `track`.
     pub(crate) fn translation(
         &self,
