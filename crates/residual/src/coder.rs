@@ -9,7 +9,9 @@
 
 use crate::error::{Error, Result};
 use crate::grid::StepGrid;
-use crate::multichannel::{forward_frame_major, inverse_frame_major, inverse_frame_major_window};
+use crate::multichannel::{
+    decode_window3, forward_frame_major, inverse_frame_major, inverse_frame_major_window,
+};
 use crate::quant::{dequantize_weighted, quantize_paper};
 use crate::search::{search_step, StepChoice, ZERO_RATIOS};
 use crate::wavelet::{effective_levels, inverse_with, subbands, BandKind, Wavelet, Workspace};
@@ -278,8 +280,18 @@ impl ResidualCoder {
                 });
             }
         }
-        dequantize_weighted(q, weights, step, res);
+        if frames.start > frames.end || frames.end > len {
+            return Err(Error::InvalidParameter {
+                name: "frames",
+                reason: "must be a range of the segment's frames",
+            });
+        }
         let levels = effective_levels(len, self.levels);
+        if self.channels == 3 {
+            // Only the coefficients the frames need are dequantized.
+            return decode_window3(q, weights, step, self.wavelet, levels, ws, frames, res);
+        }
+        dequantize_weighted(q, weights, step, res);
         inverse_frame_major_window(res, self.channels, self.wavelet, levels, ws, frames)?;
         Ok(())
     }
@@ -603,6 +615,54 @@ impl RefineScratch {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decoding_some_frames_gives_the_bits_of_the_whole_decode() {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = |m: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % m
+        };
+        let (mut ws, mut w, mut whole, mut part) = (Workspace::new(), vec![], vec![], vec![]);
+        for channels in [3, 1] {
+            for wavelet in [Wavelet::Cdf97, Wavelet::Cdf53] {
+                let coder = ResidualCoder::new(wavelet, 4, channels).unwrap();
+                for len in (1..=70).chain([96, 128, 192]) {
+                    coder.weights(len, &mut w);
+                    let q: Vec<i32> = (0..len * channels)
+                        .map(|_| match next(3) {
+                            0 => next(41) as i32 - 20,
+                            _ => 0,
+                        })
+                        .collect();
+                    coder
+                        .decode(&q, len, 0.003, &w, &mut whole, &mut ws)
+                        .unwrap();
+                    for _ in 0..8 {
+                        let a = next(len as u64) as usize;
+                        let b = (a + 1 + next(3) as usize).min(len);
+                        let c = channels;
+                        coder
+                            .decode_frames(&q, len, 0.003, &w, a..b, &mut part, &mut ws)
+                            .unwrap();
+                        assert_eq!(
+                            bits(&part[c * a..c * b]),
+                            bits(&whole[c * a..c * b]),
+                            "{wavelet:?}, {channels} channels, {len} frames, frames {a}..{b}"
+                        );
+                    }
+                }
+                let q = vec![0; 8 * channels];
+                coder.weights(8, &mut w);
+                assert!(coder
+                    .decode_frames(&q, 8, 1.0, &w, 7..9, &mut part, &mut ws)
+                    .is_err());
+            }
+        }
+    }
 
     /// The default coder, 32 frames, a grid for bound 0.01 and a tighter
     /// check bound.

@@ -16,7 +16,7 @@
 use crate::error::{check_finite, Error, Result};
 use crate::wavelet::{
     effective_levels, forward_unchecked, inverse_unchecked, inverse_window_unchecked, scratch_len,
-    Wavelet, Workspace,
+    LevelWindows, Wavelet, Workspace,
 };
 
 /// Number of frames of a `channels`-channel buffer of `len` values.
@@ -199,7 +199,12 @@ pub fn inverse_frame_major_window(
     for (r, v) in rows.iter_mut().zip(data.chunks_exact(3)) {
         *r = [v[0], v[1], v[2]];
     }
-    inverse_window_unchecked(rows, buf, wavelet, levels, want.clone());
+    inverse_window_unchecked(
+        rows,
+        buf,
+        wavelet,
+        &LevelWindows::new(frames, levels, want.clone()),
+    );
     for (v, r) in data[3 * want.start..3 * want.end]
         .chunks_exact_mut(3)
         .zip(&rows[want])
@@ -207,6 +212,64 @@ pub fn inverse_frame_major_window(
         v.copy_from_slice(r);
     }
     Ok(levels)
+}
+
+/// Dequantization ([`crate::quant::dequantize_weighted`]) and [`inverse_frame_major_window`]
+/// of a 3-channel frame-major block in one: only the coefficients the wanted frames' windows
+/// read are dequantized, each as `dequantize_weighted` computes it, so the frames `want` of
+/// `out` (`q.len()` values) get the bits of the whole decode; the other values of `out` are
+/// unspecified. `q` and `weights` hold `3 * frames` values, `want` lies within `0..frames`.
+///
+/// # Errors
+/// [`Error::NonFinite`] for a coefficient read that dequantizes to NaN or infinity.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn decode_window3(
+    q: &[i32],
+    weights: &[f64],
+    step: f64,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+    want: core::ops::Range<usize>,
+    out: &mut Vec<f64>,
+) -> Result<()> {
+    let frames = q.len() / 3;
+    let levels = effective_levels(frames, levels);
+    out.clear();
+    out.resize(q.len(), 0.0);
+    if ws.buf3.len() < 2 * frames {
+        ws.buf3.resize(2 * frames, [0.0; 3]);
+    }
+    let (rows, buf) = ws.buf3.split_at_mut(frames);
+    let windows = LevelWindows::new(frames, levels, want.clone());
+    let mut read = |range: core::ops::Range<usize>| -> Result<()> {
+        for p in range {
+            for (c, slot) in rows[p].iter_mut().enumerate() {
+                let i = 3 * p + c;
+                let v = f64::from(q[i]) * step * weights[i];
+                if !v.is_finite() {
+                    return Err(Error::NonFinite { index: i });
+                }
+                *slot = v;
+            }
+        }
+        Ok(())
+    };
+    if levels == 0 {
+        read(want.clone())?;
+    } else {
+        for range in windows.reads() {
+            read(range)?;
+        }
+        inverse_window_unchecked(rows, buf, wavelet, &windows);
+    }
+    for (v, r) in out[3 * want.start..3 * want.end]
+        .chunks_exact_mut(3)
+        .zip(&rows[want])
+    {
+        v.copy_from_slice(r);
+    }
+    Ok(())
 }
 
 /// Forward transform of every channel of a channel-major buffer (`data[ch * frames + f]`),

@@ -406,36 +406,65 @@ pub(crate) fn inverse_unchecked<T: Sample>(
 /// the 4 samples next to it.
 const WINDOW_MARGIN: usize = 4;
 
-/// [`inverse_unchecked`] for the samples `want` alone: on return `x[want]`
-/// holds exactly (bit for bit) what the whole transform leaves there, the
-/// rest of `x` is unspecified. Each level runs on the window of its input
-/// the finer one needs (widened by [`WINDOW_MARGIN`], at an even start so
-/// the lifting steps see the same parities), so a window cut inside the
-/// signal changes only values the finer level does not read. `buf.len()`
-/// must be at least `x.len()`; `want` must lie in `0..x.len()`.
+/// What the windowed inverse ([`inverse_window_unchecked`]) of a `len`-sample signal does per
+/// level: the outputs wanted and the inputs read, each level's window the one its finer level
+/// reads (widened by [`WINDOW_MARGIN`], at an even start so the lifting steps see the same
+/// parities).
+pub(crate) struct LevelWindows {
+    len: usize,
+    levels: usize,
+    /// Per level, finest first: outputs `a..b` and inputs `lo..hi` of the level's signal.
+    w: [(usize, usize, usize, usize); 64],
+}
+
+impl LevelWindows {
+    /// The windows of samples `want` of a `levels`-level inverse of `len` samples (`want`
+    /// within `0..len`, `levels` at most [`max_levels`]).
+    pub(crate) fn new(len: usize, levels: usize, want: core::ops::Range<usize>) -> Self {
+        let mut w = [(0, 0, 0, 0); 64];
+        let (mut a, mut b) = (want.start, want.end);
+        let levels = levels.min(w.len());
+        for (k, slot) in w.iter_mut().enumerate().take(levels) {
+            let n = level_len(len, k + 1);
+            let lo = a.saturating_sub(WINDOW_MARGIN) & !1;
+            let hi = (b + WINDOW_MARGIN).min(n);
+            *slot = (a, b, lo, hi);
+            // The even inputs are the coarser level's outputs.
+            (a, b) = (lo / 2, hi.div_ceil(2));
+        }
+        Self { len, levels, w }
+    }
+
+    /// The stored coefficients the windowed inverse reads, as ranges of positions in the
+    /// multi-level layout: the approximation band's, then each level's detail band's.
+    pub(crate) fn reads(&self) -> impl Iterator<Item = core::ops::Range<usize>> + '_ {
+        let coarsest = self.levels.checked_sub(1).map(|k| self.w[k]);
+        let approx = coarsest.map(|(_, _, lo, hi)| lo / 2..hi.div_ceil(2));
+        let details = (1..=self.levels).map(move |k| {
+            let (_, _, lo, hi) = self.w[k - 1];
+            let na = level_len(self.len, k).div_ceil(2);
+            na + lo / 2..na + hi / 2
+        });
+        approx.into_iter().chain(details)
+    }
+}
+
+/// [`inverse_unchecked`] for the samples `windows` wants alone: on return those samples of `x`
+/// hold exactly (bit for bit) what the whole transform leaves there, the rest of `x` is
+/// unspecified; only the positions [`LevelWindows::reads`] gives are read. A window cut inside
+/// the signal changes only values the finer level does not read. `buf.len()` must be at least
+/// `x.len()`, and `windows` made for `x.len()` samples.
 pub(crate) fn inverse_window_unchecked<T: Sample>(
     x: &mut [T],
     buf: &mut [T],
     wavelet: Wavelet,
-    levels: usize,
-    want: core::ops::Range<usize>,
+    windows: &LevelWindows,
 ) {
-    if want.is_empty() {
-        return;
-    }
-    // Per level (finest first): the outputs wanted and the inputs read.
-    let mut wins = [(0usize, 0usize, 0usize, 0usize); 64];
-    let (mut a, mut b) = (want.start, want.end);
-    for (k, w) in wins.iter_mut().enumerate().take(levels) {
-        let n = level_len(x.len(), k + 1);
-        let lo = a.saturating_sub(WINDOW_MARGIN) & !1;
-        let hi = (b + WINDOW_MARGIN).min(n);
-        *w = (a, b, lo, hi);
-        // The even inputs are the coarser level's outputs.
-        (a, b) = (lo / 2, hi.div_ceil(2));
-    }
-    for k in (1..=levels).rev() {
-        let (a, b, lo, hi) = wins[k - 1];
+    for k in (1..=windows.levels).rev() {
+        let (a, b, lo, hi) = windows.w[k - 1];
+        if a >= b {
+            continue;
+        }
         let na = level_len(x.len(), k).div_ceil(2);
         let w = &mut buf[..hi - lo];
         for (i, v) in (lo..hi).zip(w.iter_mut()) {
