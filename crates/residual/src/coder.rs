@@ -222,6 +222,20 @@ impl ResidualCoder {
         }
     }
 
+    /// Checks that `q` and `weights` hold `len * channels` values.
+    fn check_block(&self, q: &[i32], weights: &[f64], len: usize) -> Result<()> {
+        let n = len * self.channels;
+        for actual in [q.len(), weights.len()] {
+            if actual != n {
+                return Err(Error::LengthMismatch {
+                    expected: n,
+                    actual,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Decodes quantized coefficients of `len` frames into the residual
     /// `res` (frame-major); `weights` comes from [`weights`](Self::weights).
     ///
@@ -237,15 +251,7 @@ impl ResidualCoder {
         res: &mut Vec<f64>,
         ws: &mut Workspace,
     ) -> Result<()> {
-        let n = len * self.channels;
-        for actual in [q.len(), weights.len()] {
-            if actual != n {
-                return Err(Error::LengthMismatch {
-                    expected: n,
-                    actual,
-                });
-            }
-        }
+        self.check_block(q, weights, len)?;
         dequantize_weighted(q, weights, step, res);
         let levels = effective_levels(len, self.levels);
         inverse_frame_major(res, self.channels, self.wavelet, levels, ws)?;
@@ -271,15 +277,7 @@ impl ResidualCoder {
         res: &mut Vec<f64>,
         ws: &mut Workspace,
     ) -> Result<()> {
-        let n = len * self.channels;
-        for actual in [q.len(), weights.len()] {
-            if actual != n {
-                return Err(Error::LengthMismatch {
-                    expected: n,
-                    actual,
-                });
-            }
-        }
+        self.check_block(q, weights, len)?;
         if frames.start > frames.end || frames.end > len {
             return Err(Error::InvalidParameter {
                 name: "frames",
@@ -615,17 +613,12 @@ impl RefineScratch {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{bits, XorShift};
 
     #[test]
     fn decoding_some_frames_gives_the_bits_of_the_whole_decode() {
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = |m: u64| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed % m
-        };
+        let mut rng = XorShift(0x2545_f491_4f6c_dd1d_u64);
+        let mut next = |m: u64| rng.below(m);
         let (mut ws, mut w, mut whole, mut part) = (Workspace::new(), vec![], vec![], vec![]);
         for channels in [3, 1] {
             for wavelet in [Wavelet::Cdf97, Wavelet::Cdf53] {

@@ -76,6 +76,9 @@ pub mod quant;
 pub mod search;
 pub mod wavelet;
 
+#[cfg(test)]
+mod testing;
+
 pub use coder::{RefineOrder, RefineScratch, ResidualCoder, BAND_WEIGHTS, MAX_CODER_LEVELS};
 pub use error::{Error, Result};
 pub use grid::{StepGrid, MAX_GRID_STEPS};

@@ -304,18 +304,13 @@ pub fn inverse_channel_major(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{bits, XorShift};
     use crate::wavelet::forward;
 
     #[test]
     fn a_window_of_frames_has_the_bits_of_the_whole_inverse() {
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = |m: u64| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed % m
-        };
+        let mut rng = XorShift(0x9e37_79b9_7f4a_7c15_u64);
+        let mut next = |m: u64| rng.below(m);
         let mut ws = Workspace::new();
         for wavelet in [Wavelet::Cdf97, Wavelet::Cdf53] {
             for frames in (1..=140).chain([192, 255, 256, 300]) {
