@@ -125,7 +125,8 @@ pub enum Variant {
     /// container version 2, as before them).
     NoJointContexts,
     /// The paper's window, `S_M` 32 (the default of streams and of the
-    /// releases before 64-frame windows for files).
+    /// releases before 64-frame windows for files): the codec as shipped,
+    /// its setup at that `S_M`.
     PaperWindow,
 }
 
@@ -162,7 +163,8 @@ impl Setup {
     pub fn settings(&self) -> Settings {
         let mut s = Settings::default().with_t_l(self.t_l).with_s_m(self.s_m);
         match self.variant {
-            Variant::Ours => {}
+            // The paper's window is the setup's `S_M`.
+            Variant::Ours | Variant::PaperWindow => {}
             Variant::NoDatabase => s.use_database = false,
             Variant::PaperCoefficients => s.residual = ResidualMode::Paper,
             Variant::ZeroCrossing => s.segments.rule = Segmentation::ZeroCrossing,
@@ -170,7 +172,6 @@ impl Setup {
             Variant::OwnTables => s.trained_tables = false,
             Variant::EarlierSearch => s.search = Search::EARLIER,
             Variant::NoJointContexts => s.joint_contexts = false,
-            Variant::PaperWindow => s.segments.s_m = mocap_codec::PAPER_S_M,
         }
         s
     }

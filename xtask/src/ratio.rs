@@ -365,7 +365,13 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let own_tables = ablated(Variant::OwnTables)?;
     let earlier_search = ablated(Variant::EarlierSearch)?;
     let no_joint_contexts = ablated(Variant::NoJointContexts)?;
-    let paper_window = ablated(Variant::PaperWindow)?;
+    let paper_window = memo
+        .get(Setup {
+            variant: Variant::PaperWindow,
+            s_m: mocap_codec::PAPER_S_M,
+            ..base
+        })?
+        .0;
     let primitives_only = {
         let settings = base.settings();
         let (_, full) = memo.get(base)?;

@@ -82,8 +82,7 @@ fn trained_payload_models_never_cost_and_decode_the_same() {
 fn containers_of_own_tables_decode_and_are_still_written() {
     // Written by the codec before the payload models existed
     // (fixtures/compat), at the default settings.
-    let root = common::workspace();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-v2-own-tables.mcz")).expect("read");
+    let old = common::compat_fixture("02_02-v2-own-tables.mcz");
     let c = common::bundled_02_02();
     // The search of then, too, and no cross-joint contexts.
     let then = common::earlier_defaults()
@@ -107,9 +106,7 @@ fn containers_of_the_first_payload_models_decode() {
     // Written by the codec before its refinement tried the finest band
     // first, with the payload models trained on that encoder (tag 1;
     // fixtures/compat).
-    let root = common::workspace();
-    let old =
-        std::fs::read(root.join("fixtures/compat/02_02-v2-payload-models-e17f.mcz")).expect("read");
+    let old = common::compat_fixture("02_02-v2-payload-models-e17f.mcz");
     let h = container::read(&old, None, &mocap_codec::Limits::default())
         .expect("read")
         .header;
@@ -139,9 +136,7 @@ fn containers_of_the_first_payload_models_decode() {
 fn containers_of_the_second_payload_models_decode() {
     // Written by the codec before cross-joint contexts (container version
     // 2, payload models tag 2; fixtures/compat).
-    let root = common::workspace();
-    let old =
-        std::fs::read(root.join("fixtures/compat/02_02-v2-payload-models-5671.mcz")).expect("read");
+    let old = common::compat_fixture("02_02-v2-payload-models-5671.mcz");
     let limits = mocap_codec::Limits::default();
     let h = container::read(&old, None, &limits).expect("read").header;
     assert_eq!(old[4], 2);
@@ -178,8 +173,7 @@ fn containers_of_the_second_payload_models_decode() {
 fn containers_of_the_paper_window_decode_and_are_still_written() {
     // Written by the codec before containers took 64-frame windows: S_M 32,
     // the short-window payload models (tag 3; fixtures/compat).
-    let root = common::workspace();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-v3-s32.mcz")).expect("read");
+    let old = common::compat_fixture("02_02-v3-s32.mcz");
     let limits = mocap_codec::Limits::default();
     let h = container::read(&old, None, &limits).expect("read").header;
     assert_eq!(h.s_m, mocap_codec::PAPER_S_M);

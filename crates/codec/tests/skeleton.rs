@@ -235,8 +235,7 @@ fn text_form_containers_still_read() {
 #[test]
 fn kind_3_bvh_skeletons_still_read() {
     use mocap_codec::{Decoder, Encoder, Settings};
-    let root = common::workspace();
-    let old = std::fs::read(root.join("fixtures/compat/tiny-bvh-kind3.mcz")).expect("read");
+    let old = common::compat_fixture("tiny-bvh-kind3.mcz");
     let c = common::tiny_bvh();
     let now = Encoder::new(Some(common::db()), Settings::default())
         .expect("settings")

@@ -52,8 +52,7 @@ fn assert_same_content(now: &[u8], old: &[u8], what: &str) {
 #[test]
 fn containers_without_the_flag_decode_as_before() {
     // Written by the codec before the filter existed (fixtures/compat).
-    let root = common::workspace();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-v1-unfiltered.mcz")).expect("read");
+    let old = common::compat_fixture("02_02-v1-unfiltered.mcz");
     let c = common::bundled_02_02();
     // Its own tables only, as every container had then.
     let now = encode(
@@ -77,8 +76,7 @@ fn containers_without_the_flag_decode_as_before() {
 fn containers_without_blended_intra_seams_decode_as_before() {
     // Written at intra period 1 by the codec before intra seams were
     // blended (fixtures/compat).
-    let root = common::workspace();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-v1-intra1.mcz")).expect("read");
+    let old = common::compat_fixture("02_02-v1-intra1.mcz");
     let c = common::bundled_02_02();
     let s = common::earlier_defaults().with_intra_period(1);
     let now = encode(

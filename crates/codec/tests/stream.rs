@@ -668,9 +668,8 @@ fn redundant_copies_are_used_only_for_lost_packets() {
 /// to, and today's stream is smaller.
 #[test]
 fn streams_of_the_ranges_form_still_decode() {
-    let root = common::workspace();
     let c = common::bundled_02_02();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-stream-ranges.mcs")).expect("read");
+    let old = common::compat_fixture("02_02-stream-ranges.mcs");
     let forms: Vec<_> = mocap_codec::stream::PacketReader::new(&old, 1 << 20)
         .map(|p| mocap_codec::stream::packet::parse(p.unwrap(), 1 << 20).unwrap())
         .filter(|p| p.kind == PacketKind::Segment)
@@ -708,10 +707,8 @@ fn streams_of_the_ranges_form_still_decode() {
 /// and today's recover the same frames from their copies.
 #[test]
 fn copies_of_the_ranges_form_still_recover() {
-    let root = common::workspace();
     let c = common::bundled_02_02();
-    let old =
-        std::fs::read(root.join("fixtures/compat/02_02-stream-copies-ranges.mcs")).expect("read");
+    let old = common::compat_fixture("02_02-stream-copies-ranges.mcs");
     let s = Settings::stream().with_search(Search::EARLIER);
     let config = StreamConfig {
         redundancy: 5,
@@ -782,9 +779,8 @@ fn copies_of_the_ranges_form_still_recover() {
 /// today's default stream is smaller.
 #[test]
 fn streams_of_the_earlier_stream_models_still_decode() {
-    let root = common::workspace();
     let c = common::bundled_02_02();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-stream-period.mcs")).expect("read");
+    let old = common::compat_fixture("02_02-stream-period.mcs");
     let d_old = decode_earlier_stream(&old, 0xfa17_22ef_f771_f6a4u64);
     let s = Settings::stream();
     let then = stream_packets(
@@ -832,9 +828,8 @@ fn decode_earlier_stream(old: &[u8], fp: u64) -> mocap_codec::stream::StreamDeco
 /// contexts change the bytes, not the motion), and today's is smaller.
 #[test]
 fn streams_without_cross_joint_contexts_still_decode() {
-    let root = common::workspace();
     let c = common::bundled_02_02();
-    let old = std::fs::read(root.join("fixtures/compat/02_02-stream-d6d7.mcs")).expect("read");
+    let old = common::compat_fixture("02_02-stream-d6d7.mcs");
     let d_old = decode_earlier_stream(&old, 0xd6d7_8491_96d8_fa89u64);
     let s = Settings::stream();
     let now = stream_packets(&c, &s, StreamConfig::default());

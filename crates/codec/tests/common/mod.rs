@@ -88,6 +88,12 @@ pub fn shared_amc(data: &Path, subject: &str, name: &str) -> Loaded {
     )
 }
 
+/// The bytes of `fixtures/compat/<name>`, written by an earlier release.
+pub fn compat_fixture(name: &str) -> Vec<u8> {
+    let path = workspace().join("fixtures/compat").join(name);
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// The bundled clip, `fixtures/cmu/02_02.amc` (the compat fixtures are of it).
 pub fn bundled_02_02() -> Loaded {
     let root = workspace();
