@@ -188,29 +188,16 @@ pub fn inverse_frame_major_window(
     }
     check_finite(data)?;
     let levels = effective_levels(frames, levels);
-    if levels == 0 {
-        return Ok(0);
-    }
-    // The rows, then the window of one level.
-    if ws.buf3.len() < 2 * frames {
-        ws.buf3.resize(2 * frames, [0.0; 3]);
-    }
-    let (rows, buf) = ws.buf3.split_at_mut(frames);
-    for (r, v) in rows.iter_mut().zip(data.chunks_exact(3)) {
-        *r = [v[0], v[1], v[2]];
-    }
-    inverse_window_unchecked(
-        rows,
-        buf,
-        wavelet,
-        &LevelWindows::new(frames, levels, want.clone()),
-    );
-    for (v, r) in data[3 * want.start..3 * want.end]
-        .chunks_exact_mut(3)
-        .zip(&rows[want])
-    {
-        v.copy_from_slice(r);
-    }
+    let rows = window3(frames, levels, wavelet, ws, want.clone(), |rows, range| {
+        for (r, v) in rows[range.clone()]
+            .iter_mut()
+            .zip(data[3 * range.start..3 * range.end].chunks_exact(3))
+        {
+            *r = [v[0], v[1], v[2]];
+        }
+        Ok(())
+    })?;
+    store_rows(data, rows, want);
     Ok(levels)
 }
 
@@ -235,14 +222,7 @@ pub(crate) fn decode_window3(
 ) -> Result<()> {
     let frames = q.len() / 3;
     let levels = effective_levels(frames, levels);
-    out.clear();
-    out.resize(q.len(), 0.0);
-    if ws.buf3.len() < 2 * frames {
-        ws.buf3.resize(2 * frames, [0.0; 3]);
-    }
-    let (rows, buf) = ws.buf3.split_at_mut(frames);
-    let windows = LevelWindows::new(frames, levels, want.clone());
-    let mut read = |range: core::ops::Range<usize>| -> Result<()> {
+    let rows = window3(frames, levels, wavelet, ws, want.clone(), |rows, range| {
         for p in range {
             for (c, slot) in rows[p].iter_mut().enumerate() {
                 let i = 3 * p + c;
@@ -254,22 +234,49 @@ pub(crate) fn decode_window3(
             }
         }
         Ok(())
-    };
+    })?;
+    out.clear();
+    out.resize(q.len(), 0.0);
+    store_rows(out, rows, want);
+    Ok(())
+}
+
+/// The windowed inverse of `frames` rows of 3 channels in the workspace: `fill(rows, range)`
+/// puts the stored coefficients of each range of rows the windows read, then the levels run
+/// on their windows; returns the rows, of which `want` hold the result.
+fn window3(
+    frames: usize,
+    levels: usize,
+    wavelet: Wavelet,
+    ws: &mut Workspace,
+    want: core::ops::Range<usize>,
+    mut fill: impl FnMut(&mut [[f64; 3]], core::ops::Range<usize>) -> Result<()>,
+) -> Result<&[[f64; 3]]> {
+    // The rows, then the window of one level.
+    if ws.buf3.len() < 2 * frames {
+        ws.buf3.resize(2 * frames, [0.0; 3]);
+    }
+    let (rows, buf) = ws.buf3.split_at_mut(frames);
     if levels == 0 {
-        read(want.clone())?;
+        fill(rows, want)?;
     } else {
+        let windows = LevelWindows::new(frames, levels, want);
         for range in windows.reads() {
-            read(range)?;
+            fill(rows, range)?;
         }
         inverse_window_unchecked(rows, buf, wavelet, &windows);
     }
+    Ok(rows)
+}
+
+/// Copies rows `want` into the frame-major `out`.
+fn store_rows(out: &mut [f64], rows: &[[f64; 3]], want: core::ops::Range<usize>) {
     for (v, r) in out[3 * want.start..3 * want.end]
         .chunks_exact_mut(3)
         .zip(&rows[want])
     {
         v.copy_from_slice(r);
     }
-    Ok(())
 }
 
 /// Forward transform of every channel of a channel-major buffer (`data[ch * frames + f]`),
