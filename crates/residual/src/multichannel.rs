@@ -188,15 +188,9 @@ pub fn inverse_frame_major_window(
     }
     check_finite(data)?;
     let levels = effective_levels(frames, levels);
-    let rows = window3(frames, levels, wavelet, ws, want.clone(), |rows, range| {
-        for (r, v) in rows[range.clone()]
-            .iter_mut()
-            .zip(data[3 * range.start..3 * range.end].chunks_exact(3))
-        {
-            *r = [v[0], v[1], v[2]];
-        }
-        Ok(())
-    })?;
+    let rows = window3(frames, levels, wavelet, ws, want.clone(), |i| {
+        [data[3 * i], data[3 * i + 1], data[3 * i + 2]]
+    });
     store_rows(data, rows, want);
     Ok(levels)
 }
@@ -222,51 +216,56 @@ pub(crate) fn decode_window3(
 ) -> Result<()> {
     let frames = q.len() / 3;
     let levels = effective_levels(frames, levels);
-    let rows = window3(frames, levels, wavelet, ws, want.clone(), |rows, range| {
-        for p in range {
-            for (c, slot) in rows[p].iter_mut().enumerate() {
-                let i = 3 * p + c;
-                let v = f64::from(q[i]) * step * weights[i];
-                if !v.is_finite() {
-                    return Err(Error::NonFinite { index: i });
-                }
-                *slot = v;
-            }
-        }
-        Ok(())
-    })?;
-    out.clear();
-    out.resize(q.len(), 0.0);
+    // Non-finite values are rare (a step or weight far out of range): flagged while the
+    // windows read, located afterwards.
+    let mut finite = true;
+    let rows = window3(frames, levels, wavelet, ws, want.clone(), |p| {
+        let (q, w) = (&q[3 * p..3 * p + 3], &weights[3 * p..3 * p + 3]);
+        let v = [
+            f64::from(q[0]) * step * w[0],
+            f64::from(q[1]) * step * w[1],
+            f64::from(q[2]) * step * w[2],
+        ];
+        finite &= v[0].is_finite() & v[1].is_finite() & v[2].is_finite();
+        v
+    });
+    if !finite {
+        let windows = LevelWindows::new(frames, levels, want);
+        let bad = windows
+            .reads()
+            .flat_map(|r| 3 * r.start..3 * r.end)
+            .find(|&i| !(f64::from(q[i]) * step * weights[i]).is_finite());
+        return Err(Error::NonFinite {
+            index: bad.unwrap_or(0),
+        });
+    }
+    // Only the wanted frames are written: the rest of `out` is unspecified.
+    if out.len() != q.len() {
+        out.resize(q.len(), 0.0);
+    }
     store_rows(out, rows, want);
     Ok(())
 }
 
-/// The windowed inverse of `frames` rows of 3 channels in the workspace: `fill(rows, range)`
-/// puts the stored coefficients of each range of rows the windows read, then the levels run
-/// on their windows; returns the rows, of which `want` hold the result.
+/// The windowed inverse of `frames` rows of 3 channels in the workspace, the stored
+/// coefficient rows read through `coeff` (a position of the multi-level layout to its row);
+/// returns the rows, of which `want` hold the result.
 fn window3(
     frames: usize,
     levels: usize,
     wavelet: Wavelet,
     ws: &mut Workspace,
     want: core::ops::Range<usize>,
-    mut fill: impl FnMut(&mut [[f64; 3]], core::ops::Range<usize>) -> Result<()>,
-) -> Result<&[[f64; 3]]> {
+    coeff: impl FnMut(usize) -> [f64; 3],
+) -> &[[f64; 3]] {
     // The rows, then the window of one level.
     if ws.buf3.len() < 2 * frames {
         ws.buf3.resize(2 * frames, [0.0; 3]);
     }
     let (rows, buf) = ws.buf3.split_at_mut(frames);
-    if levels == 0 {
-        fill(rows, want)?;
-    } else {
-        let windows = LevelWindows::new(frames, levels, want);
-        for range in windows.reads() {
-            fill(rows, range)?;
-        }
-        inverse_window_unchecked(rows, buf, wavelet, &windows);
-    }
-    Ok(rows)
+    let windows = LevelWindows::new(frames, levels, want);
+    inverse_window_unchecked(rows, buf, wavelet, &windows, coeff);
+    rows
 }
 
 /// Copies rows `want` into the frame-major `out`.

@@ -413,67 +413,144 @@ const WINDOW_MARGIN: usize = 4;
 pub(crate) struct LevelWindows {
     len: usize,
     levels: usize,
-    /// Per level, finest first: outputs `a..b` and inputs `lo..hi` of the level's signal.
-    w: [(usize, usize, usize, usize); 64],
+    want: core::ops::Range<usize>,
 }
 
 impl LevelWindows {
     /// The windows of samples `want` of a `levels`-level inverse of `len` samples (`want`
     /// within `0..len`, `levels` at most [`max_levels`]).
     pub(crate) fn new(len: usize, levels: usize, want: core::ops::Range<usize>) -> Self {
-        let mut w = [(0, 0, 0, 0); 64];
-        let (mut a, mut b) = (want.start, want.end);
-        let levels = levels.min(w.len());
-        for (k, slot) in w.iter_mut().enumerate().take(levels) {
-            let n = level_len(len, k + 1);
+        Self { len, levels, want }
+    }
+
+    /// Level `k`'s (1 = finest) outputs `a..b`, inputs `lo..hi` and signal length. Computed
+    /// on demand from the finest level: a few steps for the codec's 4 levels, where a table of
+    /// every possible level costs more to fill and move than to recompute (measured).
+    fn window(&self, k: usize) -> (usize, usize, usize, usize, usize) {
+        let (mut a, mut b) = (self.want.start, self.want.end);
+        let mut n = self.len;
+        for level in 1..=k {
             let lo = a.saturating_sub(WINDOW_MARGIN) & !1;
             let hi = (b + WINDOW_MARGIN).min(n);
-            *slot = (a, b, lo, hi);
+            if level == k {
+                return (a, b, lo, hi, n);
+            }
             // The even inputs are the coarser level's outputs.
             (a, b) = (lo / 2, hi.div_ceil(2));
+            n = n.div_ceil(2);
         }
-        Self { len, levels, w }
+        (a, b, a, b, n)
     }
 
     /// The stored coefficients the windowed inverse reads, as ranges of positions in the
     /// multi-level layout: the approximation band's, then each level's detail band's.
     pub(crate) fn reads(&self) -> impl Iterator<Item = core::ops::Range<usize>> + '_ {
-        let coarsest = self.levels.checked_sub(1).map(|k| self.w[k]);
-        let approx = coarsest.map(|(_, _, lo, hi)| lo / 2..hi.div_ceil(2));
+        let approx = (self.levels > 0).then(|| {
+            let (_, _, lo, hi, _) = self.window(self.levels);
+            lo / 2..hi.div_ceil(2)
+        });
         let details = (1..=self.levels).map(move |k| {
-            let (_, _, lo, hi) = self.w[k - 1];
-            let na = level_len(self.len, k).div_ceil(2);
+            let (_, _, lo, hi, n) = self.window(k);
+            let na = n.div_ceil(2);
             na + lo / 2..na + hi / 2
         });
         approx.into_iter().chain(details)
     }
 }
 
-/// [`inverse_unchecked`] for the samples `windows` wants alone: on return those samples of `x`
-/// hold exactly (bit for bit) what the whole transform leaves there, the rest of `x` is
-/// unspecified; only the positions [`LevelWindows::reads`] gives are read. A window cut inside
-/// the signal changes only values the finer level does not read. `buf.len()` must be at least
-/// `x.len()`, and `windows` made for `x.len()` samples.
+/// [`inverse_unchecked`] for the samples `windows` wants alone, reading the stored
+/// coefficients through `coeff` (a position in the multi-level layout to its value): on return
+/// those samples of `x` hold exactly (bit for bit) what the whole transform of the coefficients
+/// leaves there, the rest of `x` is unspecified and its input is never read; only the positions
+/// [`LevelWindows::reads`] gives are asked for, each once. A window cut inside the signal changes
+/// only values the finer level does not read. `x.len()` and `buf.len()` must be at least the
+/// signal's length, and `windows` made for that length.
 pub(crate) fn inverse_window_unchecked<T: Sample>(
     x: &mut [T],
     buf: &mut [T],
     wavelet: Wavelet,
     windows: &LevelWindows,
+    mut coeff: impl FnMut(usize) -> T,
 ) {
+    if windows.levels == 0 {
+        for p in windows.want.clone() {
+            x[p] = coeff(p);
+        }
+        return;
+    }
     for k in (1..=windows.levels).rev() {
-        let (a, b, lo, hi) = windows.w[k - 1];
+        let (a, b, lo, hi, n) = windows.window(k);
         if a >= b {
             continue;
         }
-        let na = level_len(x.len(), k).div_ceil(2);
+        let na = n.div_ceil(2);
         let w = &mut buf[..hi - lo];
-        for (i, v) in (lo..hi).zip(w.iter_mut()) {
-            *v = if i % 2 == 0 { x[i / 2] } else { x[na + i / 2] };
+        // `lo` is even: the window's even positions are the coarser level's outputs (at the
+        // coarsest level its stored approximation), its odd ones this level's details.
+        let half = lo / 2;
+        let coarsest = k == windows.levels;
+        let mut pairs = w.chunks_exact_mut(2);
+        for (pair, p) in (&mut pairs).zip(half..) {
+            pair[0] = if coarsest { coeff(p) } else { x[p] };
+            pair[1] = coeff(na + p);
+        }
+        if let [v] = pairs.into_remainder() {
+            let p = half + (hi - lo) / 2;
+            *v = if coarsest { coeff(p) } else { x[p] };
+        }
+        if wavelet == Wavelet::Cdf97 {
+            scale(w, |s| s * CDF97_K, |d| d / CDF97_K);
         }
         if w.len() >= 2 {
-            lift_inverse(w, wavelet);
+            lift_inverse_window(w, wavelet, a - lo..b - lo);
         }
         x[a..b].copy_from_slice(&w[a - lo..b - lo]);
+    }
+}
+
+/// The lifting steps of [`lift_inverse`] after its scaling, each on the positions the later
+/// steps read from it alone: step `s` of `S` on `out` widened by `S - s` either side (each
+/// step reads one neighbour), so `out` gets the bits of the whole level's steps and nothing
+/// else is computed where the window is wider than that. `x.len() >= 2`.
+fn lift_inverse_window<T: Sample>(x: &mut [T], wavelet: Wavelet, out: core::ops::Range<usize>) {
+    let n = x.len();
+    let span = |reach: usize| out.start.saturating_sub(reach)..(out.end + reach).min(n);
+    match wavelet {
+        Wavelet::Cdf97 => {
+            lift_range(x, -CDF97_DELTA, 0, span(3));
+            lift_range(x, -CDF97_GAMMA, 1, span(2));
+            lift_range(x, -CDF97_BETA, 0, span(1));
+            lift_range(x, -CDF97_ALPHA, 1, span(0));
+        }
+        Wavelet::Cdf53 => {
+            lift_range(x, -CDF53_UPDATE, 0, span(1));
+            lift_range(x, -CDF53_PREDICT, 1, span(0));
+        }
+    }
+}
+
+/// One lifting step (of [`lift_even`] for `parity` 0, [`lift_odd`] for 1) on the positions
+/// of that parity within `range` alone, with the same mirrored neighbours at the ends of `x`
+/// and the same arithmetic per sample. `x.len() >= 2`.
+fn lift_range<T: Sample>(x: &mut [T], c: f64, parity: usize, range: core::ops::Range<usize>) {
+    let n = x.len();
+    let mut i = range.start + ((range.start & 1) ^ parity);
+    if i == 0 {
+        let first = x[1];
+        x[0].lift(c, first, first);
+        i = 2;
+    }
+    // Interior positions have both neighbours.
+    let end = range.end.min(n - 1);
+    while i < end {
+        let (l, r) = (x[i - 1], x[i + 1]);
+        x[i].lift(c, l, r);
+        i += 2;
+    }
+    // The last sample, when in range, has no right neighbour.
+    if i == n - 1 && i < range.end {
+        let l = x[i - 1];
+        x[i].lift(c, l, l);
     }
 }
 

@@ -275,6 +275,7 @@ impl SegmentDecoder<'_, '_> {
         };
         // A hold predicts `prev` on every frame: no prediction buffer.
         let hold = kind == Predictor::Hold;
+        let want = want.start.min(len)..want.end.min(len);
         if !hold {
             let resampled = match (kind, db_joint, self.cache) {
                 (Predictor::Primitive(id) | Predictor::Anchored(id), Some((db, k)), Some(c))
@@ -284,9 +285,18 @@ impl SegmentDecoder<'_, '_> {
                 }
                 _ => None,
             };
-            predict_rotation_with(kind, prev, prev2, prim, resampled, len, &mut sc.pred)?;
+            // Only the frames rebuilt: `sc.pred[i]` is frame `want.start + i`.
+            predict_rotation_with(
+                kind,
+                prev,
+                prev2,
+                prim,
+                resampled,
+                len,
+                want.clone(),
+                &mut sc.pred,
+            )?;
         }
-        let want = want.start.min(len)..want.end.min(len);
         let dofs = &rot.dofs;
         // Decoded straight into the track; the blend then rewrites its first
         // frames in place.
@@ -297,7 +307,7 @@ impl SegmentDecoder<'_, '_> {
             if hold {
                 compose(|_| prev, res, track);
             } else {
-                let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
+                let pred = &sc.pred[..];
                 let res = res.get(..3 * pred.len()).unwrap_or(res);
                 compose(|i| pred[i], res, track);
             }
@@ -307,8 +317,7 @@ impl SegmentDecoder<'_, '_> {
             let q = dofs.project(prev);
             track.extend(std::iter::repeat(q).take(want.len()));
         } else {
-            let pred = sc.pred.get(want.clone()).unwrap_or(&[]);
-            track.extend_from_slice(pred);
+            track.extend_from_slice(&sc.pred);
             dofs.project_slice(&mut track[start..]);
         }
         let blend_from = match from {

@@ -668,7 +668,7 @@ impl SegmentEncoder<'_, '_> {
             }
             _ => (None, None),
         };
-        predict_rotation_with(c, prev, prev2, prim, resampled, len, out)
+        predict_rotation_with(c, prev, prev2, prim, resampled, len, 0..len, out)
     }
 
     /// Codes the residual of the most promising candidates (lowest residual

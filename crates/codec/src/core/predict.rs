@@ -146,12 +146,15 @@ pub fn predict_rotation(
     len: usize,
     out: &mut Vec<DQuat>,
 ) -> Result<()> {
-    predict_rotation_with(p, prev, prev2, primitive, None, len, out)
+    predict_rotation_with(p, prev, prev2, primitive, None, len, 0..len, out)
 }
 
-/// [`predict_rotation`] with the primitive already resampled to `len`
-/// frames (from a [`PrimitiveCache`](crate::cache::PrimitiveCache)); the
-/// result is the same.
+/// Frames `frames` of [`predict_rotation`] (a range within `0..len`), with
+/// the primitive already resampled to `len` frames where `resampled` has it
+/// (from a [`PrimitiveCache`](crate::cache::PrimitiveCache)): each frame's
+/// bits are those of the whole prediction, computed alone, so random access
+/// predicts only the frames it rebuilds.
+#[allow(clippy::too_many_arguments)]
 pub fn predict_rotation_with(
     p: Predictor,
     prev: DQuat,
@@ -159,17 +162,21 @@ pub fn predict_rotation_with(
     primitive: Option<&[DQuat]>,
     resampled: Option<&[DQuat]>,
     len: usize,
+    frames: std::ops::Range<usize>,
     out: &mut Vec<DQuat>,
 ) -> Result<()> {
     out.clear();
+    let frames = frames.start.min(len)..frames.end.min(len);
+    let n = frames.len();
     match p {
-        Predictor::Hold => out.extend(std::iter::repeat(prev).take(len)),
+        Predictor::Hold => out.extend(std::iter::repeat(prev).take(n)),
         Predictor::Extrapolate => {
             let w = log(prev2.inverse() * prev);
+            let first = frames.start;
             compose_with(
                 |_| prev,
-                |i| w * (0.5 * (i + 1) as f64),
-                len,
+                |i| w * (0.5 * (first + i + 1) as f64),
+                n,
                 |_, q| out.push(q),
             );
             normalize_slice(out);
@@ -178,12 +185,16 @@ pub fn predict_rotation_with(
             let Some(prim) = primitive else {
                 // Callers resolve the primitive (and reject unknown ids) first.
                 debug_assert!(false, "primitive predictor without a primitive");
-                out.extend(std::iter::repeat(prev).take(len));
+                out.extend(std::iter::repeat(prev).take(n));
                 return Ok(());
             };
             match resampled {
-                Some(r) if r.len() == len => out.extend_from_slice(r),
-                _ => mocap_segment::resample(prim, len, out)?,
+                Some(r) if r.len() == len => out.extend_from_slice(&r[frames]),
+                _ => {
+                    mocap_segment::resample(prim, len, out)?;
+                    out.truncate(frames.end);
+                    out.drain(..frames.start);
+                }
             }
             if let (Predictor::Anchored(_), Some(&first)) = (p, prim.first()) {
                 let base = prev * first.inverse();
