@@ -186,6 +186,7 @@ fn packet_variants(c: &mut Corpus, tag: &str, skel: &Skeleton, m: &Motion, s_m: 
         skeleton_interval: 2,
         stream_id: 3,
         redundancy: 0,
+        ..StreamConfig::default()
     };
     let packets = stream(skel, m, intra.clone(), config);
     let segments: Vec<usize> = (0..packets.len())

@@ -10,8 +10,8 @@
 use std::sync::OnceLock;
 
 use mocap_codec::stream::{
-    packet, Event, Frame, JointStatus, Packet, PacketKind, PacketReader, StreamConfig, StreamInfo,
-    StreamModels,
+    packet, packet::PacketCheck, Event, Frame, JointStatus, Packet, PacketKind, PacketReader,
+    StreamConfig, StreamInfo, StreamModels,
 };
 use mocap_codec::{
     Decoder, Encoder, ResidualMode, Segmentation, Settings, StreamDecoder, StreamEncoder,
@@ -528,22 +528,27 @@ fn read_varint(bytes: &[u8], pos: &mut usize) -> Option<u64> {
 
 /// Makes the checksums of the packet at the start of `bytes` consistent:
 /// the container CRC32 inside a header packet's body, then the packet's own
-/// CRC32. Returns the packet's bytes (without what follows it), or `None`
-/// when `bytes` does not start with a packet frame (sync, kind, stream id,
-/// sequence number, a complete length-prefixed body) or is already
-/// consistent.
+/// check (CRC-16 or CRC32, by its framing). Returns the packet's bytes
+/// (without what follows it), or `None` when `bytes` does not start with a
+/// packet frame (sync, kind, stream id unless flagged 0, sequence number, a
+/// complete length-prefixed body) or is already consistent.
 pub fn with_fixed_packet_crc(bytes: &[u8]) -> Option<Vec<u8>> {
-    if !bytes.starts_with(&packet::SYNC) {
+    if !packet::starts_like_packet(bytes) {
         return None;
     }
-    let kind = *bytes.get(2)?;
-    let mut pos = 3;
-    read_varint(bytes, &mut pos)?;
+    // The compact framing (kind-byte bit 0x20) has one sync byte and a CRC-16.
+    let compact = bytes[1] != packet::SYNC[1];
+    let kind_at = if compact { 1 } else { 2 };
+    let kind = *bytes.get(kind_at)?;
+    let mut pos = kind_at + 1;
+    if kind & 0x10 == 0 {
+        read_varint(bytes, &mut pos)?;
+    }
     read_varint(bytes, &mut pos)?;
     let len = usize::try_from(read_varint(bytes, &mut pos)?).ok()?;
     let end = pos.checked_add(len).filter(|&e| e <= bytes.len())?;
     let mut v = bytes[..end].to_vec();
-    if kind == 0 {
+    if kind & 0x0F == 0 {
         // Header body: length-prefixed container, then its own fields.
         let mut p = pos;
         if let Some(n) = read_varint(&v, &mut p).and_then(|n| usize::try_from(n).ok()) {
@@ -554,7 +559,11 @@ pub fn with_fixed_packet_crc(bytes: &[u8]) -> Option<Vec<u8>> {
             }
         }
     }
-    v.extend_from_slice(&crc32(&v).to_le_bytes());
+    if compact {
+        v.extend_from_slice(&packet::crc16(&v).to_le_bytes());
+    } else {
+        v.extend_from_slice(&crc32(&v).to_le_bytes());
+    }
     (bytes.get(..v.len()) != Some(&v[..])).then_some(v)
 }
 
@@ -779,7 +788,7 @@ pub fn check_packet_stream(bytes: &[u8]) -> Pulled {
     }
     let _ = dec.finish();
     out.pull(&mut dec);
-    let again = packet::write(PacketKind::End, 0, 0, &[0]);
+    let again = packet::write(PacketKind::End, 0, 0, &[0], PacketCheck::Crc16);
     assert!(
         dec.push_packet(&again).is_err(),
         "packet accepted after finish"
@@ -876,6 +885,12 @@ pub fn stream_case(data: &[u8]) -> StreamCase {
                 5
             } else {
                 0
+            },
+            // Both framings occur, with and without each other option.
+            packet_check: if (b0 ^ mask[0]) & 0x40 != 0 {
+                PacketCheck::Crc32
+            } else {
+                PacketCheck::Crc16
             },
         },
         drop: u64::from_le_bytes(mask),

@@ -1007,8 +1007,8 @@ fn stream_table(t: &RatioTable) -> String {
          skeleton, the others carry its fingerprint). Intra period 1: \
          every packet decodes on its own; 0: segments predicted across packets as in batch coding \
          (a loss then drifts). Segment payloads are coded with the static stream models instead of \
-         per-clip tables; framing is 2 sync bytes, kind (stream id 0 is left out), sequence \
-         number, length, period (and joint group with several), CRC32; repeated headers without the \
+         per-clip tables; framing is 1 sync byte, kind (stream id 0 is left out), sequence \
+         number, length, period (and joint group with several), CRC-16; repeated headers without the \
          skeleton carry no free-text AMC lines either; rotation modes and coefficients are coded \
          with a model per joint class. CR = raw B / bytes; batch payload and batch total (the whole \
          `.mcz` file, skeleton embedded) are `Encoder` with the same settings (S_M and intra period; in-loop filter on). Streams are not \

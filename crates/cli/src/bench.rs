@@ -506,6 +506,7 @@ fn lane<'d>(
         header_interval: a.header.header_interval,
         skeleton_interval: a.header.skeleton_interval,
         redundancy: a.header.redundancy,
+        packet_check: crate::codec_args::packet_check(a.header.crc32),
     };
     let enc = StreamEncoder::with_options(
         db,

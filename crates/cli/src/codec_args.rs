@@ -54,6 +54,20 @@ pub(crate) struct HeaderArgs {
     /// concealing (0: off; costs bandwidth, see docs/streaming.md).
     #[arg(long, value_name = "K", default_value_t = StreamConfig::default().redundancy)]
     pub redundancy: u32,
+    /// Frame packets with two sync bytes and a CRC32, as earlier versions
+    /// did, instead of one sync byte and a CRC-16 (3 bytes more per packet).
+    #[arg(long)]
+    pub crc32: bool,
+}
+
+/// The packet check a `--crc32` flag asks for.
+pub(crate) fn packet_check(crc32: bool) -> mocap_codec::stream::packet::PacketCheck {
+    use mocap_codec::stream::packet::PacketCheck;
+    if crc32 {
+        PacketCheck::Crc32
+    } else {
+        PacketCheck::Crc16
+    }
 }
 
 /// How a header interval reads in a summary line.

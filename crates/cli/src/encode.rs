@@ -89,6 +89,10 @@ pub(crate) struct EncodeArgs {
         requires = "stream"
     )]
     redundancy: u32,
+    /// Frame packets with two sync bytes and a CRC32, as earlier versions
+    /// did, instead of one sync byte and a CRC-16 (3 bytes more per packet).
+    #[arg(long, requires = "stream")]
+    crc32: bool,
     /// Stream id written in every packet.
     #[arg(long, value_name = "N", default_value_t = 0, requires = "stream")]
     stream_id: u32,
@@ -371,6 +375,7 @@ pub(crate) fn stream_packets(
         header_interval: a.header_interval,
         skeleton_interval: a.skeleton_interval,
         redundancy: a.redundancy,
+        packet_check: crate::codec_args::packet_check(a.crc32),
     };
     let models = default_stream_models().context("cannot load the stream models")?;
     let mut enc = StreamEncoder::with_options(

@@ -166,6 +166,7 @@ fn encode_fitting(
         header_interval: a.header.header_interval,
         skeleton_interval: a.header.skeleton_interval,
         redundancy: a.header.redundancy,
+        packet_check: crate::codec_args::packet_check(a.header.crc32),
     };
     let fail = || format!("cannot encode {}", a.input.display());
     let mut tried = if a.joints_per_packet > 0 {

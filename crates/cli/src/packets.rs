@@ -6,16 +6,16 @@ use std::ops::Range;
 
 use anyhow::{anyhow, Result};
 use mocap_codec::container::{self, Header};
-use mocap_codec::stream::packet::{self, PacketReader, SYNC};
+use mocap_codec::stream::packet::{self, PacketReader};
 use mocap_codec::stream::{joint_groups, PacketKind};
 use mocap_codec::Limits;
 use mocap_io::Skeleton;
 
-/// Whether `bytes` are a packet file: they start with the packet sync bytes,
+/// Whether `bytes` are a packet file: they start like a packet,
 /// or (when damage hit the first packet) they are not a container and some
 /// valid packet follows.
 pub(crate) fn is_packet_file(bytes: &[u8]) -> bool {
-    bytes.starts_with(&SYNC)
+    packet::starts_like_packet(bytes)
         || (!bytes.starts_with(&container::MAGIC)
             && PacketReader::new(bytes, Limits::default().max_packet_bytes).any(|p| p.is_ok()))
 }

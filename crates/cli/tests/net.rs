@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{amc, asf, ok, synthetic_clip, value, value_after, Scratch};
-use mocap_codec::stream::packet::{self, PacketKind};
+use mocap_codec::stream::packet::{self, PacketCheck, PacketKind};
 
 /// A receiver listening on an ephemeral loopback port.
 struct Receiver {
@@ -158,9 +158,15 @@ fn garbage_datagrams_are_rejected_and_counted() {
     let r = receive(&["-o", &out, "--idle-timeout", "3"]);
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     let stamped = |p: &[u8]| [&0u64.to_le_bytes()[..], p].concat();
-    let mut flipped = packet::write(PacketKind::Segment, 0, 1, &[1, 2, 3]);
+    let mut flipped = packet::write(PacketKind::Segment, 0, 1, &[1, 2, 3], PacketCheck::Crc16);
     flipped[4] ^= 0x40;
-    let foreign = packet::write(PacketKind::Segment, 9, 3, &[0, 3, 0, 1, 7]);
+    let foreign = packet::write(
+        PacketKind::Segment,
+        9,
+        3,
+        &[0, 3, 0, 1, 7],
+        PacketCheck::Crc16,
+    );
     let mut garbage: Vec<Vec<u8>> = vec![
         vec![1, 2, 3],
         vec![0xFF; 1500],

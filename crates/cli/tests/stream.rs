@@ -149,8 +149,16 @@ fn stream_encoding_is_deterministic_and_options_reach_the_packets() {
         "{enc}"
     );
     assert!(enc.contains("S_M - 1 = 7 frames"), "{enc}");
+    // The compact framing: one sync byte, then a kind byte with bit 0x20 (a header, stream id
+    // written); with `--crc32` the framing of earlier versions, 3 bytes more per packet.
     let bytes = std::fs::read(&a).unwrap();
-    assert_eq!(&bytes[..2], &[0xB5, 0x4D]);
+    assert_eq!(&bytes[..2], &[0xB5, 0x20]);
+    let c = s.path("c.mcs");
+    let enc32 = encode(&clip, &c, &[&opts[..], &["--crc32"]].concat());
+    assert!(enc32.contains("packets:   44 "), "{enc32}");
+    let long = std::fs::read(&c).unwrap();
+    assert_eq!(&long[..3], &[0xB5, 0x4D, 0x00]);
+    assert_eq!(long.len(), bytes.len() + 3 * 44);
 
     let ins = ok(&["inspect", &a]);
     assert!(

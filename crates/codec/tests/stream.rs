@@ -568,7 +568,8 @@ fn stream_total_against_batch_total() {
             headers.get(1..).unwrap_or(&[]).iter().sum::<usize>(),
             total - h - payload,
         );
-        assert!(ratio > 0.8, "{}: stream CR {ratio} of batch", c.name);
+        // The target: a default stream costs at most 1 / 0.9 of the batch file.
+        assert!(ratio >= 0.9, "{}: stream CR {ratio} of batch", c.name);
     }
 }
 
@@ -645,7 +646,7 @@ fn redundant_copies_are_used_only_for_lost_packets() {
     let raw = mocap_codec::stream::packet::parse(&copy.bytes, 1 << 20).expect("parse");
     let mut body = raw.body.to_vec();
     body[0] = 1;
-    let forged = mocap_codec::stream::packet::write_period_copies(0, raw.seq, &body);
+    let forged = mocap_codec::stream::packet::write_period_copies(0, raw.seq, &body, raw.check);
     let mut dec = StreamDecoder::new(Some(db())).expect("decoder");
     dec.push_packet(&packets[0].bytes).expect("header");
     assert!(dec.push_packet(&forged).is_err());
@@ -839,4 +840,37 @@ fn streams_without_cross_joint_contexts_still_decode() {
     );
     let bytes: usize = now.iter().map(|p| p.bytes.len()).sum();
     assert!(bytes < old.len(), "{bytes} B now, {} B before", old.len());
+}
+
+/// A stream of the release before the compact packet framing
+/// (fixtures/compat: two sync bytes and a CRC32 per packet) decodes to the
+/// frames of today's stream of the clip, `PacketCheck::Crc32` still writes
+/// it byte for byte, and today's default framing is 3 bytes less per packet.
+#[test]
+fn streams_of_the_crc32_framing_still_decode_and_are_still_written() {
+    use mocap_codec::stream::packet::PacketCheck;
+    let c = common::bundled_02_02();
+    let old = common::compat_fixture("02_02-stream-crc32.mcs");
+    let s = Settings::stream();
+    let crc32 = stream_packets(
+        &c,
+        &s,
+        StreamConfig {
+            packet_check: PacketCheck::Crc32,
+            ..StreamConfig::default()
+        },
+    );
+    let written: Vec<u8> = crc32.iter().flat_map(|p| p.bytes.clone()).collect();
+    assert_eq!(written, old, "the CRC32 framing writes the earlier stream");
+    let d_old = StreamDecoder::new(Some(db()))
+        .unwrap()
+        .decode_all(&old)
+        .expect("the earlier stream decodes");
+    let now = stream_packets(&c, &s, StreamConfig::default());
+    assert_eq!(
+        d_old.tracks,
+        stream_decode(&now.iter().collect::<Vec<_>>()).tracks
+    );
+    let bytes: usize = now.iter().map(|p| p.bytes.len()).sum();
+    assert_eq!(bytes + 3 * now.len(), old.len());
 }

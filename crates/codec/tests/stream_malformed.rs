@@ -4,7 +4,9 @@
 mod common;
 
 use common::{db, tiny_amc};
-use mocap_codec::stream::packet::{self, PacketKind, PeriodBody, SegmentBody, SegmentForm};
+use mocap_codec::stream::packet::{
+    self, PacketCheck, PacketKind, PeriodBody, SegmentBody, SegmentForm,
+};
 use mocap_codec::stream::{Event, Packet, StreamConfig, StreamDecoder, StreamEncoder, StreamInfo};
 use mocap_codec::{Error, Limits, Settings};
 use proptest::prelude::*;
@@ -86,10 +88,10 @@ fn forged_frame_number_allocates_nothing_large() {
                     payload_to_end: false,
                 }
                 .write(&mut b);
-                packet::write(PacketKind::Segment, 0, raw.seq + 1, &b)
+                packet::write(PacketKind::Segment, 0, raw.seq + 1, &b, raw.check)
             } else {
                 PeriodBody { period, ..body }.write(1, &mut b);
-                packet::write_period(0, raw.seq + 1, false, &b)
+                packet::write_period(0, raw.seq + 1, false, &b, raw.check)
             };
             let _ = dec.push_packet(&bytes);
             assert!(
@@ -200,7 +202,7 @@ proptest! {
         let _ = dec.push_packet(&body);
         // The same bytes framed as a valid packet of each kind.
         for kind in [PacketKind::Segment, PacketKind::End, PacketKind::Header] {
-            let _ = dec.push_packet(&packet::write(kind, 0, 5, &body));
+            let _ = dec.push_packet(&packet::write(kind, 0, 5, &body, PacketCheck::Crc16));
         }
         let _ = dec.finish();
         while dec.next_frame().is_some() {}
@@ -362,7 +364,7 @@ fn end_packets_must_agree_with_the_segments() {
             }
             b.push(byte | 0x80);
         }
-        packet::write(PacketKind::End, 0, 99, &b)
+        packet::write(PacketKind::End, 0, 99, &b, PacketCheck::Crc16)
     };
     let mut dec = StreamDecoder::new(Some(db())).unwrap();
     for q in p.iter().filter(|q| q.kind != PacketKind::End) {

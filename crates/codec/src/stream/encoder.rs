@@ -46,6 +46,9 @@ pub struct StreamConfig {
     /// [`JitterBuffer`](super::JitterBuffer) told the packets per period
     /// should count it too.
     pub redundancy: u32,
+    /// How packets are framed and checked: one sync byte and a CRC-16 (the
+    /// default), or two sync bytes and a CRC32 as earlier versions wrote.
+    pub packet_check: packet::PacketCheck,
 }
 
 impl Default for StreamConfig {
@@ -56,6 +59,7 @@ impl Default for StreamConfig {
             header_interval: 32,
             skeleton_interval: 8,
             redundancy: 0,
+            packet_check: packet::PacketCheck::Crc16,
         }
     }
 }
@@ -348,16 +352,17 @@ impl<'d> StreamEncoder<'d> {
     ) -> Packet {
         let seq = self.seq;
         self.seq += 1;
+        let check = self.config.packet_check;
         Packet {
             // Segment packets and copies name their period and group (the
             // period form).
             bytes: if kind == PacketKind::Segment {
                 let short = frames.len() < self.settings.segments.s_m;
-                packet::write_period(self.config.stream_id, seq, short, &body)
+                packet::write_period(self.config.stream_id, seq, short, &body, check)
             } else if kind == PacketKind::Redundant {
-                packet::write_period_copies(self.config.stream_id, seq, &body)
+                packet::write_period_copies(self.config.stream_id, seq, &body, check)
             } else {
-                packet::write(kind, self.config.stream_id, seq, &body)
+                packet::write(kind, self.config.stream_id, seq, &body, check)
             },
             kind,
             stream_id: self.config.stream_id,

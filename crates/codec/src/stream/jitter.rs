@@ -400,6 +400,7 @@ impl JitterBuffer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::stream::packet::PacketCheck;
 
     fn seg(seq: u64, period: usize) -> Vec<u8> {
         let mut body = Vec::new();
@@ -410,11 +411,11 @@ mod tests {
             payload: &[1, 2, 3],
         }
         .write(1, &mut body);
-        packet::write_period(7, seq, false, &body)
+        packet::write_period(7, seq, false, &body, PacketCheck::Crc16)
     }
 
     fn header(seq: u64, id: u32) -> Vec<u8> {
-        packet::write(PacketKind::Header, id, seq, &[0])
+        packet::write(PacketKind::Header, id, seq, &[0], PacketCheck::Crc32)
     }
 
     fn drain(j: &mut JitterBuffer, out: &mut Vec<u64>) {

@@ -12,8 +12,8 @@
 //!
 //! Packets carry no coder state from one to the next: each is a bare ANS
 //! stream coded with static models trained offline ([`StreamModels`]),
-//! framed with stream id, sequence number, period (and joint group) and
-//! CRC32 ([`packet`]). With [`Settings::intra_period`](crate::Settings::intra_period)
+//! framed with stream id, sequence number, period (and joint group) and a
+//! CRC-16 ([`packet`]; a CRC32 on request). With [`Settings::intra_period`](crate::Settings::intra_period)
 //! `= 1` no segment is predicted from an earlier packet either, so a lost
 //! packet costs the frames and joints it carries and, where the next
 //! packet's seam is blended from it
