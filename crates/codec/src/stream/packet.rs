@@ -83,9 +83,9 @@ pub fn starts_like_packet(bytes: &[u8]) -> bool {
 #[non_exhaustive]
 pub enum PacketCheck {
     /// One sync byte and a CRC-16 (the default): 3 bytes less per packet
-    /// than [`Crc32`](Self::Crc32), about 2 % of a default stream's packets
-    /// on the CMU clips. Streams carry a datagram's own checksum on UDP;
-    /// the CRC-16 still finds every error of up to 3 bits in a packet.
+    /// than [`Crc32`](Self::Crc32), 1-2 % of a default stream on the CMU
+    /// clips. On UDP each datagram also has its own checksum; the CRC-16
+    /// finds every error of up to 3 bits in a packet of up to 4 KB.
     #[default]
     Crc16,
     /// Two sync bytes and a CRC32: the framing of earlier versions, for
