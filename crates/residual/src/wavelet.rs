@@ -305,9 +305,16 @@ fn lift_forward<T: Sample>(x: &mut [T], wavelet: Wavelet) {
 }
 
 fn lift_inverse<T: Sample>(x: &mut [T], wavelet: Wavelet) {
+    if wavelet == Wavelet::Cdf97 {
+        scale(x, |s| s * CDF97_K, |d| d / CDF97_K);
+    }
+    lift_inverse_steps(x, wavelet);
+}
+
+/// The lifting steps of [`lift_inverse`] after its scaling.
+fn lift_inverse_steps<T: Sample>(x: &mut [T], wavelet: Wavelet) {
     match wavelet {
         Wavelet::Cdf97 => {
-            scale(x, |s| s * CDF97_K, |d| d / CDF97_K);
             lift_even(x, -CDF97_DELTA);
             lift_odd(x, -CDF97_GAMMA);
             lift_even(x, -CDF97_BETA);
@@ -369,8 +376,40 @@ fn inverse_level<T: Sample>(x: &mut [T], scratch: &mut [T], wavelet: Wavelet) {
     if x.len() < 2 {
         return;
     }
-    interleave(x, scratch);
-    lift_inverse(x, wavelet);
+    match wavelet {
+        // The scaling of `lift_inverse` done while interleaving: one pass less, the same
+        // operation on each value.
+        Wavelet::Cdf97 => {
+            interleave_mapped(x, scratch, |s| s * CDF97_K, |d| d / CDF97_K);
+            lift_inverse_steps(x, wavelet);
+        }
+        Wavelet::Cdf53 => {
+            interleave(x, scratch);
+            lift_inverse(x, wavelet);
+        }
+    }
+}
+
+/// [`interleave`] with `even` applied to the approximation values and `odd` to the details as
+/// they move.
+fn interleave_mapped<T: Sample>(
+    x: &mut [T],
+    scratch: &mut [T],
+    even: impl Fn(f64) -> f64,
+    odd: impl Fn(f64) -> f64,
+) {
+    let n = x.len();
+    let na = n.div_ceil(2);
+    let nd = n / 2;
+    scratch[..nd].copy_from_slice(&x[na..]);
+    // Descending order is safe: destination 2i is never below any unread source j < i.
+    for i in (1..na).rev() {
+        x[2 * i] = x[i].map(&even);
+    }
+    x[0] = x[0].map(&even);
+    for (v, s) in x.iter_mut().skip(1).step_by(2).zip(scratch[..nd].iter()) {
+        *v = s.map(&odd);
+    }
 }
 
 /// Multi-level forward transform without validation; `scratch.len() >= x.len() / 2`.
