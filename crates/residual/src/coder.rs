@@ -10,7 +10,7 @@
 use crate::error::{Error, Result};
 use crate::grid::StepGrid;
 use crate::multichannel::{
-    decode_window3, forward_frame_major, inverse_frame_major, inverse_frame_major_window,
+    decode3, decode_window3, forward_frame_major, inverse_frame_major, inverse_frame_major_window,
 };
 use crate::quant::{dequantize_weighted, quantize_paper};
 use crate::search::{search_step, StepChoice, ZERO_RATIOS};
@@ -252,8 +252,12 @@ impl ResidualCoder {
         ws: &mut Workspace,
     ) -> Result<()> {
         self.check_block(q, weights, len)?;
-        dequantize_weighted(q, weights, step, res);
         let levels = effective_levels(len, self.levels);
+        if self.channels == 3 && len > 0 {
+            // The codec's blocks: dequantized straight into the transform's rows.
+            return decode3(q, weights, step, self.wavelet, levels, ws, res);
+        }
+        dequantize_weighted(q, weights, step, res);
         inverse_frame_major(res, self.channels, self.wavelet, levels, ws)?;
         Ok(())
     }

@@ -195,6 +195,54 @@ pub fn inverse_frame_major_window(
     Ok(levels)
 }
 
+/// Dequantization ([`crate::quant::dequantize_weighted`]) and [`inverse_frame_major`] of a
+/// 3-channel frame-major block in one: the coefficients are dequantized straight into the
+/// transform's rows (each as `dequantize_weighted` computes it), so `out` gets the bits of the
+/// two steps one after the other. `q` and `weights` hold `3 * frames` values, `frames >= 1`.
+///
+/// # Errors
+/// [`Error::NonFinite`] for the first coefficient that dequantizes to NaN or infinity.
+pub(crate) fn decode3(
+    q: &[i32],
+    weights: &[f64],
+    step: f64,
+    wavelet: Wavelet,
+    levels: usize,
+    ws: &mut Workspace,
+    out: &mut Vec<f64>,
+) -> Result<()> {
+    let frames = q.len() / 3;
+    let levels = effective_levels(frames, levels);
+    let need = frames + scratch_len(frames);
+    if ws.buf3.len() < need {
+        ws.buf3.resize(need, [0.0; 3]);
+    }
+    let (rows, scratch) = ws.buf3.split_at_mut(frames);
+    let mut finite = true;
+    for ((r, q), w) in rows
+        .iter_mut()
+        .zip(q.chunks_exact(3))
+        .zip(weights.chunks_exact(3))
+    {
+        *r = [
+            f64::from(q[0]) * step * w[0],
+            f64::from(q[1]) * step * w[1],
+            f64::from(q[2]) * step * w[2],
+        ];
+        finite &= r[0].is_finite() & r[1].is_finite() & r[2].is_finite();
+    }
+    if !finite {
+        let index = (0..q.len())
+            .find(|&i| !(f64::from(q[i]) * step * weights[i]).is_finite())
+            .unwrap_or(0);
+        return Err(Error::NonFinite { index });
+    }
+    inverse_unchecked(rows, scratch, wavelet, levels);
+    out.clear();
+    out.extend(rows.iter().flatten());
+    Ok(())
+}
+
 /// Dequantization ([`crate::quant::dequantize_weighted`]) and [`inverse_frame_major_window`]
 /// of a 3-channel frame-major block in one: only the coefficients the wanted frames' windows
 /// read are dequantized, each as `dequantize_weighted` computes it, so the frames `want` of
