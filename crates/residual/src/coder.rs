@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::grid::StepGrid;
 use crate::multichannel::{
     decode3, decode_window3, forward_frame_major, inverse_frame_major, inverse_frame_major_window,
+    Quantized,
 };
 use crate::quant::{dequantize_weighted, quantize_paper};
 use crate::search::{search_step, StepChoice, ZERO_RATIOS};
@@ -255,7 +256,13 @@ impl ResidualCoder {
         let levels = effective_levels(len, self.levels);
         if self.channels == 3 && len > 0 {
             // The codec's blocks: dequantized straight into the transform's rows.
-            return decode3(q, weights, step, self.wavelet, levels, ws, res);
+            return decode3(
+                Quantized { q, weights, step },
+                self.wavelet,
+                levels,
+                ws,
+                res,
+            );
         }
         dequantize_weighted(q, weights, step, res);
         inverse_frame_major(res, self.channels, self.wavelet, levels, ws)?;
@@ -291,7 +298,14 @@ impl ResidualCoder {
         let levels = effective_levels(len, self.levels);
         if self.channels == 3 {
             // Only the coefficients the frames need are dequantized.
-            return decode_window3(q, weights, step, self.wavelet, levels, ws, frames, res);
+            return decode_window3(
+                Quantized { q, weights, step },
+                self.wavelet,
+                levels,
+                ws,
+                frames,
+                res,
+            );
         }
         dequantize_weighted(q, weights, step, res);
         inverse_frame_major_window(res, self.channels, self.wavelet, levels, ws, frames)?;

@@ -195,23 +195,64 @@ pub fn inverse_frame_major_window(
     Ok(levels)
 }
 
-/// Dequantization ([`crate::quant::dequantize_weighted`]) and [`inverse_frame_major`] of a
-/// 3-channel frame-major block in one: the coefficients are dequantized straight into the
-/// transform's rows (each as `dequantize_weighted` computes it), so `out` gets the bits of the
-/// two steps one after the other. `q` and `weights` hold `3 * frames` values, `frames >= 1`.
+/// A 3-channel frame-major block of quantized coefficients as the decoder dequantizes it:
+/// value `i` is `q[i] * step * weights[i]`, as [`crate::quant::dequantize_weighted`] computes
+/// it. `q` and `weights` hold the same number of values, a multiple of 3.
+#[derive(Clone, Copy)]
+pub(crate) struct Quantized<'a> {
+    pub q: &'a [i32],
+    pub weights: &'a [f64],
+    pub step: f64,
+}
+
+impl Quantized<'_> {
+    fn frames(&self) -> usize {
+        self.q.len() / 3
+    }
+
+    /// Row `p` dequantized, and whether its values are finite.
+    #[inline(always)]
+    fn row(&self, p: usize) -> ([f64; 3], bool) {
+        self.dequantize(&self.q[3 * p..3 * p + 3], &self.weights[3 * p..3 * p + 3])
+    }
+
+    /// One row of 3 values and their weights dequantized, and whether they are finite.
+    #[inline(always)]
+    fn dequantize(&self, q: &[i32], w: &[f64]) -> ([f64; 3], bool) {
+        let v = [
+            f64::from(q[0]) * self.step * w[0],
+            f64::from(q[1]) * self.step * w[1],
+            f64::from(q[2]) * self.step * w[2],
+        ];
+        (v, v[0].is_finite() & v[1].is_finite() & v[2].is_finite())
+    }
+
+    /// The error for the first value of `indices` that is not finite. Non-finite values are
+    /// rare (a step or weight far out of range): callers flag them while they dequantize and
+    /// locate them here.
+    fn non_finite(&self, mut indices: impl Iterator<Item = usize>) -> Error {
+        let bad =
+            indices.find(|&i| !(f64::from(self.q[i]) * self.step * self.weights[i]).is_finite());
+        Error::NonFinite {
+            index: bad.unwrap_or(0),
+        }
+    }
+}
+
+/// Dequantization and [`inverse_frame_major`] of a block in one: the coefficients are
+/// dequantized straight into the transform's rows, so `out` gets the bits of the two steps one
+/// after the other. The block holds at least one frame.
 ///
 /// # Errors
 /// [`Error::NonFinite`] for the first coefficient that dequantizes to NaN or infinity.
 pub(crate) fn decode3(
-    q: &[i32],
-    weights: &[f64],
-    step: f64,
+    block: Quantized<'_>,
     wavelet: Wavelet,
     levels: usize,
     ws: &mut Workspace,
     out: &mut Vec<f64>,
 ) -> Result<()> {
-    let frames = q.len() / 3;
+    let frames = block.frames();
     let levels = effective_levels(frames, levels);
     let need = frames + scratch_len(frames);
     if ws.buf3.len() < need {
@@ -221,21 +262,15 @@ pub(crate) fn decode3(
     let mut finite = true;
     for ((r, q), w) in rows
         .iter_mut()
-        .zip(q.chunks_exact(3))
-        .zip(weights.chunks_exact(3))
+        .zip(block.q.chunks_exact(3))
+        .zip(block.weights.chunks_exact(3))
     {
-        *r = [
-            f64::from(q[0]) * step * w[0],
-            f64::from(q[1]) * step * w[1],
-            f64::from(q[2]) * step * w[2],
-        ];
-        finite &= r[0].is_finite() & r[1].is_finite() & r[2].is_finite();
+        let (v, ok) = block.dequantize(q, w);
+        *r = v;
+        finite &= ok;
     }
     if !finite {
-        let index = (0..q.len())
-            .find(|&i| !(f64::from(q[i]) * step * weights[i]).is_finite())
-            .unwrap_or(0);
-        return Err(Error::NonFinite { index });
+        return Err(block.non_finite(0..block.q.len()));
     }
     inverse_unchecked(rows, scratch, wavelet, levels);
     out.clear();
@@ -243,53 +278,36 @@ pub(crate) fn decode3(
     Ok(())
 }
 
-/// Dequantization ([`crate::quant::dequantize_weighted`]) and [`inverse_frame_major_window`]
-/// of a 3-channel frame-major block in one: only the coefficients the wanted frames' windows
-/// read are dequantized, each as `dequantize_weighted` computes it, so the frames `want` of
-/// `out` (`q.len()` values) get the bits of the whole decode; the other values of `out` are
-/// unspecified. `q` and `weights` hold `3 * frames` values, `want` lies within `0..frames`.
+/// Dequantization and [`inverse_frame_major_window`] of a block in one: only the coefficients
+/// the wanted frames' windows read are dequantized, so the frames `want` of `out`
+/// (`q.len()` values) get the bits of the whole decode; the other values of `out` are
+/// unspecified. `want` lies within the block's frames.
 ///
 /// # Errors
 /// [`Error::NonFinite`] for a coefficient read that dequantizes to NaN or infinity.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn decode_window3(
-    q: &[i32],
-    weights: &[f64],
-    step: f64,
+    block: Quantized<'_>,
     wavelet: Wavelet,
     levels: usize,
     ws: &mut Workspace,
     want: core::ops::Range<usize>,
     out: &mut Vec<f64>,
 ) -> Result<()> {
-    let frames = q.len() / 3;
+    let frames = block.frames();
     let levels = effective_levels(frames, levels);
-    // Non-finite values are rare (a step or weight far out of range): flagged while the
-    // windows read, located afterwards.
     let mut finite = true;
     let rows = window3(frames, levels, wavelet, ws, want.clone(), |p| {
-        let (q, w) = (&q[3 * p..3 * p + 3], &weights[3 * p..3 * p + 3]);
-        let v = [
-            f64::from(q[0]) * step * w[0],
-            f64::from(q[1]) * step * w[1],
-            f64::from(q[2]) * step * w[2],
-        ];
-        finite &= v[0].is_finite() & v[1].is_finite() & v[2].is_finite();
+        let (v, ok) = block.row(p);
+        finite &= ok;
         v
     });
     if !finite {
         let windows = LevelWindows::new(frames, levels, want);
-        let bad = windows
-            .reads()
-            .flat_map(|r| 3 * r.start..3 * r.end)
-            .find(|&i| !(f64::from(q[i]) * step * weights[i]).is_finite());
-        return Err(Error::NonFinite {
-            index: bad.unwrap_or(0),
-        });
+        return Err(block.non_finite(windows.reads().flat_map(|r| 3 * r.start..3 * r.end)));
     }
     // Only the wanted frames are written: the rest of `out` is unspecified.
-    if out.len() != q.len() {
-        out.resize(q.len(), 0.0);
+    if out.len() != block.q.len() {
+        out.resize(block.q.len(), 0.0);
     }
     store_rows(out, rows, want);
     Ok(())
