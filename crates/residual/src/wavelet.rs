@@ -304,15 +304,18 @@ fn lift_forward<T: Sample>(x: &mut [T], wavelet: Wavelet) {
     }
 }
 
-fn lift_inverse<T: Sample>(x: &mut [T], wavelet: Wavelet) {
-    if wavelet == Wavelet::Cdf97 {
-        scale(x, |s| s * CDF97_K, |d| d / CDF97_K);
-    }
-    lift_inverse_steps(x, wavelet);
+/// The inverse's first step, the scaling (CDF 9/7 only), on one approximation value.
+fn unscale_even(s: f64) -> f64 {
+    s * CDF97_K
 }
 
-/// The lifting steps of [`lift_inverse`] after its scaling.
-fn lift_inverse_steps<T: Sample>(x: &mut [T], wavelet: Wavelet) {
+/// The inverse's scaling on one detail value.
+fn unscale_odd(d: f64) -> f64 {
+    d / CDF97_K
+}
+
+/// The inverse's lifting steps, after its scaling.
+fn lift_inverse<T: Sample>(x: &mut [T], wavelet: Wavelet) {
     match wavelet {
         Wavelet::Cdf97 => {
             lift_even(x, -CDF97_DELTA);
@@ -342,21 +345,6 @@ fn deinterleave<T: Sample>(x: &mut [T], scratch: &mut [T]) {
     x[na..].copy_from_slice(&scratch[..nd]);
 }
 
-/// Inverse of [`deinterleave`].
-fn interleave<T: Sample>(x: &mut [T], scratch: &mut [T]) {
-    let n = x.len();
-    let na = n.div_ceil(2);
-    let nd = n / 2;
-    scratch[..nd].copy_from_slice(&x[na..]);
-    // Descending order is safe: destination 2i is never below any unread source j < i.
-    for i in (1..na).rev() {
-        x[2 * i] = x[i];
-    }
-    for (v, s) in x.iter_mut().skip(1).step_by(2).zip(scratch.iter()) {
-        *v = *s;
-    }
-}
-
 /// Scratch values needed by one transform call on `len` samples.
 pub(crate) fn scratch_len(len: usize) -> usize {
     len / 2
@@ -376,22 +364,17 @@ fn inverse_level<T: Sample>(x: &mut [T], scratch: &mut [T], wavelet: Wavelet) {
     if x.len() < 2 {
         return;
     }
+    // The inverse's scaling is done while interleaving: one pass less, the same operation on
+    // each value.
     match wavelet {
-        // The scaling of `lift_inverse` done while interleaving: one pass less, the same
-        // operation on each value.
-        Wavelet::Cdf97 => {
-            interleave_mapped(x, scratch, |s| s * CDF97_K, |d| d / CDF97_K);
-            lift_inverse_steps(x, wavelet);
-        }
-        Wavelet::Cdf53 => {
-            interleave(x, scratch);
-            lift_inverse(x, wavelet);
-        }
+        Wavelet::Cdf97 => interleave_mapped(x, scratch, unscale_even, unscale_odd),
+        Wavelet::Cdf53 => interleave_mapped(x, scratch, |v| v, |v| v),
     }
+    lift_inverse(x, wavelet);
 }
 
-/// [`interleave`] with `even` applied to the approximation values and `odd` to the details as
-/// they move.
+/// Inverse of [`deinterleave`], with `even` applied to the approximation values and `odd` to
+/// the details as they move; `scratch.len() >= x.len() / 2`.
 fn interleave_mapped<T: Sample>(
     x: &mut [T],
     scratch: &mut [T],
@@ -538,7 +521,7 @@ pub(crate) fn inverse_window_unchecked<T: Sample>(
             *v = if coarsest { coeff(p) } else { x[p] };
         }
         if wavelet == Wavelet::Cdf97 {
-            scale(w, |s| s * CDF97_K, |d| d / CDF97_K);
+            scale(w, unscale_even, unscale_odd);
         }
         if w.len() >= 2 {
             lift_inverse_window(w, wavelet, a - lo..b - lo);
@@ -547,7 +530,7 @@ pub(crate) fn inverse_window_unchecked<T: Sample>(
     }
 }
 
-/// The lifting steps of [`lift_inverse`] after its scaling, each on the positions the later
+/// The lifting steps of [`lift_inverse`], each on the positions the later
 /// steps read from it alone: step `s` of `S` on `out` widened by `S - s` either side (each
 /// step reads one neighbour), so `out` gets the bits of the whole level's steps and nothing
 /// else is computed where the window is wider than that. `x.len() >= 2`.
