@@ -31,17 +31,20 @@ pub fn quantize_weighted(
     ratio: f64,
     out: &mut Vec<i32>,
 ) {
+    // Zeros first, then only the values outside the dead zone (most are
+    // inside it at the steps the search tries): the loop has no pushes.
     out.clear();
-    out.extend(coeffs.iter().zip(weights).map(|(c, w)| {
+    out.resize(coeffs.len().min(weights.len()), 0);
+    for ((o, &c), &w) in out.iter_mut().zip(coeffs).zip(weights) {
         let s = step * w;
         if c.abs() < ratio * s {
-            0
-        } else {
-            // `detmath::round` is `f64::round` without the library call.
-            mocap_core::detmath::round(c / s).clamp(-f64::from(MAX_INDEX), f64::from(MAX_INDEX))
-                as i32
+            continue;
         }
-    }));
+        // `detmath::round` is `f64::round` without the library call (NaN
+        // gives 0, as it always did).
+        *o = mocap_core::detmath::round(c / s).clamp(-f64::from(MAX_INDEX), f64::from(MAX_INDEX))
+            as i32;
+    }
 }
 
 /// Dequantizes: `out[i] = q[i] * step * weights[i]` (cleared and refilled).
@@ -54,15 +57,29 @@ pub fn dequantize_weighted(q: &[i32], weights: &[f64], step: f64, out: &mut Vec<
 /// per zero, `2 + 2 log2(|v| + 1)` per nonzero value (a sign, an
 /// Elias-gamma-like magnitude). Only its order matters.
 pub fn cost_estimate(q: &[i32]) -> f64 {
+    let small = small_costs();
     q.iter()
         .map(|&v| {
-            if v == 0 {
-                0.4
-            } else {
-                2.0 + 2.0 * mocap_core::detmath::log2(f64::from(v.unsigned_abs() + 1))
+            let m = v.unsigned_abs();
+            match small.get(m as usize) {
+                Some(c) => *c,
+                None => nonzero_cost(m),
             }
         })
         .sum()
+}
+
+/// Cost of a value of magnitude `m > 0` in [`cost_estimate`].
+fn nonzero_cost(m: u32) -> f64 {
+    // `m <= 2^31`, so `m + 1` does not overflow.
+    2.0 + 2.0 * mocap_core::detmath::log2(f64::from(m + 1))
+}
+
+/// [`cost_estimate`]'s cost of each magnitude below 64 (0 included), the
+/// same values it computes otherwise: the logarithm is taken once.
+fn small_costs() -> &'static [f64; 64] {
+    static TABLE: std::sync::OnceLock<[f64; 64]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| std::array::from_fn(|m| if m == 0 { 0.4 } else { nonzero_cost(m as u32) }))
 }
 
 /// The paper's coefficient rule: zero the smallest half of the coefficients

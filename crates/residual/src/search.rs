@@ -46,16 +46,24 @@ pub fn search_step(
     let mut q = Vec::with_capacity(coeffs.len());
     let mut best: Option<(f64, u32, Vec<i32>)> = None;
     let len = grid.len();
-    let mut memo: Vec<(u32, Vec<i32>, bool)> = Vec::new();
+    // Outcomes per (step index, values): the values of every entry side by
+    // side in one buffer (`n` per entry), so no trial allocates.
+    let n = coeffs.len().min(weights.len());
+    let mut memo: Vec<(u32, bool)> = Vec::new();
+    let mut memo_values: Vec<i32> = Vec::new();
     'ratios: for &ratio in zero_ratios {
         let mut test = |k: u32, q: &mut Vec<i32>| -> bool {
             let step = grid.step(k).unwrap_or(f64::MAX);
             quantize_weighted(coeffs, weights, step, ratio, q);
-            if let Some((_, _, ok)) = memo.iter().find(|(mk, mq, _)| *mk == k && mq == q) {
+            let known = memo.iter().enumerate().find(|(e, (mk, _))| {
+                *mk == k && memo_values.get(e * n..(e + 1) * n) == Some(&q[..])
+            });
+            if let Some((_, (_, ok))) = known {
                 return *ok;
             }
             let ok = check(q, step);
-            memo.push((k, q.clone(), ok));
+            memo.push((k, ok));
+            memo_values.extend_from_slice(q);
             ok
         };
         // Bracket [lo passes, hi fails].

@@ -18,7 +18,7 @@ use crate::core::report::{JointReport, WorstErrors};
 use crate::core::symbols::{register, register_container};
 use crate::core::tally::Tally;
 use crate::error::Result;
-use crate::settings::{Segmentation, Settings};
+use crate::settings::{ResidualMode, Segmentation, Settings};
 
 /// Figures of an encoding.
 #[derive(Debug, Clone, PartialEq)]
@@ -102,7 +102,7 @@ impl<'a> Encoder<'a> {
         info.check()?;
         let tracks = Tracks::from_motion(skel, motion)?;
         let db = if st.use_database { self.db } else { None };
-        let mut header = encoder_header(st, skel, db, &info, tracks.frames);
+        let header = encoder_header(st, skel, db, &info, tracks.frames);
         let clip = ClipParams::new(&header, skel, db)?.searching(st.search);
         let mut enc = MixedEncoder::new();
         let symbols = register(
@@ -116,7 +116,19 @@ impl<'a> Encoder<'a> {
         // The references of the skeleton's joints, nothing kept yet: a copy
         // serves each coding of the symbols.
         let refs = clip.joint_refs(skel);
-        let mut sink = Sink::new(enc).with_refs(refs.clone());
+        // With the trained payload models, a clip's own tables and the forms
+        // without the contexts are coded only for small payloads (below): the
+        // first replay only tallies. The paper's residual rule codes symbols
+        // unlike those the models were trained on, and every form is tried
+        // there (its own tables win at any size).
+        let pruned = st.trained_tables && st.residual == ResidualMode::Bounded;
+        let own_first = !pruned;
+        let own_enc = enc.clone();
+        let mut sink = if own_first {
+            Sink::new(enc).with_refs(refs.clone())
+        } else {
+            Sink::observing()
+        };
         sink.tally = Some(Tally::default());
         // Filled lazily, dropped with this call.
         let cache = db.map(|d| PrimitiveCache::new(d, st.segments.s_m));
@@ -162,7 +174,11 @@ impl<'a> Encoder<'a> {
                 rec.record_joint(*class, &symbols, j, events, refs.as_mut())?;
             }
         }
-        let mut payload = sink.enc.finish()?;
+        let first = if own_first {
+            Some(sink.enc.finish()?)
+        } else {
+            None
+        };
         // The symbols do not depend on the models (the encoder's choices use
         // a model-free cost), so the same ones are coded with the trained
         // payload models too, and without the cross-joint contexts (which
@@ -173,12 +189,27 @@ impl<'a> Encoder<'a> {
         } else {
             &[false]
         };
-        let mut candidates = Vec::new();
+        // Every candidate differs from the header of the clip's own tables in
+        // its models and contexts alone.
+        let base = header.clone();
+        // The smallest payload so far and its header: the first of the
+        // smallest in the order own tables, trained, pooled, then the forms
+        // without the contexts in the same order.
+        let mut best: Option<(Vec<u8>, container::Header)> = first.map(|p| (p, base.clone()));
+        let size = |b: &Option<(Vec<u8>, container::Header)>| {
+            b.as_ref().map_or(usize::MAX, |(p, _)| p.len())
+        };
         for &joint_contexts in forms {
+            // The forms without the contexts win only on tiny payloads (on the
+            // shared clips, none above 1 KB): longer ones are not coded again.
+            if pruned && clip.joint_contexts && !joint_contexts && size(&best) > NO_CONTEXTS_BELOW {
+                break;
+            }
+            let mut candidates = Vec::new();
             if joint_contexts != clip.joint_contexts {
                 candidates.push(container::Header {
                     joint_contexts,
-                    ..header.clone()
+                    ..base.clone()
                 });
             }
             if st.trained_tables {
@@ -190,26 +221,42 @@ impl<'a> Encoder<'a> {
                             pooled,
                         }),
                         joint_contexts,
-                        ..header.clone()
+                        ..base.clone()
                     });
                 }
             }
-        }
-        for candidate in candidates {
-            // Registered as the decoder will, from the header naming them.
-            let mut enc = MixedEncoder::new();
-            let to = register_container(&mut enc, &candidate, skel, db, &clip.db_map)?;
-            let refs = refs.clone().filter(|_| candidate.joint_contexts);
-            let mut alt = Sink::new(enc).with_refs(refs);
-            for (j, events) in logs.iter().enumerate() {
-                alt.replay_into(j, events, &symbols, &to)?;
+            for candidate in candidates {
+                // Registered as the decoder will, from the header naming them.
+                let mut enc = MixedEncoder::new();
+                let to = register_container(&mut enc, &candidate, skel, db, &clip.db_map)?;
+                let refs = refs.clone().filter(|_| candidate.joint_contexts);
+                let mut alt = Sink::new(enc).with_refs(refs);
+                for (j, events) in logs.iter().enumerate() {
+                    alt.replay_into(j, events, &symbols, &to)?;
+                }
+                let other = alt.enc.finish()?;
+                if other.len() < size(&best) {
+                    best = Some((other, candidate));
+                }
             }
-            let other = alt.enc.finish()?;
-            if other.len() < payload.len() {
-                payload = other;
-                header = candidate;
+            // The clip's own tables, after the trained models of the form
+            // they belong to and winning ties as when they came first; they
+            // win only on tiny payloads (on the shared clips, one of 15 B).
+            if joint_contexts == clip.joint_contexts
+                && !own_first
+                && size(&best) <= OWN_TABLES_BELOW
+            {
+                let mut own = Sink::new(own_enc.clone()).with_refs(refs.clone());
+                for (j, events) in logs.iter().enumerate() {
+                    own.replay(j, events)?;
+                }
+                let other = own.enc.finish()?;
+                if other.len() <= size(&best) {
+                    best = Some((other, base.clone()));
+                }
             }
         }
+        let (payload, header) = best.ok_or_else(|| crate::Error::internal("no payload coded"))?;
         let (bytes, skeleton_bytes) = container::write(&header, skel, &payload)?;
         let report = Report::new(
             motion,
@@ -226,6 +273,19 @@ impl<'a> Encoder<'a> {
         })
     }
 }
+
+/// Payload bytes (the smallest with the cross-joint contexts) above which
+/// the forms without them are not tried (bounded residuals with the trained
+/// models): on every shared clip they win only below 1 KB (by 4 B), and the
+/// contexts' gain grows with a clip's length. The form codes the whole
+/// payload again with three model sets (8 % of a long clip's encode).
+const NO_CONTEXTS_BELOW: usize = 8192;
+
+/// Payload bytes (the smallest with the trained models) above which a
+/// clip's own tables are not coded (bounded residuals): on every shared clip
+/// they win only on one of 15 B (a tie), their header costing more than the
+/// trained models lose.
+const OWN_TABLES_BELOW: usize = 1024;
 
 /// What coding one joint gave.
 struct JointOut {

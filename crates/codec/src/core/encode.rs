@@ -45,6 +45,9 @@ pub(crate) struct Sink {
     /// When set, symbols are logged here instead of coded, so joints can be
     /// worked on in parallel and their symbols replayed in joint order.
     log: Option<Vec<Event>>,
+    /// Unset, symbols reach the observers (tally, recorder) but not the
+    /// encoder.
+    code: bool,
 }
 
 /// A symbol a logging [`Sink`] held back.
@@ -68,6 +71,15 @@ impl Sink {
             refs: None,
             states: Vec::new(),
             log: None,
+            code: true,
+        }
+    }
+
+    /// A sink whose symbols only reach its observers (set the tally after).
+    pub(crate) fn observing() -> Self {
+        Sink {
+            code: false,
+            ..Sink::new(MixedEncoder::new())
         }
     }
 
@@ -144,6 +156,9 @@ impl Sink {
         if let Some(r) = &mut self.rec {
             r.symbol(model, symbol);
         }
+        if !self.code {
+            return Ok(());
+        }
         Ok(self.enc.push(model, symbol)?)
     }
 
@@ -167,6 +182,9 @@ impl Sink {
         if let Some(t) = &mut self.tally {
             t.coeffs(self.joint, kind, u32::from(ch.0), values);
         }
+        if !self.code && self.rec.is_none() {
+            return Ok(());
+        }
         let states: &[u8] = match (&mut self.refs, kind) {
             (Some(refs), SymbolKind::RotationCoeffs) => {
                 refs.code(self.joint, self.segment, values, &mut self.states);
@@ -176,6 +194,9 @@ impl Sink {
         };
         if let Some(r) = &mut self.rec {
             r.block(ch, values, classes, states)?;
+        }
+        if !self.code {
+            return Ok(());
         }
         Ok(self.enc.push_coeffs_ctx_refs(ch, values, classes, states)?)
     }
