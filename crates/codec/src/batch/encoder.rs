@@ -123,11 +123,11 @@ impl<'a> Encoder<'a> {
         // there (its own tables win at any size).
         let pruned = st.trained_tables && st.residual == ResidualMode::Bounded;
         let own_first = !pruned;
-        let own_enc = enc.clone();
-        let mut sink = if own_first {
-            Sink::new(enc).with_refs(refs.clone())
+        // The own tables' encoder, kept for later where they do not come first.
+        let (mut sink, mut own_later) = if own_first {
+            (Sink::new(enc).with_refs(refs.clone()), None)
         } else {
-            Sink::observing()
+            (Sink::observing(), Some(enc))
         };
         sink.tally = Some(Tally::default());
         // Filled lazily, dropped with this call.
@@ -242,11 +242,11 @@ impl<'a> Encoder<'a> {
             // The clip's own tables, after the trained models of the form
             // they belong to and winning ties as when they came first; they
             // win only on tiny payloads (on the shared clips, one of 15 B).
-            if joint_contexts == clip.joint_contexts
-                && !own_first
-                && size(&best) <= OWN_TABLES_BELOW
-            {
-                let mut own = Sink::new(own_enc.clone()).with_refs(refs.clone());
+            let own_enc = own_later.take_if(|_| {
+                joint_contexts == clip.joint_contexts && size(&best) <= OWN_TABLES_BELOW
+            });
+            if let Some(own_enc) = own_enc {
+                let mut own = Sink::new(own_enc).with_refs(refs.clone());
                 for (j, events) in logs.iter().enumerate() {
                     own.replay(j, events)?;
                 }
