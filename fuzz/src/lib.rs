@@ -386,7 +386,8 @@ pub struct RoundtripCase {
 
 /// Derives settings and a motion from bytes.
 ///
-/// Byte 0 picks `t_L = 10^(-4 + 3 b / 255)`; byte 1 holds flags (bit 0
+/// Byte 0 picks `t_L = 10^(-4 + 3 b / 255)` and, odd, parent compensation
+/// 0.5; byte 1 holds flags (bit 0
 /// zero-crossing segmentation, bit 1 use the tiny database, bit 2 do not embed
 /// the skeleton, bit 3 values are steps of a walk rather than raw values) and
 /// an `S_M` choice (bits 4-7); the rest gives the frames, one byte per
@@ -407,6 +408,8 @@ pub fn roundtrip_case(data: &[u8]) -> RoundtripCase {
         Segmentation::Fixed
     };
     settings.residual = ResidualMode::Bounded;
+    // The lowest bit of the t_L byte: parent compensation.
+    settings.search.compensation = if b0 & 1 != 0 { 0.5 } else { 0.0 };
     settings.embed_skeleton = b1 & 4 == 0;
     let walk = b1 & 8 != 0;
     let chans: Vec<Channel> = skel

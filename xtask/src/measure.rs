@@ -128,7 +128,13 @@ pub enum Variant {
     /// releases before 64-frame windows for files): the codec as shipped,
     /// its setup at that `S_M`.
     PaperWindow,
+    /// Parent compensation at [`COMPENSATION`] (`Search::compensation`): an
+    /// option, smoother for more bytes.
+    Compensated,
 }
+
+/// The parent compensation of [`Variant::Compensated`].
+pub const COMPENSATION: f64 = 0.5;
 
 impl Variant {
     /// Short label.
@@ -143,6 +149,7 @@ impl Variant {
             Variant::EarlierSearch => "earlier search",
             Variant::NoJointContexts => "no cross-joint contexts",
             Variant::PaperWindow => "S_M 32 (the paper's window)",
+            Variant::Compensated => "parent compensation 0.5 (an option)",
         }
     }
 }
@@ -172,6 +179,7 @@ impl Setup {
             Variant::OwnTables => s.trained_tables = false,
             Variant::EarlierSearch => s.search = Search::EARLIER,
             Variant::NoJointContexts => s.joint_contexts = false,
+            Variant::Compensated => s.search.compensation = COMPENSATION,
         }
         s
     }
@@ -188,6 +196,7 @@ impl Setup {
             Variant::EarlierSearch => "earlier",
             Variant::NoJointContexts => "nojc",
             Variant::PaperWindow => "sm32",
+            Variant::Compensated => "comp",
         };
         format!("{v}_tl{:.0}_sm{}", self.t_l * 1e5, self.s_m)
     }

@@ -135,6 +135,8 @@ pub struct ClipResults {
     pub no_joint_contexts: Row,
     /// At the paper's `S_M` (32), at Table 1's `t_L`.
     pub paper_window: Row,
+    /// With parent compensation, at Table 1's `t_L`.
+    pub compensated: Row,
     /// Primitives only, at Table 1's `t_L`.
     pub primitives_only: PrimRow,
     /// Lossless baselines.
@@ -155,7 +157,7 @@ impl ClipResults {
 
     /// The ablation rows at Table 1's `t_L`, labelled, in the order every
     /// table shows them (primitives only, an estimate, apart).
-    pub fn ablations(&self) -> [(&'static str, &Row); 8] {
+    pub fn ablations(&self) -> [(&'static str, &Row); 9] {
         [
             (Variant::NoDatabase.label(), &self.no_database),
             (Variant::PaperCoefficients.label(), &self.paper_coefficients),
@@ -165,6 +167,7 @@ impl ClipResults {
             (Variant::EarlierSearch.label(), &self.earlier_search),
             (Variant::NoJointContexts.label(), &self.no_joint_contexts),
             (Variant::PaperWindow.label(), &self.paper_window),
+            (Variant::Compensated.label(), &self.compensated),
         ]
     }
 }
@@ -365,6 +368,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
     let own_tables = ablated(Variant::OwnTables)?;
     let earlier_search = ablated(Variant::EarlierSearch)?;
     let no_joint_contexts = ablated(Variant::NoJointContexts)?;
+    let compensated = ablated(Variant::Compensated)?;
     let paper_window = memo
         .get(Setup {
             variant: Variant::PaperWindow,
@@ -431,6 +435,7 @@ fn clip_results(clip: &Loaded, m: &Manifest, db: &Database, opts: &Options) -> R
         earlier_search,
         no_joint_contexts,
         paper_window,
+        compensated,
         primitives_only,
         baselines,
         peers,

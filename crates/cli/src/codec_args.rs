@@ -146,6 +146,13 @@ pub(crate) struct CodecArgs {
     /// coded as their models say.
     #[arg(long)]
     pub no_joint_contexts: bool,
+    /// Parent compensation: code each joint towards its input rotated
+    /// against its parent's decoded error, by at most K times its threshold
+    /// (0: off). Smoother motion and smaller position errors for more bytes
+    /// (0.5: about 1.5 times the payload); the bound holds as without it.
+    /// Containers only.
+    #[arg(long, value_name = "K", default_value_t = 0.0)]
+    pub compensate: f64,
 }
 
 /// What an encoding produces: the two have different loss needs, hence
@@ -189,6 +196,7 @@ impl CodecArgs {
             } else {
                 mocap_codec::Search::default()
             })
+            .with_compensation(self.compensate)
             .with_s_m(self.segment.s_m(target))
             .with_intra_period(self.intra_period.unwrap_or(default_intra));
         s.validate().context("bad codec options")?;

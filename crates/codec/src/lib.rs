@@ -79,7 +79,7 @@ pub use error::{Error, Result};
 pub use limits::Limits;
 pub use settings::{
     BodyGroup, BodyMap, RefineOrder, ResidualMode, Search, Segmentation, Settings, DEFAULT_S_M,
-    PAPER_S_M,
+    MAX_COMPENSATION, PAPER_S_M,
 };
 pub use stream::{Frame, JointStatus, StreamDecoder, StreamEncoder};
 pub use train::{train_database, TrainingClip};

@@ -334,7 +334,28 @@ pub struct Search {
     /// units of `mocap_residual::cost_estimate`, about bits). Higher values
     /// choose primitives less often.
     pub primitive_bits: f64,
+    /// Parent compensation, a share `kappa` of each joint's threshold (0,
+    /// the default, turns it off; at most [`MAX_COMPENSATION`]). A joint's
+    /// error is measured in its parent's frame, so every joint carries its
+    /// ancestors' errors to its subtree, and the spine's reach the hands and
+    /// the head. With compensation the joints are coded parents first, and
+    /// each is coded towards its input rotated against its parent's decoded
+    /// world error (that rotation clipped to `kappa` times the joint's
+    /// threshold), within its bound less how far that target is from the
+    /// input in the segment: the guarantee against the input holds (the
+    /// triangle inequality), and the errors no longer pile up along a chain.
+    /// It buys smoothness with bytes, at a better rate than a lower `t_L`.
+    /// Measured on the eight CMU AMC clips at `t_L = 0.01`, 0.5 takes the
+    /// accel p99 ratio from 1.11-2.14 to 0.95-1.41 and the error jump p99
+    /// from 0.79-1.52 to 0.39-0.89 cm, for 50 % more payload (50.4 -> 33.7:1;
+    /// `docs/design.md`, "Compensating the parent's error"). Containers with
+    /// bounded residuals only; the decoder is the same.
+    pub compensation: f64,
 }
+
+/// The largest [`Search::compensation`]: the bound it leaves is at least a
+/// tenth of each joint's.
+pub const MAX_COMPENSATION: f64 = 0.9;
 
 impl Search {
     /// The choices of the releases before finest-first refinement: smallest
@@ -342,11 +363,15 @@ impl Search {
     pub const EARLIER: Search = Search {
         refine_order: RefineOrder::SmallestFirst,
         primitive_bits: 4.0,
+        compensation: 0.0,
     };
 
-    /// Whether the values are usable: a finite, non-negative primitive cost.
+    /// Whether the values are usable: a finite, non-negative primitive cost
+    /// and a compensation in `0..=MAX_COMPENSATION`.
     pub fn is_valid(&self) -> bool {
-        self.primitive_bits.is_finite() && self.primitive_bits >= 0.0
+        self.primitive_bits.is_finite()
+            && self.primitive_bits >= 0.0
+            && (0.0..=MAX_COMPENSATION).contains(&self.compensation)
     }
 }
 
@@ -361,6 +386,7 @@ impl Default for Search {
         Search {
             refine_order: RefineOrder::FinestFirst,
             primitive_bits: 8.0,
+            compensation: 0.0,
         }
     }
 }
@@ -409,6 +435,14 @@ impl Settings {
     #[must_use]
     pub fn with_joint_contexts(mut self, on: bool) -> Self {
         self.joint_contexts = on;
+        self
+    }
+
+    /// These settings with parent compensation `kappa` (see
+    /// [`Search::compensation`]; 0 turns it off).
+    #[must_use]
+    pub fn with_compensation(mut self, kappa: f64) -> Self {
+        self.search.compensation = kappa;
         self
     }
 
@@ -544,11 +578,23 @@ impl Settings {
     pub fn validate(&self) -> Result<()> {
         self.thresholds.validate()?;
         self.segments.validate()?;
-        if !self.search.is_valid() {
+        let bits = self.search.primitive_bits;
+        if !(bits.is_finite() && bits >= 0.0) {
             return Err(Error::InvalidSettings(format!(
-                "search.primitive_bits = {} must be finite and at least 0 (default 8)",
-                self.search.primitive_bits
+                "search.primitive_bits = {bits} must be finite and at least 0 (default 8)"
             )));
+        }
+        let kappa = self.search.compensation;
+        if !(0.0..=MAX_COMPENSATION).contains(&kappa) {
+            return Err(Error::InvalidSettings(format!(
+                "search.compensation = {kappa} must be in 0..={MAX_COMPENSATION} (default 0: off)"
+            )));
+        }
+        if kappa > 0.0 && self.residual == ResidualMode::Paper {
+            return Err(Error::InvalidSettings(
+                "search.compensation needs bounded residuals (the paper's rule checks no bound)"
+                    .into(),
+            ));
         }
         if self.intra_period > MAX_INTRA_PERIOD {
             return Err(Error::InvalidSettings(format!(

@@ -151,6 +151,37 @@ fn pool_size_does_not_change_the_bytes() {
 }
 
 #[test]
+fn pool_size_does_not_change_compensated_bytes() {
+    // Compensated joints are coded parents first, each depth of the tree on
+    // the pool.
+    let s = Settings::default().with_compensation(0.5);
+    let mut c = common::bundled_02_02();
+    c.motion.values.truncate(c.motion.channels * 150);
+    let on = |n: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("pool");
+        pool.install(|| encode(&c, Some(db()), &s))
+    };
+    let one = on(1);
+    assert_ne!(
+        one.bytes,
+        encode(&c, Some(db()), &Settings::default()).bytes,
+        "compensation changed nothing"
+    );
+    for n in [2, 3, 64] {
+        let e = on(n);
+        assert_eq!(e.bytes, one.bytes, "{n} threads");
+        assert_eq!(
+            track_bits(&e.decoded),
+            track_bits(&one.decoded),
+            "{n} threads"
+        );
+    }
+}
+
+#[test]
 fn pool_size_does_not_change_the_stream() {
     // The stream encoder codes a period's joints on the caller's pool too.
     let s = Settings::default().with_intra_period(1);

@@ -29,8 +29,18 @@ const BVH_CLIPS: [&str; 6] = [
 /// Encodes, decodes, writes, re-parses and checks one clip; returns the
 /// summary line.
 fn round_trip(c: &Loaded, t_l: f64, db: Option<&Database>) -> String {
-    let what = format!("{} at t_L {t_l}", c.name);
-    let settings = Settings::default().with_t_l(t_l);
+    round_trip_with(c, &Settings::default().with_t_l(t_l), db)
+}
+
+/// [`round_trip`] with any settings.
+fn round_trip_with(c: &Loaded, settings: &Settings, db: Option<&Database>) -> String {
+    let (t_l, kappa) = (settings.thresholds.t_l, settings.search.compensation);
+    let what = if kappa > 0.0 {
+        format!("{} at t_L {t_l}, compensation {kappa}", c.name)
+    } else {
+        format!("{} at t_L {t_l}", c.name)
+    };
+    let settings = settings.clone();
     let started = Instant::now();
     let enc = Encoder::new(db, settings.clone())
         .expect("settings")
@@ -172,6 +182,24 @@ fn bvh_clips_t_l_0_01() {
 #[test]
 fn bvh_clips_t_l_0_025() {
     run_bvh(0.025);
+}
+
+#[test]
+fn compensated_clips_keep_the_guarantee() {
+    // Parent compensation codes each joint towards a target within its
+    // bound less the target's distance: the guarantee against the input
+    // holds on the written files, at the default and the largest setting.
+    let Some(data) = common::data() else { return };
+    for kappa in [0.5, mocap_codec::MAX_COMPENSATION] {
+        let s = Settings::default().with_compensation(kappa);
+        for c in amc_clips(&data) {
+            println!("{}", round_trip_with(&c, &s, Some(db())));
+        }
+        for rel in BVH_CLIPS {
+            let c = common::shared_bvh(&data, rel);
+            println!("{}", round_trip_with(&c, &s, None));
+        }
+    }
 }
 
 #[test]

@@ -143,6 +143,14 @@ fn invalid_settings_are_rejected() {
         d.clone().with_s_min(0),
         d.clone().with_s_m(32).with_s_min(17),
         d.clone().with_s_m(16).with_s_min(16),
+        d.clone().with_compensation(-0.1),
+        d.clone()
+            .with_compensation(mocap_codec::MAX_COMPENSATION + 0.01),
+        d.clone().with_compensation(f64::NAN),
+        // The paper's rule checks no bound to compensate within.
+        d.clone()
+            .with_compensation(0.5)
+            .with_residual(ResidualMode::Paper),
     ];
     for s in bad {
         match Encoder::new(Some(db()), s.clone()) {
@@ -156,8 +164,21 @@ fn invalid_settings_are_rejected() {
         d.clone().with_s_m(2).with_s_min(1),
         Settings::default().with_s_m(1024),
         d.clone().with_s_min(1),
+        d.clone().with_compensation(mocap_codec::MAX_COMPENSATION),
     ] {
         Encoder::new(None, s.clone()).unwrap_or_else(|e| panic!("{s:?}: {e}"));
+    }
+    // Streams code a period's joints without each other's decoded output.
+    let tiny = common::tiny_amc();
+    let stream = mocap_codec::StreamEncoder::new(
+        Some(db()),
+        Settings::stream().with_compensation(0.5),
+        &tiny.skeleton,
+        mocap_codec::stream::StreamInfo::of(&tiny.motion),
+    );
+    match stream {
+        Err(Error::InvalidSettings(m)) => assert!(m.contains("compensation"), "{m}"),
+        r => panic!("stream with compensation accepted: {:?}", r.map(|_| ())),
     }
     // No training clips is a caller error too.
     assert!(matches!(

@@ -204,3 +204,37 @@ fn blended_intra_seams_are_smoother_within_the_bound() {
         );
     }
 }
+
+#[test]
+fn parent_compensation_keeps_the_bound_and_smooths() {
+    // The bundled clip (02_02, 120 fps) always; a 60 fps clip and a 120 fps
+    // one of a subject outside the database's training set when present.
+    let mut clips = vec![("02_02".to_string(), common::bundled_02_02())];
+    if let Some(data) = data() {
+        for (subject, name) in [("61", "61_04"), ("91", "91_04")] {
+            clips.push((name.to_string(), common::shared_amc(&data, subject, name)));
+        }
+    }
+    for (name, c) in clips {
+        let original = Tracks::from_motion(&c.skeleton, &c.motion).expect("tracks");
+        let (e_on, m_on) = measured(&c, &original, &Settings::default().with_compensation(0.5));
+        let (e_off, m_off) = measured(&c, &original, &Settings::default());
+        let (a_on, a_off) = (m_on.accel.all.ratio(), m_off.accel.all.ratio());
+        let (j_on, j_off) = (m_on.jump.all.p99, m_off.jump.all.p99);
+        let (b_on, b_off) = (e_on.report.payload_bytes, e_off.report.payload_bytes);
+        println!(
+            "{name}: payload {b_on} / {b_off} B, accel p99 ratio {a_on:.3} / {a_off:.3}, \
+             jump p99 {j_on:.3} / {j_off:.3} cm (compensated / not)"
+        );
+        // Measured: accel 0.95 / 2.14, 1.06 / 1.20 and 1.06 / 1.13; jump
+        // 0.53 / 1.10, 0.65 / 1.28 and 0.56 / 0.84 cm.
+        assert!(a_on < 0.96 * a_off, "{name}: accel {a_on} against {a_off}");
+        assert!(j_on < 0.8 * j_off, "{name}: jump {j_on} against {j_off}");
+        // It buys that with bytes (1.5 times the payload).
+        assert!(b_on > b_off, "{name}: {b_on} B against {b_off} B");
+        assert!(
+            (b_on as f64) < 2.0 * b_off as f64,
+            "{name}: {b_on} B against {b_off} B"
+        );
+    }
+}

@@ -145,10 +145,15 @@ impl<'a> Encoder<'a> {
         };
         let cm = cm_per_unit(st, skel);
         // Joints are coded independently (the search hints restart at each
-        // joint), so they can run on any number of threads; their symbols
-        // are replayed in joint order, which keeps the bytes identical.
-        let joint = |j: usize| encode_joint(&coder, st, j, &tracks, cm);
-        let outs = for_each_joint(clip.joints.len(), joint);
+        // joint; with compensation, parents before children), so they can
+        // run on any number of threads; their symbols are replayed in joint
+        // order, which keeps the bytes identical.
+        let outs = if st.search.compensation > 0.0 {
+            encode_compensated(&coder, st, skel, &tracks, cm)
+        } else {
+            let joint = |j: usize| encode_joint(&coder, st, j, &tracks, cm, None);
+            for_each_joint(clip.joints.len(), joint)
+        };
         let mut reports = Vec::with_capacity(skel.joints.len());
         let mut logs = Vec::with_capacity(skel.joints.len());
         for (j, out) in outs.into_iter().enumerate() {
@@ -309,6 +314,88 @@ fn for_each_joint<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Ve
     }
 }
 
+/// Codes the joints parents first (in parallel within each depth of the
+/// tree), each joint with a parent towards its input rotated against the
+/// parent's decoded world error, that rotation clipped to
+/// [`Search::compensation`](crate::Search::compensation) times the joint's
+/// threshold: what the joint's subtree sees of its ancestors' errors is then
+/// its own error alone, where the clip allows.
+fn encode_compensated(
+    coder: &SegmentEncoder<'_, '_>,
+    st: &Settings,
+    skel: &Skeleton,
+    tracks: &Tracks,
+    cm: f64,
+) -> Vec<Result<JointOut>> {
+    let n = skel.joints.len();
+    let frames = tracks.frames;
+    // Parents come before their children in a skeleton.
+    let mut depth = vec![0usize; n];
+    for (j, jt) in skel.joints.iter().enumerate() {
+        depth[j] = jt.parent.and_then(|p| depth.get(p)).map_or(0, |d| d + 1);
+    }
+    // World rotations of the input and of the decoding, per joint and frame.
+    let mut world_in: Vec<Vec<DQuat>> = vec![Vec::new(); n];
+    let mut world_dec: Vec<Vec<DQuat>> = vec![Vec::new(); n];
+    let mut outs: Vec<Option<Result<JointOut>>> = (0..n).map(|_| None).collect();
+    for level in 0..=depth.iter().copied().max().unwrap_or(0) {
+        let joints: Vec<usize> = (0..n).filter(|&j| depth[j] == level).collect();
+        let targets: Vec<Option<Vec<DQuat>>> = joints
+            .iter()
+            .map(|&j| {
+                let jt = &skel.joints[j];
+                let (p, track) = (jt.parent?, &tracks.rotations[j]);
+                // (A parent listed after its child has no world rotations yet.)
+                let coded = |w: &'_ Vec<DQuat>| w.len() == frames;
+                let win = world_in.get(p).filter(|w| coded(w))?;
+                let wdec = world_dec.get(p).filter(|w| coded(w))?;
+                let jp = &coder.clip.joints[j];
+                let rot = jp.rot.as_ref().filter(|_| track.len() == frames)?;
+                let limit = st.search.compensation * jp.threshold;
+                let a = jt.axis;
+                Some(
+                    (0..frames)
+                        .map(|f| {
+                            // The parent's world error seen in the joint's frame.
+                            let c = a.inverse() * wdec[f].inverse() * win[f] * a;
+                            let d = distance(c, DQuat::IDENTITY);
+                            let c = if d > limit {
+                                DQuat::IDENTITY.slerp(c, limit / d)
+                            } else {
+                                c
+                            };
+                            rot.dofs.project((c * track[f]).normalize())
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        let coded = for_each_joint(joints.len(), |i| {
+            encode_joint(coder, st, joints[i], tracks, cm, targets[i].as_deref())
+        });
+        for (&j, out) in joints.iter().zip(coded) {
+            let jt = &skel.joints[j];
+            let decoded = out.as_ref().map_or(&[][..], |o| o.rotations.as_slice());
+            let world = |local: &[DQuat], parent: Option<&Vec<DQuat>>| -> Vec<DQuat> {
+                (0..frames)
+                    .map(|f| {
+                        let m = local.get(f).copied().unwrap_or(DQuat::IDENTITY);
+                        let l = jt.axis * m * jt.axis.inverse();
+                        parent.and_then(|w| w.get(f)).map_or(l, |g| *g * l)
+                    })
+                    .collect()
+            };
+            let parent = jt.parent;
+            world_in[j] = world(&tracks.rotations[j], parent.map(|p| &world_in[p]));
+            world_dec[j] = world(decoded, parent.map(|p| &world_dec[p]));
+            outs[j] = Some(out);
+        }
+    }
+    outs.into_iter()
+        .map(|o| o.unwrap_or_else(|| Err(crate::Error::internal("joint not coded"))))
+        .collect()
+}
+
 /// Codes joint `j`'s rotation and translation tracks into a logging sink.
 fn encode_joint(
     coder: &SegmentEncoder<'_, '_>,
@@ -316,6 +403,7 @@ fn encode_joint(
     j: usize,
     tracks: &Tracks,
     cm: f64,
+    target: Option<&[DQuat]>,
 ) -> Result<JointOut> {
     let jp = &coder.clip.joints[j];
     let mut sink = Sink::logging();
@@ -329,7 +417,7 @@ fn encode_joint(
             coder,
             st,
             j,
-            track,
+            (track, target),
             &mut sink,
             &mut sc,
             &mut report,
@@ -355,13 +443,15 @@ fn encode_joint(
 }
 
 /// Codes every rotation segment of joint `j`, appending the decoded frames
-/// to `out` and the largest error to the report.
+/// to `out` and the largest error to the report; each segment towards
+/// `target` where one is given (see [`encode_compensated`]), within the
+/// bound less its distance to `track`.
 #[allow(clippy::too_many_arguments)]
 fn encode_rotations(
     coder: &SegmentEncoder<'_, '_>,
     st: &Settings,
     j: usize,
-    track: &[DQuat],
+    (track, target): (&[DQuat], Option<&[DQuat]>),
     sink: &mut Sink,
     sc: &mut Scratch,
     rep: &mut JointReport,
@@ -397,13 +487,33 @@ fn encode_rotations(
                 .intra_blended(si)
                 .then(|| last_two(out, DQuat::IDENTITY)),
         };
-        let seg = &track[s.start..s.end];
+        let mut seg = &track[s.start..s.end];
+        let mut orig_prev = filt.orig_prev;
+        sc.bound_cut = 0.0;
+        let aim = target.and_then(|t| Some((t.get(s.start.saturating_sub(1)..s.end)?, t)));
+        if let (Some((window, t)), Some(rot)) = (aim, coder.clip.joints[j].rot.as_ref()) {
+            // The target's largest distance to the input, the frame before
+            // the segment included (its filtered value is checked with the
+            // segment's first frame).
+            let far = window
+                .iter()
+                .zip(&track[s.start.saturating_sub(1)..s.end])
+                .map(|(a, b)| distance(*a, *b))
+                .fold(0.0, f64::max);
+            if far < rot.bound {
+                seg = &t[s.start..s.end];
+                orig_prev = s.start.checked_sub(1).map_or(DQuat::IDENTITY, |i| t[i]);
+                sc.bound_cut = far;
+            }
+        }
+        let filt = FilterInput { orig_prev, ..filt };
         sink.segment = si;
         let fl = coder.rotation(j, seg, prev, blend, &filt, sink, sc, rep)?;
         rep.filtered_segments += usize::from(fl.on);
         spans.push(FilterSpan::after(spans.last(), seg.len(), fl.on, seam));
         out.extend_from_slice(&sc.out);
     }
+    sc.bound_cut = 0.0;
     if coder.clip.smoothing {
         if let Some(rot) = coder.clip.joints[j].rot.as_ref() {
             filter_track(out, &spans, &rot.dofs);

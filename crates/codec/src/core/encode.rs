@@ -230,6 +230,9 @@ pub(crate) struct Scratch {
     pub(crate) last_step: Option<u32>,
     /// Same for translation residuals.
     pub(crate) last_tstep: Option<u32>,
+    /// How much the bound of the segment being coded is cut: how far the
+    /// target it is given strays from the input (parent compensation).
+    pub(crate) bound_cut: f64,
 }
 
 /// A predictor that missed the bound, with its prediction.
@@ -296,7 +299,8 @@ impl SegmentEncoder<'_, '_> {
     /// two decoded frames, its first `blend` frames blended from their
     /// motion, filtered where `filt` allows (see [`crate::core::filter`]);
     /// leaves the decoded segment (before the filter) in `sc.out` and
-    /// returns the segment's filter.
+    /// returns the segment's filter. The bound is the joint's less
+    /// `sc.bound_cut`.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn rotation(
         &self,
@@ -313,6 +317,16 @@ impl SegmentEncoder<'_, '_> {
             .rot
             .as_ref()
             .ok_or_else(|| Error::Mismatch(format!("joint {j} has no rotation DOFs")))?;
+        let cut;
+        let rot = if sc.bound_cut > 0.0 {
+            cut = RotParams {
+                bound: rot.bound - sc.bound_cut,
+                ..rot.clone()
+            };
+            &cut
+        } else {
+            rot
+        };
         let len = seg.len();
         if self.clip.segmentation == Segmentation::ZeroCrossing {
             let m = self

@@ -160,6 +160,13 @@ impl<'d> StreamEncoder<'d> {
         models: &StreamModels,
     ) -> Result<Self> {
         settings.validate()?;
+        if settings.search.compensation > 0.0 {
+            return Err(Error::InvalidSettings(
+                "search.compensation is for containers: a stream codes each period's joints \
+                 without the others' decoded output"
+                    .into(),
+            ));
+        }
         if settings.segments.rule != Segmentation::Fixed {
             return Err(Error::InvalidSettings(
                 "streams use fixed-run segmentation (zero-crossing needs look-ahead and lengths)"
