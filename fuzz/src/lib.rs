@@ -873,6 +873,8 @@ pub fn stream_case(data: &[u8]) -> StreamCase {
     }
     let mut case = roundtrip_case(data.get(1 + DROP_MASK_BYTES..).unwrap_or(&[]));
     case.settings.segments.rule = Segmentation::Fixed;
+    // Streams take no parent compensation.
+    case.settings.search.compensation = 0.0;
     // Streams are never filtered: the batch reference must not be either.
     case.settings = case.settings.with_intra_period(1).with_smoothing(false);
     StreamCase {
