@@ -369,9 +369,15 @@ impl Search {
     /// Whether the values are usable: a finite, non-negative primitive cost
     /// and a compensation in `0..=MAX_COMPENSATION`.
     pub fn is_valid(&self) -> bool {
-        self.primitive_bits.is_finite()
-            && self.primitive_bits >= 0.0
-            && (0.0..=MAX_COMPENSATION).contains(&self.compensation)
+        self.primitive_bits_valid() && self.compensation_valid()
+    }
+
+    fn primitive_bits_valid(&self) -> bool {
+        self.primitive_bits.is_finite() && self.primitive_bits >= 0.0
+    }
+
+    fn compensation_valid(&self) -> bool {
+        (0.0..=MAX_COMPENSATION).contains(&self.compensation)
     }
 }
 
@@ -578,14 +584,14 @@ impl Settings {
     pub fn validate(&self) -> Result<()> {
         self.thresholds.validate()?;
         self.segments.validate()?;
-        let bits = self.search.primitive_bits;
-        if !(bits.is_finite() && bits >= 0.0) {
+        if !self.search.primitive_bits_valid() {
             return Err(Error::InvalidSettings(format!(
-                "search.primitive_bits = {bits} must be finite and at least 0 (default 8)"
+                "search.primitive_bits = {} must be finite and at least 0 (default 8)",
+                self.search.primitive_bits
             )));
         }
         let kappa = self.search.compensation;
-        if !(0.0..=MAX_COMPENSATION).contains(&kappa) {
+        if !self.search.compensation_valid() {
             return Err(Error::InvalidSettings(format!(
                 "search.compensation = {kappa} must be in 0..={MAX_COMPENSATION} (default 0: off)"
             )));
